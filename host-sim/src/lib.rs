@@ -1,0 +1,1 @@
+//! Full finite-element rotor plant.

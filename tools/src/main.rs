@@ -1,0 +1,27 @@
+//! `tools`: the project's task runner (`cargo xtask ...`, alias in `.cargo/config.toml`).
+//!
+//! Sub-commands are thin: each lives in its own module and shells out to cargo / qemu with the exact command it
+//! prints first, so a user can rerun any step by hand.
+
+mod xtask;
+
+use clap::{Parser, Subcommand};
+
+#[derive(Parser)]
+#[command(name = "tools", about = "MRSFD rotor-control project: task runner and identification tools")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run the whole test suite (installs missing prerequisites first and says what it installs).
+    Test(xtask::TestArgs),
+}
+
+fn main() -> anyhow::Result<()> {
+    match Cli::parse().cmd {
+        Cmd::Test(a) => xtask::test(&a),
+    }
+}
