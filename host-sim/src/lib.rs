@@ -1,1 +1,6 @@
-//! Full finite-element rotor plant.
+//! Full finite-element rotor plant for the MRSFD project.
+//!
+//! Rotor spec -> FE assembly (banded M, K, C, G) -> nonlinear forces (cubic foundation, unbalance, pi-film MRSFD)
+//! -> implicit time integration and linear analyses. Software-in-the-loop runs drive `controller-core` through frames.
+
+pub mod band;
