@@ -1,2 +1,53 @@
+//! no_std, no-alloc controller core for a flexible rotor with a magnetorheological squeeze-film damper (MRSFD).
+//!
+//! Everything the MCU runs each control period lives here, in `f32` and fixed-size storage, so that the firmware
+//! and the host-side software-in-the-loop run the very same code:
+//!
+//! - [`damper`]: the corrected short-bearing pi-film force of the paper's Eqs. 5-6 (per unit viscosity), rotated
+//!   into the fixed frame, with the whirl rate taken as the instantaneous precession rate.
+//! - [`actuator`]: the coil-current <-> plastic-viscosity map, saturating at both ends.
+//!
+//! Parameters that come from outside are checked and rejected with a [`ParamError`] that names the field and the
+//! accepted range; nothing in the per-period path panics.
 #![no_std]
-//! no_std MRSFD rotor controller.
+#![deny(unsafe_code)]
+
+#[cfg(test)]
+extern crate std;
+
+pub mod actuator;
+pub mod damper;
+
+/// A parameter outside its accepted range: names the field and what is accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ParamError {
+    /// Field name, as spelled in the struct (e.g. `"clearance_m"`).
+    pub field: &'static str,
+    /// The accepted range, human readable (e.g. `"finite and > 0"`).
+    pub expected: &'static str,
+}
+
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "invalid `{}`: expected {}", self.field, self.expected)
+    }
+}
+
+/// `Ok(())` when `value` is finite and strictly positive, else an error naming `field`.
+pub(crate) fn check_positive(field: &'static str, value: f32) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError { field, expected: "finite and > 0" })
+    }
+}
+
+/// `Ok(())` when `value` is finite and not negative, else an error naming `field`.
+pub(crate) fn check_non_negative(field: &'static str, value: f32) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError { field, expected: "finite and >= 0" })
+    }
+}
