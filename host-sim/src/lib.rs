@@ -4,3 +4,5 @@
 //! -> implicit time integration and linear analyses. Software-in-the-loop runs drive `controller-core` through frames.
 
 pub mod band;
+pub mod fe;
+pub mod spec;

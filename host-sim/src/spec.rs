@@ -1,0 +1,723 @@
+//! Rotor specification: the serde mirror of `rotor-default.toml`, partial TOML overrides and validation.
+//!
+//! The default rotor (the paper's Table 2 plus the shaft layout the paper does not give) is compiled in, so every
+//! analysis runs without a config file. A user file overrides any subset: it is merged key by key over the default
+//! (tables merge recursively, arrays such as `shaft.segments` or `bearings.nodes` replace the default array whole).
+//! Unknown keys are rejected so a typo cannot silently fall back to the default.
+//!
+//! Some keys of the default are derived values kept for cross-checking (`shaft.n_nodes`, `shaft.element_length_m`,
+//! `disc.mass_kg`, the disc inertias, `sfd.mean_diameter_m`, `sfd.c0_ns_m`). They are checked against the primary
+//! values when present; an override that does not restate them drops them, so changing `disc.thickness_m` alone does
+//! not trip a stale `disc.mass_kg`.
+//!
+//! Node and element numbers are 1-based, as in the paper and the CLI.
+
+use serde::{Deserialize, Serialize};
+
+/// The compiled-in default rotor, a verbatim copy of the project's `rotor-default.toml`.
+pub const DEFAULT_TOML: &str = include_str!("../rotor-default.toml");
+
+/// Relative tolerance for derived values restated in the spec (the default file gives them to ~16 digits).
+const DERIVED_RTOL: f64 = 1e-9;
+
+/// Why a spec could not be read or is not physically meaningful.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecError {
+    /// The TOML text does not parse or does not match the schema (unknown key, wrong type). The message from the
+    /// TOML parser names the key and the line.
+    #[error("rotor spec TOML: {0}")]
+    Parse(String),
+    /// A value is out of its allowed range.
+    #[error("invalid `{field}` = {value}: expected {expected}")]
+    Invalid { field: String, value: String, expected: String },
+}
+
+impl SpecError {
+    pub(crate) fn invalid(
+        field: impl Into<String>,
+        value: impl std::fmt::Display,
+        expected: impl Into<String>,
+    ) -> Self {
+        SpecError::Invalid { field: field.into(), value: value.to_string(), expected: expected.into() }
+    }
+}
+
+/// Descriptive metadata of the default file; only `gravity` has a meaning for the model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Meta {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dof_order_per_node: Option<Vec<String>>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rotation_convention: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equation: Option<String>,
+    /// Gravity is not modelled (the rotor is horizontal-free in the paper); must be false.
+    #[serde(default)]
+    pub gravity: bool,
+}
+
+/// One run of shaft elements with a common outer diameter (solid circular section).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Segment {
+    /// First element of the run, 1-based.
+    pub first_element: usize,
+    /// Last element of the run, 1-based, inclusive.
+    pub last_element: usize,
+    pub diameter_mm: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Shaft {
+    pub length_m: f64,
+    /// Number of equal-length beam elements; the model has `n_elements + 1` nodes.
+    pub n_elements: usize,
+    /// Derived: `n_elements + 1` (checked when given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub n_nodes: Option<usize>,
+    /// Derived: `length_m / n_elements` (checked when given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub element_length_m: Option<f64>,
+    /// Only `"euler-bernoulli"` is implemented.
+    #[serde(default = "default_beam_theory")]
+    pub beam_theory: String,
+    /// Shear deformation (Timoshenko) is not implemented; must be false.
+    #[serde(default)]
+    pub shear_effects: bool,
+    /// Rotary inertia of the shaft sections (consistent rotary-inertia matrix).
+    #[serde(default = "default_true")]
+    pub rotary_inertia: bool,
+    /// Gyroscopic matrix of the shaft sections and the disc.
+    #[serde(default = "default_true")]
+    pub gyroscopic: bool,
+    /// Internal (rotating) damping is not implemented; must be false.
+    #[serde(default)]
+    pub internal_damping: bool,
+    pub segments: Vec<Segment>,
+}
+
+fn default_beam_theory() -> String {
+    "euler-bernoulli".into()
+}
+fn default_true() -> bool {
+    true
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Material {
+    pub density_kg_m3: f64,
+    pub youngs_modulus_pa: f64,
+    /// Not used by Euler-Bernoulli elements; kept for a later shear-deformable element.
+    pub shear_modulus_pa: f64,
+    pub poisson_ratio: f64,
+}
+
+/// Rigid annular disc (hollow cylinder) at one node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Disc {
+    pub node: usize,
+    pub outer_diameter_m: f64,
+    pub thickness_m: f64,
+    pub density_kg_m3: f64,
+    /// When true the bore is the local shaft diameter at `node`; otherwise `bore_diameter_m` is used.
+    #[serde(default = "default_true")]
+    pub bore_equals_local_shaft_diameter: bool,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bore_diameter_m: Option<f64>,
+    /// Derived (checked when given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mass_kg: Option<f64>,
+    /// Derived (checked when given): `m (3 (ro^2 + ri^2) + t^2) / 12`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub diametral_inertia_kg_m2: Option<f64>,
+    /// Derived (checked when given): `m (ro^2 + ri^2) / 2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub polar_inertia_kg_m2: Option<f64>,
+}
+
+/// Linear isotropic-in-type, orthotropic-in-value bearings, the same at every listed node.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bearings {
+    pub nodes: Vec<usize>,
+    pub kx_n_m: f64,
+    pub ky_n_m: f64,
+    pub cx_ns_m: f64,
+    pub cy_ns_m: f64,
+}
+
+/// Cubic (restoring) foundation stiffness in parallel with the linear bearings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Foundation {
+    pub nodes: Vec<usize>,
+    pub knb_x_n_m3: f64,
+    pub knb_y_n_m3: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force_law: Option<String>,
+}
+
+/// Magnetorheological squeeze-film damper (short-bearing pi-film).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sfd {
+    pub node: usize,
+    pub length_m: f64,
+    pub clearance_m: f64,
+    /// Derived: `2 radius_m` (checked when given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean_diameter_m: Option<f64>,
+    pub radius_m: f64,
+    /// Zero-field (base) viscosity of the MR fluid.
+    pub mu_f_pa_s: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub model: Option<String>,
+    /// Derived: small-motion damping `pi mu_f R L^3 / (2 c^3)` (checked when given).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c0_ns_m: Option<f64>,
+}
+
+impl Sfd {
+    /// Small-motion (centred, eps -> 0) damping coefficient of the pi-film at viscosity `mu_pa_s`.
+    pub fn small_motion_damping_ns_m(&self, mu_pa_s: f64) -> f64 {
+        std::f64::consts::PI * mu_pa_s * self.radius_m * self.length_m.powi(3) / (2.0 * self.clearance_m.powi(3))
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Unbalance {
+    pub node: usize,
+    pub mass_radius_kg_m: f64,
+    pub phase_rad: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub force: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Operation {
+    pub speed_rpm: f64,
+}
+
+impl Operation {
+    pub fn speed_rad_s(&self) -> f64 {
+        rpm_to_rad_s(self.speed_rpm)
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Integration {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub scheme: Option<String>,
+    pub steps_per_revolution: usize,
+    pub steady_window_revolutions: usize,
+}
+
+/// The whole rotor: section and field names are those of `rotor-default.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotorSpec {
+    #[serde(default)]
+    pub meta: Meta,
+    pub shaft: Shaft,
+    pub material: Material,
+    pub disc: Disc,
+    pub bearings: Bearings,
+    pub foundation: Foundation,
+    pub sfd: Sfd,
+    pub unbalance: Unbalance,
+    pub operation: Operation,
+    pub integration: Integration,
+}
+
+/// Revolutions per minute to rad/s.
+pub fn rpm_to_rad_s(rpm: f64) -> f64 {
+    rpm * std::f64::consts::PI / 30.0
+}
+
+/// rad/s to revolutions per minute.
+pub fn rad_s_to_rpm(rad_s: f64) -> f64 {
+    rad_s * 30.0 / std::f64::consts::PI
+}
+
+impl Default for RotorSpec {
+    /// The compiled-in default rotor. The embedded file is validated by the test suite, so this cannot fail at run
+    /// time unless the binary was built from a broken copy.
+    fn default() -> Self {
+        toml::from_str(DEFAULT_TOML).expect("embedded rotor-default.toml parses (checked by tests)")
+    }
+}
+
+/// Keys whose value is derived from others: dropped from the merged spec unless the override restates them.
+const DERIVED_KEYS: &[(&str, &str)] = &[
+    ("shaft", "n_nodes"),
+    ("shaft", "element_length_m"),
+    ("disc", "mass_kg"),
+    ("disc", "diametral_inertia_kg_m2"),
+    ("disc", "polar_inertia_kg_m2"),
+    ("sfd", "mean_diameter_m"),
+    ("sfd", "c0_ns_m"),
+];
+
+/// Recursive merge: tables merge key by key, anything else (including arrays) is replaced.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
+}
+
+impl RotorSpec {
+    /// Parse a complete spec (every required key present), then validate it.
+    pub fn from_toml_full(text: &str) -> Result<Self, SpecError> {
+        let spec: RotorSpec = toml::from_str(text).map_err(|e| SpecError::Parse(e.to_string()))?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Merge a partial TOML over the compiled-in default, then validate the result.
+    pub fn from_toml_overrides(text: &str) -> Result<Self, SpecError> {
+        let mut base: toml::Table = toml::from_str(DEFAULT_TOML).map_err(|e| SpecError::Parse(e.to_string()))?;
+        let over: toml::Table = toml::from_str(text).map_err(|e| SpecError::Parse(e.to_string()))?;
+        if !over.is_empty() {
+            for (section, key) in DERIVED_KEYS {
+                let restated = over.get(*section).and_then(|s| s.as_table()).is_some_and(|t| t.contains_key(*key));
+                if !restated {
+                    if let Some(toml::Value::Table(t)) = base.get_mut(*section) {
+                        t.remove(*key);
+                    }
+                }
+            }
+        }
+        merge(&mut base, over);
+        let spec: RotorSpec =
+            toml::Value::Table(base).try_into().map_err(|e: toml::de::Error| SpecError::Parse(e.to_string()))?;
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// Read a partial override file (see [`RotorSpec::from_toml_overrides`]).
+    pub fn from_override_file(path: &std::path::Path) -> Result<Self, SpecError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| SpecError::Parse(format!("cannot read {}: {e}", path.display())))?;
+        Self::from_toml_overrides(&text)
+    }
+
+    /// Serialise the (merged) spec back to TOML, e.g. to record the exact rotor of a run.
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise spec: {e}\n"))
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.shaft.n_elements + 1
+    }
+
+    pub fn element_length_m(&self) -> f64 {
+        self.shaft.length_m / self.shaft.n_elements as f64
+    }
+
+    /// Outer diameter of element `e` (1-based) in metres, from the segment table. `None` when no segment covers it
+    /// (impossible after [`RotorSpec::validate`]).
+    pub fn element_diameter_m(&self, element: usize) -> Option<f64> {
+        self.shaft
+            .segments
+            .iter()
+            .find(|s| s.first_element <= element && element <= s.last_element)
+            .map(|s| s.diameter_mm * 1e-3)
+    }
+
+    /// Shaft diameter at a node (1-based): the larger of the adjacent elements' diameters, since a disc or a
+    /// bearing seat at a step sits on the larger section.
+    pub fn node_shaft_diameter_m(&self, node: usize) -> Option<f64> {
+        let left = if node >= 2 { self.element_diameter_m(node - 1) } else { None };
+        let right = if node <= self.shaft.n_elements { self.element_diameter_m(node) } else { None };
+        match (left, right) {
+            (Some(a), Some(b)) => Some(a.max(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// Disc bore diameter in metres.
+    pub fn disc_bore_m(&self) -> Option<f64> {
+        if self.disc.bore_equals_local_shaft_diameter {
+            self.node_shaft_diameter_m(self.disc.node)
+        } else {
+            self.disc.bore_diameter_m
+        }
+    }
+
+    /// Rigid annular disc properties `(mass_kg, diametral_inertia_kg_m2, polar_inertia_kg_m2)`.
+    pub fn disc_properties(&self) -> Option<(f64, f64, f64)> {
+        let ri = self.disc_bore_m()? / 2.0;
+        let ro = self.disc.outer_diameter_m / 2.0;
+        let t = self.disc.thickness_m;
+        let m = self.disc.density_kg_m3 * std::f64::consts::PI * (ro * ro - ri * ri) * t;
+        let id = m * (3.0 * (ro * ro + ri * ri) + t * t) / 12.0;
+        let ip = m * (ro * ro + ri * ri) / 2.0;
+        Some((m, id, ip))
+    }
+
+    /// Check every value against its physical range. The first violation is returned, naming the field.
+    pub fn validate(&self) -> Result<(), SpecError> {
+        let s = &self.shaft;
+        positive("shaft.length_m", s.length_m)?;
+        if s.n_elements == 0 || s.n_elements > MAX_ELEMENTS {
+            return Err(SpecError::invalid(
+                "shaft.n_elements",
+                s.n_elements,
+                format!("an integer in 1..={MAX_ELEMENTS}"),
+            ));
+        }
+        let n_nodes = self.n_nodes();
+        if let Some(n) = s.n_nodes {
+            if n != n_nodes {
+                return Err(SpecError::invalid("shaft.n_nodes", n, format!("n_elements + 1 = {n_nodes}")));
+            }
+        }
+        if let Some(le) = s.element_length_m {
+            derived("shaft.element_length_m", le, self.element_length_m())?;
+        }
+        if s.beam_theory != "euler-bernoulli" {
+            return Err(SpecError::invalid(
+                "shaft.beam_theory",
+                &s.beam_theory,
+                "\"euler-bernoulli\" (the only implemented theory)",
+            ));
+        }
+        if s.shear_effects {
+            return Err(SpecError::invalid(
+                "shaft.shear_effects",
+                true,
+                "false (shear deformation is not implemented)",
+            ));
+        }
+        if s.internal_damping {
+            return Err(SpecError::invalid(
+                "shaft.internal_damping",
+                true,
+                "false (internal damping is not implemented)",
+            ));
+        }
+        self.validate_segments()?;
+        if self.meta.gravity {
+            return Err(SpecError::invalid("meta.gravity", true, "false (gravity is not modelled)"));
+        }
+
+        let m = &self.material;
+        positive("material.density_kg_m3", m.density_kg_m3)?;
+        positive("material.youngs_modulus_pa", m.youngs_modulus_pa)?;
+        positive("material.shear_modulus_pa", m.shear_modulus_pa)?;
+        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
+            return Err(SpecError::invalid("material.poisson_ratio", m.poisson_ratio, "a number in (-1, 0.5)"));
+        }
+
+        let d = &self.disc;
+        node_in_range("disc.node", d.node, n_nodes)?;
+        positive("disc.outer_diameter_m", d.outer_diameter_m)?;
+        positive("disc.thickness_m", d.thickness_m)?;
+        positive("disc.density_kg_m3", d.density_kg_m3)?;
+        let bore = if d.bore_equals_local_shaft_diameter {
+            self.node_shaft_diameter_m(d.node).unwrap_or(0.0)
+        } else {
+            let b = d.bore_diameter_m.ok_or_else(|| {
+                SpecError::invalid(
+                    "disc.bore_diameter_m",
+                    "(missing)",
+                    "a bore diameter in metres when bore_equals_local_shaft_diameter = false",
+                )
+            })?;
+            if !(b.is_finite() && b >= 0.0) {
+                return Err(SpecError::invalid("disc.bore_diameter_m", b, "a finite number >= 0"));
+            }
+            b
+        };
+        if d.outer_diameter_m <= bore {
+            return Err(SpecError::invalid(
+                "disc.outer_diameter_m",
+                d.outer_diameter_m,
+                format!("a diameter larger than the bore ({bore} m)"),
+            ));
+        }
+        if let Some((mass, id, ip)) = self.disc_properties() {
+            if let Some(v) = d.mass_kg {
+                derived("disc.mass_kg", v, mass)?;
+            }
+            if let Some(v) = d.diametral_inertia_kg_m2 {
+                derived("disc.diametral_inertia_kg_m2", v, id)?;
+            }
+            if let Some(v) = d.polar_inertia_kg_m2 {
+                derived("disc.polar_inertia_kg_m2", v, ip)?;
+            }
+        }
+
+        let b = &self.bearings;
+        if b.nodes.is_empty() {
+            return Err(SpecError::invalid("bearings.nodes", "[]", "at least one node"));
+        }
+        for (i, &n) in b.nodes.iter().enumerate() {
+            node_in_range(&format!("bearings.nodes[{i}]"), n, n_nodes)?;
+            if b.nodes[..i].contains(&n) {
+                return Err(SpecError::invalid(format!("bearings.nodes[{i}]"), n, "a node not listed twice"));
+            }
+            if n == self.sfd.node {
+                return Err(SpecError::invalid(
+                    format!("bearings.nodes[{i}]"),
+                    n,
+                    format!("a node other than the damper node sfd.node = {}", self.sfd.node),
+                ));
+            }
+        }
+        non_negative("bearings.kx_n_m", b.kx_n_m)?;
+        non_negative("bearings.ky_n_m", b.ky_n_m)?;
+        non_negative("bearings.cx_ns_m", b.cx_ns_m)?;
+        non_negative("bearings.cy_ns_m", b.cy_ns_m)?;
+
+        let f = &self.foundation;
+        for (i, &n) in f.nodes.iter().enumerate() {
+            node_in_range(&format!("foundation.nodes[{i}]"), n, n_nodes)?;
+            if f.nodes[..i].contains(&n) {
+                return Err(SpecError::invalid(format!("foundation.nodes[{i}]"), n, "a node not listed twice"));
+            }
+        }
+        non_negative("foundation.knb_x_n_m3", f.knb_x_n_m3)?;
+        non_negative("foundation.knb_y_n_m3", f.knb_y_n_m3)?;
+
+        let sfd = &self.sfd;
+        node_in_range("sfd.node", sfd.node, n_nodes)?;
+        positive("sfd.length_m", sfd.length_m)?;
+        positive("sfd.clearance_m", sfd.clearance_m)?;
+        positive("sfd.radius_m", sfd.radius_m)?;
+        non_negative("sfd.mu_f_pa_s", sfd.mu_f_pa_s)?;
+        if let Some(v) = sfd.mean_diameter_m {
+            derived("sfd.mean_diameter_m", v, 2.0 * sfd.radius_m)?;
+        }
+        if let Some(v) = sfd.c0_ns_m {
+            derived("sfd.c0_ns_m", v, sfd.small_motion_damping_ns_m(sfd.mu_f_pa_s))?;
+        }
+
+        let u = &self.unbalance;
+        node_in_range("unbalance.node", u.node, n_nodes)?;
+        non_negative("unbalance.mass_radius_kg_m", u.mass_radius_kg_m)?;
+        finite("unbalance.phase_rad", u.phase_rad)?;
+
+        if !(self.operation.speed_rpm.is_finite()
+            && self.operation.speed_rpm >= 0.0
+            && self.operation.speed_rpm <= MAX_RPM)
+        {
+            return Err(SpecError::invalid(
+                "operation.speed_rpm",
+                self.operation.speed_rpm,
+                format!("a speed in [0, {MAX_RPM}] rpm"),
+            ));
+        }
+        let it = &self.integration;
+        if it.steps_per_revolution < 8 || it.steps_per_revolution > 1_000_000 {
+            return Err(SpecError::invalid(
+                "integration.steps_per_revolution",
+                it.steps_per_revolution,
+                "an integer in 8..=1000000",
+            ));
+        }
+        if it.steady_window_revolutions == 0 || it.steady_window_revolutions > 10_000 {
+            return Err(SpecError::invalid(
+                "integration.steady_window_revolutions",
+                it.steady_window_revolutions,
+                "an integer in 1..=10000",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Segments must cover elements `1..=n_elements` exactly once, in order, with positive diameters.
+    fn validate_segments(&self) -> Result<(), SpecError> {
+        let s = &self.shaft;
+        if s.segments.is_empty() {
+            return Err(SpecError::invalid(
+                "shaft.segments",
+                "[]",
+                format!("segments covering elements 1..={}", s.n_elements),
+            ));
+        }
+        let mut next = 1;
+        for (i, seg) in s.segments.iter().enumerate() {
+            if seg.first_element != next {
+                return Err(SpecError::invalid(
+                    format!("shaft.segments[{i}].first_element"),
+                    seg.first_element,
+                    format!("{next} (segments must cover the elements in order without gaps or overlaps)"),
+                ));
+            }
+            if seg.last_element < seg.first_element || seg.last_element > s.n_elements {
+                return Err(SpecError::invalid(
+                    format!("shaft.segments[{i}].last_element"),
+                    seg.last_element,
+                    format!("an element in {}..={}", seg.first_element, s.n_elements),
+                ));
+            }
+            positive(&format!("shaft.segments[{i}].diameter_mm"), seg.diameter_mm)?;
+            next = seg.last_element + 1;
+        }
+        if next != s.n_elements + 1 {
+            return Err(SpecError::invalid(
+                format!("shaft.segments[{}].last_element", s.segments.len() - 1),
+                next - 1,
+                format!("{} (the segments must reach the last element)", s.n_elements),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Upper bound on elements: keeps the dense analyses (state size 8 (n + 1)) tractable.
+pub const MAX_ELEMENTS: usize = 400;
+/// Upper bound on speeds accepted anywhere in the spec and the CLI.
+pub const MAX_RPM: f64 = 1.0e6;
+
+fn positive(field: &str, v: f64) -> Result<(), SpecError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, v, "a finite number > 0"))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), SpecError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, v, "a finite number >= 0"))
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), SpecError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, v, "a finite number"))
+    }
+}
+
+fn node_in_range(field: &str, node: usize, n_nodes: usize) -> Result<(), SpecError> {
+    if (1..=n_nodes).contains(&node) {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, node, format!("a node in 1..={n_nodes}")))
+    }
+}
+
+fn derived(field: &str, given: f64, computed: f64) -> Result<(), SpecError> {
+    if given.is_finite() && (given - computed).abs() <= DERIVED_RTOL * computed.abs().max(f64::MIN_POSITIVE) {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, given, format!("the derived value {computed} (or omit the key)")))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_parses_and_validates_including_derived_values() {
+        let s = RotorSpec::from_toml_full(DEFAULT_TOML).unwrap();
+        assert_eq!(s, RotorSpec::default());
+        assert_eq!(s.n_nodes(), 81);
+        assert_eq!(s.disc.node, 48);
+        assert_eq!(s.bearings.nodes, vec![6, 72]);
+        // the derived values were present and passed the cross-check
+        assert!(s.disc.mass_kg.is_some() && s.sfd.c0_ns_m.is_some() && s.shaft.element_length_m.is_some());
+        assert_eq!(RotorSpec::from_toml_overrides("").unwrap(), s);
+    }
+
+    #[test]
+    fn disc_properties_match_the_derived_values_of_the_default_file() {
+        let s = RotorSpec::default();
+        let (m, id, ip) = s.disc_properties().unwrap();
+        assert!((m - 0.9097266926632646).abs() < 1e-12);
+        assert!((id - 5.91322350231122e-4).abs() < 1e-15);
+        assert!((ip - 1.1485299494873717e-3).abs() < 1e-15);
+        assert!((s.sfd.small_motion_damping_ns_m(0.061) - 17.857516359758787).abs() < 1e-9);
+    }
+
+    #[test]
+    fn partial_override_merges_and_drops_stale_derived_values() {
+        let s =
+            RotorSpec::from_toml_overrides("[disc]\nthickness_m = 0.02\n[operation]\nspeed_rpm = 1180.0\n").unwrap();
+        assert_eq!(s.disc.thickness_m, 0.02);
+        assert_eq!(s.disc.outer_diameter_m, 0.100);
+        assert_eq!(s.operation.speed_rpm, 1180.0);
+        assert_eq!(s.disc.mass_kg, None);
+        assert_eq!(s.bearings.kx_n_m, 5.0e7);
+        // arrays replace whole
+        let s = RotorSpec::from_toml_overrides(
+            "[shaft]\nn_elements = 10\nsegments = [{first_element = 1, last_element = 10, diameter_mm = 10.0}]\n\
+             [bearings]\nnodes = [1, 11]\n[foundation]\nnodes = [1, 11]\n[disc]\nnode = 6\n[sfd]\nnode = 4\n[unbalance]\nnode = 6\n",
+        )
+        .unwrap();
+        assert_eq!(s.shaft.segments.len(), 1);
+        assert_eq!(s.n_nodes(), 11);
+    }
+
+    #[test]
+    fn restated_derived_value_is_checked() {
+        let e =
+            RotorSpec::from_toml_overrides("[disc]\nthickness_m = 0.02\nmass_kg = 0.9097266926632646\n").unwrap_err();
+        assert!(matches!(e, SpecError::Invalid { ref field, .. } if field == "disc.mass_kg"), "{e}");
+    }
+
+    fn field_of(text: &str) -> String {
+        match RotorSpec::from_toml_overrides(text) {
+            Err(SpecError::Invalid { field, expected, .. }) => {
+                assert!(!expected.is_empty());
+                field
+            }
+            other => panic!("expected a range error for {text:?}, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        assert_eq!(field_of("[shaft]\nlength_m = -0.78"), "shaft.length_m");
+        assert_eq!(field_of("[shaft]\nn_elements = 0"), "shaft.n_elements");
+        assert_eq!(field_of("[shaft]\nn_elements = 90"), "shaft.segments[4].last_element");
+        assert_eq!(field_of("[disc]\nnode = 82"), "disc.node");
+        assert_eq!(field_of("[disc]\nnode = 0"), "disc.node");
+        assert_eq!(field_of("[bearings]\nnodes = [6, 40]"), "bearings.nodes[1]");
+        assert_eq!(field_of("[bearings]\nnodes = [6, 6]"), "bearings.nodes[1]");
+        assert_eq!(field_of("[bearings]\nkx_n_m = -1.0"), "bearings.kx_n_m");
+        assert_eq!(field_of("[sfd]\nclearance_m = 0.0"), "sfd.clearance_m");
+        assert_eq!(field_of("[material]\npoisson_ratio = 0.6"), "material.poisson_ratio");
+        assert_eq!(field_of("[disc]\nouter_diameter_m = 0.005"), "disc.outer_diameter_m");
+        assert_eq!(field_of("[operation]\nspeed_rpm = nan"), "operation.speed_rpm");
+        assert_eq!(
+            field_of("[shaft]\nsegments = [{first_element = 1, last_element = 40, diameter_mm = 10.0}, {first_element = 42, last_element = 80, diameter_mm = 10.0}]"),
+            "shaft.segments[1].first_element"
+        );
+        assert_eq!(field_of("[shaft]\nshear_effects = true"), "shaft.shear_effects");
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_types_are_parse_errors() {
+        let e = RotorSpec::from_toml_overrides("[disc]\nnodee = 3").unwrap_err();
+        assert!(matches!(e, SpecError::Parse(ref m) if m.contains("nodee")), "{e}");
+        let e = RotorSpec::from_toml_overrides("[disc]\nnode = \"x\"").unwrap_err();
+        assert!(matches!(e, SpecError::Parse(_)), "{e}");
+        assert!(matches!(RotorSpec::from_toml_overrides("[disc"), Err(SpecError::Parse(_))));
+    }
+
+    #[test]
+    fn spec_round_trips_through_toml() {
+        let s = RotorSpec::default();
+        assert_eq!(RotorSpec::from_toml_full(&s.to_toml()).unwrap(), s);
+    }
+}
