@@ -5,4 +5,5 @@
 
 pub mod band;
 pub mod fe;
+pub mod sil;
 pub mod spec;

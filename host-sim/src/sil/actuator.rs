@@ -1,0 +1,245 @@
+//! Plant side of the actuator: current driver (first-order current lag), MR-fluid response lag and the
+//! current-to-viscosity map of the damper's fluid.
+//!
+//! The controller commands a coil current once per control period; the coil current follows with the driver's lag,
+//! the fluid's plastic viscosity follows the field with its own lag. Both are first-order, so the cascade has an exact
+//! zero-order-hold solution; the plant sees the mean viscosity of each period (the integrator holds viscosity constant
+//! over a step). `paper` mode sets both lags to zero: the viscosity jumps to the commanded value, as in the paper.
+
+use serde::{Deserialize, Serialize};
+
+use super::SilError;
+
+/// Actuator settings (the project's assumptions; the paper gives none of these).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActuatorSettings {
+    /// Viscosity gain of the fluid, `mu = mu_f + k_mu I` (Pa s per A).
+    pub k_mu_pa_s_per_a: f64,
+    /// Current limit of the driver (A).
+    pub i_max_a: f64,
+    /// Coil resistance (ohm): the energy cost of a law is `I^2 R`.
+    pub coil_resistance_ohm: f64,
+    /// Coil inductance (H); the current-controlled driver hides it behind `coil_lag_s`.
+    pub coil_inductance_h: f64,
+    /// Closed-loop current-driver time constant (s).
+    pub coil_lag_s: f64,
+    /// MR fluid response time constant (s).
+    pub fluid_lag_s: f64,
+}
+
+impl Default for ActuatorSettings {
+    fn default() -> Self {
+        ActuatorSettings {
+            k_mu_pa_s_per_a: 0.25,
+            i_max_a: 2.0,
+            coil_resistance_ohm: 5.0,
+            coil_inductance_h: 0.025,
+            coil_lag_s: 1e-3,
+            fluid_lag_s: 2e-3,
+        }
+    }
+}
+
+impl ActuatorSettings {
+    /// The paper's instant actuator: same map, no lags.
+    pub fn paper(self) -> Self {
+        ActuatorSettings { coil_lag_s: 0.0, fluid_lag_s: 0.0, ..self }
+    }
+
+    pub fn validate(&self) -> Result<(), SilError> {
+        let check = |name: &str, v: f64, strict: bool| {
+            let ok = v.is_finite() && if strict { v > 0.0 } else { v >= 0.0 };
+            if ok {
+                Ok(())
+            } else {
+                Err(SilError::invalid(name, v, if strict { "a finite value > 0" } else { "a finite value >= 0" }))
+            }
+        };
+        check("actuator.k_mu_pa_s_per_a", self.k_mu_pa_s_per_a, true)?;
+        check("actuator.i_max_a", self.i_max_a, true)?;
+        check("actuator.coil_resistance_ohm", self.coil_resistance_ohm, false)?;
+        check("actuator.coil_inductance_h", self.coil_inductance_h, false)?;
+        check("actuator.coil_lag_s", self.coil_lag_s, false)?;
+        check("actuator.fluid_lag_s", self.fluid_lag_s, false)
+    }
+}
+
+/// State of the driver + fluid cascade. The fluid state is kept in amperes (the current the present viscosity
+/// corresponds to), so the map is applied once, linearly, at the output.
+#[derive(Debug, Clone, Copy)]
+pub struct Actuator {
+    settings: ActuatorSettings,
+    mu_f_pa_s: f64,
+    coil_a: f64,
+    fluid_a: f64,
+}
+
+/// What the actuator did over one period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActuatorStep {
+    /// Coil current at the end of the period (A).
+    pub coil_current_a: f64,
+    /// Mean of `I^2` over the period (A^2), for the coil power.
+    pub current_sq_mean_a2: f64,
+    /// Mean plastic viscosity over the period, what the plant sees (Pa s).
+    pub viscosity_pa_s: f64,
+}
+
+impl Actuator {
+    /// `mu_f_pa_s` is the plant's (true) field-off viscosity; the controller may believe another one.
+    pub fn new(settings: ActuatorSettings, mu_f_pa_s: f64, initial_current_a: f64) -> Result<Self, SilError> {
+        settings.validate()?;
+        if !(mu_f_pa_s.is_finite() && mu_f_pa_s > 0.0) {
+            return Err(SilError::invalid("sfd.mu_f_pa_s", mu_f_pa_s, "a finite value > 0"));
+        }
+        let i0 = initial_current_a.clamp(0.0, settings.i_max_a);
+        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0 })
+    }
+
+    pub fn settings(&self) -> &ActuatorSettings {
+        &self.settings
+    }
+
+    pub fn coil_current_a(&self) -> f64 {
+        self.coil_a
+    }
+
+    /// Viscosity the fluid has now (Pa s).
+    pub fn viscosity_pa_s(&self) -> f64 {
+        self.mu_f_pa_s + self.settings.k_mu_pa_s_per_a * self.fluid_a
+    }
+
+    /// Hold `command_a` (saturated to `[0, i_max]`; a non-finite command means 0) for `dt_s`.
+    pub fn step(&mut self, command_a: f64, dt_s: f64) -> ActuatorStep {
+        let u = if command_a.is_finite() { command_a.clamp(0.0, self.settings.i_max_a) } else { 0.0 };
+        let (t1, t2) = (self.settings.coil_lag_s, self.settings.fluid_lag_s);
+        let (a0, z0) = (self.coil_a, self.fluid_a);
+        let coil = Lag::new(t1, dt_s);
+        let a1 = u + (a0 - u) * coil.decay;
+        // Mean of I^2 over the period for I(t) = u + d e^{-t/t1}: u^2 + 2 u d m1 + d^2 m2.
+        let d = a0 - u;
+        let sq_mean = u * u + 2.0 * u * d * coil.mean_decay + d * d * Lag::new(0.5 * t1, dt_s).mean_decay;
+        let (z1, z_mean) = cascade(u, a0, z0, t1, t2, dt_s);
+        self.coil_a = a1;
+        self.fluid_a = z1;
+        ActuatorStep {
+            coil_current_a: a1,
+            current_sq_mean_a2: sq_mean,
+            viscosity_pa_s: self.mu_f_pa_s + self.settings.k_mu_pa_s_per_a * z_mean,
+        }
+    }
+}
+
+/// `e^{-dt/tau}` and its mean over `[0, dt]`; a zero time constant is an instant response.
+struct Lag {
+    decay: f64,
+    mean_decay: f64,
+}
+
+impl Lag {
+    fn new(tau_s: f64, dt_s: f64) -> Self {
+        if tau_s <= 0.0 || dt_s <= 0.0 {
+            return Lag { decay: if dt_s <= 0.0 { 1.0 } else { 0.0 }, mean_decay: if dt_s <= 0.0 { 1.0 } else { 0.0 } };
+        }
+        let r = dt_s / tau_s;
+        let decay = (-r).exp();
+        // (1 - e^{-r}) / r, with the series near r = 0 to avoid cancellation.
+        let mean_decay = if r < 1e-6 { 1.0 - 0.5 * r } else { -(-r).exp_m1() / r };
+        Lag { decay, mean_decay }
+    }
+}
+
+/// Exact response of `a' = (u - a)/t1`, `z' = (a - z)/t2` from `(a0, z0)` under a constant `u` over `dt`:
+/// returns `z(dt)` and the mean of `z` over the period.
+fn cascade(u: f64, a0: f64, z0: f64, t1: f64, t2: f64, dt: f64) -> (f64, f64) {
+    let (da, dz) = (a0 - u, z0 - u);
+    if t2 <= 0.0 {
+        // The fluid follows the coil instantly: z = a.
+        let l1 = Lag::new(t1, dt);
+        return (u + da * l1.decay, u + da * l1.mean_decay);
+    }
+    if t1 <= 0.0 {
+        // The coil jumps to u at once; only the fluid lag remains.
+        let l2 = Lag::new(t2, dt);
+        return (u + dz * l2.decay, u + dz * l2.mean_decay);
+    }
+    let (l1, l2) = (Lag::new(t1, dt), Lag::new(t2, dt));
+    if (t1 - t2).abs() <= 1e-9 * t1.max(t2) {
+        // Repeated pole: z - u = dz e^{-t/t} + da (t/tau) e^{-t/tau}.
+        let tau = t1;
+        let r = dt / tau;
+        let z1 = u + dz * l2.decay + da * r * l2.decay;
+        // mean of (t/tau) e^{-t/tau} over [0, dt] = (1 - (1 + r) e^{-r}) / r
+        let m = (1.0 - (1.0 + r) * (-r).exp()) / r;
+        return (z1, u + dz * l2.mean_decay + da * m);
+    }
+    let g = t1 / (t1 - t2);
+    let z1 = u + dz * l2.decay + da * g * (l1.decay - l2.decay);
+    let z_mean = u + dz * l2.mean_decay + da * g * (l1.mean_decay - l2.mean_decay);
+    (z1, z_mean)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Fine explicit substepping of the two ODEs: the independent reference for the closed forms.
+    fn brute(u: f64, a0: f64, z0: f64, t1: f64, t2: f64, dt: f64) -> (f64, f64, f64, f64) {
+        let n = 200_000;
+        let h = dt / n as f64;
+        let (mut a, mut z) = (a0, z0);
+        let (mut za, mut a2) = (0.0, 0.0);
+        for _ in 0..n {
+            // midpoint rule
+            let am = a + 0.5 * h * (u - a) / t1;
+            let zm = z + 0.5 * h * (a - z) / t2;
+            za += zm * h;
+            a2 += am * am * h;
+            a += h * (u - am) / t1;
+            z += h * (am - zm) / t2;
+        }
+        (a, z, za / dt, a2 / dt)
+    }
+
+    #[test]
+    fn cascade_matches_fine_integration() {
+        for &(t1, t2) in &[(1e-3, 2e-3), (2e-3, 1e-3), (1e-3, 1e-3), (5e-4, 3e-3)] {
+            let s = ActuatorSettings { coil_lag_s: t1, fluid_lag_s: t2, ..Default::default() };
+            let mut act = Actuator::new(s, 0.061, 0.3).unwrap();
+            act.fluid_a = 1.1;
+            let r = act.step(1.7, 4e-4);
+            let (a, z, zm, a2) = brute(1.7, 0.3, 1.1, t1, t2, 4e-4);
+            assert!((r.coil_current_a - a).abs() < 1e-9, "{t1} {t2}: coil {} vs {a}", r.coil_current_a);
+            assert!((act.fluid_a - z).abs() < 1e-9, "{t1} {t2}: fluid {} vs {z}", act.fluid_a);
+            assert!((r.viscosity_pa_s - (0.061 + 0.25 * zm)).abs() < 1e-9);
+            assert!((r.current_sq_mean_a2 - a2).abs() < 1e-8, "{} vs {a2}", r.current_sq_mean_a2);
+        }
+    }
+
+    #[test]
+    fn step_response_reaches_the_map_and_paper_mode_is_instant() {
+        let s = ActuatorSettings::default();
+        let mut act = Actuator::new(s, 0.061, 0.0).unwrap();
+        for _ in 0..1000 {
+            act.step(2.0, 1e-4);
+        }
+        // 0.1 s = 100 coil and 50 fluid time constants.
+        assert!((act.viscosity_pa_s() - 0.561).abs() < 1e-12);
+        let mut p = Actuator::new(s.paper(), 0.061, 0.0).unwrap();
+        let r = p.step(1.0, 1e-4);
+        assert_eq!(r.viscosity_pa_s, 0.061 + 0.25);
+        assert_eq!(r.current_sq_mean_a2, 1.0);
+        // Saturation and non-finite commands.
+        assert_eq!(p.step(9.0, 1e-4).coil_current_a, 2.0);
+        assert_eq!(p.step(f64::NAN, 1e-4).coil_current_a, 0.0);
+        assert_eq!(p.step(-1.0, 1e-4).viscosity_pa_s, 0.061);
+    }
+
+    #[test]
+    fn bad_settings_name_the_field() {
+        let s = ActuatorSettings { fluid_lag_s: -1.0, ..Default::default() };
+        let e = Actuator::new(s, 0.061, 0.0).unwrap_err().to_string();
+        assert!(e.contains("actuator.fluid_lag_s"), "{e}");
+    }
+}

@@ -1,0 +1,30 @@
+//! Software-in-the-loop: the full nonlinear FE plant drives the unmodified `controller_core::Controller` through
+//! encoded frames, exactly as the firmware would over a UART.
+//!
+//! Per control period: integrate the plant; sample the four probes and the coil current through the measurement
+//! chain ([`sensors`]); encode a sensor frame; hand the bytes to a [`transport::Transport`] (in process here, a serial
+//! link to the MCU or QEMU for processor-in-the-loop); decode the actuator frame; apply the commanded current through
+//! the driver and fluid lags ([`actuator`]). Host-only full-state reference laws ([`reference`]) run the paper's
+//! formulation on the plant's true state, so the cost of the reduced model and the observer is visible.
+
+pub mod actuator;
+pub mod reference;
+pub mod sensors;
+pub mod stats;
+
+/// A bad SIL setting or a failure of the loop.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SilError {
+    #[error("invalid `{field}` = {value}: expected {expected}")]
+    Invalid { field: String, value: String, expected: String },
+    #[error("{0}")]
+    Plant(String),
+    #[error("transport: {0}")]
+    Transport(String),
+}
+
+impl SilError {
+    pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, expected: &str) -> Self {
+        SilError::Invalid { field: field.to_string(), value: value.to_string(), expected: expected.to_string() }
+    }
+}

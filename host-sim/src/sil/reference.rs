@@ -1,0 +1,285 @@
+//! Full-state reference laws: the paper's feedback-linearization, sliding-mode and fuzzy laws evaluated on the full
+//! FE model's true state in f64 (host only, no observer, no reduction, no quantisation).
+//!
+//! They answer "what does the law do with perfect information?", so the gap to the same law in `controller-core`
+//! (reduced model + observer + f32 + sensors) is what the embedded implementation costs.
+//!
+//! The disc accelerations are the rows of the full model `M q'' = f - (C + Omega G) q' - K q` at the disc DOFs,
+//! `a_disc = W^T (f - (C + Omega G) v - K q)` with `W = M^-1 [e_dx, e_dy]`, precomputed once so each period costs a
+//! few dot products. `P` uses the acceleration without damper force (with the unbalance, which the plant's true state
+//! carries; the core's reduced model estimates the same term as disturbance states); `Q` is the disc acceleration per
+//! unit viscosity, from the damper force per viscosity at the damper node through `W^T` restricted to the damper DOFs.
+//!
+//! Output definitions with the errata (sections 5-6) applied: `rho = x^2 + y^2`, `rho' = 2 (x.v)`,
+//! `rho'' = 2 (|v|^2 + x.a)`; `r = sqrt(rho)`, `r' = x.v / r`, `r'' = (|v|^2 + x.a) / r - (x.v)^2 / r^3`.
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+use super::SilError;
+
+/// Precomputed disc-acceleration rows of the full model.
+#[derive(Debug, Clone)]
+pub struct DiscRows {
+    /// Columns of `M^-1` at the disc x and y DOFs (M is symmetric, so these are also its rows).
+    w: [Vec<f64>; 2],
+    /// `K w`, `C w`, `G^T w`: `w . (K q) = (K w) . q` for symmetric K and C; G is skew so `G^T w = -G w`.
+    kw: [Vec<f64>; 2],
+    cw: [Vec<f64>; 2],
+    gtw: [Vec<f64>; 2],
+    /// Disc acceleration per unit damper force: `acc_per_force[i][j]` = disc axis i per damper-force axis j.
+    acc_per_force: [[f64; 2]; 2],
+}
+
+impl DiscRows {
+    /// From dense system matrices. `disc` and `damper` are the (x, y) DOF indices (0-based).
+    pub fn from_dense(
+        m: &DMatrix<f64>,
+        k: &DMatrix<f64>,
+        c: &DMatrix<f64>,
+        g: &DMatrix<f64>,
+        disc: [usize; 2],
+        damper: [usize; 2],
+    ) -> Result<Self, SilError> {
+        let n = m.nrows();
+        let chol =
+            m.clone().cholesky().ok_or_else(|| SilError::Plant("mass matrix is not positive definite".into()))?;
+        let col = |dof: usize| {
+            let mut e = DVector::zeros(n);
+            e[dof] = 1.0;
+            chol.solve(&e)
+        };
+        let w = [col(disc[0]), col(disc[1])];
+        let kw = [k.transpose() * &w[0], k.transpose() * &w[1]];
+        let cw = [c.transpose() * &w[0], c.transpose() * &w[1]];
+        let gtw = [g.transpose() * &w[0], g.transpose() * &w[1]];
+        let acc_per_force = [[w[0][damper[0]], w[0][damper[1]]], [w[1][damper[0]], w[1][damper[1]]]];
+        let v = |x: DVector<f64>| x.as_slice().to_vec();
+        let [w0, w1] = w;
+        let [k0, k1] = kw;
+        let [c0, c1] = cw;
+        let [g0, g1] = gtw;
+        Ok(DiscRows { w: [v(w0), v(w1)], kw: [v(k0), v(k1)], cw: [v(c0), v(c1)], gtw: [v(g0), v(g1)], acc_per_force })
+    }
+
+    /// Disc acceleration without the damper force, for displacements `q`, velocities `v`, spin `speed_rad_s` and
+    /// the external forces (other than the damper) given as `(dof, force_n)` pairs.
+    pub fn free_acc(&self, q: &[f64], v: &[f64], speed_rad_s: f64, forces: &[(usize, f64)]) -> [f64; 2] {
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        let mut out = [0.0; 2];
+        for (i, o) in out.iter_mut().enumerate() {
+            let f: f64 = forces.iter().map(|&(dof, fv)| self.w[i][dof] * fv).sum();
+            *o = f - dot(&self.kw[i], q) - dot(&self.cw[i], v) - speed_rad_s * dot(&self.gtw[i], v);
+        }
+        out
+    }
+
+    /// Disc acceleration caused by a damper force `[fx, fy]` (N).
+    pub fn acc_from_damper_force(&self, f_n: [f64; 2]) -> [f64; 2] {
+        let a = &self.acc_per_force;
+        [a[0][0] * f_n[0] + a[0][1] * f_n[1], a[1][0] * f_n[0] + a[1][1] * f_n[1]]
+    }
+
+    pub fn acc_per_force(&self) -> [[f64; 2]; 2] {
+        self.acc_per_force
+    }
+}
+
+/// Disc kinematics the laws need: position, velocity, acceleration with zero damper force (`a0`), and acceleration
+/// per unit viscosity (`b`), so that `a = a0 + b mu`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscKinematics {
+    pub pos_m: [f64; 2],
+    pub vel_m_s: [f64; 2],
+    pub acc0_m_s2: [f64; 2],
+    pub acc_per_mu: [f64; 2],
+}
+
+impl DiscKinematics {
+    fn dots(&self) -> (f64, f64, f64, f64) {
+        let [x, y] = self.pos_m;
+        let [vx, vy] = self.vel_m_s;
+        let xv = x * vx + y * vy;
+        let vv = vx * vx + vy * vy;
+        let xa = x * self.acc0_m_s2[0] + y * self.acc0_m_s2[1];
+        let xb = x * self.acc_per_mu[0] + y * self.acc_per_mu[1];
+        (xv, vv, xa, xb)
+    }
+
+    /// `rho'' = P + Q mu` for `rho = x^2 + y^2` (errata section 5: with the factor 2).
+    pub fn rho_p_q(&self) -> (f64, f64, f64, f64) {
+        let (xv, vv, xa, xb) = self.dots();
+        let rho = self.pos_m[0].powi(2) + self.pos_m[1].powi(2);
+        (rho, 2.0 * xv, 2.0 * (vv + xa), 2.0 * xb)
+    }
+
+    /// `r'' = P + Q mu` for `r = sqrt(rho)` (errata section 6). `None` at the centre, where `r` is not differentiable.
+    pub fn radius_p_q(&self) -> Option<(f64, f64, f64, f64)> {
+        let (xv, vv, xa, xb) = self.dots();
+        let r = self.pos_m[0].hypot(self.pos_m[1]);
+        if !(r > 0.0) {
+            return None;
+        }
+        Some((r, xv / r, (vv + xa) / r - xv * xv / (r * r * r), xb / r))
+    }
+}
+
+/// Which full-state law, with the paper's gains (Tables 3-5) as defaults.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub enum ReferenceLaw {
+    /// Feedback linearization on `rho` with PD auxiliary control `v1 = k1 e + k2 e'`, `e = r_c^2 - rho`.
+    FeedbackLinearization { k1: f64, k2: f64, r_c_m: f64 },
+    /// Sliding mode on `r`: `s = e + k e'`, `mu = (k e' - P + eta sgn_phi(s)) / Q`, `e = r_c - r`; `boundary`
+    /// replaces `sgn` by `sat(s / boundary)` when > 0.
+    SlidingMode { k: f64, eta: f64, r_c_m: f64, boundary: f64 },
+    /// The fuzzy law (Eq. 35): `mu = (k e' - P) / Q_hat`, with `Q_hat` from the Takagi-Sugeno damper model.
+    Fuzzy { k: f64, r_c_m: f64 },
+}
+
+impl ReferenceLaw {
+    pub fn fl_default() -> Self {
+        ReferenceLaw::FeedbackLinearization { k1: 500.0, k2: 1000.0, r_c_m: 0.0 }
+    }
+    pub fn smc_default() -> Self {
+        ReferenceLaw::SlidingMode { k: 100.0, eta: 2.41, r_c_m: 0.0, boundary: 0.0 }
+    }
+    pub fn fuzzy_default() -> Self {
+        ReferenceLaw::Fuzzy { k: 10.0, r_c_m: 0.0 }
+    }
+
+    /// Unclipped viscosity demand (Pa s), or `None` where the law has no authority (`|Q|` below `q_min`, or the
+    /// radius output at the centre). `kin.acc_per_mu` must hold the law's own `Q` model (the true one for FL and SMC,
+    /// the fuzzy estimate for the fuzzy law).
+    pub fn viscosity_demand(&self, kin: &DiscKinematics, q_min: f64) -> Option<f64> {
+        let (num, q) = match *self {
+            ReferenceLaw::FeedbackLinearization { k1, k2, r_c_m } => {
+                let (rho, rho_d, p, q) = kin.rho_p_q();
+                // r_c is a target radius; the rho output compares squares (errata section 5 on Table 3's units).
+                let e = r_c_m * r_c_m - rho;
+                (k1 * e - k2 * rho_d - p, q)
+            }
+            ReferenceLaw::SlidingMode { k, eta, r_c_m, boundary } => {
+                let (r, r_d, p, q) = kin.radius_p_q()?;
+                let (e, e_d) = (r_c_m - r, -r_d);
+                let s = e + k * e_d;
+                let sw = if boundary > 0.0 { (s / boundary).clamp(-1.0, 1.0) } else { sgn(s) };
+                (k * e_d - p + eta * sw, q)
+            }
+            // The target radius drops out of `v2 = k e'` (it is a constant), as in the paper's Eq. 35.
+            ReferenceLaw::Fuzzy { k, r_c_m: _ } => {
+                let (_, r_d, p, q) = kin.radius_p_q()?;
+                (k * -r_d - p, q)
+            }
+        };
+        if !(q.abs() > q_min) || !num.is_finite() {
+            return None;
+        }
+        Some(num / q)
+    }
+}
+
+fn sgn(s: f64) -> f64 {
+    if s > 0.0 {
+        1.0
+    } else if s < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(n: usize, seed: u64) -> DMatrix<f64> {
+        let mut s = seed;
+        let mut r = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let a = DMatrix::from_fn(n, n, |_, _| r());
+        &a * a.transpose() + DMatrix::identity(n, n) * n as f64
+    }
+
+    #[test]
+    fn precomputed_rows_match_a_direct_solve() {
+        let n = 12;
+        let (m, k, c) = (spd(n, 1), spd(n, 2), spd(n, 3) * 0.01);
+        let g0 = spd(n, 4) + DMatrix::from_fn(n, n, |i, j| (i as f64) - 2.0 * (j as f64));
+        let g = &g0 - g0.transpose();
+        let rows = DiscRows::from_dense(&m, &k, &c, &g, [4, 5], [8, 9]).unwrap();
+        let q = DVector::from_fn(n, |i, _| (i as f64 * 0.37).sin() * 1e-4);
+        let v = DVector::from_fn(n, |i, _| (i as f64 * 0.71).cos() * 1e-2);
+        let speed = 104.7;
+        let mut f = DVector::zeros(n);
+        f[4] = 0.3;
+        f[1] = -0.2;
+        f[8] = 1.5;
+        f[9] = -0.7;
+        let rhs = &f - &k * &q - &c * &v - (&g * &v) * speed;
+        let a = m.clone().lu().solve(&rhs).unwrap();
+        let a0 = rows.free_acc(q.as_slice(), v.as_slice(), speed, &[(4, 0.3), (1, -0.2)]);
+        let ad = rows.acc_from_damper_force([1.5, -0.7]);
+        for i in 0..2 {
+            let got = a0[i] + ad[i];
+            assert!((got - a[4 + i]).abs() < 1e-12 * a[4 + i].abs().max(1.0), "{got} vs {}", a[4 + i]);
+        }
+    }
+
+    /// A smooth non-circular disc path with a known `a = a0 + b mu`: the P, Q formulas must reproduce the second
+    /// derivative of `rho` and of `r` taken by central differences.
+    #[test]
+    fn p_and_q_match_finite_differences_of_the_outputs() {
+        let path = |t: f64| [1e-4 * (3.0 * t).cos() + 2e-5 * (7.0 * t).sin(), 0.8e-4 * (3.0 * t).sin() + 1e-5];
+        let h = 1e-4;
+        let t = 0.37;
+        let d1 = |t: f64| {
+            let (a, b) = (path(t + h), path(t - h));
+            [(a[0] - b[0]) / (2.0 * h), (a[1] - b[1]) / (2.0 * h)]
+        };
+        let (p0, pp, pm) = (path(t), path(t + h), path(t - h));
+        let acc = [(pp[0] - 2.0 * p0[0] + pm[0]) / (h * h), (pp[1] - 2.0 * p0[1] + pm[1]) / (h * h)];
+        // Split the acceleration arbitrarily into a0 + b mu with mu = 0.2.
+        let b = [3e-4, -1e-4];
+        let mu = 0.2;
+        let kin = DiscKinematics {
+            pos_m: p0,
+            vel_m_s: d1(t),
+            acc0_m_s2: [acc[0] - b[0] * mu, acc[1] - b[1] * mu],
+            acc_per_mu: b,
+        };
+        let rho = |t: f64| {
+            let p = path(t);
+            p[0] * p[0] + p[1] * p[1]
+        };
+        let r = |t: f64| rho(t).sqrt();
+        let fd2 = |f: &dyn Fn(f64) -> f64| (f(t + h) - 2.0 * f(t) + f(t - h)) / (h * h);
+        let (_, _, p, q) = kin.rho_p_q();
+        let want = fd2(&rho);
+        assert!((p + q * mu - want).abs() < 1e-5 * want.abs(), "rho'': {} vs {want}", p + q * mu);
+        let (_, _, p, q) = kin.radius_p_q().unwrap();
+        let want = fd2(&r);
+        assert!((p + q * mu - want).abs() < 1e-4 * want.abs(), "r'': {} vs {want}", p + q * mu);
+    }
+
+    #[test]
+    fn demands_close_the_loop_as_designed_and_refuse_without_authority() {
+        let kin = DiscKinematics {
+            pos_m: [1e-4, 5e-5],
+            vel_m_s: [-5e-3, 1e-2],
+            acc0_m_s2: [-1.0, -0.4],
+            acc_per_mu: [-2.0, 0.5],
+        };
+        let (rho, rho_d, p, q) = kin.rho_p_q();
+        let mu = ReferenceLaw::fl_default().viscosity_demand(&kin, 0.0).unwrap();
+        assert!((p + q * mu - (500.0 * -rho - 1000.0 * rho_d)).abs() < 1e-9 * p.abs());
+        let (r, r_d, p, q) = kin.radius_p_q().unwrap();
+        let mu = ReferenceLaw::smc_default().viscosity_demand(&kin, 0.0).unwrap();
+        let s = -r + 100.0 * -r_d;
+        assert!((p + q * mu - (100.0 * -r_d + 2.41 * s.signum())).abs() < 1e-9 * p.abs());
+        assert!(ReferenceLaw::fuzzy_default().viscosity_demand(&kin, 1e6).is_none());
+        let centre = DiscKinematics { pos_m: [0.0, 0.0], ..kin };
+        assert!(ReferenceLaw::smc_default().viscosity_demand(&centre, 0.0).is_none());
+    }
+}
