@@ -9,4 +9,6 @@
 pub mod dense;
 pub mod kalman;
 pub mod modes;
+pub mod reduce;
+pub mod rotor;
 pub mod zoh;
