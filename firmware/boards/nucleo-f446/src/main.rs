@@ -1,15 +1,108 @@
 #![no_std]
 #![no_main]
-//! MRSFD firmware on the STM32F446RE NUCLEO.
+//! MRSFD firmware on the STM32F446RE NUCLEO-64.
+//!
+//! 180 MHz from the ST-LINK's 8 MHz MCO (HSE bypass). TIM3 interrupts at the control rate (10 kHz) and runs one
+//! [`ControlTask`] step: AD7606 conversion and read-out on SPI1, keyphasor from the TIM2 capture, controller, coil
+//! current loop on TIM1 PWM, telemetry frames out of USART2 (the ST-LINK virtual COM port) and configuration frames
+//! in. The independent watchdog (1 ms window) is fed only by steps that finished within their cycle budget.
+//! Wiring: `firmware/README.md`.
 
+mod board;
+
+use board::Nucleo;
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
+use core::sync::atomic::{AtomicBool, Ordering};
 use defmt_rtt as _;
+use mrsfd_drivers::control::{ControlTask, TaskConfig};
+use mrsfd_drivers::keyphasor::SpeedEstimator;
+#[cfg(not(feature = "panic-never"))]
 use panic_probe as _;
-use stm32f4xx_hal as _;
+use stm32f4xx_hal::pac::{self, interrupt};
+
+/// Control rate, Hz.
+pub const CONTROL_HZ: u32 = 10_000;
+/// Keyphasor speeds below this read as stopped (60 rpm).
+const MIN_SPEED_RAD_S: f32 = core::f32::consts::TAU;
+
+mod ctl;
+
+struct App {
+    board: Nucleo,
+    task: ControlTask<256>,
+    ctl: ctl::FirmwareController,
+}
+
+/// Written once by `main` before TIM3's interrupt is unmasked, then used only by the TIM3 handler.
+static mut APP: MaybeUninit<App> = MaybeUninit::uninit();
+static APP_READY: AtomicBool = AtomicBool::new(false);
 
 #[cortex_m_rt::entry]
 fn main() -> ! {
-    defmt::info!("boot");
+    let (Some(dp), Some(cp)) = (pac::Peripherals::take(), cortex_m::Peripherals::take()) else {
+        // Unreachable on a fresh boot (nothing took them before); halt rather than panic.
+        halt()
+    };
+    let board = match Nucleo::init(dp, cp, CONTROL_HZ) {
+        Ok(b) => b,
+        Err(e) => {
+            defmt::error!("board init failed: {}", e);
+            halt()
+        }
+    };
+    let period_cycles = board.core_clock_hz_value() / CONTROL_HZ;
+    let Some(speed) = SpeedEstimator::new(board::KEYPHASOR_TICK_HZ as f32, MIN_SPEED_RAD_S) else { halt() };
+    // 90 % of the period: the rest covers interrupt entry/exit and the main loop's defmt output.
+    let config = TaskConfig { budget_cycles: period_cycles / 10 * 9, adc_max_polls: 400 };
+    let ctl = match ctl::FirmwareController::new() {
+        Ok(c) => c,
+        Err(()) => {
+            defmt::error!("controller parameters rejected");
+            halt()
+        }
+    };
+    // SAFETY: the TIM3 interrupt is still masked, so nothing else can reach APP while it is written.
+    unsafe { (*addr_of_mut!(APP)).write(App { board, task: ControlTask::new(config, speed), ctl }) };
+    APP_READY.store(true, Ordering::Release);
+    defmt::info!("control loop at {} Hz, budget {} cycles", CONTROL_HZ, config.budget_cycles);
+    // SAFETY: APP is initialised; the handler is the only user from here on.
+    unsafe { cortex_m::peripheral::NVIC::unmask(pac::Interrupt::TIM3) };
     loop {
         cortex_m::asm::wfi();
     }
+}
+
+#[interrupt]
+fn TIM3() {
+    if !APP_READY.load(Ordering::Acquire) {
+        return;
+    }
+    // SAFETY: APP was initialised before this interrupt was unmasked and only this handler uses it; the handler
+    // does not re-enter itself (same priority).
+    let app = unsafe { (*addr_of_mut!(APP)).assume_init_mut() };
+    app.board.ack_tick();
+    app.task.step(&mut app.board, &mut app.ctl);
+    let s = app.task.stats();
+    if s.steps % CONTROL_HZ == 0 {
+        defmt::info!("{}", s);
+    }
+}
+
+fn halt() -> ! {
+    loop {
+        cortex_m::asm::wfi();
+    }
+}
+
+/// Link-time proof that no panic is reachable: with `--features panic-never` any remaining panic call site makes
+/// the link fail on this undefined symbol.
+#[cfg(feature = "panic-never")]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    extern "C" {
+        fn firmware_contains_a_reachable_panic() -> !;
+    }
+    // SAFETY: never linked: the build fails instead.
+    unsafe { firmware_contains_a_reachable_panic() }
 }

@@ -1,0 +1,67 @@
+//! Instruction count of a control step from SysTick.
+//!
+//! DWT CYCCNT does not count in QEMU. SysTick does, off the 25 MHz system clock of mps2-an386; with
+//! `-icount shift=0` QEMU advances virtual time by 1 ns per instruction, so one SysTick tick is 40 instructions.
+//! The resolution is therefore 40 instructions; the mean over many steps is finer than that.
+
+use cortex_m::peripheral::syst::SystClkSource;
+use cortex_m::peripheral::SYST;
+
+/// Instructions per SysTick tick under `-icount shift=0` (25 MHz clock, 1 ns per instruction).
+pub const INSTRUCTIONS_PER_TICK: u32 = 40;
+const RELOAD: u32 = 0x00FF_FFFF;
+
+/// Free-running 24-bit down-counter.
+pub struct StepTimer {
+    syst: SYST,
+}
+
+impl StepTimer {
+    pub fn new(mut syst: SYST) -> Self {
+        syst.disable_counter();
+        syst.set_clock_source(SystClkSource::Core);
+        syst.set_reload(RELOAD);
+        syst.clear_current();
+        syst.enable_counter();
+        StepTimer { syst }
+    }
+
+    /// Current counter value (counts down).
+    #[inline(always)]
+    pub fn now(&self) -> u32 {
+        let _ = &self.syst;
+        SYST::get_current()
+    }
+
+    /// Instructions elapsed from `start` (a `now()` value) to `end`, for intervals below 2^24 ticks (0.67 s).
+    #[inline(always)]
+    pub fn instructions_between(start: u32, end: u32) -> u32 {
+        (start.wrapping_sub(end) & RELOAD) * INSTRUCTIONS_PER_TICK
+    }
+}
+
+/// Running mean and maximum of the step cost.
+#[derive(Clone, Copy, Default)]
+pub struct CostStats {
+    pub steps: u32,
+    pub sum: u64,
+    pub max: u32,
+    pub last: u32,
+}
+
+impl CostStats {
+    pub fn record(&mut self, instructions: u32) {
+        self.steps = self.steps.wrapping_add(1);
+        self.sum = self.sum.wrapping_add(instructions as u64);
+        self.max = self.max.max(instructions);
+        self.last = instructions;
+    }
+
+    pub fn mean(&self) -> u32 {
+        if self.steps == 0 {
+            0
+        } else {
+            (self.sum / self.steps as u64) as u32
+        }
+    }
+}
