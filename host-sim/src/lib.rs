@@ -7,3 +7,4 @@ pub mod band;
 pub mod fe;
 pub mod sil;
 pub mod spec;
+pub mod plot;

@@ -1,0 +1,465 @@
+//! PNG charts and CSV tables shared by every analysis and simulation output.
+//!
+//! Results in this crate write themselves the way ROSS results do (`result.write_png(..)`, `write_csv(..)`); this
+//! module is the one place that knows plotters. Three chart kinds cover the project: [`line_chart`] (several
+//! series of lines, dashed lines or markers against a common x axis: Campbell diagrams, time series, response
+//! curves), [`orbit_plot`] (the same with equal axis scales centred on the origin: disc and damper orbits) and
+//! [`bar_chart`] (grouped bars: control laws against metrics). The font is embedded (DejaVu Sans), so rendering
+//! needs no system fonts. Non-finite samples are skipped rather than drawn or panicked on.
+
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::OnceLock;
+
+static FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const FAMILY: &str = "sans-serif";
+
+/// Why a chart or table could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    #[error("nothing to plot in `{0}`: every series is empty or non-finite")]
+    NoData(String),
+    #[error("column `{name}` has {got} rows, expected {expected}")]
+    RaggedColumns { name: String, got: usize, expected: usize },
+    #[error("{0} column names for {1} columns")]
+    HeaderMismatch(usize, usize),
+    #[error("cannot write {path}: {msg}")]
+    Io { path: String, msg: String },
+    #[error("drawing {path}: {msg}")]
+    Draw { path: String, msg: String },
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> PlotError {
+    PlotError::Io { path: path.display().to_string(), msg: e.to_string() }
+}
+fn draw_err(path: &Path, e: impl std::fmt::Debug) -> PlotError {
+    PlotError::Draw { path: path.display().to_string(), msg: format!("{e:?}") }
+}
+
+/// Register the embedded font once per process (plotters' ab_glyph backend has no system font lookup).
+fn ensure_font() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| {
+        plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok()
+            && plotters::style::register_font(FAMILY, FontStyle::Bold, FONT).is_ok()
+    });
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::Draw { path: String::new(), msg: "embedded font failed to load".into() })
+    }
+}
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SeriesStyle {
+    Line,
+    Dashed,
+    /// Markers only (e.g. critical speeds on a Campbell diagram, scattered samples).
+    Points,
+}
+
+/// One named data series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub style: SeriesStyle,
+    /// Palette index; `None` picks the series' position in the chart.
+    pub color: Option<usize>,
+}
+
+impl Series {
+    pub fn line(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Series { label: label.into(), x, y, style: SeriesStyle::Line, color: None }
+    }
+    pub fn dashed(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Series { label: label.into(), x, y, style: SeriesStyle::Dashed, color: None }
+    }
+    pub fn points(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Series { label: label.into(), x, y, style: SeriesStyle::Points, color: None }
+    }
+    /// Use palette colour `index` (several series can share a colour, e.g. the branches of one mode).
+    pub fn with_color(mut self, index: usize) -> Self {
+        self.color = Some(index);
+        self
+    }
+    fn finite_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.x.iter().zip(&self.y).map(|(&x, &y)| (x, y)).filter(|(x, y)| x.is_finite() && y.is_finite())
+    }
+}
+
+/// A chart: titles, series and optional fixed axis ranges. Empty labels hide the legend entry of a series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+    pub width_px: u32,
+    pub height_px: u32,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+}
+
+impl Chart {
+    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+        Chart {
+            title: title.into(),
+            x_label: x_label.into(),
+            y_label: y_label.into(),
+            series: Vec::new(),
+            width_px: 1000,
+            height_px: 700,
+            x_range: None,
+            y_range: None,
+        }
+    }
+    pub fn with(mut self, s: Series) -> Self {
+        self.series.push(s);
+        self
+    }
+    pub fn push(&mut self, s: Series) {
+        self.series.push(s);
+    }
+    pub fn x_range(mut self, lo: f64, hi: f64) -> Self {
+        self.x_range = Some((lo, hi));
+        self
+    }
+    pub fn y_range(mut self, lo: f64, hi: f64) -> Self {
+        self.y_range = Some((lo, hi));
+        self
+    }
+    pub fn size(mut self, width_px: u32, height_px: u32) -> Self {
+        self.width_px = width_px;
+        self.height_px = height_px;
+        self
+    }
+
+    /// Data bounds over all finite samples, `None` when there are none.
+    fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
+        let mut b: Option<((f64, f64), (f64, f64))> = None;
+        for (x, y) in self.series.iter().flat_map(Series::finite_points) {
+            b = Some(match b {
+                None => ((x, x), (y, y)),
+                Some(((x0, x1), (y0, y1))) => ((x0.min(x), x1.max(x)), (y0.min(y), y1.max(y))),
+            });
+        }
+        b
+    }
+}
+
+/// Widen a degenerate or reversed range and add a small margin so that lines do not sit on the frame.
+fn padded((lo, hi): (f64, f64), margin: f64) -> (f64, f64) {
+    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo.min(hi), lo.max(hi)) };
+    let span = hi - lo;
+    if span <= f64::EPSILON * lo.abs().max(hi.abs()).max(1e-300) {
+        let d = if lo == 0.0 { 1.0 } else { 0.05 * lo.abs() };
+        (lo - d, hi + d)
+    } else {
+        (lo - margin * span, hi + margin * span)
+    }
+}
+
+fn color(i: usize) -> RGBColor {
+    // a fixed, print-friendly palette (tab10); Palette99 is used beyond it
+    const TAB10: [(u8, u8, u8); 10] = [
+        (31, 119, 180),
+        (255, 127, 14),
+        (44, 160, 44),
+        (214, 39, 40),
+        (148, 103, 189),
+        (140, 86, 75),
+        (227, 119, 194),
+        (127, 127, 127),
+        (188, 189, 34),
+        (23, 190, 207),
+    ];
+    if i < TAB10.len() {
+        let (r, g, b) = TAB10[i];
+        RGBColor(r, g, b)
+    } else {
+        let c = Palette99::pick(i).to_rgba();
+        RGBColor(c.0, c.1, c.2)
+    }
+}
+
+fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(), PlotError> {
+    ensure_font()?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
+    }
+    let root = BitMapBackend::new(path, (chart.width_px, chart.height_px)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut cc = ChartBuilder::on(&root)
+        .caption(&chart.title, (FAMILY, 24))
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
+        .map_err(|e| draw_err(path, e))?;
+    cc.configure_mesh()
+        .x_desc(chart.x_label.as_str())
+        .y_desc(chart.y_label.as_str())
+        .label_style((FAMILY, 15))
+        .axis_desc_style((FAMILY, 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    let mut any_label = false;
+    for (i, s) in chart.series.iter().enumerate() {
+        let c = color(s.color.unwrap_or(i));
+        let pts: Vec<(f64, f64)> = s.finite_points().collect();
+        let anno = match s.style {
+            SeriesStyle::Line => cc.draw_series(LineSeries::new(pts, c.stroke_width(2))),
+            SeriesStyle::Dashed => cc.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2))),
+            SeriesStyle::Points => cc.draw_series(pts.into_iter().map(|p| Circle::new(p, 4, c.filled()))),
+        }
+        .map_err(|e| draw_err(path, e))?;
+        if !s.label.is_empty() {
+            any_label = true;
+            let style = s.style;
+            anno.label(s.label.as_str()).legend(move |(lx, ly)| match style {
+                SeriesStyle::Points => Circle::new((lx + 10, ly), 4, c.filled()).into_dyn(),
+                _ => PathElement::new(vec![(lx, ly), (lx + 20, ly)], c.stroke_width(2)).into_dyn(),
+            });
+        }
+    }
+    if any_label {
+        cc.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 15))
+            .position(SeriesLabelPosition::UpperRight)
+            .draw()
+            .map_err(|e| draw_err(path, e))?;
+    }
+    root.present().map_err(|e| draw_err(path, e))?;
+    Ok(())
+}
+
+/// Draw `chart` as a PNG at `path` (parent directories are created). Axis ranges default to the data bounds.
+pub fn line_chart(path: &Path, chart: &Chart) -> Result<(), PlotError> {
+    let (bx, by) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
+    let x = chart.x_range.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(bx, 0.0));
+    let y = chart.y_range.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(by, 0.05));
+    draw_xy(path, chart, x, y)
+}
+
+/// Draw an orbit (y against x) with equal scales, centred on the origin, in a square PNG.
+pub fn orbit_plot(path: &Path, chart: &Chart) -> Result<(), PlotError> {
+    let ((x0, x1), (y0, y1)) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
+    let r = [x0, x1, y0, y1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let r = if r > 0.0 { 1.1 * r } else { 1.0 };
+    let side = chart.width_px.max(chart.height_px).min(chart.width_px.min(chart.height_px).max(700));
+    let sq = Chart { width_px: side + 60, height_px: side, ..chart.clone() };
+    draw_xy(path, &sq, (-r, r), (-r, r))
+}
+
+/// Grouped bars: one group of bars per category, one bar colour per named group.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BarChart {
+    pub title: String,
+    pub y_label: String,
+    pub categories: Vec<String>,
+    /// `(group name, one value per category)`.
+    pub groups: Vec<(String, Vec<f64>)>,
+    pub width_px: u32,
+    pub height_px: u32,
+}
+
+impl BarChart {
+    pub fn new(title: impl Into<String>, y_label: impl Into<String>, categories: Vec<String>) -> Self {
+        BarChart {
+            title: title.into(),
+            y_label: y_label.into(),
+            categories,
+            groups: Vec::new(),
+            width_px: 1000,
+            height_px: 650,
+        }
+    }
+    pub fn group(mut self, name: impl Into<String>, values: Vec<f64>) -> Self {
+        self.groups.push((name.into(), values));
+        self
+    }
+}
+
+/// Draw a grouped bar chart as a PNG. Bars start at zero; negative values draw downwards.
+pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<(), PlotError> {
+    ensure_font()?;
+    let nc = chart.categories.len();
+    for (name, v) in &chart.groups {
+        if v.len() != nc {
+            return Err(PlotError::RaggedColumns { name: name.clone(), got: v.len(), expected: nc });
+        }
+    }
+    let vals = chart.groups.iter().flat_map(|(_, v)| v.iter().copied()).filter(|v| v.is_finite());
+    let (lo, hi) = vals.fold((0.0f64, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
+    if nc == 0
+        || chart.groups.is_empty()
+        || (lo == 0.0 && hi == 0.0 && chart.groups.iter().all(|(_, v)| v.iter().all(|x| !x.is_finite())))
+    {
+        return Err(PlotError::NoData(chart.title.clone()));
+    }
+    let (ylo, yhi) = padded((lo, hi), 0.08);
+    let (ylo, yhi) = (if lo >= 0.0 { 0.0 } else { ylo }, if hi <= 0.0 { 0.0 } else { yhi });
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
+    }
+    let root = BitMapBackend::new(path, (chart.width_px, chart.height_px)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let mut cc = ChartBuilder::on(&root)
+        .caption(&chart.title, (FAMILY, 24))
+        .margin(15)
+        .x_label_area_size(50)
+        .y_label_area_size(80)
+        .build_cartesian_2d(-0.5f64..(nc as f64 - 0.5), ylo..yhi)
+        .map_err(|e| draw_err(path, e))?;
+    let cats = chart.categories.clone();
+    cc.configure_mesh()
+        .disable_x_mesh()
+        .x_labels(nc.max(1))
+        .x_label_formatter(&move |x: &f64| {
+            let i = x.round();
+            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
+                cats[i as usize].clone()
+            } else {
+                String::new()
+            }
+        })
+        .y_desc(chart.y_label.as_str())
+        .label_style((FAMILY, 15))
+        .axis_desc_style((FAMILY, 17))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    let ng = chart.groups.len() as f64;
+    let w = 0.8 / ng;
+    for (gi, (name, v)) in chart.groups.iter().enumerate() {
+        let c = color(gi);
+        let bars = v.iter().enumerate().filter(|(_, y)| y.is_finite()).map(|(ci, &y)| {
+            let x0 = ci as f64 - 0.4 + gi as f64 * w;
+            Rectangle::new([(x0, 0.0), (x0 + 0.95 * w, y)], c.filled())
+        });
+        cc.draw_series(bars)
+            .map_err(|e| draw_err(path, e))?
+            .label(name.as_str())
+            .legend(move |(lx, ly)| Rectangle::new([(lx, ly - 5), (lx + 15, ly + 5)], c.filled()));
+    }
+    cc.configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FAMILY, 15))
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(|e| draw_err(path, e))?;
+    root.present().map_err(|e| draw_err(path, e))?;
+    Ok(())
+}
+
+/// Write equal-length numeric columns as CSV with a header row. Values use Rust's shortest round-trip format, so
+/// the file reads back bit-exact.
+pub fn write_csv(path: &Path, header: &[&str], columns: &[&[f64]]) -> Result<(), PlotError> {
+    if header.len() != columns.len() {
+        return Err(PlotError::HeaderMismatch(header.len(), columns.len()));
+    }
+    let rows = columns.first().map_or(0, |c| c.len());
+    for (name, c) in header.iter().zip(columns) {
+        if c.len() != rows {
+            return Err(PlotError::RaggedColumns { name: name.to_string(), got: c.len(), expected: rows });
+        }
+    }
+    let mut out = String::with_capacity(rows * columns.len() * 12 + 64);
+    out.push_str(&header.join(","));
+    out.push('\n');
+    for r in 0..rows {
+        for (j, c) in columns.iter().enumerate() {
+            if j > 0 {
+                out.push(',');
+            }
+            out.push_str(&format!("{}", c[r]));
+        }
+        out.push('\n');
+    }
+    write_text(path, &out)
+}
+
+/// Write a text file (CSV with mixed text columns, JSON), creating parent directories.
+pub fn write_text(path: &Path, text: &str) -> Result<(), PlotError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
+    }
+    std::fs::write(path, text).map_err(|e| io_err(path, e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tmp(name: &str) -> std::path::PathBuf {
+        std::env::temp_dir().join(format!("host-sim-plot-{}-{name}", std::process::id()))
+    }
+
+    fn png_size(path: &Path) -> (u32, u32) {
+        let b = std::fs::read(path).unwrap();
+        assert_eq!(&b[1..4], b"PNG");
+        (u32::from_be_bytes(b[16..20].try_into().unwrap()), u32::from_be_bytes(b[20..24].try_into().unwrap()))
+    }
+
+    #[test]
+    fn line_orbit_and_bar_charts_render() {
+        let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.01).collect();
+        let s: Vec<f64> = t.iter().map(|t| (6.0 * t).sin()).collect();
+        let c: Vec<f64> = t.iter().map(|t| (6.0 * t).cos()).collect();
+        let mut nan = c.clone();
+        nan[5] = f64::NAN;
+        let chart = Chart::new("test", "t [s]", "y [-]")
+            .with(Series::line("sin", t.clone(), s.clone()))
+            .with(Series::dashed("cos", t.clone(), nan))
+            .with(Series::points("", vec![0.5], vec![0.0]).with_color(3));
+        let p = tmp("line.png");
+        line_chart(&p, &chart).unwrap();
+        assert_eq!(png_size(&p), (1000, 700));
+        let p = tmp("orbit.png");
+        orbit_plot(&p, &Chart::new("orbit", "x [um]", "y [um]").with(Series::line("disc", c, s))).unwrap();
+        let (w, h) = png_size(&p);
+        assert_eq!(w, h + 60);
+        let p = tmp("bar.png");
+        let bc = BarChart::new("laws", "reduction [%]", vec!["PD".into(), "fuzzy".into()])
+            .group("1000 rpm", vec![30.0, 45.0])
+            .group("1180 rpm", vec![20.0, -5.0]);
+        bar_chart(&p, &bc).unwrap();
+        assert_eq!(png_size(&p), (1000, 650));
+    }
+
+    #[test]
+    fn empty_and_ragged_inputs_are_errors() {
+        let chart = Chart::new("empty", "x", "y").with(Series::line("nan", vec![f64::NAN], vec![1.0]));
+        assert!(matches!(line_chart(&tmp("e.png"), &chart), Err(PlotError::NoData(_))));
+        let bc = BarChart::new("b", "y", vec!["a".into()]).group("g", vec![1.0, 2.0]);
+        assert!(matches!(bar_chart(&tmp("b.png"), &bc), Err(PlotError::RaggedColumns { .. })));
+        assert!(matches!(
+            write_csv(&tmp("r.csv"), &["a", "b"], &[&[1.0, 2.0], &[1.0]]),
+            Err(PlotError::RaggedColumns { .. })
+        ));
+        assert!(matches!(write_csv(&tmp("h.csv"), &["a"], &[&[1.0], &[1.0]]), Err(PlotError::HeaderMismatch(1, 2))));
+    }
+
+    #[test]
+    fn csv_round_trips_exactly() {
+        let p = tmp("x.csv");
+        let a = [0.1, 1.0 / 3.0, -2.5e-7];
+        let b = [1.0, 2.0, f64::MAX];
+        write_csv(&p, &["a", "b"], &[&a, &b]).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some("a,b"));
+        for (i, l) in lines.enumerate() {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            assert_eq!(v, vec![a[i], b[i]]);
+        }
+    }
+}
