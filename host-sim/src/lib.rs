@@ -4,7 +4,10 @@
 //! -> implicit time integration and linear analyses. Software-in-the-loop runs drive `controller-core` through frames.
 
 pub mod band;
+pub mod band_lu;
 pub mod fe;
+pub mod forces;
+pub mod plot;
+pub mod sfd;
 pub mod sil;
 pub mod spec;
-pub mod plot;
