@@ -6,6 +6,9 @@
 //! - [`damper`]: the corrected short-bearing pi-film force of the paper's Eqs. 5-6 (per unit viscosity), rotated
 //!   into the fixed frame, with the whirl rate taken as the instantaneous precession rate.
 //! - [`actuator`]: the coil-current <-> plastic-viscosity map, saturating at both ends.
+//! - [`model`]: the const-generic reduced rotor model and its steady-state observer (data generated elsewhere).
+//! - [`fuzzy`]: the Takagi-Sugeno model of the film coefficients used by the fuzzy law.
+//! - [`generated`]: the default model data written by the generators.
 //!
 //! Parameters that come from outside are checked and rejected with a [`ParamError`] that names the field and the
 //! accepted range; nothing in the per-period path panics.
@@ -16,7 +19,15 @@
 extern crate std;
 
 pub mod actuator;
+mod blob;
 pub mod damper;
+pub mod fuzzy;
+pub mod generated;
+pub mod model;
+#[cfg(test)]
+mod testkit;
+
+pub use blob::BlobError;
 
 /// A parameter outside its accepted range: names the field and what is accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

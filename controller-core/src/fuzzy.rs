@@ -1,0 +1,302 @@
+//! Takagi-Sugeno model of the damper force coefficients (the paper's section 6, Eqs. 31-32), used by the fuzzy law.
+//!
+//! Two single-input TS systems on the eccentricity ratio `eps`, one for `B_r` and one for `B_t`, each with `R`
+//! Gaussian memberships `w_i = exp(-(eps - center_i)^2 / (2 sigma_i^2))` and linear consequents
+//! `slope_i eps + offset_i`; the output is `sum(w_i (slope_i eps + offset_i)) / sum(w_i)`.
+//!
+//! Normalisation (the paper is silent; the identification tool follows this): the outputs are the **signed**
+//! coefficients per unit viscosity **and per unit whirl rate**, i.e. they approximate
+//! `damper::radial_tangential_per_viscosity(geom, eps, 1.0)` (negative for `eps > 0`, N/(Pa s)/(rad/s)); the law
+//! multiplies them by the estimated whirl rate. The paper's Eqs. 31-32 give magnitudes for its own (uncorrected)
+//! forces and are not used.
+//!
+//! The weights are evaluated relative to the largest one, so their sum is at least 1 and the division is always
+//! safe, even far outside every membership (where plain Gaussians underflow to 0/0).
+
+use crate::blob::{self, BlobError, FloatFields};
+use crate::ParamError;
+
+/// One TS system as plain arrays (`R` rules).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TsSystemData<const R: usize> {
+    /// Membership centres on `eps`.
+    pub center: [f32; R],
+    /// Membership widths (> 0).
+    pub sigma: [f32; R],
+    /// Consequent slopes.
+    pub slope: [f32; R],
+    /// Consequent offsets.
+    pub offset: [f32; R],
+}
+
+impl<const R: usize> TsSystemData<R> {
+    const fn zeroed() -> Self {
+        TsSystemData { center: [0.0; R], sigma: [0.0; R], slope: [0.0; R], offset: [0.0; R] }
+    }
+
+    fn visit(&self, f: &mut dyn FnMut(f32)) {
+        blob::visit_rows(&[self.center, self.sigma, self.slope, self.offset], f);
+    }
+
+    fn visit_mut(&mut self, f: &mut dyn FnMut(&mut f32)) {
+        for row in [&mut self.center, &mut self.sigma, &mut self.slope, &mut self.offset] {
+            row.iter_mut().for_each(&mut *f);
+        }
+    }
+}
+
+/// The two TS systems, `B_r / omega` and `B_t / omega` per unit viscosity, as plain arrays.
+///
+/// Blob field order: `br.center, br.sigma, br.slope, br.offset, bt.center, bt.sigma, bt.slope, bt.offset`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TsModelData<const R: usize> {
+    pub br: TsSystemData<R>,
+    pub bt: TsSystemData<R>,
+}
+
+impl<const R: usize> TsModelData<R> {
+    /// All zeros (a start for filling from a blob).
+    pub const fn zeroed() -> Self {
+        TsModelData { br: TsSystemData::zeroed(), bt: TsSystemData::zeroed() }
+    }
+
+    /// Exact blob length for `R` rules.
+    pub fn blob_len() -> usize {
+        blob::blob_len::<Self>()
+    }
+
+    /// Writes the blob into `buf`; returns the length used.
+    pub fn to_blob(&self, buf: &mut [u8]) -> Result<usize, BlobError> {
+        blob::encode(self, buf)
+    }
+
+    /// Reads a blob written by [`Self::to_blob`] for the same `R` (values checked by [`TsModel::from_data`]).
+    pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
+        let mut d = Self::zeroed();
+        blob::decode_into(bytes, &mut d)?;
+        Ok(d)
+    }
+}
+
+impl<const R: usize> FloatFields for TsModelData<R> {
+    const MAGIC: [u8; 4] = *b"MRTS";
+    const COUNT: usize = 8 * R;
+    const DIM: usize = R;
+
+    fn visit(&self, f: &mut dyn FnMut(f32)) {
+        self.br.visit(f);
+        self.bt.visit(f);
+    }
+
+    fn visit_mut(&mut self, f: &mut dyn FnMut(&mut f32)) {
+        self.br.visit_mut(f);
+        self.bt.visit_mut(f);
+    }
+}
+
+/// Why TS data was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum TsError {
+    Param(ParamError),
+    Blob(BlobError),
+}
+
+impl From<BlobError> for TsError {
+    fn from(e: BlobError) -> Self {
+        TsError::Blob(e)
+    }
+}
+
+impl core::fmt::Display for TsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            TsError::Param(e) => e.fmt(f),
+            TsError::Blob(e) => e.fmt(f),
+        }
+    }
+}
+
+/// One TS system ready to evaluate (widths stored as `-1 / (2 sigma^2)`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TsSystem<const R: usize> {
+    center: [f32; R],
+    neg_inv_two_sigma2: [f32; R],
+    slope: [f32; R],
+    offset: [f32; R],
+}
+
+impl<const R: usize> TsSystem<R> {
+    fn from_data(d: &TsSystemData<R>, names: [&'static str; 4]) -> Result<Self, ParamError> {
+        let finite = |field, a: &[f32; R]| {
+            if a.iter().all(|v| v.is_finite()) {
+                Ok(())
+            } else {
+                Err(ParamError { field, expected: "all entries finite" })
+            }
+        };
+        finite(names[0], &d.center)?;
+        finite(names[2], &d.slope)?;
+        finite(names[3], &d.offset)?;
+        let mut neg_inv_two_sigma2 = [0.0f32; R];
+        for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(d.sigma.iter()) {
+            let v = -1.0 / (2.0 * s * s);
+            if !(s.is_finite() && s > 0.0 && v.is_finite()) {
+                return Err(ParamError { field: names[1], expected: "all entries finite and > 0 (>= 1e-19)" });
+            }
+            *n = v;
+        }
+        Ok(TsSystem { center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
+    }
+
+    /// The TS output at `eps`; 0 for non-finite `eps`.
+    pub fn eval(&self, eps: f32) -> f32 {
+        if !eps.is_finite() {
+            return 0.0;
+        }
+        let exponent = |i: usize| {
+            let d = eps - self.center.get(i).copied().unwrap_or(0.0);
+            d * d * self.neg_inv_two_sigma2.get(i).copied().unwrap_or(0.0)
+        };
+        let top = (0..R).map(exponent).fold(f32::NEG_INFINITY, f32::max);
+        if !top.is_finite() {
+            return 0.0;
+        }
+        let (mut num, mut den) = (0.0f32, 0.0f32);
+        for (i, (&a, &b)) in self.slope.iter().zip(self.offset.iter()).enumerate() {
+            let w = libm::expf(exponent(i) - top);
+            num += w * (a * eps + b);
+            den += w;
+        }
+        // den >= 1: the largest weight is exp(0)
+        let out = num / den;
+        if out.is_finite() {
+            out
+        } else {
+            0.0
+        }
+    }
+}
+
+/// `B_r / omega` and `B_t / omega` per unit viscosity as TS systems.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TsModel<const R: usize> {
+    pub br: TsSystem<R>,
+    pub bt: TsSystem<R>,
+}
+
+impl<const R: usize> TsModel<R> {
+    const RULES_OK: () = assert!(R >= 1, "a TS model needs at least one rule");
+
+    /// Checks that every entry is finite and every width positive.
+    pub fn from_data(d: &TsModelData<R>) -> Result<Self, TsError> {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::RULES_OK;
+        let br = TsSystem::from_data(&d.br, ["br.center", "br.sigma", "br.slope", "br.offset"]);
+        let bt = TsSystem::from_data(&d.bt, ["bt.center", "bt.sigma", "bt.slope", "bt.offset"]);
+        Ok(TsModel { br: br.map_err(TsError::Param)?, bt: bt.map_err(TsError::Param)? })
+    }
+
+    /// Loads and checks a blob.
+    pub fn from_blob(bytes: &[u8]) -> Result<Self, TsError> {
+        Self::from_data(&TsModelData::<R>::from_blob(bytes)?)
+    }
+
+    /// `(B_r, B_t)` per unit viscosity and unit whirl rate at `eps` (signed; see the module doc).
+    pub fn per_whirl(&self, eps: f32) -> (f32, f32) {
+        (self.br.eval(eps), self.bt.eval(eps))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::damper::{radial_tangential_per_viscosity, SfdGeometry};
+
+    /// A hand-made 5-rule fit of the corrected coefficients on eps in [0, 0.6]: consequents are the tangent lines of
+    /// the true curves at the centres, so the output is exact at each centre when the others are far away.
+    fn tangent_fit() -> TsModelData<5> {
+        let g = SfdGeometry::PAPER;
+        let mut d = TsModelData::<5>::zeroed();
+        for i in 0..5 {
+            let c = 0.15 * i as f32;
+            let h = 1e-3;
+            let (r0, t0) = radial_tangential_per_viscosity(&g, c, 1.0);
+            let (r1, t1) = radial_tangential_per_viscosity(&g, c + h, 1.0);
+            for (sys, v0, v1) in [(&mut d.br, r0, r1), (&mut d.bt, t0, t1)] {
+                let slope = (v1 - v0) / h;
+                sys.center[i] = c;
+                sys.sigma[i] = 0.04;
+                sys.slope[i] = slope;
+                sys.offset[i] = v0 - slope * c;
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn weighted_average_matches_hand_computation() {
+        let mut d = TsModelData::<2>::zeroed();
+        d.br = TsSystemData { center: [0.0, 1.0], sigma: [0.5, 0.5], slope: [1.0, -2.0], offset: [3.0, 0.5] };
+        d.bt = d.br;
+        let m = TsModel::from_data(&d).unwrap();
+        let eps = 0.3f64;
+        let w0 = (-(eps * eps) / 0.5).exp();
+        let w1 = (-((eps - 1.0) * (eps - 1.0)) / 0.5).exp();
+        let expect = (w0 * (eps + 3.0) + w1 * (-2.0 * eps + 0.5)) / (w0 + w1);
+        let (br, bt) = m.per_whirl(eps as f32);
+        assert!(((br as f64) - expect).abs() < 1e-6 && br == bt);
+    }
+
+    #[test]
+    fn tangent_fit_tracks_the_film_coefficients() {
+        let m = TsModel::from_data(&tangent_fit()).unwrap();
+        let g = SfdGeometry::PAPER;
+        for i in 0..5 {
+            let c = 0.15 * i as f32;
+            let (br, bt) = m.per_whirl(c);
+            let (r, t) = radial_tangential_per_viscosity(&g, c, 1.0);
+            assert!((br - r).abs() < 0.02 * t.abs().max(0.01), "eps {c}: {br} vs {r}");
+            assert!((bt - t).abs() < 0.02 * t.abs().max(0.01), "eps {c}: {bt} vs {t}");
+        }
+    }
+
+    #[test]
+    fn far_outside_every_membership_is_finite() {
+        let m = TsModel::from_data(&tangent_fit()).unwrap();
+        for eps in [-1e30f32, -5.0, 3.0, 1e20, f32::MAX] {
+            let (br, bt) = m.per_whirl(eps);
+            assert!(br.is_finite() && bt.is_finite(), "eps {eps}");
+        }
+        // nearest rule dominates far away: at eps = 3 the last rule's line
+        let d = tangent_fit();
+        let (_, bt) = m.per_whirl(3.0);
+        let last = d.bt.slope[4] * 3.0 + d.bt.offset[4];
+        assert!((bt - last).abs() < 1e-3 * last.abs());
+        assert_eq!(m.per_whirl(f32::NAN), (0.0, 0.0));
+    }
+
+    #[test]
+    fn bad_data_names_the_field_and_blob_round_trips() {
+        let mut d = tangent_fit();
+        d.bt.sigma[2] = 0.0;
+        match TsModel::from_data(&d).unwrap_err() {
+            TsError::Param(p) => assert_eq!(p.field, "bt.sigma"),
+            e => panic!("{e:?}"),
+        }
+        let d = tangent_fit();
+        let mut buf = [0u8; 256];
+        let n = d.to_blob(&mut buf).unwrap();
+        assert_eq!(n, TsModelData::<5>::blob_len());
+        assert_eq!(TsModelData::<5>::from_blob(&buf[..n]).unwrap(), d);
+        assert!(TsModel::<5>::from_blob(&buf[..n]).is_ok());
+        assert_eq!(TsModelData::<4>::from_blob(&buf[..n]).unwrap_err(), BlobError::Dimension { expected: 4, found: 5 });
+        buf[n / 2] ^= 0x10;
+        assert_eq!(TsModelData::<5>::from_blob(&buf[..n]).unwrap_err(), BlobError::Crc);
+        // a reduced-model blob is not a TS blob
+        let rm = crate::testkit::Jeffcott::default().model_data();
+        let mut big = [0u8; 1024];
+        let n = rm.to_blob(&mut big).unwrap();
+        assert_eq!(TsModelData::<6>::from_blob(&big[..n]).unwrap_err(), BlobError::Magic);
+    }
+}

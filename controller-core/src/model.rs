@@ -1,0 +1,493 @@
+//! Reduced discrete-time rotor model and its steady-state observer.
+//!
+//! The model has `N` states; the last two are the synchronous unbalance force at the disc node in the fixed frame,
+//! `[F_ux, F_uy]` in N, a disturbance that rotates with the spin. The exported `a_d` holds that 2x2 block at the
+//! design speed; each step the core replaces it by the rotation `exp(J Omega T)` at the *measured* speed, so the
+//! model tracks speed changes without being regenerated. (Any coupling of other states into the two unbalance rows
+//! is kept as exported.)
+//!
+//! The input is the damper force `[F_x, F_y]` in N at the damper node. The observer runs in current (filter) form:
+//!
+//! ```text
+//! x_pred = A_d x + B_d f
+//! x      = x_pred + L (y - C x_pred)
+//! ```
+//!
+//! so `L` must be the filter-form (current-estimate) steady-state Kalman gain. `y` are the four probes in the order
+//! `[disc x, disc y, damper x, damper y]`, m. State scaling is the generator's choice: the core only uses the
+//! SI output rows (`disc_pos`, `disc_vel`, `disc_acc`, `damper_pos`, `damper_vel`).
+//!
+//! Per step the cost is `N^2 + 10 N` multiply-adds (prediction, innovation, gain) plus `10 N` for the projections
+//! of [`Estimate`]; the unbalance rotation is recomputed only when the measured speed changes.
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::blob::{self, BlobError, FloatFields};
+use crate::ParamError;
+
+/// Everything needed to build a [`ReducedModel`], as plain row-major arrays (what the generator writes).
+///
+/// Blob field order: `period_s, design_speed_rad_s, a_d, b_d, c_meas, l_gain, disc_pos, disc_vel, disc_acc,
+/// disc_acc_per_force, damper_pos, damper_vel` (each matrix row-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReducedModelData<const N: usize> {
+    /// Sampling period the matrices were discretised for, s.
+    pub period_s: f32,
+    /// Spin speed at which `a_d`'s unbalance block was exported, rad/s.
+    pub design_speed_rad_s: f32,
+    /// Discrete state matrix (ZOH), N x N.
+    pub a_d: [[f32; N]; N],
+    /// Discrete input matrix (ZOH), input = damper force `[F_x, F_y]` N, N x 2.
+    pub b_d: [[f32; 2]; N],
+    /// Probe outputs `[disc x, disc y, damper x, damper y]` in m, 4 x N.
+    pub c_meas: [[f32; N]; 4],
+    /// Filter-form steady-state Kalman gain, N x 4.
+    pub l_gain: [[f32; 4]; N],
+    /// Disc displacement `[x, y]` in m, 2 x N.
+    pub disc_pos: [[f32; N]; 2],
+    /// Disc velocity in m/s, 2 x N.
+    pub disc_vel: [[f32; N]; 2],
+    /// Continuous-time disc acceleration with zero damper force (incl. unbalance), m/s^2, 2 x N.
+    pub disc_acc: [[f32; N]; 2],
+    /// Disc acceleration per unit damper force, (m/s^2)/N, 2 x 2.
+    pub disc_acc_per_force: [[f32; 2]; 2],
+    /// Damper journal displacement in m, 2 x N.
+    pub damper_pos: [[f32; N]; 2],
+    /// Damper journal velocity in m/s, 2 x N.
+    pub damper_vel: [[f32; N]; 2],
+}
+
+impl<const N: usize> ReducedModelData<N> {
+    /// All zeros (a start for filling from a blob).
+    pub const fn zeroed() -> Self {
+        ReducedModelData {
+            period_s: 0.0,
+            design_speed_rad_s: 0.0,
+            a_d: [[0.0; N]; N],
+            b_d: [[0.0; 2]; N],
+            c_meas: [[0.0; N]; 4],
+            l_gain: [[0.0; 4]; N],
+            disc_pos: [[0.0; N]; 2],
+            disc_vel: [[0.0; N]; 2],
+            disc_acc: [[0.0; N]; 2],
+            disc_acc_per_force: [[0.0; 2]; 2],
+            damper_pos: [[0.0; N]; 2],
+            damper_vel: [[0.0; N]; 2],
+        }
+    }
+
+    /// Exact blob length for `N` states.
+    pub fn blob_len() -> usize {
+        blob::blob_len::<Self>()
+    }
+
+    /// Writes the postcard blob (see `blob` layout) into `buf`; returns the length used.
+    pub fn to_blob(&self, buf: &mut [u8]) -> Result<usize, BlobError> {
+        blob::encode(self, buf)
+    }
+
+    /// Reads a blob written by [`Self::to_blob`] for the same `N`. Values are not checked here; see
+    /// [`ReducedModel::from_data`].
+    pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
+        let mut d = Self::zeroed();
+        blob::decode_into(bytes, &mut d)?;
+        Ok(d)
+    }
+}
+
+impl<const N: usize> FloatFields for ReducedModelData<N> {
+    const MAGIC: [u8; 4] = *b"MRRM";
+    const COUNT: usize = 2 + N * N + 2 * N + 4 * N + 4 * N + 2 * N * 5 + 4;
+    const DIM: usize = N;
+
+    fn visit(&self, f: &mut dyn FnMut(f32)) {
+        f(self.period_s);
+        f(self.design_speed_rad_s);
+        blob::visit_rows(&self.a_d, f);
+        blob::visit_rows(&self.b_d, f);
+        blob::visit_rows(&self.c_meas, f);
+        blob::visit_rows(&self.l_gain, f);
+        blob::visit_rows(&self.disc_pos, f);
+        blob::visit_rows(&self.disc_vel, f);
+        blob::visit_rows(&self.disc_acc, f);
+        blob::visit_rows(&self.disc_acc_per_force, f);
+        blob::visit_rows(&self.damper_pos, f);
+        blob::visit_rows(&self.damper_vel, f);
+    }
+
+    fn visit_mut(&mut self, f: &mut dyn FnMut(&mut f32)) {
+        f(&mut self.period_s);
+        f(&mut self.design_speed_rad_s);
+        blob::visit_rows_mut(&mut self.a_d, f);
+        blob::visit_rows_mut(&mut self.b_d, f);
+        blob::visit_rows_mut(&mut self.c_meas, f);
+        blob::visit_rows_mut(&mut self.l_gain, f);
+        blob::visit_rows_mut(&mut self.disc_pos, f);
+        blob::visit_rows_mut(&mut self.disc_vel, f);
+        blob::visit_rows_mut(&mut self.disc_acc, f);
+        blob::visit_rows_mut(&mut self.disc_acc_per_force, f);
+        blob::visit_rows_mut(&mut self.damper_pos, f);
+        blob::visit_rows_mut(&mut self.damper_vel, f);
+    }
+}
+
+/// Why model data was rejected.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ModelError {
+    /// A field is out of range (non-finite entry, non-positive period...).
+    Param(ParamError),
+    /// The blob could not be read.
+    Blob(BlobError),
+}
+
+impl From<ParamError> for ModelError {
+    fn from(e: ParamError) -> Self {
+        ModelError::Param(e)
+    }
+}
+
+impl From<BlobError> for ModelError {
+    fn from(e: BlobError) -> Self {
+        ModelError::Blob(e)
+    }
+}
+
+impl core::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ModelError::Param(e) => e.fmt(f),
+            ModelError::Blob(e) => e.fmt(f),
+        }
+    }
+}
+
+/// The model in the form the observer and the laws use (nalgebra fixed-size matrices, SI outputs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReducedModel<const N: usize> {
+    pub period_s: f32,
+    pub design_speed_rad_s: f32,
+    /// As exported (unbalance block at the design speed).
+    pub a_d: SMatrix<f32, N, N>,
+    pub b_d: SMatrix<f32, N, 2>,
+    pub c_meas: SMatrix<f32, 4, N>,
+    pub l_gain: SMatrix<f32, N, 4>,
+    pub disc_pos: SMatrix<f32, 2, N>,
+    pub disc_vel: SMatrix<f32, 2, N>,
+    pub disc_acc: SMatrix<f32, 2, N>,
+    pub disc_acc_per_force: SMatrix<f32, 2, 2>,
+    pub damper_pos: SMatrix<f32, 2, N>,
+    pub damper_vel: SMatrix<f32, 2, N>,
+    /// `a_d` with its unbalance block zeroed; the rotation at the measured speed is added per step.
+    a_plant: SMatrix<f32, N, N>,
+}
+
+fn matrix<const R: usize, const C: usize>(rows: &[[f32; C]; R]) -> SMatrix<f32, R, C> {
+    SMatrix::from_fn(|i, j| rows.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0))
+}
+
+fn check_finite<const C: usize>(field: &'static str, rows: &[[f32; C]]) -> Result<(), ParamError> {
+    if rows.iter().flatten().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(ParamError { field, expected: "all entries finite" })
+    }
+}
+
+/// Rotation `[[cos, -sin], [sin, cos]]` of the unbalance force over one period at `speed_rad_s`, as `[c, s]`.
+fn unbalance_rotation(speed_rad_s: f32, period_s: f32) -> [f32; 2] {
+    let (s, c) = libm::sincosf(speed_rad_s * period_s);
+    if s.is_finite() && c.is_finite() {
+        [c, s]
+    } else {
+        [1.0, 0.0]
+    }
+}
+
+/// Observer state: the estimate and the cached unbalance rotation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObserverState<const N: usize> {
+    /// The state estimate `x` (scaling as exported).
+    pub x: SVector<f32, N>,
+    rot_speed_rad_s: f32,
+    rot: [f32; 2],
+}
+
+impl<const N: usize> Default for ObserverState<N> {
+    fn default() -> Self {
+        ObserverState { x: SVector::zeros(), rot_speed_rad_s: 0.0, rot: [1.0, 0.0] }
+    }
+}
+
+impl<const N: usize> ObserverState<N> {
+    /// Back to the zero estimate (after a fault or on start-up).
+    pub fn reset(&mut self) {
+        self.x = SVector::zeros();
+    }
+}
+
+/// The observer step found a non-finite estimate; the state was reset to zero.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ObserverDiverged;
+
+/// The estimate projected on what the laws need, in SI (independent of `N`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Estimate {
+    pub disc_pos_m: [f32; 2],
+    pub disc_vel_m_s: [f32; 2],
+    /// Disc acceleration with zero damper force, m/s^2.
+    pub disc_acc_m_s2: [f32; 2],
+    /// Disc acceleration per unit damper force, row-major, (m/s^2)/N.
+    pub disc_acc_per_force: [[f32; 2]; 2],
+    pub damper_pos_m: [f32; 2],
+    pub damper_vel_m_s: [f32; 2],
+}
+
+fn pair(v: SVector<f32, 2>) -> [f32; 2] {
+    [v.x, v.y]
+}
+
+impl<const N: usize> ReducedModel<N> {
+    /// `N >= 3`: at least one plant state plus the two unbalance states (checked when the type is used).
+    const STATES_OK: () = assert!(N >= 3, "a reduced model needs N >= 3 states (plant + 2 unbalance)");
+
+    /// Builds the model, checking that the period is positive, the design speed finite and every entry finite.
+    pub fn from_data(d: &ReducedModelData<N>) -> Result<Self, ModelError> {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::STATES_OK;
+        crate::check_positive("period_s", d.period_s)?;
+        if !d.design_speed_rad_s.is_finite() {
+            return Err(ParamError { field: "design_speed_rad_s", expected: "finite" }.into());
+        }
+        check_finite("a_d", &d.a_d)?;
+        check_finite("b_d", &d.b_d)?;
+        check_finite("c_meas", &d.c_meas)?;
+        check_finite("l_gain", &d.l_gain)?;
+        check_finite("disc_pos", &d.disc_pos)?;
+        check_finite("disc_vel", &d.disc_vel)?;
+        check_finite("disc_acc", &d.disc_acc)?;
+        check_finite("disc_acc_per_force", &d.disc_acc_per_force)?;
+        check_finite("damper_pos", &d.damper_pos)?;
+        check_finite("damper_vel", &d.damper_vel)?;
+        let a_d = matrix(&d.a_d);
+        let mut a_plant = a_d;
+        for i in N - 2..N {
+            for j in N - 2..N {
+                if let Some(v) = a_plant.get_mut((i, j)) {
+                    *v = 0.0;
+                }
+            }
+        }
+        Ok(ReducedModel {
+            period_s: d.period_s,
+            design_speed_rad_s: d.design_speed_rad_s,
+            a_d,
+            b_d: matrix(&d.b_d),
+            c_meas: matrix(&d.c_meas),
+            l_gain: matrix(&d.l_gain),
+            disc_pos: matrix(&d.disc_pos),
+            disc_vel: matrix(&d.disc_vel),
+            disc_acc: matrix(&d.disc_acc),
+            disc_acc_per_force: matrix(&d.disc_acc_per_force),
+            damper_pos: matrix(&d.damper_pos),
+            damper_vel: matrix(&d.damper_vel),
+            a_plant,
+        })
+    }
+
+    /// Loads a model from a blob (see [`ReducedModelData::to_blob`]) and checks it.
+    pub fn from_blob(bytes: &[u8]) -> Result<Self, ModelError> {
+        Self::from_data(&ReducedModelData::<N>::from_blob(bytes)?)
+    }
+
+    /// One observer period: predicts with the damper force `force_n` applied over the last period and the measured
+    /// speed, then corrects with the probe readings `y_m`. A non-finite result resets the estimate to zero.
+    pub fn observer_step(
+        &self,
+        st: &mut ObserverState<N>,
+        y_m: [f32; 4],
+        force_n: [f32; 2],
+        speed_rad_s: f32,
+    ) -> Result<(), ObserverDiverged> {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::STATES_OK;
+        if speed_rad_s != st.rot_speed_rad_s {
+            st.rot = unbalance_rotation(speed_rad_s, self.period_s);
+            st.rot_speed_rad_s = speed_rad_s;
+        }
+        let f = SVector::<f32, 2>::new(force_n[0], force_n[1]);
+        let mut x_pred = self.a_plant * st.x + self.b_d * f;
+        let [c, s] = st.rot;
+        let (fu_x, fu_y) = (st.x[N - 2], st.x[N - 1]);
+        x_pred[N - 2] += c * fu_x - s * fu_y;
+        x_pred[N - 1] += s * fu_x + c * fu_y;
+        let y = nalgebra::SVector::<f32, 4>::from(y_m);
+        let innovation = y - self.c_meas * x_pred;
+        let x_new = x_pred + self.l_gain * innovation;
+        if x_new.iter().all(|v| v.is_finite()) {
+            st.x = x_new;
+            Ok(())
+        } else {
+            st.reset();
+            Err(ObserverDiverged)
+        }
+    }
+
+    /// The SI quantities of the state `x` the laws use.
+    pub fn estimate(&self, x: &SVector<f32, N>) -> Estimate {
+        let g = self.disc_acc_per_force;
+        Estimate {
+            disc_pos_m: pair(self.disc_pos * x),
+            disc_vel_m_s: pair(self.disc_vel * x),
+            disc_acc_m_s2: pair(self.disc_acc * x),
+            disc_acc_per_force: [[g.m11, g.m12], [g.m21, g.m22]],
+            damper_pos_m: pair(self.damper_pos * x),
+            damper_vel_m_s: pair(self.damper_vel * x),
+        }
+    }
+
+    /// Predicted probe readings for the state `x`, m.
+    pub fn probes_m(&self, x: &SVector<f32, N>) -> [f32; 4] {
+        let y = self.c_meas * x;
+        [y[0], y[1], y[2], y[3]]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testkit::{self, Jeffcott};
+
+    #[test]
+    fn from_data_rejects_non_finite_and_bad_period() {
+        let j = Jeffcott::default();
+        let mut d = j.model_data();
+        assert!(ReducedModel::from_data(&d).is_ok());
+        d.l_gain[3][1] = f32::NAN;
+        assert_eq!(
+            ReducedModel::from_data(&d).unwrap_err(),
+            ModelError::Param(ParamError { field: "l_gain", expected: "all entries finite" })
+        );
+        let mut d = j.model_data();
+        d.period_s = 0.0;
+        match ReducedModel::from_data(&d).unwrap_err() {
+            ModelError::Param(p) => assert_eq!(p.field, "period_s"),
+            e => panic!("{e:?}"),
+        }
+    }
+
+    #[test]
+    fn blob_round_trip_and_rejections() {
+        let d = Jeffcott::default().model_data();
+        let mut buf = [0u8; 1024];
+        let n = d.to_blob(&mut buf).unwrap();
+        assert_eq!(n, ReducedModelData::<{ testkit::N }>::blob_len());
+        let back = ReducedModelData::<{ testkit::N }>::from_blob(&buf[..n]).unwrap();
+        assert_eq!(back, d);
+        assert!(ReducedModel::<{ testkit::N }>::from_blob(&buf[..n]).is_ok());
+        // every single bit flip is caught (CRC or header)
+        for byte in 0..n {
+            for bit in 0..8 {
+                let mut b = buf;
+                b[byte] ^= 1 << bit;
+                assert!(ReducedModelData::<{ testkit::N }>::from_blob(&b[..n]).is_err(), "flip {byte}.{bit}");
+            }
+        }
+        for cut in 0..n {
+            assert!(ReducedModelData::<{ testkit::N }>::from_blob(&buf[..cut]).is_err());
+        }
+        assert_eq!(
+            ReducedModelData::<7>::from_blob(&buf[..n]).unwrap_err(),
+            BlobError::Dimension { expected: 7, found: testkit::N }
+        );
+        assert_eq!(d.to_blob(&mut buf[..10]).unwrap_err(), BlobError::BufferTooSmall { needed: n });
+        // a blob of the right layout but holding NaN is refused by from_data, naming the field
+        let mut bad = d.clone();
+        bad.disc_acc[1][0] = f32::INFINITY;
+        let n = bad.to_blob(&mut buf).unwrap();
+        match ReducedModel::<{ testkit::N }>::from_blob(&buf[..n]).unwrap_err() {
+            ModelError::Param(p) => assert_eq!(p.field, "disc_acc"),
+            e => panic!("{e:?}"),
+        }
+    }
+
+    #[test]
+    fn blob_bytes_equal_postcard_encoding_of_the_same_tuple() {
+        // for a small N where serde has array impls, the hand-written blob is postcard's own encoding
+        let d = Jeffcott::default().model_data();
+        let mut ours = [0u8; 1024];
+        let n = d.to_blob(&mut ours).unwrap();
+        let tuple = (
+            (*b"MRRM", blob::FORMAT, testkit::N as u16),
+            (d.period_s, d.design_speed_rad_s, d.a_d, d.b_d, d.c_meas, d.l_gain),
+            (d.disc_pos, d.disc_vel, d.disc_acc, d.disc_acc_per_force, d.damper_pos, d.damper_vel),
+        );
+        let mut theirs = [0u8; 1024];
+        let m = postcard::to_slice_crc32(&tuple, &mut theirs, blob::CRC32.digest()).unwrap().len();
+        assert_eq!(&ours[..n], &theirs[..m]);
+    }
+
+    #[test]
+    fn observer_converges_on_the_jeffcott_rotor() {
+        let j = Jeffcott::default();
+        let model = ReducedModel::from_data(&j.model_data()).unwrap();
+        let mut plant = j.plant();
+        let mut st = ObserverState::default();
+        let mu = 0.2f32;
+        let steps = (0.5 / j.period_s) as usize;
+        let mut f_prev = [0.0f32; 2];
+        let (mut err_early, mut err_late, mut amp) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..steps {
+            model.observer_step(&mut st, plant.probes_m(), f_prev, j.speed_rad_s).unwrap();
+            let e = model.estimate(&st.x);
+            let (p, v) = (plant.pos_m(), plant.vel_m_s());
+            let err_pos = (e.disc_pos_m[0] as f64 - p[0]).abs().max((e.disc_pos_m[1] as f64 - p[1]).abs());
+            let err_vel = (e.disc_vel_m_s[0] as f64 - v[0]).abs().max((e.disc_vel_m_s[1] as f64 - v[1]).abs());
+            let err_unb = (st.x[4] as f64 - plant.x[4]).abs().max((st.x[5] as f64 - plant.x[5]).abs());
+            if k == 10 {
+                err_early = err_unb;
+            }
+            if k > steps * 3 / 4 {
+                amp = amp.max(plant.radius_m());
+                err_late = err_late.max(err_pos / 1e-4).max(err_vel / 1e-2).max(err_unb / 1.0);
+            }
+            f_prev = plant.damper_force_n(mu);
+            plant.step(f_prev);
+        }
+        assert!(amp > 5e-5, "orbit {amp}");
+        // relative to orbit scale (1e-4 m, 1e-2 m/s, 1 N): under 0.1 %, and far better than at the start
+        assert!(err_late < 1e-3, "late estimate error {err_late}");
+        assert!(err_early > 0.1, "the test must start from a wrong estimate ({err_early})");
+    }
+
+    #[test]
+    fn unbalance_rotation_follows_measured_speed() {
+        let j = Jeffcott::default();
+        let model = ReducedModel::from_data(&j.model_data()).unwrap();
+        let mut st = ObserverState::<{ testkit::N }>::default();
+        st.x[testkit::N - 2] = 1.0;
+        // zero gain: pure prediction of the disturbance states
+        let mut m = model.clone();
+        m.l_gain = SMatrix::zeros();
+        let speed = 2.0 * j.speed_rad_s;
+        let steps = 1000;
+        for _ in 0..steps {
+            m.observer_step(&mut st, [0.0; 4], [0.0; 2], speed).unwrap();
+        }
+        let angle = speed as f64 * j.period_s as f64 * steps as f64;
+        let (fx, fy) = (st.x[testkit::N - 2] as f64, st.x[testkit::N - 1] as f64);
+        assert!((fx - angle.cos()).abs() < 1e-3 && (fy - angle.sin()).abs() < 1e-3, "{fx} {fy} vs {angle}");
+    }
+
+    #[test]
+    fn non_finite_measurement_resets_instead_of_poisoning() {
+        let j = Jeffcott::default();
+        let model = ReducedModel::from_data(&j.model_data()).unwrap();
+        let mut st = ObserverState::default();
+        st.x[0] = 1e-4;
+        assert_eq!(model.observer_step(&mut st, [f32::NAN, 0.0, 0.0, 0.0], [0.0; 2], 100.0), Err(ObserverDiverged));
+        assert!(st.x.iter().all(|v| *v == 0.0));
+    }
+}
