@@ -3,6 +3,7 @@
 //! Sub-commands are thin: each lives in its own module and shells out to cargo / qemu with the exact command it
 //! prints first, so a user can rerun any step by hand.
 
+mod size;
 mod xtask;
 
 use clap::{Parser, Subcommand};
@@ -18,10 +19,13 @@ struct Cli {
 enum Cmd {
     /// Run the whole test suite (installs missing prerequisites first and says what it installs).
     Test(xtask::TestArgs),
+    /// Flash and static RAM of the release firmware of each board, checked against the budgets.
+    Size(size::SizeArgs),
 }
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().cmd {
         Cmd::Test(a) => xtask::test(&a),
+        Cmd::Size(a) => size::size(&a),
     }
 }
