@@ -152,6 +152,30 @@ pub(crate) fn decode_into<T: FloatFields>(bytes: &[u8], data: &mut T) -> Result<
     Ok(())
 }
 
+/// The inherent blob methods of a [`FloatFields`] type that has a `const fn zeroed()`: written once here.
+macro_rules! blob_methods {
+    () => {
+        /// Exact blob length of this type.
+        pub fn blob_len() -> usize {
+            crate::blob::blob_len::<Self>()
+        }
+
+        /// Writes the blob (layout: the `blob` module doc) into `buf`; returns the length used.
+        pub fn to_blob(&self, buf: &mut [u8]) -> Result<usize, crate::BlobError> {
+            crate::blob::encode(self, buf)
+        }
+
+        /// Reads a blob written by `to_blob` for the same dimension. Values are not range-checked here: the
+        /// checked constructor (`from_data`) does that.
+        pub fn from_blob(bytes: &[u8]) -> Result<Self, crate::BlobError> {
+            let mut d = Self::zeroed();
+            crate::blob::decode_into(bytes, &mut d)?;
+            Ok(d)
+        }
+    };
+}
+pub(crate) use blob_methods;
+
 /// Visits every element of a row-major 2-D array.
 pub(crate) fn visit_rows<const C: usize>(rows: &[[f32; C]], f: &mut dyn FnMut(f32)) {
     rows.iter().flatten().for_each(|&v| f(v));

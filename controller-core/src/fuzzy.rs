@@ -60,22 +60,7 @@ impl<const R: usize> TsModelData<R> {
         TsModelData { br: TsSystemData::zeroed(), bt: TsSystemData::zeroed() }
     }
 
-    /// Exact blob length for `R` rules.
-    pub fn blob_len() -> usize {
-        blob::blob_len::<Self>()
-    }
-
-    /// Writes the blob into `buf`; returns the length used.
-    pub fn to_blob(&self, buf: &mut [u8]) -> Result<usize, BlobError> {
-        blob::encode(self, buf)
-    }
-
-    /// Reads a blob written by [`Self::to_blob`] for the same `R` (values checked by [`TsModel::from_data`]).
-    pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
-        let mut d = Self::zeroed();
-        blob::decode_into(bytes, &mut d)?;
-        Ok(d)
-    }
+    blob::blob_methods!();
 }
 
 impl<const R: usize> FloatFields for TsModelData<R> {

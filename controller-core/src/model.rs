@@ -76,23 +76,7 @@ impl<const N: usize> ReducedModelData<N> {
         }
     }
 
-    /// Exact blob length for `N` states.
-    pub fn blob_len() -> usize {
-        blob::blob_len::<Self>()
-    }
-
-    /// Writes the postcard blob (see `blob` layout) into `buf`; returns the length used.
-    pub fn to_blob(&self, buf: &mut [u8]) -> Result<usize, BlobError> {
-        blob::encode(self, buf)
-    }
-
-    /// Reads a blob written by [`Self::to_blob`] for the same `N`. Values are not checked here; see
-    /// [`ReducedModel::from_data`].
-    pub fn from_blob(bytes: &[u8]) -> Result<Self, BlobError> {
-        let mut d = Self::zeroed();
-        blob::decode_into(bytes, &mut d)?;
-        Ok(d)
-    }
+    blob::blob_methods!();
 }
 
 impl<const N: usize> FloatFields for ReducedModelData<N> {
@@ -150,6 +134,16 @@ impl From<ParamError> for ModelError {
 impl From<BlobError> for ModelError {
     fn from(e: BlobError) -> Self {
         ModelError::Blob(e)
+    }
+}
+
+impl ModelError {
+    /// The offending field, when the error is about a field's value.
+    pub fn field(&self) -> Option<&'static str> {
+        match self {
+            ModelError::Param(p) => Some(p.field),
+            ModelError::Blob(_) => None,
+        }
     }
 }
 
@@ -372,10 +366,7 @@ mod tests {
         );
         let mut d = j.model_data();
         d.period_s = 0.0;
-        match ReducedModel::from_data(&d).unwrap_err() {
-            ModelError::Param(p) => assert_eq!(p.field, "period_s"),
-            e => panic!("{e:?}"),
-        }
+        assert_eq!(ReducedModel::from_data(&d).unwrap_err().field(), Some("period_s"));
     }
 
     #[test]
@@ -407,10 +398,7 @@ mod tests {
         let mut bad = d.clone();
         bad.disc_acc[1][0] = f32::INFINITY;
         let n = bad.to_blob(&mut buf).unwrap();
-        match ReducedModel::<{ testkit::N }>::from_blob(&buf[..n]).unwrap_err() {
-            ModelError::Param(p) => assert_eq!(p.field, "disc_acc"),
-            e => panic!("{e:?}"),
-        }
+        assert_eq!(ReducedModel::<{ testkit::N }>::from_blob(&buf[..n]).unwrap_err().field(), Some("disc_acc"));
     }
 
     #[test]
