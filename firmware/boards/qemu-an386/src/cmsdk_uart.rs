@@ -11,7 +11,10 @@ use core::ptr::{read_volatile, write_volatile};
 const DATA: usize = 0x00;
 const STATE: usize = 0x04;
 const CTRL: usize = 0x08;
+const INTSTATUS: usize = 0x0C;
 const BAUDDIV: usize = 0x10;
+const CTRL_RX_INT_EN: u32 = 1 << 3;
+const INT_RX: u32 = 1 << 1;
 const STATE_TX_FULL: u32 = 1 << 0;
 const STATE_RX_FULL: u32 = 1 << 1;
 const CTRL_TX_EN: u32 = 1 << 0;
@@ -19,6 +22,19 @@ const CTRL_RX_EN: u32 = 1 << 1;
 
 /// Base address of UART0 on mps2-an385/an386.
 pub const UART0_BASE: usize = 0x4000_4000;
+
+/// mps2-an386 interrupt lines used here (AN386 application note: IRQ 0 is UART0 RX).
+#[derive(Clone, Copy)]
+enum Irq {
+    Uart0Rx = 0,
+}
+
+// SAFETY: the number is a valid external interrupt line of the AN386 image.
+unsafe impl cortex_m::interrupt::InterruptNumber for Irq {
+    fn number(self) -> u16 {
+        self as u16
+    }
+}
 
 pub struct CmsdkUart {
     base: usize,
@@ -31,7 +47,13 @@ impl CmsdkUart {
         let u = CmsdkUart { base };
         let div = (sysclk_hz / baud.max(1)).max(16);
         u.write_reg(BAUDDIV, div);
-        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN);
+        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN | CTRL_RX_INT_EN);
+        // The RX interrupt only wakes the core from WFI (PRIMASK stays set, no handler runs): sleeping instead of
+        // polling hands the emulator's main loop the CPU, which delivers the next byte at once. A polling guest
+        // gets one byte per emulator time slice, about 100 times slower.
+        cortex_m::interrupt::disable();
+        // SAFETY: unmasking with PRIMASK set cannot preempt anything; no handler is ever entered.
+        unsafe { cortex_m::peripheral::NVIC::unmask(Irq::Uart0Rx) };
         u
     }
 
@@ -51,6 +73,20 @@ impl CmsdkUart {
             Some(self.read_reg(DATA) as u8)
         } else {
             None
+        }
+    }
+
+    /// Wait (asleep) for one byte.
+    pub fn read_byte_blocking(&mut self) -> u8 {
+        loop {
+            // Clear the source, then the latched NVIC pending bit, then look: a byte that lands after the look
+            // sets the pending bit again, so the WFI below returns at once instead of missing it.
+            self.write_reg(INTSTATUS, INT_RX);
+            cortex_m::peripheral::NVIC::unpend(Irq::Uart0Rx);
+            if let Some(b) = self.try_read_byte() {
+                return b;
+            }
+            cortex_m::asm::wfi();
         }
     }
 
