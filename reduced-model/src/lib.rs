@@ -7,6 +7,7 @@
 //! plus a fidelity report against the full model.
 
 pub mod dense;
+pub mod fidelity;
 pub mod kalman;
 pub mod modes;
 pub mod reduce;

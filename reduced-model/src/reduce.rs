@@ -26,6 +26,7 @@
 //! - `eta'_i = s_i omega_i v_i`: velocity states carry the same units as the displacement states, so each modal
 //!   block of `A` is `[[0, omega], [-omega, -2 zeta omega]]`, balanced.
 //! - `F_u` in N (fixed frame, at the disc), `F_u' = Omega J F_u`, `J = [[0, -1], [1, 0]]`.
+//!
 //! Outputs stay in SI (m, m/s, m/s^2).
 //!
 //! # Damper force input
@@ -463,7 +464,7 @@ mod tests {
             let hr = d.receptance(w, &[rotor.damper[0], rotor.disc[1]], &rotor.probe_dofs());
             assert!((&hf - &hr).norm() < 1e-9 * hf.norm(), "w={w}: {hf} vs {hr}");
         }
-        let ff = rotor.damped_frequencies_hz(300.0);
+        let ff = rotor.damped_frequencies_hz(300.0).unwrap();
         let fr = d.damped_frequencies_hz();
         for (a, b) in ff.iter().zip(&fr) {
             assert!((a - b).abs() < 1e-9 * a);

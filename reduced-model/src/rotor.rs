@@ -7,6 +7,8 @@
 //! first-order state matrix.
 
 use crate::dense::{half_bandwidth, BandLu, BandLuError};
+use host_sim::fe::{dof, Dof, FeModel};
+use host_sim::spec::RotorSpec;
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// Error of building or analysing a linear rotor.
@@ -88,6 +90,35 @@ impl LinearRotor {
         })
     }
 
+    /// The default-rotor linearisation of a spec: FE matrices of host-sim plus the damper's small-motion damping
+    /// at the field-off viscosity `mu_f` on the damper node's `u_x`, `u_y`. The cubic foundation contributes no
+    /// linear stiffness (its tangent is zero at the centred position).
+    pub fn from_spec(spec: &RotorSpec) -> Result<Self, RotorError> {
+        let fe = FeModel::assemble(spec).map_err(|e| RotorError::Spec(e.to_string()))?;
+        let d = fe.dense();
+        let disc = [dof(spec.unbalance.node, Dof::Ux), dof(spec.unbalance.node, Dof::Uy)];
+        let damper = [dof(spec.sfd.node, Dof::Ux), dof(spec.sfd.node, Dof::Uy)];
+        let c0 = spec.sfd.small_motion_damping_ns_m(spec.sfd.mu_f_pa_s);
+        let mut c = d.c;
+        c[(damper[0], damper[0])] += c0;
+        c[(damper[1], damper[1])] += c0;
+        let nodes = 1..=fe.n_nodes;
+        let x_plane = nodes.clone().flat_map(|n| [dof(n, Dof::Ux), dof(n, Dof::Ty)]).collect();
+        let y_plane = nodes.flat_map(|n| [dof(n, Dof::Uy), dof(n, Dof::Tx)]).collect();
+        Self::new(
+            d.m,
+            d.k,
+            c,
+            d.g,
+            disc,
+            damper,
+            [x_plane, y_plane],
+            spec.unbalance.mass_radius_kg_m,
+            spec.unbalance.phase_rad,
+            c0,
+        )
+    }
+
     pub fn ndof(&self) -> usize {
         self.m.nrows()
     }
@@ -150,22 +181,27 @@ impl LinearRotor {
         Ok(outputs.iter().map(|&o| x[o]).collect())
     }
 
-    /// First-order state matrix `[[0, I], [-M^-1 K, -M^-1 (C + spin G)]]`.
-    pub fn state_matrix(&self, spin_rad_s: f64) -> DMatrix<f64> {
-        let n = self.ndof();
-        let chol = self.m.clone().cholesky().expect("M is positive definite (checked by the modal analysis)");
-        let mk = chol.solve(&self.k);
-        let mc = chol.solve(&(&self.c + &self.g * spin_rad_s));
-        let mut a = DMatrix::zeros(2 * n, 2 * n);
-        a.view_mut((0, n), (n, n)).fill_with_identity();
-        a.view_mut((n, 0), (n, n)).copy_from(&(-mk));
-        a.view_mut((n, n), (n, n)).copy_from(&(-mc));
-        a
-    }
-
     /// Damped natural frequencies (Hz, imaginary parts of the eigenvalues with Im > 0), ascending.
-    pub fn damped_frequencies_hz(&self, spin_rad_s: f64) -> Vec<f64> {
-        damped_frequencies_hz(&self.state_matrix(spin_rad_s))
+    ///
+    /// Computed in the complete (all-mode, hence exact) undamped modal basis with velocity coordinates scaled by
+    /// `1/omega_i`: `A = [[0, W], [-W, -W^-1 D W]]`, `D = Phi^T (C + spin G) Phi`. The textbook state matrix
+    /// `[[0, I], [-M^-1 K, ..]]` of the FE model has a norm of ~1e12 (its top modes are at ~1e5 Hz) and the Schur
+    /// iteration then loses several percent on the 20 Hz mode; the balanced form has a norm of ~1e6.
+    pub fn damped_frequencies_hz(&self, spin_rad_s: f64) -> Result<Vec<f64>, crate::modes::ModesError> {
+        let modes = crate::modes::planar_modes(&self.m, &self.k, &self.planes)?;
+        let n = self.ndof();
+        let phi = &modes.phi;
+        let d = phi.transpose() * (&self.c + &self.g * spin_rad_s) * phi;
+        let w = &modes.omega_rad_s;
+        let mut a = DMatrix::zeros(2 * n, 2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = w[i];
+            a[(n + i, i)] = -w[i];
+            for j in 0..n {
+                a[(n + i, n + j)] = -d[(i, j)] * w[j] / w[i];
+            }
+        }
+        Ok(damped_frequencies_hz(&a))
     }
 }
 
@@ -251,7 +287,7 @@ pub(crate) mod tests {
         let exact = mu * w * w / Complex::new(kk - mass * w * w, cc * w);
         assert!((x[0] - exact).norm() < 1e-12 * exact.norm());
         assert!((x[1] - exact * Complex::new(0.0, -1.0)).norm() < 1e-12 * exact.norm());
-        let f = r.damped_frequencies_hz(0.0);
+        let f = r.damped_frequencies_hz(0.0).unwrap();
         let wn = (kk / mass).sqrt();
         let zeta = cc / (2.0 * (kk * mass).sqrt());
         let fd = wn * (1.0 - zeta * zeta).sqrt() / (2.0 * std::f64::consts::PI);

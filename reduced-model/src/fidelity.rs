@@ -1,0 +1,387 @@
+//! Fidelity of a reduced design against the full FE model, and the choice of the mode count from it.
+//!
+//! Metrics (the `fidelity --json` contract):
+//! - `freq_error_max_pct[s]`: largest relative error of the retained modes' damped frequencies, at each speed in
+//!   `speeds_rpm`, of the *exported* model (gyroscopics frozen at the design speed) against the full model spinning
+//!   at that speed. The k-th lowest reduced frequency is compared with the k-th lowest full one.
+//! - `frf_error_max_pct`: largest pointwise relative magnitude error `| |H_r| / |H_f| - 1 |` over the band, for the
+//!   same-plane receptances of disc and damper displacement per unit force at the damper and at the disc (8 curves,
+//!   both planes), at the design speed. Cross-plane terms exist only through the small gyroscopic coupling and are
+//!   not part of the metric.
+//! - `orbit_error_pct`: linear synchronous unbalance orbit of the disc at the design speed: the largest distance
+//!   between the full and the reduced orbit points over a revolution, relative to the full orbit's largest radius.
+//!   The reduced side is the exported discrete model *after rounding to f32*, so the metric also covers the export.
+
+use crate::reduce::{design, DesignOptions, ReduceError, ReducedDesign, ResidualCorrection};
+use crate::rotor::{LinearRotor, RotorError};
+use nalgebra::{Complex, DMatrix};
+use std::f64::consts::PI;
+
+/// Fidelity targets of the reduction.
+pub const TARGET_FREQ_PCT: f64 = 0.5;
+pub const TARGET_FRF_PCT: f64 = 5.0;
+pub const TARGET_ORBIT_PCT: f64 = 2.0;
+/// State budget of the MCU step.
+pub const MAX_STATES: usize = 16;
+
+/// Error of a fidelity evaluation.
+#[derive(Debug, thiserror::Error)]
+pub enum FidelityError {
+    #[error(transparent)]
+    Rotor(#[from] RotorError),
+    #[error(transparent)]
+    Reduce(#[from] ReduceError),
+    #[error(transparent)]
+    Modes(#[from] crate::modes::ModesError),
+    #[error("no reduced model with at most {0} states meets the fidelity targets")]
+    NoCandidate(usize),
+}
+
+/// Where the metrics are evaluated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FidelityOptions {
+    pub speeds_rpm: Vec<f64>,
+    pub band_hz: [f64; 2],
+    pub step_hz: f64,
+}
+
+impl Default for FidelityOptions {
+    fn default() -> Self {
+        FidelityOptions { speeds_rpm: vec![0.0, 1000.0, 2000.0], band_hz: [0.0, 50.0], step_hz: 0.05 }
+    }
+}
+
+/// One receptance of the metric.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FrfPair {
+    pub plane: usize,
+    /// 0 = disc, 1 = damper.
+    pub output: usize,
+    /// 0 = damper force, 1 = disc force.
+    pub input: usize,
+}
+
+impl FrfPair {
+    pub fn label(&self) -> String {
+        let p = ["x", "y"][self.plane];
+        let o = ["disc", "damper"][self.output];
+        let i = ["damper", "disc"][self.input];
+        format!("{o} {p} / force at {i} {p}")
+    }
+}
+
+/// The full model's side of every metric, computed once and reused for each candidate reduction.
+#[derive(Debug, Clone)]
+pub struct FullReference {
+    pub options: FidelityOptions,
+    pub design_speed_rad_s: f64,
+    /// Damped frequencies (Hz) of the full model, one list per speed.
+    pub freqs_hz: Vec<Vec<f64>>,
+    pub f_hz: Vec<f64>,
+    pub pairs: Vec<FrfPair>,
+    /// `frf[pair][k]`, m/N.
+    pub frf: Vec<Vec<Complex<f64>>>,
+    /// Disc `[x, y]` unbalance response amplitude at the design speed.
+    pub orbit: [Complex<f64>; 2],
+}
+
+fn pairs() -> Vec<FrfPair> {
+    let mut v = Vec::new();
+    for plane in 0..2 {
+        for output in 0..2 {
+            for input in 0..2 {
+                v.push(FrfPair { plane, output, input });
+            }
+        }
+    }
+    v
+}
+
+fn dof_of(rotor: &LinearRotor, pair: FrfPair) -> (usize, usize) {
+    let out = if pair.output == 0 { rotor.disc[pair.plane] } else { rotor.damper[pair.plane] };
+    let inp = if pair.input == 0 { rotor.damper[pair.plane] } else { rotor.disc[pair.plane] };
+    (out, inp)
+}
+
+impl FullReference {
+    pub fn compute(
+        rotor: &LinearRotor,
+        design_speed_rad_s: f64,
+        options: &FidelityOptions,
+    ) -> Result<Self, FidelityError> {
+        let mut freqs_hz = Vec::new();
+        for &rpm in &options.speeds_rpm {
+            freqs_hz.push(rotor.damped_frequencies_hz(rpm * PI / 30.0)?);
+        }
+        let n = ((options.band_hz[1] - options.band_hz[0]) / options.step_hz).round() as usize;
+        let f_hz: Vec<f64> = (0..=n).map(|k| options.band_hz[0] + k as f64 * options.step_hz).collect();
+        let pairs = pairs();
+        let inputs = [rotor.damper[0], rotor.disc[0], rotor.damper[1], rotor.disc[1]];
+        let outputs = rotor.probe_dofs();
+        let mut frf = vec![Vec::with_capacity(f_hz.len()); pairs.len()];
+        for &f in &f_hz {
+            let h = rotor.receptance(2.0 * PI * f, design_speed_rad_s, &inputs, &outputs)?;
+            for (p, pair) in pairs.iter().enumerate() {
+                let (o, i) = dof_of(rotor, *pair);
+                let (ro, ci) =
+                    (outputs.iter().position(|&d| d == o).unwrap(), inputs.iter().position(|&d| d == i).unwrap());
+                frf[p].push(h[(ro, ci)]);
+            }
+        }
+        let u = rotor.unbalance_response(design_speed_rad_s, &rotor.disc)?;
+        Ok(FullReference {
+            options: options.clone(),
+            design_speed_rad_s,
+            freqs_hz,
+            f_hz,
+            pairs,
+            frf,
+            orbit: [u[0], u[1]],
+        })
+    }
+}
+
+/// Fidelity of one reduced design.
+#[derive(Debug, Clone)]
+pub struct FidelityReport {
+    pub modes_retained: usize,
+    pub residual: ResidualCorrection,
+    pub states: usize,
+    pub speeds_rpm: Vec<f64>,
+    pub freq_error_max_pct: Vec<f64>,
+    /// Same basis with `Omega G` re-projected at each speed (what a speed-scheduled model would reach).
+    pub freq_error_reprojected_pct: Vec<f64>,
+    /// Retained modes' reduced frequencies at the design speed, Hz.
+    pub reduced_freqs_hz: Vec<f64>,
+    /// Full frequencies of the same modes, per speed, Hz.
+    pub full_freqs_hz: Vec<Vec<f64>>,
+    /// Per mode and speed, percent (exported model).
+    pub mode_errors_pct: Vec<Vec<f64>>,
+    pub frf_error_max_pct: f64,
+    /// Worst FRF of the metric and the frequency where it peaks.
+    pub frf_worst: (String, f64),
+    pub frf_band_hz: [f64; 2],
+    pub f_hz: Vec<f64>,
+    /// Reduced-model receptances of the metric, `frf_reduced[pair][k]`.
+    pub frf_reduced: Vec<Vec<Complex<f64>>>,
+    pub orbit_error_pct: f64,
+    /// Largest radius of the disc orbit, full and reduced (f32 export), m.
+    pub orbit_full_m: f64,
+    pub orbit_reduced_m: f64,
+    pub observer_spectral_radius: f64,
+}
+
+impl FidelityReport {
+    /// Whether every target is met.
+    pub fn meets_targets(&self) -> bool {
+        self.freq_error_max_pct.iter().all(|&e| e <= TARGET_FREQ_PCT)
+            && self.frf_error_max_pct <= TARGET_FRF_PCT
+            && self.orbit_error_pct <= TARGET_ORBIT_PCT
+            && self.observer_spectral_radius < 1.0
+    }
+
+    /// The `fidelity --json` contract, keys in the documented order.
+    pub fn to_json(&self) -> String {
+        let list = |v: &[f64]| v.iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(",");
+        format!(
+            "{{\"modes_retained\":{},\"states\":{},\"freq_error_max_pct\":[{}],\"speeds_rpm\":[{}],\"frf_error_max_pct\":{},\"frf_band_hz\":[{}],\"orbit_error_pct\":{}}}",
+            self.modes_retained,
+            self.states,
+            list(&self.freq_error_max_pct),
+            list(&self.speeds_rpm),
+            self.frf_error_max_pct,
+            list(&self.frf_band_hz),
+            self.orbit_error_pct
+        )
+    }
+}
+
+/// Samples of a synchronous orbit `Re(X e^{i theta})` over one revolution.
+fn orbit_points(x: [Complex<f64>; 2]) -> Vec<[f64; 2]> {
+    (0..720)
+        .map(|k| {
+            let e = Complex::from_polar(1.0, k as f64 * PI / 360.0);
+            [(x[0] * e).re, (x[1] * e).re]
+        })
+        .collect()
+}
+
+/// Rounds a matrix to f32 and back (what the core will hold).
+pub fn f32_rounded(a: &DMatrix<f64>) -> DMatrix<f64> {
+    a.map(|v| v as f32 as f64)
+}
+
+/// Evaluates `d` against `full`.
+pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) -> FidelityReport {
+    let nm = d.options.modes;
+    let reduced = d.damped_frequencies_hz();
+    let reduced_freqs_hz: Vec<f64> = reduced.iter().take(nm).copied().collect();
+    let mut freq_error_max_pct = Vec::new();
+    let mut freq_error_reprojected_pct = Vec::new();
+    let mut full_freqs_hz = Vec::new();
+    let mut mode_errors_pct = vec![Vec::new(); nm];
+    for (s, &rpm) in full.options.speeds_rpm.iter().enumerate() {
+        let ff = &full.freqs_hz[s];
+        let rep = d.reprojected_frequencies_hz(rotor, rpm * PI / 30.0);
+        let mut emax: f64 = 0.0;
+        let mut erep: f64 = 0.0;
+        for i in 0..nm {
+            let e = (reduced_freqs_hz[i] / ff[i] - 1.0).abs() * 100.0;
+            mode_errors_pct[i].push(e);
+            emax = emax.max(e);
+            erep = erep.max((rep[i] / ff[i] - 1.0).abs() * 100.0);
+        }
+        freq_error_max_pct.push(emax);
+        freq_error_reprojected_pct.push(erep);
+        full_freqs_hz.push(ff.iter().take(nm).copied().collect());
+    }
+
+    let mut frf_reduced = vec![Vec::with_capacity(full.f_hz.len()); full.pairs.len()];
+    let inputs = [rotor.damper[0], rotor.disc[0], rotor.damper[1], rotor.disc[1]];
+    let outputs = rotor.probe_dofs();
+    let mut frf_err: f64 = 0.0;
+    let mut worst = (String::new(), 0.0);
+    for (k, &f) in full.f_hz.iter().enumerate() {
+        let h = d.receptance(2.0 * PI * f, &inputs, &outputs);
+        for (p, pair) in full.pairs.iter().enumerate() {
+            let (o, i) = dof_of(rotor, *pair);
+            let hr = h[(outputs.iter().position(|&x| x == o).unwrap(), inputs.iter().position(|&x| x == i).unwrap())];
+            frf_reduced[p].push(hr);
+            let e = (hr.norm() / full.frf[p][k].norm() - 1.0).abs() * 100.0;
+            if e > frf_err {
+                frf_err = e;
+                worst = (pair.label(), f);
+            }
+        }
+    }
+
+    let a32 = f32_rounded(&d.a_d);
+    let c32 = f32_rounded(&d.disc_pos);
+    let red = d.discrete_unbalance_response(&a32, &c32, rotor.unbalance_force(d.options.design_speed_rad_s));
+    let pf = orbit_points(full.orbit);
+    let pr = orbit_points([red[0], red[1]]);
+    let rmax = |p: &[[f64; 2]]| p.iter().map(|q| q[0].hypot(q[1])).fold(0.0, f64::max);
+    let dist = pf.iter().zip(&pr).map(|(a, b)| (a[0] - b[0]).hypot(a[1] - b[1])).fold(0.0, f64::max);
+    let orbit_full_m = rmax(&pf);
+
+    FidelityReport {
+        modes_retained: nm,
+        residual: d.options.residual,
+        states: d.states(),
+        speeds_rpm: full.options.speeds_rpm.clone(),
+        freq_error_max_pct,
+        freq_error_reprojected_pct,
+        reduced_freqs_hz,
+        full_freqs_hz,
+        mode_errors_pct,
+        frf_error_max_pct: frf_err,
+        frf_worst: worst,
+        frf_band_hz: full.options.band_hz,
+        f_hz: full.f_hz.clone(),
+        frf_reduced,
+        orbit_error_pct: dist / orbit_full_m * 100.0,
+        orbit_full_m,
+        orbit_reduced_m: rmax(&pr),
+        observer_spectral_radius: d.observer_spectral_radius,
+    }
+}
+
+/// Candidate reductions in order of cost: fewer states first; at equal states, fewer static shapes first (a real
+/// mode is preferred to a residual shape when both pass).
+pub fn candidates(max_states: usize, ndof: usize) -> Vec<(usize, ResidualCorrection)> {
+    let mut v = Vec::new();
+    for states in (4..=max_states).step_by(2) {
+        for (res, shapes) in
+            [(ResidualCorrection::None, 0), (ResidualCorrection::Damper, 2), (ResidualCorrection::DamperAndDisc, 4)]
+        {
+            let dofs = (states - 2) / 2;
+            if dofs > shapes && dofs - shapes <= ndof {
+                v.push((dofs - shapes, res));
+            }
+        }
+    }
+    v
+}
+
+/// One row of the "what each extra mode buys" table.
+#[derive(Debug, Clone)]
+pub struct SweepRow {
+    pub report: FidelityReport,
+    pub passes: bool,
+}
+
+/// Designs and evaluates every candidate up to `max_states`.
+pub fn sweep(
+    rotor: &LinearRotor,
+    base: &DesignOptions,
+    full: &FullReference,
+    max_states: usize,
+) -> Result<Vec<SweepRow>, FidelityError> {
+    let mut rows = Vec::new();
+    for (modes, residual) in candidates(max_states, rotor.ndof()) {
+        let d = design(rotor, &DesignOptions { modes, residual, ..base.clone() })?;
+        let report = evaluate(rotor, &d, full);
+        rows.push(SweepRow { passes: report.meets_targets(), report });
+    }
+    Ok(rows)
+}
+
+/// The cheapest candidate (fewest states, see [`candidates`]) that meets every target.
+pub fn choose(
+    rotor: &LinearRotor,
+    base: &DesignOptions,
+    full: &FullReference,
+) -> Result<(ReducedDesign, FidelityReport), FidelityError> {
+    for (modes, residual) in candidates(MAX_STATES, rotor.ndof()) {
+        let d = design(rotor, &DesignOptions { modes, residual, ..base.clone() })?;
+        let report = evaluate(rotor, &d, full);
+        if report.meets_targets() {
+            return Ok((d, report));
+        }
+    }
+    Err(FidelityError::NoCandidate(MAX_STATES))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rotor::tests::chain_rotor;
+
+    #[test]
+    fn complete_basis_has_zero_error_and_truncation_does_not() {
+        let rotor = chain_rotor(6);
+        let opts = FidelityOptions { speeds_rpm: vec![0.0, 3000.0], band_hz: [0.0, 60.0], step_hz: 1.0 };
+        let base = DesignOptions { design_speed_rad_s: 3000.0 * PI / 30.0, ..Default::default() };
+        let full = FullReference::compute(&rotor, base.design_speed_rad_s, &opts).unwrap();
+        let all = design(&rotor, &DesignOptions { modes: rotor.ndof(), ..base.clone() }).unwrap();
+        let r = evaluate(&rotor, &all, &full);
+        assert!(r.frf_error_max_pct < 1e-6 && r.freq_error_max_pct[1] < 1e-6, "{r:?}");
+        assert!(r.orbit_error_pct < 1e-3, "f32 export of a complete basis: {}", r.orbit_error_pct);
+        // The frozen gyroscopics make the exported model slightly wrong at another speed, never exactly right.
+        assert!(r.freq_error_max_pct[0] > 0.0 && r.freq_error_reprojected_pct[0] < 1e-6);
+        let two = design(&rotor, &DesignOptions { modes: 2, ..base }).unwrap();
+        let r2 = evaluate(&rotor, &two, &full);
+        assert!(r2.frf_error_max_pct > 1e-3);
+        let json: serde_json::Value = serde_json::from_str(&r2.to_json()).unwrap();
+        assert_eq!(json["modes_retained"], 2);
+        assert_eq!(json["states"], 6);
+        assert_eq!(json["speeds_rpm"].as_array().unwrap().len(), 2);
+    }
+
+    #[test]
+    fn candidates_are_ordered_by_states() {
+        let c = candidates(10, 100);
+        assert_eq!(c[0], (1, ResidualCorrection::None));
+        let states: Vec<usize> = c
+            .iter()
+            .map(|&(m, r)| {
+                2 * (m + match r {
+                    ResidualCorrection::None => 0,
+                    ResidualCorrection::Damper => 2,
+                    ResidualCorrection::DamperAndDisc => 4,
+                }) + 2
+            })
+            .collect();
+        assert!(states.windows(2).all(|w| w[0] <= w[1]) && *states.last().unwrap() == 10);
+    }
+}
