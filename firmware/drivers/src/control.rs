@@ -103,9 +103,10 @@ impl<const N: usize> TxQueue<N> {
             return false;
         }
         for &b in frame {
-            let i = (self.head + self.len) % N;
-            self.buf[i] = b;
-            self.len += 1;
+            if let Some(slot) = self.buf.get_mut((self.head + self.len) % N) {
+                *slot = b;
+                self.len += 1;
+            }
         }
         true
     }
@@ -117,7 +118,7 @@ impl<const N: usize> TxQueue<N> {
                 return;
             }
             let end = (self.head + self.len).min(N);
-            match port.write(&self.buf[self.head..end]) {
+            match port.write(self.buf.get(self.head..end).unwrap_or_default()) {
                 Ok(0) | Err(_) => return,
                 Ok(n) => {
                     self.head = (self.head + n) % N;

@@ -13,7 +13,7 @@ mod board;
 use board::Nucleo;
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
-use core::sync::atomic::{AtomicBool, Ordering};
+use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use defmt_rtt as _;
 use mrsfd_drivers::control::{ControlTask, TaskConfig};
 use mrsfd_drivers::keyphasor::SpeedEstimator;
@@ -37,6 +37,12 @@ struct App {
 /// Written once by `main` before TIM3's interrupt is unmasked, then used only by the TIM3 handler.
 static mut APP: MaybeUninit<App> = MaybeUninit::uninit();
 static APP_READY: AtomicBool = AtomicBool::new(false);
+/// Counters published by the control interrupt for the main loop's log (the handler itself never logs: a log call
+/// there could nest inside the main loop's and costs time in the control period).
+static STEPS: AtomicU32 = AtomicU32::new(0);
+static OVERRUNS: AtomicU32 = AtomicU32::new(0);
+static ADC_ERRORS: AtomicU32 = AtomicU32::new(0);
+static MAX_CYCLES: AtomicU32 = AtomicU32::new(0);
 
 #[cortex_m_rt::entry]
 fn main() -> ! {
@@ -68,8 +74,21 @@ fn main() -> ! {
     defmt::info!("control loop at {} Hz, budget {} cycles", CONTROL_HZ, config.budget_cycles);
     // SAFETY: APP is initialised; the handler is the only user from here on.
     unsafe { cortex_m::peripheral::NVIC::unmask(pac::Interrupt::TIM3) };
+    let mut logged_second = 0;
     loop {
         cortex_m::asm::wfi();
+        let steps = STEPS.load(Ordering::Relaxed);
+        if steps / CONTROL_HZ != logged_second {
+            logged_second = steps / CONTROL_HZ;
+            defmt::info!(
+                "t={}s steps={} overruns={} adc_errors={} max_cycles={}",
+                logged_second,
+                steps,
+                OVERRUNS.load(Ordering::Relaxed),
+                ADC_ERRORS.load(Ordering::Relaxed),
+                MAX_CYCLES.load(Ordering::Relaxed)
+            );
+        }
     }
 }
 
@@ -84,9 +103,10 @@ fn TIM3() {
     app.board.ack_tick();
     app.task.step(&mut app.board, &mut app.ctl);
     let s = app.task.stats();
-    if s.steps % CONTROL_HZ == 0 {
-        defmt::info!("{}", s);
-    }
+    STEPS.store(s.steps, Ordering::Relaxed);
+    OVERRUNS.store(s.overruns, Ordering::Relaxed);
+    ADC_ERRORS.store(s.adc_errors, Ordering::Relaxed);
+    MAX_CYCLES.store(s.max_cycles, Ordering::Relaxed);
 }
 
 fn halt() -> ! {

@@ -42,8 +42,7 @@ fn main() -> ! {
         let t1 = timer.now();
         cost.record(StepTimer::instructions_between(t0, t1));
         let _ = uart.write_all(out.get(..n).unwrap_or_default());
-        let _ = uart.write_all(&cost.last.to_le_bytes().map(|b| b | 1));
-        let _ = uart.write_all(&[0]);
+        let _ = uart.write_all(&step_cost::cost_record(cost.last));
         if cost.steps % 500 == 0 {
             defmt::info!("steps {} mean {} max {} instructions", cost.steps, cost.mean(), cost.max);
         }

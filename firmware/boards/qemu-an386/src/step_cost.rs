@@ -40,6 +40,15 @@ impl StepTimer {
     }
 }
 
+/// The per-step cost record sent after each reply: instructions (saturated at 2^21 - 1) as three 7-bit digits,
+/// least significant first, each with the top bit set, then the 0x00 delimiter. No byte of the digits can be
+/// zero, so the record is one "frame" on the COBS-delimited link, and at 3 bytes it cannot be mistaken for a
+/// protocol frame (the shortest is far longer). The PIL host strips it before the SIL loop sees the reply.
+pub fn cost_record(instructions: u32) -> [u8; 4] {
+    let v = instructions.min((1 << 21) - 1);
+    [0x80 | (v & 0x7F) as u8, 0x80 | ((v >> 7) & 0x7F) as u8, 0x80 | ((v >> 14) & 0x7F) as u8, 0]
+}
+
 /// Running mean and maximum of the step cost.
 #[derive(Clone, Copy, Default)]
 pub struct CostStats {
