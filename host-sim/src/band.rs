@@ -119,6 +119,26 @@ impl BandMatrix {
         }
     }
 
+    /// `y += A x + B z` for two matrices of the same shape and band, in one pass over both sets of diagonals (half
+    /// the passes over `y` of two separate products; used for the Newmark right-hand side `M w1 + D w2`).
+    pub fn mul_add_pair(&self, x: &[f64], other: &BandMatrix, z: &[f64], y: &mut [f64]) -> Result<(), BandError> {
+        let n = self.n;
+        if other.n != n || other.kl != self.kl || other.ku != self.ku || x.len() != n || z.len() != n || y.len() != n {
+            return Err(BandError::ShapeMismatch);
+        }
+        for d in 0..(self.kl + self.ku + 1) {
+            let off = d as isize - self.kl as isize;
+            let (i0, i1) = if off >= 0 { (0, n.saturating_sub(off as usize)) } else { (((-off) as usize).min(n), n) };
+            let (j0, j1) = ((i0 as isize + off) as usize, (i1 as isize + off) as usize);
+            let da = &self.data[d * n + i0..d * n + i1];
+            let db = &other.data[d * n + i0..d * n + i1];
+            for ((((yi, &a), &b), &xv), &zv) in y[i0..i1].iter_mut().zip(da).zip(db).zip(&x[j0..j1]).zip(&z[j0..j1]) {
+                *yi += a * xv + b * zv;
+            }
+        }
+        Ok(())
+    }
+
     /// `self += alpha * other` (same shape and band).
     pub fn axpy(&mut self, alpha: f64, other: &BandMatrix) -> Result<(), BandError> {
         if self.n != other.n || self.kl != other.kl || self.ku != other.ku {
@@ -164,6 +184,30 @@ mod tests {
             let want = 1.0 + 2.0 * (0..n).map(|j| d[(i, j)] * x[j]).sum::<f64>();
             assert!((y[i] - want).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn pair_product_matches_two_products() {
+        let n = 9;
+        let mut a = BandMatrix::zeros(n, 2, 1);
+        let mut b = a.clone();
+        for i in 0..n {
+            for j in i.saturating_sub(2)..(i + 2).min(n) {
+                a.add(i, j, (i * 3 + j) as f64 * 0.5 - 2.0).unwrap();
+                b.add(i, j, (i as f64 - 2.0 * j as f64).cos()).unwrap();
+            }
+        }
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let z: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + i as f64)).collect();
+        let mut y1 = vec![0.5; n];
+        let mut y2 = y1.clone();
+        a.mul_add_pair(&x, &b, &z, &mut y1).unwrap();
+        a.mul_add(1.0, &x, &mut y2);
+        b.mul_add(1.0, &z, &mut y2);
+        for (p, q) in y1.iter().zip(&y2) {
+            assert!((p - q).abs() < 1e-14);
+        }
+        assert_eq!(a.mul_add_pair(&x, &BandMatrix::zeros(n, 1, 1), &z, &mut y1), Err(BandError::ShapeMismatch));
     }
 
     #[test]

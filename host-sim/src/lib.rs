@@ -7,6 +7,7 @@ pub mod band;
 pub mod band_lu;
 pub mod fe;
 pub mod forces;
+pub mod integrate;
 pub mod plot;
 pub mod sfd;
 pub mod sil;

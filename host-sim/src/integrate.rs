@@ -1,0 +1,795 @@
+//! Implicit time integration of the full FE rotor with its local nonlinear forces: the [`Plant`].
+//!
+//! Scheme: Newmark average acceleration (beta = 1/4, gamma = 1/2), unconditionally stable and, for a linear
+//! undamped system (gyroscopic terms included, they do no work), exactly energy-conserving. With
+//! `a0 = 4/dt^2`, `a1 = 2/dt`, `a2 = 4/dt` and `D = C + Omega G`, a step solves
+//!
+//! `K_eff u1 = M (a0 u0 + a2 v0 + acc0) + D (a1 u0 + v0) + f_ext(t1) + f_nl(u1, v1)`,  `K_eff = K + a0 M + a1 D`,
+//! then `v1 = a1 (u1 - u0) - v0`, `acc1 = a0 (u1 - u0) - a2 v0 - acc0`.
+//!
+//! `K_eff` is factorised once per (step, speed) ([`BandLu`], no pivoting: its symmetric part is positive definite).
+//! The nonlinear forces (cubic foundation at the bearing nodes, MRSFD at the damper node) act on a few translational
+//! DOFs only, so with the influence columns `K_eff^-1 e_j` of those DOFs, precomputed at factorisation,
+//! `u1 = u_lin + sum_j col_j f_j` where `u_lin` is the linear predictor (one banded solve). The forces are then
+//! found by Newton's method on those few DOFs alone: `x = b + S f(x, v(x))`, `S` the influence block,
+//! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
+//! scaled by `a1`) and the exact foundation stiffness; the damper's position derivative, smaller by a factor of
+//! order `dt * omega`, is left out, so the iteration converges linearly with a tiny ratio. A step therefore costs one
+//! fused band product (`M w1 + D w2`), one banded solve and `O(n x few)` work, with no allocation.
+//!
+//! Speed: constant or any piecewise-linear profile (run-up, run-down). The spin angle is the exact integral of the
+//! profile; the unbalance includes the tangential inertia term `m r Omega'`. The gyroscopic matrix enters through
+//! `K_eff`, so it is evaluated at the speed of the last factorisation, and the matrix is refactorised when the speed
+//! has moved by more than [`PlantOptions::refactor_tol_rad_s`] (default 0.1 rad/s, about 1 rpm: with the rotor's
+//! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative). A factorisation costs
+//! about one step, so even refactorising every step of a run-up only doubles the cost. The viscosity is an input of
+//! every step.
+
+use crate::band::{BandError, BandMatrix};
+use crate::band_lu::{BandLu, BandLuError};
+use crate::fe::FeModel;
+use crate::forces::{xy_dofs, RotorForces};
+use crate::sfd::SfdError;
+use crate::spec::{rpm_to_rad_s, RotorSpec, SpecError};
+use nalgebra::{Complex, DMatrix, DVector};
+
+/// Why a plant could not be built or a step could not be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    #[error(transparent)]
+    Spec(#[from] SpecError),
+    /// An input argument out of range.
+    #[error("invalid `{field}` = {value}: expected {expected}")]
+    Input { field: &'static str, value: f64, expected: &'static str },
+    #[error("effective matrix: {0}")]
+    Factor(#[from] BandLuError),
+    #[error("band matrix: {0}")]
+    Band(#[from] BandError),
+    /// The damper force could not be evaluated (journal reached the clearance, non-finite state).
+    #[error("damper at t = {t_s} s: {source}")]
+    Damper { t_s: f64, source: SfdError },
+    /// The local Newton iteration on the nonlinear DOFs did not converge.
+    #[error(
+        "nonlinear forces did not converge at t = {t_s} s after {iterations} iterations (residual {residual_m:e} m)"
+    )]
+    NoConvergence { t_s: f64, iterations: usize, residual_m: f64 },
+    /// The linear steady state could not be solved (singular dynamic stiffness, e.g. an undamped resonance).
+    #[error("linear steady state at {speed_rad_s} rad/s: singular dynamic stiffness")]
+    SteadyState { speed_rad_s: f64 },
+}
+
+fn input(field: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<(), PlantError> {
+    if ok {
+        Ok(())
+    } else {
+        Err(PlantError::Input { field, value, expected })
+    }
+}
+
+/// Shaft speed as a function of time: piecewise linear through `(t_s, speed_rad_s)` points, constant outside them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpeedProfile {
+    points: Vec<(f64, f64)>,
+    /// `int_0^{t_k} Omega dt` at each point.
+    cum_rad: Vec<f64>,
+}
+
+impl SpeedProfile {
+    /// Piecewise-linear profile; times strictly increasing, speeds finite and `>= 0`.
+    pub fn piecewise_linear_rad_s(points: Vec<(f64, f64)>) -> Result<Self, PlantError> {
+        input("speed profile points", points.len() as f64, !points.is_empty(), "at least one (t_s, speed) point")?;
+        for (k, &(t, w)) in points.iter().enumerate() {
+            input("speed profile time", t, t.is_finite() && t >= 0.0, "a finite time >= 0 s")?;
+            input("speed profile speed", w, w.is_finite() && w >= 0.0, "a finite speed >= 0 rad/s")?;
+            if k > 0 {
+                input("speed profile time", t, t > points[k - 1].0, "strictly increasing times")?;
+            }
+        }
+        let mut cum_rad = Vec::with_capacity(points.len());
+        cum_rad.push(points[0].0 * points[0].1);
+        for k in 1..points.len() {
+            let ((t0, w0), (t1, w1)) = (points[k - 1], points[k]);
+            cum_rad.push(cum_rad[k - 1] + 0.5 * (w0 + w1) * (t1 - t0));
+        }
+        Ok(SpeedProfile { points, cum_rad })
+    }
+
+    pub fn constant_rad_s(speed_rad_s: f64) -> Result<Self, PlantError> {
+        Self::piecewise_linear_rad_s(vec![(0.0, speed_rad_s)])
+    }
+
+    pub fn constant_rpm(speed_rpm: f64) -> Result<Self, PlantError> {
+        Self::constant_rad_s(rpm_to_rad_s(speed_rpm))
+    }
+
+    /// Linear run-up (or run-down) from `from_rpm` at t = 0 to `to_rpm` at `duration_s`, constant afterwards.
+    pub fn ramp_rpm(from_rpm: f64, to_rpm: f64, duration_s: f64) -> Result<Self, PlantError> {
+        input("ramp duration_s", duration_s, duration_s.is_finite() && duration_s > 0.0, "a duration > 0 s")?;
+        Self::piecewise_linear_rad_s(vec![(0.0, rpm_to_rad_s(from_rpm)), (duration_s, rpm_to_rad_s(to_rpm))])
+    }
+
+    pub fn points(&self) -> &[(f64, f64)] {
+        &self.points
+    }
+
+    /// Index of the segment `[t_k, t_k+1)` holding `t`, or `None` outside the points.
+    fn segment(&self, t: f64) -> Option<usize> {
+        let k = self.points.partition_point(|p| p.0 <= t);
+        (k > 0 && k < self.points.len()).then(|| k - 1)
+    }
+
+    pub fn speed_rad_s(&self, t_s: f64) -> f64 {
+        match self.segment(t_s) {
+            Some(k) => {
+                let ((t0, w0), (t1, w1)) = (self.points[k], self.points[k + 1]);
+                w0 + (w1 - w0) * (t_s - t0) / (t1 - t0)
+            }
+            None if t_s < self.points[0].0 => self.points[0].1,
+            None => self.points[self.points.len() - 1].1,
+        }
+    }
+
+    /// `dOmega/dt` (right derivative at the points).
+    pub fn accel_rad_s2(&self, t_s: f64) -> f64 {
+        self.segment(t_s).map_or(0.0, |k| {
+            let ((t0, w0), (t1, w1)) = (self.points[k], self.points[k + 1]);
+            (w1 - w0) / (t1 - t0)
+        })
+    }
+
+    /// Spin angle `int_0^t Omega dt` (exact for the piecewise-linear profile).
+    pub fn angle_rad(&self, t_s: f64) -> f64 {
+        let (t_first, w_first) = self.points[0];
+        if t_s <= t_first {
+            return w_first * t_s;
+        }
+        match self.segment(t_s) {
+            Some(k) => {
+                let (t0, w0) = self.points[k];
+                let dt = t_s - t0;
+                self.cum_rad[k] + dt * (w0 + 0.5 * self.accel_rad_s2(t_s) * dt)
+            }
+            None => {
+                let last = self.points.len() - 1;
+                self.cum_rad[last] + self.points[last].1 * (t_s - self.points[last].0)
+            }
+        }
+    }
+}
+
+/// How the MRSFD enters the plant.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DamperMode {
+    /// The nonlinear short-bearing pi-film force (the model).
+    PiFilm,
+    /// Its small-motion linearisation `-pi mu R l^3 / (2 c^3) v` (for checks against linear analyses).
+    Linearised,
+    /// No damper force (journal free).
+    Off,
+}
+
+/// Numerical and modelling switches of a [`Plant`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantOptions {
+    pub damper: DamperMode,
+    /// Cubic foundation springs on (the linear bearings are always in K).
+    pub foundation: bool,
+    /// Unbalance force on.
+    pub unbalance: bool,
+    /// Refactorise `K_eff` when the speed moved by more than this since the last factorisation (rad/s).
+    pub refactor_tol_rad_s: f64,
+    /// Newton stops when the local residual is below this fraction of the local displacement scale.
+    pub newton_rtol: f64,
+    pub max_newton_iterations: usize,
+}
+
+impl Default for PlantOptions {
+    fn default() -> Self {
+        PlantOptions {
+            damper: DamperMode::PiFilm,
+            foundation: true,
+            unbalance: true,
+            refactor_tol_rad_s: 0.1,
+            newton_rtol: 1e-12,
+            max_newton_iterations: 50,
+        }
+    }
+}
+
+/// The factorised effective matrix of one (step, speed) pair, with the influence block of the nonlinear DOFs.
+#[derive(Debug, Clone)]
+struct Factorised {
+    dt_s: f64,
+    omega_rad_s: f64,
+    a0: f64,
+    a1: f64,
+    a2: f64,
+    /// `C + Omega G`.
+    d: BandMatrix,
+    lu: BandLu,
+    /// Row-major `n x nl`: `infl[i * nl + j] = (K_eff^-1 e_{loc_j})_i`.
+    infl: Vec<f64>,
+    /// `nl x nl` block of `infl` at the local DOFs.
+    s: Vec<f64>,
+}
+
+/// Scratch of the local Newton iteration (sized once).
+#[derive(Debug, Clone)]
+struct LocalScratch {
+    b: Vec<f64>,
+    x: Vec<f64>,
+    x_prev: Vec<f64>,
+    v: Vec<f64>,
+    f: Vec<f64>,
+    jf: Vec<f64>,
+    r: Vec<f64>,
+    jn: Vec<f64>,
+}
+
+impl LocalScratch {
+    fn new(nl: usize) -> Self {
+        let z = vec![0.0; nl];
+        LocalScratch {
+            b: z.clone(),
+            x: z.clone(),
+            x_prev: z.clone(),
+            v: z.clone(),
+            f: z.clone(),
+            jf: vec![0.0; nl * nl],
+            r: z,
+            jn: vec![0.0; nl * nl],
+        }
+    }
+}
+
+/// Solve the small dense system `a x = rhs` in place (partial pivoting); `false` if singular.
+fn small_solve(a: &mut [f64], rhs: &mut [f64]) -> bool {
+    let n = rhs.len();
+    for k in 0..n {
+        let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs())).unwrap_or(k);
+        if a[p * n + k] == 0.0 || !a[p * n + k].is_finite() {
+            return false;
+        }
+        if p != k {
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            rhs.swap(k, p);
+        }
+        for i in (k + 1)..n {
+            let l = a[i * n + k] / a[k * n + k];
+            if l != 0.0 {
+                for j in k..n {
+                    a[i * n + j] -= l * a[k * n + j];
+                }
+                rhs[i] -= l * rhs[k];
+            }
+        }
+    }
+    for k in (0..n).rev() {
+        let s: f64 = ((k + 1)..n).map(|j| a[k * n + j] * rhs[j]).sum();
+        rhs[k] = (rhs[k] - s) / a[k * n + k];
+    }
+    true
+}
+
+/// The full nonlinear rotor plant, advanced step by step (by a CLI run or a software-in-the-loop controller).
+#[derive(Debug, Clone)]
+pub struct Plant {
+    model: FeModel,
+    forces: RotorForces,
+    opts: PlantOptions,
+    profile: SpeedProfile,
+    n: usize,
+    /// Global DOFs touched by the nonlinear forces (deduplicated).
+    loc: Vec<usize>,
+    /// Local indices `[x, y]` of each foundation.
+    found_loc: Vec<[usize; 2]>,
+    /// Local indices `[x, y]` of the damper journal (when the damper is on).
+    damper_loc: Option<[usize; 2]>,
+    disc_dofs: [usize; 2],
+    damper_dofs: [usize; 2],
+    unb_dofs: [usize; 2],
+    t_s: f64,
+    steps: u64,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    a: Vec<f64>,
+    /// Converged local forces at the current state.
+    f_loc: Vec<f64>,
+    sfd_force_n: [f64; 2],
+    newton_iterations: usize,
+    factorisations: u64,
+    fact: Option<Factorised>,
+    m_lu: BandLu,
+    w1: Vec<f64>,
+    w2: Vec<f64>,
+    rhs: Vec<f64>,
+    scratch: LocalScratch,
+}
+
+impl Plant {
+    /// The plant of a spec with the default options, at rest at t = 0.
+    pub fn new(spec: &RotorSpec, profile: SpeedProfile) -> Result<Self, PlantError> {
+        Self::with_options(spec, profile, PlantOptions::default())
+    }
+
+    pub fn with_options(spec: &RotorSpec, profile: SpeedProfile, opts: PlantOptions) -> Result<Self, PlantError> {
+        let model = FeModel::assemble(spec)?;
+        let forces = RotorForces::from_spec(spec)?;
+        Self::from_model(model, forces, spec.disc.node, profile, opts)
+    }
+
+    /// Plant of an assembled model and force set (for modified models, e.g. with the bearing damping removed).
+    pub fn from_model(
+        model: FeModel,
+        forces: RotorForces,
+        disc_node: usize,
+        profile: SpeedProfile,
+        opts: PlantOptions,
+    ) -> Result<Self, PlantError> {
+        let n = model.ndof;
+        let node_ok = |node: usize| (1..=model.n_nodes).contains(&node);
+        input("disc node", disc_node as f64, node_ok(disc_node), "a node of the model")?;
+        input("unbalance node", forces.unbalance.node as f64, node_ok(forces.unbalance.node), "a node of the model")?;
+        input(
+            "refactor_tol_rad_s",
+            opts.refactor_tol_rad_s,
+            opts.refactor_tol_rad_s.is_finite() && opts.refactor_tol_rad_s >= 0.0,
+            "a finite tolerance >= 0 rad/s",
+        )?;
+        input(
+            "newton_rtol",
+            opts.newton_rtol,
+            opts.newton_rtol.is_finite() && opts.newton_rtol > 0.0,
+            "a tolerance > 0",
+        )?;
+        let mut loc: Vec<usize> = Vec::new();
+        let mut local = |g: usize| match loc.iter().position(|&q| q == g) {
+            Some(p) => p,
+            None => {
+                loc.push(g);
+                loc.len() - 1
+            }
+        };
+        let mut found_loc = Vec::new();
+        if opts.foundation {
+            for f in &forces.foundations {
+                input("foundation node", f.node as f64, node_ok(f.node), "a node of the model")?;
+                let [ix, iy] = xy_dofs(f.node);
+                found_loc.push([local(ix), local(iy)]);
+            }
+        }
+        let damper_dofs = match &forces.damper {
+            Some(d) => {
+                input("damper node", d.node as f64, node_ok(d.node), "a node of the model")?;
+                xy_dofs(d.node)
+            }
+            None => xy_dofs(disc_node),
+        };
+        let damper_loc = match (&forces.damper, opts.damper) {
+            (Some(_), DamperMode::PiFilm | DamperMode::Linearised) => {
+                Some([local(damper_dofs[0]), local(damper_dofs[1])])
+            }
+            _ => None,
+        };
+        let nl = loc.len();
+        let m_lu = BandLu::factor(&model.m)?;
+        let unb_dofs = xy_dofs(forces.unbalance.node);
+        let mut plant = Plant {
+            n,
+            loc,
+            found_loc,
+            damper_loc,
+            disc_dofs: xy_dofs(disc_node),
+            damper_dofs,
+            unb_dofs,
+            t_s: 0.0,
+            steps: 0,
+            u: vec![0.0; n],
+            v: vec![0.0; n],
+            a: vec![0.0; n],
+            f_loc: vec![0.0; nl],
+            sfd_force_n: [0.0; 2],
+            newton_iterations: 0,
+            factorisations: 0,
+            fact: None,
+            m_lu,
+            w1: vec![0.0; n],
+            w2: vec![0.0; n],
+            rhs: vec![0.0; n],
+            scratch: LocalScratch::new(nl),
+            model,
+            forces,
+            opts,
+            profile,
+        };
+        plant.set_state(&vec![0.0; n], &vec![0.0; n], 0.0)?;
+        Ok(plant)
+    }
+
+    fn viscous_damper_ns_m(&self, mu_pa_s: f64) -> f64 {
+        self.forces.damper.map_or(0.0, |d| d.geometry.centred_damping_ns_m(mu_pa_s))
+    }
+
+    /// Local nonlinear forces `f` at local displacements `x` with local velocities `v`, and `jf = df/dx` given
+    /// `dv/dx = dvdx` (quasi-Newton: the damper's position derivative is omitted, see the module doc).
+    fn local_forces(&self, mu_pa_s: f64, dvdx: f64, sc: &mut LocalScratch) -> Result<(), SfdError> {
+        let nl = self.loc.len();
+        sc.f.iter_mut().for_each(|q| *q = 0.0);
+        sc.jf.iter_mut().for_each(|q| *q = 0.0);
+        for (fi, [ix, iy]) in self.forces.foundations.iter().zip(&self.found_loc) {
+            let xy = [sc.x[*ix], sc.x[*iy]];
+            let f = fi.force_n(xy);
+            let k = fi.stiffness_n_m(xy);
+            sc.f[*ix] += f[0];
+            sc.f[*iy] += f[1];
+            sc.jf[ix * nl + ix] += k[0];
+            sc.jf[iy * nl + iy] += k[1];
+        }
+        if let (Some([jx, jy]), Some(d)) = (self.damper_loc, &self.forces.damper) {
+            let (f, jv) = match self.opts.damper {
+                DamperMode::Linearised => {
+                    let c0 = d.geometry.centred_damping_ns_m(mu_pa_s);
+                    ([-c0 * sc.v[jx], -c0 * sc.v[jy]], [[-c0, 0.0], [0.0, -c0]])
+                }
+                _ => {
+                    let ev = d.eval(mu_pa_s, [sc.x[jx], sc.x[jy]], [sc.v[jx], sc.v[jy]])?;
+                    (ev.force_n, ev.dforce_dvel_ns_m)
+                }
+            };
+            sc.f[jx] += f[0];
+            sc.f[jy] += f[1];
+            let idx = [jx, jy];
+            for (r, row) in jv.iter().enumerate() {
+                for (c, &val) in row.iter().enumerate() {
+                    sc.jf[idx[r] * nl + idx[c]] += dvdx * val;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn ensure_factorised(&mut self, dt_s: f64, omega_rad_s: f64) -> Result<(), PlantError> {
+        if let Some(f) = &self.fact {
+            let same_dt = (f.dt_s - dt_s).abs() <= 1e-12 * dt_s;
+            if same_dt && (f.omega_rad_s - omega_rad_s).abs() <= self.opts.refactor_tol_rad_s {
+                return Ok(());
+            }
+        }
+        let (a0, a1, a2) = (4.0 / (dt_s * dt_s), 2.0 / dt_s, 4.0 / dt_s);
+        let mut d = self.model.c.clone();
+        d.axpy(omega_rad_s, &self.model.g)?;
+        let mut keff = self.model.k.clone();
+        keff.axpy(a0, &self.model.m)?;
+        keff.axpy(a1, &d)?;
+        let mut lu = BandLu::factor(&keff)?;
+        let nl = self.loc.len();
+        let mut infl = vec![0.0; self.n * nl];
+        let mut col = vec![0.0; self.n];
+        for (j, &g) in self.loc.iter().enumerate() {
+            col.iter_mut().for_each(|q| *q = 0.0);
+            col[g] = 1.0;
+            lu.solve_in_place(&mut col)?;
+            for (i, &ci) in col.iter().enumerate() {
+                infl[i * nl + j] = ci;
+            }
+        }
+        let mut s = vec![0.0; nl * nl];
+        for (a, &ga) in self.loc.iter().enumerate() {
+            s[a * nl..(a + 1) * nl].copy_from_slice(&infl[ga * nl..(ga + 1) * nl]);
+        }
+        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, d, lu, infl, s });
+        self.factorisations += 1;
+        Ok(())
+    }
+
+    /// Advance by `dt_s` with the damper viscosity `viscosity_pa_s` held constant over the step.
+    pub fn advance(&mut self, dt_s: f64, viscosity_pa_s: f64) -> Result<(), PlantError> {
+        input("dt_s", dt_s, dt_s.is_finite() && dt_s > 0.0 && dt_s <= 1.0, "a step in (0, 1] s")?;
+        input(
+            "viscosity_pa_s",
+            viscosity_pa_s,
+            viscosity_pa_s.is_finite() && viscosity_pa_s >= 0.0,
+            "a finite viscosity >= 0 Pa s",
+        )?;
+        let t1 = self.t_s + dt_s;
+        let omega1 = self.profile.speed_rad_s(t1);
+        self.ensure_factorised(dt_s, omega1)?;
+        let mut fact = self.fact.take().expect("factorised above");
+        let result = self.step_with(&mut fact, t1, viscosity_pa_s);
+        self.fact = Some(fact);
+        result
+    }
+
+    fn step_with(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
+        let (n, nl) = (self.n, self.loc.len());
+        let (a0, a1, a2) = (fc.a0, fc.a1, fc.a2);
+        for i in 0..n {
+            self.w1[i] = a0 * self.u[i] + a2 * self.v[i] + self.a[i];
+            self.w2[i] = a1 * self.u[i] + self.v[i];
+        }
+        self.rhs.iter_mut().for_each(|q| *q = 0.0);
+        self.model.m.mul_add_pair(&self.w1, &fc.d, &self.w2, &mut self.rhs)?;
+        if self.opts.unbalance {
+            let f = self.unbalance_force_n(t1);
+            self.rhs[self.unb_dofs[0]] += f[0];
+            self.rhs[self.unb_dofs[1]] += f[1];
+        }
+        fc.lu.solve_in_place(&mut self.rhs)?;
+        let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
+        let res = self.solve_local(fc, &mut sc, t1, mu);
+        if res.is_ok() {
+            self.f_loc.copy_from_slice(&sc.f);
+        }
+        self.scratch = sc;
+        let iterations = res?;
+        self.newton_iterations = iterations;
+        // Full update in one pass: u1 = u_lin + infl f, then Newmark velocity and acceleration.
+        let f = &self.f_loc;
+        for i in 0..n {
+            let row = &fc.infl[i * nl..(i + 1) * nl];
+            let un = self.rhs[i] + row.iter().zip(f).map(|(p, q)| p * q).sum::<f64>();
+            let du = un - self.u[i];
+            let vi = self.v[i];
+            self.u[i] = un;
+            self.v[i] = a1 * du - vi;
+            self.a[i] = a0 * du - a2 * vi - self.a[i];
+        }
+        self.sfd_force_n = self.damper_loc.map_or([0.0; 2], |[jx, jy]| [self.f_loc[jx], self.f_loc[jy]]);
+        self.t_s = t1;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`.
+    fn solve_local(&self, fc: &Factorised, sc: &mut LocalScratch, t1: f64, mu: f64) -> Result<usize, PlantError> {
+        let nl = self.loc.len();
+        if nl == 0 {
+            return Ok(0);
+        }
+        for (k, &g) in self.loc.iter().enumerate() {
+            sc.b[k] = self.rhs[g];
+            // Start from the linear prediction plus the last step's forces; backtrack toward the last state.
+            sc.x[k] = sc.b[k] + (0..nl).map(|j| fc.s[k * nl + j] * self.f_loc[j]).sum::<f64>();
+            sc.x_prev[k] = self.u[g];
+        }
+        let mut residual = f64::INFINITY;
+        let mut backtracks = 0;
+        for it in 0..self.opts.max_newton_iterations {
+            for (k, &g) in self.loc.iter().enumerate() {
+                sc.v[k] = fc.a1 * (sc.x[k] - self.u[g]) - self.v[g];
+            }
+            match self.local_forces(mu, fc.a1, sc) {
+                Ok(()) => {}
+                Err(SfdError::Eccentricity { .. }) if backtracks < 60 => {
+                    // Out of the clearance: step back halfway toward the last feasible iterate.
+                    backtracks += 1;
+                    for k in 0..nl {
+                        sc.x[k] = 0.5 * (sc.x[k] + sc.x_prev[k]);
+                    }
+                    continue;
+                }
+                Err(source) => return Err(PlantError::Damper { t_s: t1, source }),
+            }
+            let mut scale: f64 = 1e-12;
+            residual = 0.0;
+            for k in 0..nl {
+                let sf: f64 = (0..nl).map(|j| fc.s[k * nl + j] * sc.f[j]).sum();
+                sc.r[k] = sc.x[k] - sc.b[k] - sf;
+                residual = residual.max(sc.r[k].abs());
+                scale = scale.max(sc.x[k].abs());
+            }
+            if residual <= self.opts.newton_rtol * scale {
+                return Ok(it + 1);
+            }
+            // Newton matrix I - S Jf.
+            for r in 0..nl {
+                for c in 0..nl {
+                    let sj: f64 = (0..nl).map(|j| fc.s[r * nl + j] * sc.jf[j * nl + c]).sum();
+                    sc.jn[r * nl + c] = f64::from(u8::from(r == c)) - sj;
+                }
+                sc.r[r] = -sc.r[r];
+            }
+            if !small_solve(&mut sc.jn, &mut sc.r) {
+                break;
+            }
+            for k in 0..nl {
+                sc.x_prev[k] = sc.x[k];
+                sc.x[k] += sc.r[k];
+            }
+        }
+        Err(PlantError::NoConvergence { t_s: t1, iterations: self.opts.max_newton_iterations, residual_m: residual })
+    }
+
+    fn unbalance_force_n(&self, t_s: f64) -> [f64; 2] {
+        self.forces.unbalance.force_n(
+            self.profile.angle_rad(t_s),
+            self.profile.speed_rad_s(t_s),
+            self.profile.accel_rad_s2(t_s),
+        )
+    }
+
+    /// Set displacements and velocities at the current time; the accelerations are made consistent with the equation
+    /// of motion (external and nonlinear forces included, damper at `viscosity_pa_s`).
+    pub fn set_state(&mut self, u_m: &[f64], v_m_s: &[f64], viscosity_pa_s: f64) -> Result<(), PlantError> {
+        let n = self.n;
+        input("state length", u_m.len() as f64, u_m.len() == n && v_m_s.len() == n, "vectors of length ndof")?;
+        input("state", f64::NAN, u_m.iter().chain(v_m_s).all(|q| q.is_finite()), "finite displacements/velocities")?;
+        input(
+            "viscosity_pa_s",
+            viscosity_pa_s,
+            viscosity_pa_s.is_finite() && viscosity_pa_s >= 0.0,
+            "a viscosity >= 0",
+        )?;
+        self.u.copy_from_slice(u_m);
+        self.v.copy_from_slice(v_m_s);
+        let omega = self.profile.speed_rad_s(self.t_s);
+        let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
+        for (k, &g) in self.loc.iter().enumerate() {
+            sc.x[k] = self.u[g];
+            sc.v[k] = self.v[g];
+        }
+        let res = self.local_forces(viscosity_pa_s, 0.0, &mut sc);
+        if res.is_ok() {
+            self.f_loc.copy_from_slice(&sc.f);
+        }
+        self.scratch = sc;
+        res.map_err(|source| PlantError::Damper { t_s: self.t_s, source })?;
+        // M acc = f_ext + f_nl - (C + Omega G) v - K u.
+        let mut r = vec![0.0; n];
+        self.model.k.mul_add(-1.0, &self.u, &mut r);
+        self.model.c.mul_add(-1.0, &self.v, &mut r);
+        self.model.g.mul_add(-omega, &self.v, &mut r);
+        for (k, &g) in self.loc.iter().enumerate() {
+            r[g] += self.f_loc[k];
+        }
+        if self.opts.unbalance {
+            let f = self.unbalance_force_n(self.t_s);
+            r[self.unb_dofs[0]] += f[0];
+            r[self.unb_dofs[1]] += f[1];
+        }
+        self.m_lu.solve_in_place(&mut r)?;
+        self.a = r;
+        self.sfd_force_n = self.damper_loc.map_or([0.0; 2], |[jx, jy]| [self.f_loc[jx], self.f_loc[jy]]);
+        Ok(())
+    }
+
+    /// Complex amplitude `U` of the linear unbalance response at `speed_rad_s` (`u(t) = Re(U e^{i spin angle})`):
+    /// `(K - Omega^2 M + i Omega (C + c0 + Omega G)) U = F`, the damper linearised to its small-motion damping `c0`
+    /// at `viscosity_pa_s` (absent when the damper is off), the cubic foundation dropped.
+    pub fn linear_unbalance_response(
+        &self,
+        speed_rad_s: f64,
+        viscosity_pa_s: f64,
+    ) -> Result<Vec<Complex<f64>>, PlantError> {
+        let w = speed_rad_s;
+        let dense = self.model.dense();
+        let mut z: DMatrix<Complex<f64>> = DMatrix::from_fn(self.n, self.n, |i, j| {
+            Complex::new(dense.k[(i, j)] - w * w * dense.m[(i, j)], w * (dense.c[(i, j)] + w * dense.g[(i, j)]))
+        });
+        if self.damper_loc.is_some() {
+            let c0 = self.viscous_damper_ns_m(viscosity_pa_s);
+            for &g in &self.damper_dofs {
+                z[(g, g)] += Complex::new(0.0, w * c0);
+            }
+        }
+        let mut f = DVector::from_element(self.n, Complex::new(0.0, 0.0));
+        if self.opts.unbalance {
+            let ub = &self.forces.unbalance;
+            let amp = Complex::from_polar(ub.mass_radius_kg_m * w * w, ub.phase_rad);
+            f[self.unb_dofs[0]] = amp;
+            f[self.unb_dofs[1]] = amp * Complex::new(0.0, -1.0);
+        }
+        let sol = z.lu().solve(&f).ok_or(PlantError::SteadyState { speed_rad_s: w })?;
+        Ok(sol.iter().copied().collect())
+    }
+
+    /// Put the rotor on its linear unbalance steady state at the current speed and spin angle (see
+    /// [`Self::linear_unbalance_response`]); cuts the start-up transient of a constant-speed run.
+    pub fn start_from_linear_steady_state(&mut self, viscosity_pa_s: f64) -> Result<(), PlantError> {
+        let w = self.speed_rad_s();
+        let amp = self.linear_unbalance_response(w, viscosity_pa_s)?;
+        let rot = Complex::from_polar(1.0, self.spin_angle_rad());
+        let u: Vec<f64> = amp.iter().map(|q| (q * rot).re).collect();
+        let v: Vec<f64> = amp.iter().map(|q| (q * rot * Complex::new(0.0, w)).re).collect();
+        self.set_state(&u, &v, viscosity_pa_s)
+    }
+
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+    /// Total spin angle since t = 0 (not wrapped).
+    pub fn spin_angle_rad(&self) -> f64 {
+        self.profile.angle_rad(self.t_s)
+    }
+    pub fn speed_rad_s(&self) -> f64 {
+        self.profile.speed_rad_s(self.t_s)
+    }
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    pub fn profile(&self) -> &SpeedProfile {
+        &self.profile
+    }
+    pub fn model(&self) -> &FeModel {
+        &self.model
+    }
+    pub fn forces(&self) -> &RotorForces {
+        &self.forces
+    }
+    pub fn options(&self) -> &PlantOptions {
+        &self.opts
+    }
+    pub fn disc_xy_m(&self) -> [f64; 2] {
+        [self.u[self.disc_dofs[0]], self.u[self.disc_dofs[1]]]
+    }
+    pub fn disc_vel_m_s(&self) -> [f64; 2] {
+        [self.v[self.disc_dofs[0]], self.v[self.disc_dofs[1]]]
+    }
+    pub fn disc_acc_m_s2(&self) -> [f64; 2] {
+        [self.a[self.disc_dofs[0]], self.a[self.disc_dofs[1]]]
+    }
+    pub fn damper_xy_m(&self) -> [f64; 2] {
+        [self.u[self.damper_dofs[0]], self.u[self.damper_dofs[1]]]
+    }
+    pub fn damper_vel_m_s(&self) -> [f64; 2] {
+        [self.v[self.damper_dofs[0]], self.v[self.damper_dofs[1]]]
+    }
+    /// Damper eccentricity ratio `e / c` (0 without a damper).
+    pub fn damper_eccentricity(&self) -> f64 {
+        self.forces.damper.map_or(0.0, |d| d.eccentricity(self.damper_xy_m()))
+    }
+    /// `[u_x, u_y]` of a 1-based node.
+    pub fn node_xy_m(&self, node_1based: usize) -> Option<[f64; 2]> {
+        (1..=self.model.n_nodes).contains(&node_1based).then(|| {
+            let [ix, iy] = xy_dofs(node_1based);
+            [self.u[ix], self.u[iy]]
+        })
+    }
+    pub fn displacement(&self, dof: usize) -> Option<f64> {
+        self.u.get(dof).copied()
+    }
+    pub fn velocity(&self, dof: usize) -> Option<f64> {
+        self.v.get(dof).copied()
+    }
+    pub fn acceleration(&self, dof: usize) -> Option<f64> {
+        self.a.get(dof).copied()
+    }
+    pub fn displacements_m(&self) -> &[f64] {
+        &self.u
+    }
+    pub fn velocities_m_s(&self) -> &[f64] {
+        &self.v
+    }
+    /// Damper force on the journal at the current state (N, fixed frame).
+    pub fn sfd_force_n(&self) -> [f64; 2] {
+        self.sfd_force_n
+    }
+    /// Newton iterations of the last step.
+    pub fn newton_iterations(&self) -> usize {
+        self.newton_iterations
+    }
+    /// Factorisations of the effective matrix so far.
+    pub fn factorisations(&self) -> u64 {
+        self.factorisations
+    }
+
+    /// Energy of the conservative part: `v'Mv/2 + u'Ku/2` plus the cubic foundations' `knb u^4 / 4` when on.
+    pub fn conservative_energy_j(&self) -> f64 {
+        let mut mv = vec![0.0; self.n];
+        let mut ku = vec![0.0; self.n];
+        self.model.m.mul_add(1.0, &self.v, &mut mv);
+        self.model.k.mul_add(1.0, &self.u, &mut ku);
+        let mut e: f64 = 0.5
+            * (mv.iter().zip(&self.v).map(|(p, q)| p * q).sum::<f64>()
+                + ku.iter().zip(&self.u).map(|(p, q)| p * q).sum::<f64>());
+        if self.opts.foundation {
+            for f in &self.forces.foundations {
+                let [ix, iy] = xy_dofs(f.node);
+                e += 0.25 * (f.knb_x_n_m3 * self.u[ix].powi(4) + f.knb_y_n_m3 * self.u[iy].powi(4));
+            }
+        }
+        e
+    }
+}
