@@ -9,6 +9,9 @@
 //! - [`model`]: the const-generic reduced rotor model and its steady-state observer (data generated elsewhere).
 //! - [`fuzzy`]: the Takagi-Sugeno model of the film coefficients used by the fuzzy law.
 //! - [`generated`]: the default model data written by the generators.
+//! - [`law`]: the control laws (feedback linearisation, sliding mode, fuzzy, passive, on-off).
+//! - [`supervisor`]: measurement checks, link watchdog, safe current and recovery.
+//! - [`protocol`]: sensor / actuator / config frames (postcard + CRC-32 + COBS).
 //!
 //! Parameters that come from outside are checked and rejected with a [`ParamError`] that names the field and the
 //! accepted range; nothing in the per-period path panics.
@@ -23,7 +26,10 @@ mod blob;
 pub mod damper;
 pub mod fuzzy;
 pub mod generated;
+pub mod law;
 pub mod model;
+pub mod protocol;
+pub mod supervisor;
 #[cfg(test)]
 mod testkit;
 

@@ -1,0 +1,513 @@
+//! Frame protocol between the sensor side (firmware I/O or the host plant) and the controller.
+//!
+//! Wire format of every frame:
+//!
+//! ```text
+//! COBS( postcard(PROTOCOL_VERSION: u8, kind: FrameKind, frame) ++ CRC-32(all previous bytes, LE) ) ++ 0x00
+//! ```
+//!
+//! The version byte comes first so that a peer speaking another version gets [`FrameError::Version`] rather than a
+//! payload error; the kind byte keeps a frame of one type from decoding as another. The CRC (ISO-HDLC CRC-32, the
+//! same as postcard's `use-crc` flavour) is over the raw postcard bytes, before COBS. Buffers are sized from
+//! postcard's `MaxSize`: [`SENSOR_FRAME_MAX`], [`ACTUATOR_FRAME_MAX`], [`CONFIG_FRAME_MAX`] bytes on the wire
+//! including the terminating zero. Every decoder returns `Ok` or a [`FrameError`] for any byte string.
+//!
+//! Sequence numbers: each sender counts its own frames (`seq`, wrapping `u32`); the actuator frame echoes the
+//! sensor `seq` it answers so the sender can measure loss and latency.
+
+use postcard::experimental::max_size::MaxSize;
+use serde::{de::DeserializeOwned, Deserialize, Serialize};
+
+use crate::blob::{CRC32, CRC_LEN};
+use crate::law::{LawGains, LawKind};
+use crate::supervisor::{Faults, Mode};
+
+/// Protocol version carried in every frame.
+pub const PROTOCOL_VERSION: u8 = 1;
+
+/// What a frame carries (the second byte of every frame).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum FrameKind {
+    Sensor = 1,
+    Actuator = 2,
+    Config = 3,
+}
+
+/// One sampling instant of the measurements (SI).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct SensorFrame {
+    /// Sender's frame counter (wrapping).
+    pub seq: u32,
+    /// Sample time, microseconds since the sender started.
+    pub time_us: u64,
+    /// Probe displacements `[disc x, disc y, damper x, damper y]`, m.
+    pub probes_m: [f32; 4],
+    /// Measured coil current, A.
+    pub coil_current_a: f32,
+    /// Spin speed from the keyphasor, rad/s.
+    pub speed_rad_s: f32,
+    /// Spin angle since the last keyphasor pulse, rad.
+    pub keyphasor_phase_rad: f32,
+}
+
+/// Diagnostics the controller reports with each command.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Diagnostics {
+    /// Estimated `rho = x^2 + y^2` of the disc, m^2.
+    pub rho_m2: f32,
+    /// Sliding variable `s` (SMC), or the law's error signal (others), m.
+    pub s: f32,
+    /// The law's control authority `Q` (units depend on the law).
+    pub q: f32,
+    /// Viscosity demand before clipping, Pa s.
+    pub demand_pa_s: f32,
+}
+
+/// The controller's answer to a sensor frame (or a watchdog tick).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ActuatorFrame {
+    /// Controller's frame counter (wrapping).
+    pub seq: u32,
+    /// `seq` of the last sensor frame accepted.
+    pub sensor_seq: u32,
+    /// Coil current command, A, always finite and in `[0, I_max]`.
+    pub current_cmd_a: f32,
+    /// Law in force.
+    pub law: LawKind,
+    /// Operating mode.
+    pub mode: Mode,
+    /// Why the safe current applies (empty when running).
+    pub faults: Faults,
+    pub diag: Diagnostics,
+}
+
+/// What a config frame asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum ConfigOp {
+    /// Hello: no change; the controller answers with its configuration.
+    #[default]
+    Hello = 0,
+    /// Apply the law, gains and safe current carried in the frame.
+    Apply = 1,
+}
+
+/// Hello / configuration frame (either direction).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ConfigFrame {
+    /// Sender's frame counter (wrapping).
+    pub seq: u32,
+    pub op: ConfigOp,
+    pub law: LawKind,
+    pub gains: LawGains,
+    /// Current applied on any fault, A.
+    pub safe_current_a: f32,
+}
+
+/// Why bytes were not a frame, or a frame did not fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum FrameError {
+    /// The output buffer is too small.
+    BufferTooSmall { needed: usize },
+    /// No bytes (or only the terminator).
+    Empty,
+    /// Longer than the largest frame of its kind.
+    TooLong,
+    /// Not valid COBS (including a zero byte inside the frame).
+    Cobs,
+    /// CRC-32 mismatch.
+    Crc,
+    /// Another protocol version.
+    Version { found: u8 },
+    /// A valid frame of another kind (or an unknown kind byte).
+    Kind { found: u8 },
+    /// The payload does not parse as the frame type.
+    Payload,
+    /// Bytes left over after the payload.
+    Trailing,
+}
+
+impl core::fmt::Display for FrameError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            FrameError::BufferTooSmall { needed } => write!(f, "buffer too small: {needed} bytes needed"),
+            FrameError::Empty => write!(f, "empty frame"),
+            FrameError::TooLong => write!(f, "frame longer than the largest frame"),
+            FrameError::Cobs => write!(f, "invalid COBS framing"),
+            FrameError::Crc => write!(f, "CRC-32 mismatch"),
+            FrameError::Version { found } => write!(f, "protocol version {found}, expected {PROTOCOL_VERSION}"),
+            FrameError::Kind { found } => write!(f, "unexpected frame kind {found}"),
+            FrameError::Payload => write!(f, "payload does not parse"),
+            FrameError::Trailing => write!(f, "trailing bytes after the payload"),
+        }
+    }
+}
+
+const HEADER_LEN: usize = 2;
+
+const fn raw_max(payload_max: usize) -> usize {
+    HEADER_LEN + payload_max + CRC_LEN
+}
+
+const fn wire_max(payload_max: usize) -> usize {
+    cobs::max_encoding_length(raw_max(payload_max)) + 1
+}
+
+const fn max(a: usize, b: usize) -> usize {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Largest encoded sensor frame on the wire, bytes (with the terminating zero).
+pub const SENSOR_FRAME_MAX: usize = wire_max(SensorFrame::POSTCARD_MAX_SIZE);
+/// Largest encoded actuator frame on the wire, bytes.
+pub const ACTUATOR_FRAME_MAX: usize = wire_max(ActuatorFrame::POSTCARD_MAX_SIZE);
+/// Largest encoded config frame on the wire, bytes.
+pub const CONFIG_FRAME_MAX: usize = wire_max(ConfigFrame::POSTCARD_MAX_SIZE);
+/// Largest frame of any kind on the wire, bytes (size of a receive buffer).
+pub const FRAME_MAX: usize = max(SENSOR_FRAME_MAX, max(ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX));
+
+const RAW_CAP: usize =
+    raw_max(max(SensorFrame::POSTCARD_MAX_SIZE, max(ActuatorFrame::POSTCARD_MAX_SIZE, ConfigFrame::POSTCARD_MAX_SIZE)));
+
+fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u8]) -> Result<usize, FrameError> {
+    let mut raw = [0u8; RAW_CAP];
+    let body_len = postcard::to_slice(&(PROTOCOL_VERSION, kind as u8, frame), &mut raw)
+        .map_err(|_| FrameError::BufferTooSmall { needed: RAW_CAP })?
+        .len();
+    let crc = CRC32.checksum(raw.get(..body_len).unwrap_or_default()).to_le_bytes();
+    let raw_len = body_len + CRC_LEN;
+    raw.get_mut(body_len..raw_len).ok_or(FrameError::BufferTooSmall { needed: raw_len })?.copy_from_slice(&crc);
+    let needed = cobs::max_encoding_length(raw_len) + 1;
+    if out.len() < needed {
+        return Err(FrameError::BufferTooSmall { needed });
+    }
+    let n = cobs::try_encode(raw.get(..raw_len).unwrap_or_default(), out)
+        .map_err(|_| FrameError::BufferTooSmall { needed })?;
+    *out.get_mut(n).ok_or(FrameError::BufferTooSmall { needed })? = 0;
+    Ok(n + 1)
+}
+
+/// COBS-decodes and CRC-checks `bytes` (one frame, terminator optional) into `raw`; returns the checked body.
+fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8; RAW_CAP]) -> Result<&'r [u8], FrameError> {
+    let bytes = match bytes.split_last() {
+        Some((0, rest)) => rest,
+        _ => bytes,
+    };
+    if bytes.is_empty() {
+        return Err(FrameError::Empty);
+    }
+    if bytes.len() > cobs::max_encoding_length(RAW_CAP) {
+        return Err(FrameError::TooLong);
+    }
+    if bytes.contains(&0) {
+        return Err(FrameError::Cobs);
+    }
+    let n = cobs::decode(bytes, raw).map_err(|e| match e {
+        cobs::DecodeError::TargetBufTooSmall => FrameError::TooLong,
+        _ => FrameError::Cobs,
+    })?;
+    let decoded = raw.get(..n).ok_or(FrameError::Cobs)?;
+    crate::blob::check_crc(decoded).map_err(|_| FrameError::Crc)
+}
+
+/// Reads version and kind from a checked body; returns the payload bytes.
+fn split_header(body: &[u8]) -> Result<(FrameKind, &[u8]), FrameError> {
+    let (&version, rest) = body.split_first().ok_or(FrameError::Payload)?;
+    if version != PROTOCOL_VERSION {
+        return Err(FrameError::Version { found: version });
+    }
+    let (&kind_byte, payload) = rest.split_first().ok_or(FrameError::Payload)?;
+    let kind = match kind_byte {
+        1 => FrameKind::Sensor,
+        2 => FrameKind::Actuator,
+        3 => FrameKind::Config,
+        found => return Err(FrameError::Kind { found }),
+    };
+    Ok((kind, payload))
+}
+
+fn parse_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, FrameError> {
+    let (frame, rest) = postcard::take_from_bytes::<T>(payload).map_err(|_| FrameError::Payload)?;
+    if rest.is_empty() {
+        Ok(frame)
+    } else {
+        Err(FrameError::Trailing)
+    }
+}
+
+fn decode_frame<T: DeserializeOwned>(want: FrameKind, bytes: &[u8]) -> Result<T, FrameError> {
+    let mut raw = [0u8; RAW_CAP];
+    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    if kind != want {
+        return Err(FrameError::Kind { found: kind as u8 });
+    }
+    parse_payload(payload)
+}
+
+/// Encodes a sensor frame into `out` (at least [`SENSOR_FRAME_MAX`] bytes); returns the bytes written.
+pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::Sensor, frame, out)
+}
+
+/// Encodes an actuator frame into `out` (at least [`ACTUATOR_FRAME_MAX`] bytes); returns the bytes written.
+pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::Actuator, frame, out)
+}
+
+/// Encodes a config frame into `out` (at least [`CONFIG_FRAME_MAX`] bytes); returns the bytes written.
+pub fn encode_config(frame: &ConfigFrame, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::Config, frame, out)
+}
+
+/// Decodes one sensor frame (COBS bytes, terminator optional).
+pub fn decode_sensor(bytes: &[u8]) -> Result<SensorFrame, FrameError> {
+    decode_frame(FrameKind::Sensor, bytes)
+}
+
+/// Decodes one actuator frame.
+pub fn decode_actuator(bytes: &[u8]) -> Result<ActuatorFrame, FrameError> {
+    decode_frame(FrameKind::Actuator, bytes)
+}
+
+/// Decodes one config frame.
+pub fn decode_config(bytes: &[u8]) -> Result<ConfigFrame, FrameError> {
+    decode_frame(FrameKind::Config, bytes)
+}
+
+/// A frame of any kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Frame {
+    Sensor(SensorFrame),
+    Actuator(ActuatorFrame),
+    Config(ConfigFrame),
+}
+
+/// Decodes one frame of whatever kind its header says.
+pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
+    let mut raw = [0u8; RAW_CAP];
+    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    Ok(match kind {
+        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Actuator => Frame::Actuator(parse_payload(payload)?),
+        FrameKind::Config => Frame::Config(parse_payload(payload)?),
+    })
+}
+
+/// Splits a byte stream at the zero terminators and decodes each frame.
+///
+/// Bytes beyond [`FRAME_MAX`] without a terminator are dropped and reported once as [`FrameError::TooLong`] when
+/// the terminator finally comes, so a lost terminator costs at most two frames.
+#[derive(Debug, Default)]
+pub struct FrameReceiver {
+    buf: heapless::Vec<u8, FRAME_MAX>,
+    overflow: bool,
+}
+
+impl FrameReceiver {
+    pub const fn new() -> Self {
+        FrameReceiver { buf: heapless::Vec::new(), overflow: false }
+    }
+
+    /// Feeds one received byte; returns a result when the byte ends a frame.
+    pub fn push(&mut self, byte: u8) -> Option<Result<Frame, FrameError>> {
+        if byte != 0 {
+            if self.buf.push(byte).is_err() {
+                self.overflow = true;
+            }
+            return None;
+        }
+        let result = if self.overflow {
+            Some(Err(FrameError::TooLong))
+        } else if self.buf.is_empty() {
+            // back-to-back terminators are idle line, not frames
+            None
+        } else {
+            Some(decode_any(&self.buf))
+        };
+        self.buf.clear();
+        self.overflow = false;
+        result
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn sensor() -> SensorFrame {
+        SensorFrame {
+            seq: 0xdead_beef,
+            time_us: 123_456_789_012,
+            probes_m: [1.2e-4, -3.4e-5, 0.0, -1.5e-3],
+            coil_current_a: 0.75,
+            speed_rad_s: 104.72,
+            keyphasor_phase_rad: 3.0,
+        }
+    }
+
+    fn actuator() -> ActuatorFrame {
+        ActuatorFrame {
+            seq: 7,
+            sensor_seq: u32::MAX,
+            current_cmd_a: 1.0,
+            law: LawKind::SlidingMode,
+            mode: Mode::Fault,
+            faults: Faults::WATCHDOG | Faults::STALE,
+            diag: Diagnostics { rho_m2: 1e-8, s: -2e-4, q: 0.3, demand_pa_s: 0.2 },
+        }
+    }
+
+    fn config() -> ConfigFrame {
+        ConfigFrame {
+            seq: 1,
+            op: ConfigOp::Apply,
+            law: LawKind::Fuzzy,
+            gains: LawGains::default(),
+            safe_current_a: 1.0,
+        }
+    }
+
+    #[test]
+    fn sizes_come_from_max_size() {
+        assert_eq!(SensorFrame::POSTCARD_MAX_SIZE, 5 + 10 + 16 + 12);
+        const { assert!(FRAME_MAX >= SENSOR_FRAME_MAX && FRAME_MAX >= CONFIG_FRAME_MAX && FRAME_MAX < 128) };
+        let mut buf = [0u8; FRAME_MAX];
+        // worst-case varints fill the buffers exactly to the bound, never past it
+        let s = SensorFrame { seq: u32::MAX, time_us: u64::MAX, ..sensor() };
+        assert!(encode_sensor(&s, &mut buf).unwrap() <= SENSOR_FRAME_MAX);
+        let a = ActuatorFrame { seq: u32::MAX, faults: Faults(u16::MAX), ..actuator() };
+        assert!(encode_actuator(&a, &mut buf).unwrap() <= ACTUATOR_FRAME_MAX);
+        assert!(encode_config(&ConfigFrame { seq: u32::MAX, ..config() }, &mut buf).unwrap() <= CONFIG_FRAME_MAX);
+    }
+
+    #[test]
+    fn round_trips() {
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_sensor(&sensor(), &mut buf).unwrap();
+        assert_eq!(buf[n - 1], 0);
+        assert!(!buf[..n - 1].contains(&0));
+        assert_eq!(decode_sensor(&buf[..n]).unwrap(), sensor());
+        assert_eq!(decode_sensor(&buf[..n - 1]).unwrap(), sensor(), "terminator optional");
+        let n = encode_actuator(&actuator(), &mut buf).unwrap();
+        assert_eq!(decode_actuator(&buf[..n]).unwrap(), actuator());
+        assert_eq!(decode_any(&buf[..n]).unwrap(), Frame::Actuator(actuator()));
+        let n = encode_config(&config(), &mut buf).unwrap();
+        assert_eq!(decode_config(&buf[..n]).unwrap(), config());
+        // non-finite floats travel unchanged: judging them is the supervisor's job
+        let mut s = sensor();
+        s.probes_m[2] = f32::NAN;
+        let n = encode_sensor(&s, &mut buf).unwrap();
+        assert!(decode_sensor(&buf[..n]).unwrap().probes_m[2].is_nan());
+    }
+
+    #[test]
+    fn wrong_kind_version_and_small_buffer() {
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_actuator(&actuator(), &mut buf).unwrap();
+        assert_eq!(decode_sensor(&buf[..n]), Err(FrameError::Kind { found: 2 }));
+        // a version-2 frame with a valid CRC
+        let mut raw = [0u8; 64];
+        let len = postcard::to_slice(&(2u8, FrameKind::Sensor as u8, sensor()), &mut raw).unwrap().len();
+        let crc = CRC32.checksum(&raw[..len]).to_le_bytes();
+        raw[len..len + 4].copy_from_slice(&crc);
+        let mut wire = [0u8; 80];
+        let m = cobs::try_encode(&raw[..len + 4], &mut wire).unwrap();
+        assert_eq!(decode_sensor(&wire[..m]), Err(FrameError::Version { found: 2 }));
+        let needed = encode_sensor(&sensor(), &mut buf).unwrap();
+        assert!(matches!(encode_sensor(&sensor(), &mut buf[..needed - 1]), Err(FrameError::BufferTooSmall { .. })));
+        assert_eq!(decode_sensor(&[]), Err(FrameError::Empty));
+        assert_eq!(decode_sensor(&[0]), Err(FrameError::Empty));
+        assert_eq!(decode_sensor(&[5u8; 200]), Err(FrameError::TooLong));
+    }
+
+    #[test]
+    fn every_bit_flip_and_truncation_is_caught() {
+        for which in 0..3 {
+            let mut buf = [0u8; FRAME_MAX];
+            let n = match which {
+                0 => encode_sensor(&sensor(), &mut buf),
+                1 => encode_actuator(&actuator(), &mut buf),
+                _ => encode_config(&config(), &mut buf),
+            }
+            .unwrap();
+            let good = decode_any(&buf[..n]).unwrap();
+            for byte in 0..n - 1 {
+                for bit in 0..8 {
+                    let mut b = buf;
+                    b[byte] ^= 1 << bit;
+                    assert!(decode_any(&b[..n]).is_err(), "flip {byte}.{bit} accepted");
+                }
+            }
+            for cut in 0..n - 1 {
+                assert!(decode_any(&buf[..cut]).is_err(), "cut at {cut} accepted");
+            }
+            assert_eq!(decode_any(&buf[..n]).unwrap(), good);
+        }
+    }
+
+    #[test]
+    fn receiver_splits_a_stream_and_resyncs_after_garbage() {
+        let mut stream = std::vec::Vec::new();
+        let mut buf = [0u8; FRAME_MAX];
+        stream.extend_from_slice(&[0, 0]);
+        let n = encode_sensor(&sensor(), &mut buf).unwrap();
+        stream.extend_from_slice(&buf[..n]);
+        stream.extend_from_slice(&[0x11; 300]); // garbage without terminator, longer than any frame
+        stream.push(0);
+        stream.extend_from_slice(&[0x42, 0x43, 0]); // short garbage
+        let m = encode_config(&config(), &mut buf).unwrap();
+        stream.extend_from_slice(&buf[..m]);
+        let mut rx = FrameReceiver::new();
+        let out: std::vec::Vec<_> = stream.iter().filter_map(|&b| rx.push(b)).collect();
+        assert_eq!(out.len(), 4);
+        assert_eq!(out[0], Ok(Frame::Sensor(sensor())));
+        assert_eq!(out[1], Err(FrameError::TooLong));
+        assert!(out[2].is_err());
+        assert_eq!(out[3], Ok(Frame::Config(config())));
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        #[test]
+        fn garbage_never_panics(bytes in proptest::collection::vec(any::<u8>(), 0..200)) {
+            let _ = decode_sensor(&bytes);
+            let _ = decode_actuator(&bytes);
+            let _ = decode_config(&bytes);
+            let _ = decode_any(&bytes);
+            let mut rx = FrameReceiver::new();
+            for b in bytes {
+                let _ = rx.push(b);
+            }
+        }
+
+        #[test]
+        fn random_corruption_is_caught(seq in any::<u32>(), t in any::<u64>(), p in any::<[f32; 4]>(),
+                                       pos in 0usize..64, mask in 1u8..=255) {
+            let s = SensorFrame { seq, time_us: t, probes_m: p, ..sensor() };
+            let mut buf = [0u8; FRAME_MAX];
+            let n = encode_sensor(&s, &mut buf).unwrap();
+            let back = decode_sensor(&buf[..n]).unwrap();
+            prop_assert_eq!(back.seq, s.seq);
+            prop_assert_eq!(back.time_us, s.time_us);
+            prop_assert!(back.probes_m.iter().zip(p.iter()).all(|(a, b)| a.to_bits() == b.to_bits()));
+            let i = pos % (n - 1);
+            buf[i] ^= mask;
+            prop_assert!(decode_sensor(&buf[..n]).is_err());
+        }
+    }
+}
