@@ -310,6 +310,33 @@ pub struct SweepRow {
     pub passes: bool,
 }
 
+/// Markdown table of a sweep: one row per candidate.
+pub fn markdown_table(rows: &[SweepRow]) -> String {
+    let mut s = String::from(
+        "| modes | residual shapes | states | freq err % (0 / 1000 / 2000 rpm) | FRF err % 0-50 Hz | orbit err % | observer rho | meets targets |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for row in rows {
+        let r = &row.report;
+        let res = match r.residual {
+            ResidualCorrection::None => "none",
+            ResidualCorrection::Damper => "damper x,y",
+            ResidualCorrection::DamperAndDisc => "damper + disc x,y",
+        };
+        let f: Vec<String> = r.freq_error_max_pct.iter().map(|e| format!("{e:.3}")).collect();
+        s += &format!(
+            "| {} | {res} | {} | {} | {:.3} | {:.4} | {:.5} | {} |\n",
+            r.modes_retained,
+            r.states,
+            f.join(" / "),
+            r.frf_error_max_pct,
+            r.orbit_error_pct,
+            r.observer_spectral_radius,
+            if row.passes { "yes" } else { "no" }
+        );
+    }
+    s
+}
+
 /// Designs and evaluates every candidate up to `max_states`.
 pub fn sweep(
     rotor: &LinearRotor,

@@ -1,0 +1,91 @@
+//! Fidelity targets of the exported reduced model on the default rotor (issue targets: retained-frequency error
+//! <= 0.5 %, FRF error <= 5 % over 0-50 Hz, unbalance-orbit error <= 2 %, <= 16 states, stable observer).
+
+use host_sim::spec::RotorSpec;
+use reduced_model::fidelity::{candidates, evaluate, MAX_STATES};
+use reduced_model::reduce::{design, DesignOptions};
+use reduced_model::Pipeline;
+use std::sync::OnceLock;
+
+fn pipeline() -> &'static Pipeline {
+    static P: OnceLock<Pipeline> = OnceLock::new();
+    P.get_or_init(|| reduced_model::run(&RotorSpec::default(), None).unwrap())
+}
+
+#[test]
+fn exported_model_meets_every_target() {
+    let r = &pipeline().report;
+    assert_eq!(r.speeds_rpm, vec![0.0, 1000.0, 2000.0]);
+    for (rpm, e) in r.speeds_rpm.iter().zip(&r.freq_error_max_pct) {
+        assert!(*e <= 0.5, "frequency error {e} % at {rpm} rpm");
+    }
+    assert!(r.frf_error_max_pct <= 5.0, "FRF error {} %", r.frf_error_max_pct);
+    assert!(r.orbit_error_pct <= 2.0, "orbit error {} %", r.orbit_error_pct);
+    assert!(r.states <= 16 && r.states == 2 * pipeline().design.dofs() + 2);
+    // Design speed is where the frozen gyroscopics are exact: far better there than away from it.
+    assert!(r.freq_error_max_pct[1] < 0.05 && r.freq_error_max_pct[0] > r.freq_error_max_pct[1]);
+}
+
+#[test]
+fn retained_frequencies_are_the_first_bending_pair() {
+    let r = &pipeline().report;
+    // First forward/backward whirl near 21.4 Hz (first critical ~1290 rpm per rotor-default.md).
+    for f in &r.reduced_freqs_hz {
+        assert!((21.0..22.0).contains(f), "{f}");
+    }
+    let o = &r.full_freqs_hz[1];
+    assert!(o[1] > o[0], "forward above backward at 1000 rpm");
+}
+
+/// The choice is the cheapest: every candidate with fewer states fails at least one target.
+#[test]
+fn chosen_model_is_the_cheapest_that_passes() {
+    let p = pipeline();
+    let base = reduced_model::options_for(&RotorSpec::default());
+    for (modes, residual) in candidates(MAX_STATES, p.rotor.ndof()) {
+        let d = design(&p.rotor, &DesignOptions { modes, residual, ..base.clone() }).unwrap();
+        if d.states() >= p.design.states() {
+            break;
+        }
+        assert!(!evaluate(&p.rotor, &d, &p.full).meets_targets(), "{modes} modes {residual:?} also passes");
+    }
+}
+
+/// Observer margin, also with the f32-rounded matrices the core holds.
+#[test]
+fn observer_is_stable_with_margin_in_f32() {
+    let d = &pipeline().design;
+    assert!(d.observer_spectral_radius < 0.999, "rho {}", d.observer_spectral_radius);
+    let r = reduced_model::fidelity::f32_rounded;
+    let closed = (nalgebra::DMatrix::identity(d.states(), d.states()) - r(&d.kalman.l) * r(&d.c_meas)) * r(&d.a_d);
+    let rho = reduced_model::dense::spectral_radius(&closed);
+    assert!((rho - d.observer_spectral_radius).abs() < 1e-4 && rho < 0.999, "f32 rho {rho}");
+    assert!(reduced_model::kalman::dare_residual(&d.a_d, &d.c_meas, &d.q, &d.r, &d.kalman.p) < 1e-8);
+}
+
+#[test]
+fn cli_json_has_exactly_the_contract_keys() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_reduced-model"))
+        .args(["fidelity", "--json", "--modes", "2"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+    let mut expect = vec![
+        "modes_retained",
+        "states",
+        "freq_error_max_pct",
+        "speeds_rpm",
+        "frf_error_max_pct",
+        "frf_band_hz",
+        "orbit_error_pct",
+    ];
+    expect.sort();
+    let mut got = keys.clone();
+    got.sort();
+    assert_eq!(got, expect);
+    assert_eq!(v["modes_retained"], 2);
+    assert_eq!(v["frf_band_hz"], serde_json::json!([0, 50]));
+    assert_eq!(v["speeds_rpm"], serde_json::json!([0, 1000, 2000]));
+}
