@@ -296,6 +296,18 @@ impl<const N: usize> ReducedModel<N> {
         Self::from_data(&ReducedModelData::<N>::from_blob(bytes)?)
     }
 
+    /// Prediction only (no measurement this period): `x = A_d x + B_d f` with the unbalance block rotated at the
+    /// measured speed. A non-finite result resets the estimate to zero.
+    pub fn predict(
+        &self,
+        st: &mut ObserverState<N>,
+        force_n: [f32; 2],
+        speed_rad_s: f32,
+    ) -> Result<(), ObserverDiverged> {
+        let x_pred = self.predicted(st, force_n, speed_rad_s);
+        Self::accept(st, x_pred)
+    }
+
     /// One observer period: predicts with the damper force `force_n` applied over the last period and the measured
     /// speed, then corrects with the probe readings `y_m`. A non-finite result resets the estimate to zero.
     pub fn observer_step(
@@ -305,6 +317,13 @@ impl<const N: usize> ReducedModel<N> {
         force_n: [f32; 2],
         speed_rad_s: f32,
     ) -> Result<(), ObserverDiverged> {
+        let x_pred = self.predicted(st, force_n, speed_rad_s);
+        let y = nalgebra::SVector::<f32, 4>::from(y_m);
+        let innovation = y - self.c_meas * x_pred;
+        Self::accept(st, x_pred + self.l_gain * innovation)
+    }
+
+    fn predicted(&self, st: &mut ObserverState<N>, force_n: [f32; 2], speed_rad_s: f32) -> SVector<f32, N> {
         #[allow(clippy::let_unit_value)]
         let () = Self::STATES_OK;
         if speed_rad_s != st.rot_speed_rad_s {
@@ -317,9 +336,10 @@ impl<const N: usize> ReducedModel<N> {
         let (fu_x, fu_y) = (st.x[N - 2], st.x[N - 1]);
         x_pred[N - 2] += c * fu_x - s * fu_y;
         x_pred[N - 1] += s * fu_x + c * fu_y;
-        let y = nalgebra::SVector::<f32, 4>::from(y_m);
-        let innovation = y - self.c_meas * x_pred;
-        let x_new = x_pred + self.l_gain * innovation;
+        x_pred
+    }
+
+    fn accept(st: &mut ObserverState<N>, x_new: SVector<f32, N>) -> Result<(), ObserverDiverged> {
         if x_new.iter().all(|v| v.is_finite()) {
             st.x = x_new;
             Ok(())
