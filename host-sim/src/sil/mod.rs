@@ -8,9 +8,16 @@
 //! formulation on the plant's true state, so the cost of the reduced model and the observer is visible.
 
 pub mod actuator;
+pub mod cases;
+pub mod experiments;
+pub mod link;
+pub mod plots;
 pub mod reference;
+pub mod run;
 pub mod sensors;
 pub mod stats;
+pub mod table;
+pub mod transport;
 
 /// A bad SIL setting or a failure of the loop.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

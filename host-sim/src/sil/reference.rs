@@ -16,7 +16,14 @@
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
+use super::run::{Commander, Measurement, SilPlant};
 use super::SilError;
+use crate::fe::{dof, Dof, FeModel};
+use crate::forces::{xy_dofs, RotorForces};
+use crate::sfd::{pi_film_force_n, SfdGeometry};
+use controller_core::damper::{Kinematics, SfdGeometry as CoreGeometry};
+use controller_core::fuzzy::TsModel;
+use controller_core::law::{LawGains, LawKind};
 
 /// Precomputed disc-acceleration rows of the full model.
 #[derive(Debug, Clone)]
@@ -60,6 +67,13 @@ impl DiscRows {
         let [c0, c1] = cw;
         let [g0, g1] = gtw;
         Ok(DiscRows { w: [v(w0), v(w1)], kw: [v(k0), v(k1)], cw: [v(c0), v(c1)], gtw: [v(g0), v(g1)], acc_per_force })
+    }
+
+    /// From the assembled FE model, for 1-based disc and damper nodes.
+    pub fn from_fe(fe: &FeModel, disc_node: usize, damper_node: usize) -> Result<Self, SilError> {
+        let d = fe.dense();
+        let xy = |node: usize| [dof(node, Dof::Ux), dof(node, Dof::Uy)];
+        Self::from_dense(&d.m, &d.k, &d.c, &d.g, xy(disc_node), xy(damper_node))
     }
 
     /// Disc acceleration without the damper force, for displacements `q`, velocities `v`, spin `speed_rad_s` and
@@ -117,7 +131,7 @@ impl DiscKinematics {
     pub fn radius_p_q(&self) -> Option<(f64, f64, f64, f64)> {
         let (xv, vv, xa, xb) = self.dots();
         let r = self.pos_m[0].hypot(self.pos_m[1]);
-        if !(r > 0.0) {
+        if r.is_nan() || r <= 0.0 {
             return None;
         }
         Some((r, xv / r, (vv + xa) / r - xv * xv / (r * r * r), xb / r))
@@ -147,6 +161,29 @@ impl ReferenceLaw {
         ReferenceLaw::Fuzzy { k: 10.0, r_c_m: 0.0 }
     }
 
+    /// The full-state twin of a core law with the core's gains, and the core's authority threshold `q_min` for it;
+    /// `None` for the laws that have no full-state form (passive, on-off).
+    pub fn from_core(kind: LawKind, g: &LawGains) -> Option<(Self, f64)> {
+        let f = |v: f32| v as f64;
+        match kind {
+            LawKind::FeedbackLinearization => Some((
+                ReferenceLaw::FeedbackLinearization { k1: f(g.fl_k1), k2: f(g.fl_k2), r_c_m: f(g.fl_r_c_m) },
+                f(g.fl_q_min),
+            )),
+            LawKind::SlidingMode => Some((
+                ReferenceLaw::SlidingMode {
+                    k: f(g.smc_k),
+                    eta: f(g.smc_eta),
+                    r_c_m: f(g.smc_r_c_m),
+                    boundary: f(g.smc_boundary_m),
+                },
+                f(g.y_q_min),
+            )),
+            LawKind::Fuzzy => Some((ReferenceLaw::Fuzzy { k: f(g.fuzzy_k), r_c_m: f(g.fuzzy_r_c_m) }, f(g.y_q_min))),
+            LawKind::Passive | LawKind::OnOff => None,
+        }
+    }
+
     /// Unclipped viscosity demand (Pa s), or `None` where the law has no authority (`|Q|` below `q_min`, or the
     /// radius output at the centre). `kin.acc_per_mu` must hold the law's own `Q` model (the true one for FL and SMC,
     /// the fuzzy estimate for the fuzzy law).
@@ -171,10 +208,145 @@ impl ReferenceLaw {
                 (k * -r_d - p, q)
             }
         };
-        if !(q.abs() > q_min) || !num.is_finite() {
+        if q.is_nan() || q.abs() <= q_min || !num.is_finite() {
             return None;
         }
         Some(num / q)
+    }
+}
+
+/// The controller's beliefs about the actuator (nominal values; the plant may differ in a robustness run).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct NominalActuator {
+    pub mu_f_pa_s: f64,
+    pub k_mu_pa_s_per_a: f64,
+    pub i_max_a: f64,
+}
+
+impl NominalActuator {
+    /// Semi-active clip: a demand below `mu_f` means no current, above `mu_max` full current.
+    pub fn current_for_a(&self, viscosity_pa_s: f64) -> f64 {
+        let i = (viscosity_pa_s - self.mu_f_pa_s) / self.k_mu_pa_s_per_a;
+        if i.is_nan() {
+            0.0
+        } else {
+            i.clamp(0.0, self.i_max_a)
+        }
+    }
+}
+
+/// `Q` model of a law: the damper force per unit viscosity at the damper node as a function of the journal state.
+pub trait DamperForceModel {
+    fn force_per_viscosity(&self, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> [f64; 2];
+}
+
+/// The true force model: the general pi-film force of the plant (per unit viscosity).
+impl DamperForceModel for SfdGeometry {
+    fn force_per_viscosity(&self, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> [f64; 2] {
+        // Outside the clearance the film force is undefined; no authority is claimed there.
+        pi_film_force_n(self, 1.0, pos_m, vel_m_s).unwrap_or([0.0, 0.0])
+    }
+}
+
+/// The fuzzy law's `Q` model: the core's Takagi-Sugeno coefficients (per unit viscosity and whirl rate) times the
+/// journal's precession rate, rotated into the fixed frame with the core's own kinematics (f32, as on the MCU).
+#[derive(Debug, Clone, Copy)]
+pub struct FuzzyDamper<const R: usize> {
+    pub ts: TsModel<R>,
+    pub geometry: CoreGeometry,
+}
+
+impl<const R: usize> DamperForceModel for FuzzyDamper<R> {
+    fn force_per_viscosity(&self, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> [f64; 2] {
+        let p = [pos_m[0] as f32, pos_m[1] as f32];
+        let v = [vel_m_s[0] as f32, vel_m_s[1] as f32];
+        let Some(kin) = Kinematics::new(&self.geometry, p, v) else {
+            return [0.0, 0.0];
+        };
+        let (br, bt) = self.ts.per_whirl(kin.eps);
+        let f = kin.to_xy(br * kin.whirl_rad_s, bt * kin.whirl_rad_s);
+        if f[0].is_finite() && f[1].is_finite() {
+            [f[0] as f64, f[1] as f64]
+        } else {
+            [0.0, 0.0]
+        }
+    }
+}
+
+/// A full-state law driving the plant from its true state (host only).
+pub struct ReferenceCommander<M: DamperForceModel> {
+    pub law: ReferenceLaw,
+    rows: DiscRows,
+    /// The nominal model's unbalance and foundation (what the law believes).
+    forces: RotorForces,
+    damper_model: M,
+    disc_dofs: [usize; 2],
+    damper_dofs: [usize; 2],
+    actuator: NominalActuator,
+    /// `|Q|` below which the law claims no authority and commands no current.
+    pub q_min: f64,
+    /// External forces scratch `(dof, N)`.
+    scratch: Vec<(usize, f64)>,
+}
+
+impl<M: DamperForceModel> ReferenceCommander<M> {
+    /// `forces` and `rows` describe the nominal model; `disc_node`, `damper_node` are 1-based.
+    pub fn new(
+        law: ReferenceLaw,
+        rows: DiscRows,
+        forces: RotorForces,
+        damper_model: M,
+        disc_node: usize,
+        damper_node: usize,
+        actuator: NominalActuator,
+    ) -> Self {
+        ReferenceCommander {
+            law,
+            rows,
+            forces,
+            damper_model,
+            disc_dofs: xy_dofs(disc_node),
+            damper_dofs: xy_dofs(damper_node),
+            actuator,
+            q_min: 0.0,
+            scratch: Vec::with_capacity(8),
+        }
+    }
+
+    /// Disc kinematics of the plant's true state under this law's model.
+    pub fn kinematics<P: SilPlant + ?Sized>(&mut self, plant: &P) -> DiscKinematics {
+        let (q, v) = (plant.displacements_m(), plant.velocities_m_s());
+        let speed = plant.speed_rad_s();
+        self.scratch.clear();
+        let fu = self.forces.unbalance.force_n(plant.spin_angle_rad(), speed, plant.spin_accel_rad_s2());
+        let ud = xy_dofs(self.forces.unbalance.node);
+        self.scratch.extend([(ud[0], fu[0]), (ud[1], fu[1])]);
+        for fnd in &self.forces.foundations {
+            let d = xy_dofs(fnd.node);
+            let f = fnd.force_n([q[d[0]], q[d[1]]]);
+            self.scratch.extend([(d[0], f[0]), (d[1], f[1])]);
+        }
+        let acc0 = self.rows.free_acc(q, v, speed, &self.scratch);
+        let (dx, dy) = (self.damper_dofs[0], self.damper_dofs[1]);
+        let b_force = self.damper_model.force_per_viscosity([q[dx], q[dy]], [v[dx], v[dy]]);
+        let (ix, iy) = (self.disc_dofs[0], self.disc_dofs[1]);
+        DiscKinematics {
+            pos_m: [q[ix], q[iy]],
+            vel_m_s: [v[ix], v[iy]],
+            acc0_m_s2: acc0,
+            acc_per_mu: self.rows.acc_from_damper_force(b_force),
+        }
+    }
+}
+
+impl<P: SilPlant + ?Sized, M: DamperForceModel> Commander<P> for ReferenceCommander<M> {
+    fn command_a(&mut self, _: &Measurement, plant: &P) -> Result<Option<f64>, SilError> {
+        let kin = self.kinematics(plant);
+        let current = match self.law.viscosity_demand(&kin, self.q_min) {
+            Some(mu) => self.actuator.current_for_a(mu),
+            None => 0.0,
+        };
+        Ok(Some(current))
     }
 }
 

@@ -1,0 +1,442 @@
+//! The three SIL studies behind the CLI: `compare` (the paper's Table 6 and Figs. 7-15, plus baselines and a
+//! constant-current sweep), `robustness` (Figs. 16-18: the plant perturbed, the controller nominal) and `runup`
+//! (every law through the first critical speed).
+
+use std::path::Path;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::cases::{compare_cases, controlled_cases, sweep_label, Case, LawSpec, Scenario};
+use super::plots::{slug, write_case, write_summary, write_trace_csv};
+use super::run::LoopRun;
+use super::stats::{reduction_pct, FrameCounters};
+use super::table::{row_of, set_reductions, CompareRow, SteadyWindow};
+use super::SilError;
+use crate::plot::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
+use crate::spec::RotorSpec;
+
+/// The fixed currents of the sweep (A).
+pub const SWEEP_A: [f64; 5] = [0.0, 0.5, 1.0, 1.5, 2.0];
+
+/// Run `cases`, running each distinct law once (the sweep's 0 A and I_max rows are `none` and `passive-max`).
+fn run_unique(
+    scn: &Scenario,
+    prep: &super::cases::Prepared,
+    cases: &[Case],
+    progress: bool,
+) -> Result<Vec<LoopRun>, SilError> {
+    let mut unique: Vec<Case> = Vec::new();
+    let mut index = Vec::with_capacity(cases.len());
+    for c in cases {
+        match unique.iter().position(|u| u.law == c.law) {
+            Some(i) => index.push(i),
+            None => {
+                index.push(unique.len());
+                unique.push(c.clone());
+            }
+        }
+    }
+    let runs = scn.run_cases(prep, &unique, progress)?;
+    Ok(index.into_iter().map(|i| runs[i].clone()).collect())
+}
+
+/// Result of a compare.
+#[derive(Debug, Clone, Serialize)]
+pub struct CompareResult {
+    pub speed_rpm: f64,
+    pub duration_s: f64,
+    pub settle_s: f64,
+    pub steady_window: SteadyWindow,
+    pub paper_actuator: bool,
+    pub seed: u64,
+    pub rows: Vec<CompareRow>,
+    /// Simulated seconds per wall second of each case's closed loop (plant + sensors + frames + controller).
+    pub realtime_factor: Vec<(String, f64)>,
+    #[serde(skip)]
+    pub runs: Vec<LoopRun>,
+    #[serde(skip)]
+    pub sweep_labels: Vec<String>,
+}
+
+impl CompareResult {
+    /// `(power_w, radius_max_um)` of the constant-current sweep.
+    pub fn sweep(&self) -> Vec<(f64, f64)> {
+        self.rows
+            .iter()
+            .filter(|r| self.sweep_labels.contains(&r.law))
+            .map(|r| (r.coil_power_w, r.radius_um.max))
+            .collect()
+    }
+
+    pub fn is_baseline(&self, law: &str) -> bool {
+        law == "none" || law == "passive-max" || self.sweep_labels.iter().any(|s| s == law)
+    }
+
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "SIL compare at {:.0} rpm: {:.2} s closed loop after {:.2} s open-loop settling; statistics over the last \
+             {:.0} revolutions ({:.3}..{:.3} s); actuator lags {}; seed {}\n",
+            self.speed_rpm,
+            self.duration_s,
+            self.settle_s,
+            self.steady_window.revolutions,
+            self.steady_window.from_s,
+            self.steady_window.to_s,
+            if self.paper_actuator { "off (--paper)" } else { "on (coil 1 ms, fluid 2 ms)" },
+            self.seed
+        );
+        s.push_str(&super::table::format_table(&self.rows, &self.sweep(), |l| self.is_baseline(l)));
+        s.push_str(
+            "vs fixed current: the law's max radius against the fixed-current curve at the same coil power \
+             (interpolated along the sweep); \"worse\" means a fixed current does better for the same energy.\n",
+        );
+        let rt = self.realtime_factor.iter().map(|(_, f)| *f).fold(f64::INFINITY, f64::min);
+        s.push_str(&format!("closed-loop realtime factor (slowest case): {rt:.1}x\n"));
+        s
+    }
+
+    pub fn write_outputs(&self, dir: &Path) -> Result<(), PlotError> {
+        let none = self.runs.first().ok_or_else(|| PlotError::NoData("compare".into()))?;
+        let items: Vec<(&CompareRow, &LoopRun)> = self.rows.iter().zip(&self.runs).collect();
+        items
+            .par_iter()
+            .map(|(row, run)| write_case(dir, &row.law, run, none, &self.steady_window))
+            .collect::<Result<Vec<()>, PlotError>>()?;
+        write_summary(dir, &self.rows, &self.sweep_labels)?;
+        let json = serde_json::to_string_pretty(self)
+            .map_err(|e| PlotError::Io { path: "compare.json".into(), msg: e.to_string() })?;
+        write_text(&dir.join("compare.json"), &json)
+    }
+}
+
+/// Window of the last `revolutions` revolutions at the final speed.
+fn window_of(scn: &Scenario, start_s: f64, revolutions: f64) -> SteadyWindow {
+    let end = start_s + scn.settings.duration_s;
+    SteadyWindow::last_revolutions(end, scn.profile.speed_rad_s(end), revolutions)
+}
+
+/// The compare study at the scenario's speed.
+///
+/// `only`: if given, the controlled laws to run (by label); `none`, `passive-max` and the sweep always run.
+pub fn compare(
+    scn: &Scenario,
+    window_revolutions: f64,
+    only: Option<&[String]>,
+    progress: bool,
+) -> Result<CompareResult, SilError> {
+    let i_max = scn.settings.actuator.i_max_a;
+    let sweep: Vec<f64> = SWEEP_A.iter().map(|&i| i.min(i_max)).collect();
+    let mut cases = compare_cases(i_max, &sweep);
+    if let Some(only) = only {
+        let known: Vec<String> = controlled_cases().into_iter().map(|c| c.label).collect();
+        if let Some(bad) = only.iter().find(|l| !known.contains(l)) {
+            return Err(SilError::invalid("laws", bad, &format!("one of {}", known.join(", "))));
+        }
+        cases.retain(|c| !known.contains(&c.label) || only.contains(&c.label));
+    }
+    let prep = scn.prepare()?;
+    let runs = run_unique(scn, &prep, &cases, progress)?;
+    let start = prep.plant.time_s();
+    let window = window_of(scn, start, window_revolutions);
+    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    let mut rows = Vec::with_capacity(cases.len());
+    for (c, run) in cases.iter().zip(&runs) {
+        rows.push(row_of(&c.label, run, &window, r_ohm).ok_or_else(|| {
+            SilError::invalid("duration_s", scn.settings.duration_s, "a run longer than the steady window")
+        })?);
+    }
+    let none = rows[0].radius_um;
+    set_reductions(&mut rows, &none);
+    Ok(CompareResult {
+        speed_rpm: scn.profile.speed_rad_s(start) * 60.0 / std::f64::consts::TAU,
+        duration_s: scn.settings.duration_s,
+        settle_s: scn.settle_s,
+        steady_window: window,
+        paper_actuator: scn.settings.actuator.coil_lag_s == 0.0 && scn.settings.actuator.fluid_lag_s == 0.0,
+        seed: scn.settings.seed,
+        realtime_factor: cases.iter().zip(&runs).map(|(c, r)| (c.label.clone(), r.realtime_factor())).collect(),
+        rows,
+        runs,
+        sweep_labels: sweep.iter().map(|&i| sweep_label(i)).collect(),
+    })
+}
+
+/// Which plant parameter a robustness study perturbs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum RobustParam {
+    /// Unbalance `m_u r_u` (Fig. 16).
+    Unbalance,
+    /// Every element length (the shaft length; Fig. 17).
+    Length,
+    /// Field-off (Newtonian) viscosity of the fluid (Fig. 18).
+    Viscosity,
+}
+
+/// The plant of a robustness case: the nominal spec with one parameter scaled by `alpha`.
+pub fn perturbed_spec(nominal: &RotorSpec, param: RobustParam, alpha: f64) -> Result<RotorSpec, SilError> {
+    if !(alpha.is_finite() && alpha > 0.0 && alpha <= 10.0) {
+        return Err(SilError::invalid("alpha", alpha, "a factor in (0, 10]"));
+    }
+    let mut s = nominal.clone();
+    match param {
+        RobustParam::Unbalance => s.unbalance.mass_radius_kg_m *= alpha,
+        RobustParam::Length => {
+            s.shaft.length_m *= alpha;
+            s.shaft.element_length_m = s.shaft.element_length_m.map(|l| l * alpha);
+        }
+        RobustParam::Viscosity => s.sfd.mu_f_pa_s *= alpha,
+    }
+    s.validate().map_err(|e| SilError::Plant(e.to_string()))?;
+    Ok(s)
+}
+
+/// One alpha of a robustness study.
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustAlpha {
+    pub alpha: f64,
+    pub rows: Vec<CompareRow>,
+    #[serde(skip)]
+    pub runs: Vec<LoopRun>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustnessResult {
+    pub param: RobustParam,
+    pub speed_rpm: f64,
+    pub duration_s: f64,
+    pub steady_window_revolutions: f64,
+    pub results: Vec<RobustAlpha>,
+}
+
+/// Cases of a robustness study: the baselines and every controlled law.
+pub fn robustness_cases(i_max_a: f64) -> Vec<Case> {
+    let mut v = vec![Case::new("none", LawSpec::Constant(0.0)), Case::new("passive-max", LawSpec::Constant(i_max_a))];
+    v.extend(controlled_cases());
+    v
+}
+
+/// The robustness study: for each alpha the plant is perturbed, the controllers keep the nominal model.
+pub fn robustness(
+    base: &Scenario,
+    param: RobustParam,
+    alphas: &[f64],
+    window_revolutions: f64,
+    progress: bool,
+) -> Result<RobustnessResult, SilError> {
+    let cases = robustness_cases(base.settings.actuator.i_max_a);
+    let scenarios: Vec<Scenario> = alphas
+        .iter()
+        .map(|&a| {
+            let plant_spec = perturbed_spec(&base.nominal_spec, param, a)?;
+            let mut s = base.clone();
+            s.settings.plant_mu_f_pa_s = plant_spec.sfd.mu_f_pa_s;
+            s.plant_spec = plant_spec;
+            Ok(s)
+        })
+        .collect::<Result<_, SilError>>()?;
+    let preps = scenarios.par_iter().map(|s| s.prepare()).collect::<Result<Vec<_>, SilError>>()?;
+    let mut results = Vec::with_capacity(alphas.len());
+    for ((scn, prep), &alpha) in scenarios.iter().zip(&preps).zip(alphas) {
+        let runs = scn.run_cases(prep, &cases, progress)?;
+        let window = window_of(scn, prep.plant.time_s(), window_revolutions);
+        let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+        let mut rows: Vec<CompareRow> = cases
+            .iter()
+            .zip(&runs)
+            .map(|(c, r)| row_of(&c.label, r, &window, r_ohm))
+            .collect::<Option<_>>()
+            .ok_or_else(|| SilError::invalid("duration_s", scn.settings.duration_s, "a run longer than the window"))?;
+        let none = rows[0].radius_um;
+        set_reductions(&mut rows, &none);
+        results.push(RobustAlpha { alpha, rows, runs });
+    }
+    let t_end = base.settings.duration_s + base.settle_s;
+    Ok(RobustnessResult {
+        param,
+        speed_rpm: base.profile.speed_rad_s(t_end) * 60.0 / std::f64::consts::TAU,
+        duration_s: base.settings.duration_s,
+        steady_window_revolutions: window_revolutions,
+        results,
+    })
+}
+
+impl RobustnessResult {
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "SIL robustness: plant {:?} x alpha, controllers on the nominal model; {:.0} rpm, {:.2} s, last {:.0} rev\n",
+            self.param, self.speed_rpm, self.duration_s, self.steady_window_revolutions
+        );
+        s.push_str(&format!("{:<12}", "law \\ alpha"));
+        for a in &self.results {
+            s.push_str(&format!(" {:>22}", format!("{:.3}: max um (red %)", a.alpha)));
+        }
+        s.push('\n');
+        let n = self.results.first().map_or(0, |a| a.rows.len());
+        for i in 0..n {
+            s.push_str(&format!("{:<12}", self.results[0].rows[i].law));
+            for a in &self.results {
+                let r = &a.rows[i];
+                s.push_str(&format!(" {:>22}", format!("{:.2} ({:+.1})", r.radius_um.max, r.reduction_max_pct)));
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Per law: the steady orbits for every alpha on one chart (Figs. 16-18), and each run's CSV.
+    pub fn write_outputs(&self, dir: &Path) -> Result<(), PlotError> {
+        let Some(first) = self.results.first() else { return Err(PlotError::NoData("robustness".into())) };
+        for (i, row) in first.rows.iter().enumerate() {
+            let mut chart =
+                Chart::new(format!("Disc orbit, {}: plant {:?} x alpha", row.law, self.param), "x (um)", "y (um)");
+            for a in &self.results {
+                let tr = &a.runs[i].trace;
+                let from =
+                    tr.time_s.last().copied().unwrap_or(0.0) - self.steady_window_revolutions * 60.0 / self.speed_rpm;
+                let (x, y): (Vec<f64>, Vec<f64>) = (0..tr.len())
+                    .filter(|&k| tr.time_s[k] >= from)
+                    .map(|k| (tr.disc_x_m[k] * 1e6, tr.disc_y_m[k] * 1e6))
+                    .unzip();
+                chart.push(Series::line(format!("alpha = {}", a.alpha), x, y));
+                write_trace_csv(&dir.join(format!("trace_{}_alpha{}.csv", slug(&row.law), a.alpha)), tr)?;
+            }
+            orbit_plot(&dir.join(format!("orbit_{}.png", slug(&row.law))), &chart)?;
+        }
+        let json = serde_json::to_string_pretty(self)
+            .map_err(|e| PlotError::Io { path: "robustness.json".into(), msg: e.to_string() })?;
+        write_text(&dir.join("robustness.json"), &json)
+    }
+}
+
+/// One law of a run-up.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunupRow {
+    pub law: String,
+    pub peak_radius_um: f64,
+    pub peak_speed_rpm: f64,
+    pub peak_reduction_pct: f64,
+    pub mean_coil_power_w: f64,
+    pub coil_energy_j: f64,
+    pub frames: FrameCounters,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct RunupResult {
+    pub from_rpm: f64,
+    pub to_rpm: f64,
+    pub rate_rpm_s: f64,
+    pub rows: Vec<RunupRow>,
+    #[serde(skip)]
+    pub runs: Vec<LoopRun>,
+}
+
+/// Per-revolution envelope of the disc radius against speed: `(rpm, max radius um)`.
+pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
+    let tr = &run.trace;
+    let (mut rpm, mut r) = (Vec::new(), Vec::new());
+    let mut i = 0;
+    while i < tr.len() {
+        let w = tr.speed_rad_s[i].max(1e-6);
+        let t_end = tr.time_s[i] + std::f64::consts::TAU / w;
+        let mut j = i;
+        let mut rmax: f64 = 0.0;
+        while j < tr.len() && tr.time_s[j] < t_end {
+            rmax = rmax.max(tr.disc_radius_m(j));
+            j += 1;
+        }
+        rpm.push(tr.speed_rad_s[(i + j - 1) / 2] * 60.0 / std::f64::consts::TAU);
+        r.push(rmax * 1e6);
+        i = j.max(i + 1);
+    }
+    (rpm, r)
+}
+
+/// Every law through the run-up.
+pub fn runup(scn: &Scenario, progress: bool) -> Result<RunupResult, SilError> {
+    let prep = scn.prepare()?;
+    let cases = robustness_cases(scn.settings.actuator.i_max_a);
+    let runs = scn.run_cases(&prep, &cases, progress)?;
+    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    let t = scn.settings.control_period_s * scn.settings.record_every as f64;
+    let mut rows: Vec<RunupRow> = cases
+        .iter()
+        .zip(&runs)
+        .map(|(c, run)| {
+            let tr = &run.trace;
+            let (k, r) =
+                (0..tr.len()).map(|i| (i, tr.disc_radius_m(i))).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            let sq_mean = tr.current_sq_a2.iter().sum::<f64>() / tr.len().max(1) as f64;
+            RunupRow {
+                law: c.label.clone(),
+                peak_radius_um: r * 1e6,
+                peak_speed_rpm: tr.speed_rad_s.get(k).copied().unwrap_or(0.0) * 60.0 / std::f64::consts::TAU,
+                peak_reduction_pct: 0.0,
+                mean_coil_power_w: sq_mean * r_ohm,
+                coil_energy_j: tr.current_sq_a2.iter().sum::<f64>() * r_ohm * t,
+                frames: run.frames,
+            }
+        })
+        .collect();
+    let peak0 = rows[0].peak_radius_um;
+    for r in &mut rows {
+        r.peak_reduction_pct = reduction_pct(r.peak_radius_um, peak0);
+    }
+    let pts = scn.profile.points();
+    let (from, to) = (pts[0].1, pts[pts.len() - 1].1);
+    let rpm = |w: f64| w * 60.0 / std::f64::consts::TAU;
+    let ramp_s = pts[pts.len() - 1].0 - pts[pts.len() - 2.min(pts.len())].0;
+    Ok(RunupResult {
+        from_rpm: rpm(from),
+        to_rpm: rpm(to),
+        rate_rpm_s: if ramp_s > 0.0 { (rpm(to) - rpm(from)) / ramp_s } else { 0.0 },
+        rows,
+        runs,
+    })
+}
+
+impl RunupResult {
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s\n{:<12} {:>10} {:>10} {:>9} {:>9} {:>9} {:>17}\n",
+            self.from_rpm,
+            self.to_rpm,
+            self.rate_rpm_s,
+            "law",
+            "peak um",
+            "at rpm",
+            "red %",
+            "P_mean W",
+            "E_coil J",
+            "frames s/r/rej"
+        );
+        for r in &self.rows {
+            s.push_str(&format!(
+                "{:<12} {:>10.2} {:>10.1} {:>9.1} {:>9.3} {:>9.2} {:>17}\n",
+                r.law,
+                r.peak_radius_um,
+                r.peak_speed_rpm,
+                r.peak_reduction_pct,
+                r.mean_coil_power_w,
+                r.coil_energy_j,
+                format!("{}/{}/{}", r.frames.sent, r.frames.received, r.frames.rejected)
+            ));
+        }
+        s
+    }
+
+    pub fn write_outputs(&self, dir: &Path) -> Result<(), PlotError> {
+        let mut chart =
+            Chart::new("Run-up: disc radius (per-revolution max) against speed", "speed (rpm)", "radius (um)");
+        for (row, run) in self.rows.iter().zip(&self.runs) {
+            let (rpm, r) = envelope(run);
+            chart.push(Series::line(row.law.clone(), rpm, r));
+            write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &run.trace)?;
+        }
+        line_chart(&dir.join("runup_amplitude.png"), &chart)?;
+        let json = serde_json::to_string_pretty(self)
+            .map_err(|e| PlotError::Io { path: "runup.json".into(), msg: e.to_string() })?;
+        write_text(&dir.join("runup.json"), &json)
+    }
+}

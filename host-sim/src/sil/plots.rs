@@ -1,0 +1,110 @@
+//! CSV and PNG output of SIL runs, after the paper's Figs. 7-15 (disc orbit against the uncontrolled one, radius
+//! and coil current against time) plus the summary charts of a compare (amplitude per law, amplitude against coil
+//! power with the fixed-current curve).
+
+use std::path::Path;
+
+use super::run::{LoopRun, Trace};
+use super::table::{CompareRow, SteadyWindow};
+use crate::plot::{bar_chart, line_chart, orbit_plot, write_csv, write_text, BarChart, Chart, PlotError, Series};
+
+/// File-name-safe form of a label.
+pub fn slug(label: &str) -> String {
+    label.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' { c } else { '_' }).collect()
+}
+
+/// Samples of `trace` at or after `from_s`, in um: `(x, y)`.
+fn orbit_um(trace: &Trace, from_s: f64) -> (Vec<f64>, Vec<f64>) {
+    let idx = (0..trace.len()).filter(|&i| trace.time_s[i] >= from_s);
+    idx.map(|i| (trace.disc_x_m[i] * 1e6, trace.disc_y_m[i] * 1e6)).unzip()
+}
+
+fn radius_um(trace: &Trace) -> Vec<f64> {
+    (0..trace.len()).map(|i| trace.disc_radius_m(i) * 1e6).collect()
+}
+
+/// The full time series of a run as CSV.
+pub fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), PlotError> {
+    let r: Vec<f64> = (0..trace.len()).map(|i| trace.disc_radius_m(i)).collect();
+    let rpm: Vec<f64> = trace.speed_rad_s.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect();
+    write_csv(
+        path,
+        &[
+            "time_s",
+            "speed_rpm",
+            "disc_x_m",
+            "disc_y_m",
+            "disc_radius_m",
+            "command_a",
+            "coil_current_a",
+            "viscosity_pa_s",
+            "damper_force_n",
+        ],
+        &[
+            &trace.time_s,
+            &rpm,
+            &trace.disc_x_m,
+            &trace.disc_y_m,
+            &r,
+            &trace.command_a,
+            &trace.coil_current_a,
+            &trace.viscosity_pa_s,
+            &trace.damper_force_n,
+        ],
+    )
+}
+
+/// Orbit, radius and current plots of one law against the uncontrolled run, plus its CSV.
+pub fn write_case(
+    dir: &Path,
+    label: &str,
+    run: &LoopRun,
+    uncontrolled: &LoopRun,
+    window: &SteadyWindow,
+) -> Result<(), PlotError> {
+    let s = slug(label);
+    write_trace_csv(&dir.join(format!("trace_{s}.csv")), &run.trace)?;
+    let (ux, uy) = orbit_um(&uncontrolled.trace, window.from_s);
+    let (lx, ly) = orbit_um(&run.trace, window.from_s);
+    let orbit = Chart::new(format!("Disc orbit, steady part: {label} vs I = 0"), "x (um)", "y (um)")
+        .with(Series::dashed("I = 0", ux, uy))
+        .with(Series::line(label, lx, ly));
+    orbit_plot(&dir.join(format!("orbit_{s}.png")), &orbit)?;
+    let radius = Chart::new(format!("Disc radius: {label} vs I = 0"), "time (s)", "radius (um)")
+        .with(Series::dashed("I = 0", uncontrolled.trace.time_s.clone(), radius_um(&uncontrolled.trace)))
+        .with(Series::line(label, run.trace.time_s.clone(), radius_um(&run.trace)));
+    line_chart(&dir.join(format!("radius_{s}.png")), &radius)?;
+    let current = Chart::new(format!("Coil current: {label}"), "time (s)", "current (A)")
+        .with(Series::dashed("command", run.trace.time_s.clone(), run.trace.command_a.clone()))
+        .with(Series::line("coil", run.trace.time_s.clone(), run.trace.coil_current_a.clone()));
+    line_chart(&dir.join(format!("current_{s}.png")), &current)
+}
+
+/// Summary bar chart (max and mean radius per law), the amplitude-vs-power chart with the fixed-current curve, and
+/// the table as CSV.
+pub fn write_summary(dir: &Path, rows: &[CompareRow], sweep_labels: &[String]) -> Result<(), PlotError> {
+    let cats: Vec<String> = rows.iter().map(|r| r.law.clone()).collect();
+    let bars = BarChart::new("Steady disc radius per law", "radius (um)", cats)
+        .group("max", rows.iter().map(|r| r.radius_um.max).collect())
+        .group("mean", rows.iter().map(|r| r.radius_um.mean).collect());
+    bar_chart(&dir.join("summary_radius.png"), &bars)?;
+    let (sweep, laws): (Vec<&CompareRow>, Vec<&CompareRow>) = rows.iter().partition(|r| sweep_labels.contains(&r.law));
+    let mut chart = Chart::new("Max disc radius against coil power", "coil power (W)", "max radius (um)");
+    chart.push(Series::line(
+        "fixed current",
+        sweep.iter().map(|r| r.coil_power_w).collect(),
+        sweep.iter().map(|r| r.radius_um.max).collect(),
+    ));
+    for (i, r) in laws.iter().enumerate() {
+        chart.push(Series::points(r.law.clone(), vec![r.coil_power_w], vec![r.radius_um.max]).with_color(i + 1));
+    }
+    line_chart(&dir.join("summary_power.png"), &chart)?;
+    let mut csv = String::from("law,");
+    csv.push_str(&CompareRow::CSV_COLUMNS.join(","));
+    csv.push('\n');
+    for r in rows {
+        let v: Vec<String> = r.values().iter().map(|x| x.to_string()).collect();
+        csv.push_str(&format!("{},{}\n", r.law, v.join(",")));
+    }
+    write_text(&dir.join("compare.csv"), &csv)
+}

@@ -1,0 +1,255 @@
+//! The SIL loop: one control period at a time, plant -> sensors -> controller -> actuator -> plant.
+//!
+//! The loop is written against two small traits so that the same code runs every case: [`SilPlant`] (what the loop
+//! needs from the FE plant, implemented by [`crate::integrate::Plant`]) and [`Commander`] (who decides the coil
+//! current: a constant current, a full-state reference law, or the controller behind a [`super::Transport`]).
+//!
+//! Timing: the probes are sampled at the start of period k; the command computed from them is held over period k
+//! (lockstep link, no transport latency; the driver and fluid lags model the actuator's delay). A period without a
+//! valid reply keeps the last command, as the MCU's output stage would.
+
+use serde::Serialize;
+
+use super::actuator::{Actuator, ActuatorSettings};
+use super::sensors::{Keyphasor, SensorChain, SensorSettings};
+use super::stats::FrameCounters;
+use super::SilError;
+
+/// What the loop needs from the plant.
+pub trait SilPlant {
+    /// Integrate `dt_s` with the damper viscosity held at `viscosity_pa_s`.
+    fn advance(&mut self, dt_s: f64, viscosity_pa_s: f64) -> Result<(), SilError>;
+    fn time_s(&self) -> f64;
+    fn spin_angle_rad(&self) -> f64;
+    fn speed_rad_s(&self) -> f64;
+    fn disc_xy_m(&self) -> [f64; 2];
+    fn damper_xy_m(&self) -> [f64; 2];
+    /// Damper force on the journal over the last step (N).
+    fn sfd_force_n(&self) -> [f64; 2];
+    /// Full state (all DOFs, FE order), for the host-only full-state laws.
+    fn displacements_m(&self) -> &[f64];
+    fn velocities_m_s(&self) -> &[f64];
+    /// Spin acceleration (rad/s^2); zero at constant speed.
+    fn spin_accel_rad_s2(&self) -> f64;
+}
+
+/// What a commander sees each period.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Period index (the sensor frame's sequence number).
+    pub seq: u32,
+    pub time_s: f64,
+    /// Digitised probes `[disc x, disc y, damper x, damper y]` (m).
+    pub probes_m: [f64; 4],
+    /// Digitised coil current (A).
+    pub coil_current_a: f64,
+    /// Keyphasor speed (rad/s) and phase since the last pulse (rad).
+    pub speed_rad_s: f64,
+    pub phase_rad: f64,
+}
+
+/// Decides the coil current each period. `plant` is there for host-only laws that read the true state.
+pub trait Commander<P: SilPlant + ?Sized> {
+    /// The current command (A) for the coming period, or `None` to keep the last one (no valid reply).
+    fn command_a(&mut self, m: &Measurement, plant: &P) -> Result<Option<f64>, SilError>;
+    /// Link counters (zero for host-side commanders).
+    fn frames(&self) -> FrameCounters {
+        FrameCounters::default()
+    }
+}
+
+/// A fixed coil current: the passive baselines.
+#[derive(Debug, Clone, Copy)]
+pub struct ConstantCurrent(pub f64);
+
+impl<P: SilPlant + ?Sized> Commander<P> for ConstantCurrent {
+    fn command_a(&mut self, _: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
+        Ok(Some(self.0))
+    }
+}
+
+/// Settings of one loop run (everything except the plant and who commands).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoopSettings {
+    pub control_period_s: f64,
+    /// Plant integration steps per control period.
+    pub plant_substeps: usize,
+    pub duration_s: f64,
+    pub sensors: SensorSettings,
+    pub actuator: ActuatorSettings,
+    /// The plant's true field-off viscosity (Pa s).
+    pub plant_mu_f_pa_s: f64,
+    /// Seed of the sensor noise.
+    pub seed: u64,
+    /// Keep one trace sample every `record_every` periods (1 = every period).
+    pub record_every: usize,
+}
+
+impl LoopSettings {
+    pub fn validate(&self) -> Result<(), SilError> {
+        if !(self.control_period_s.is_finite() && self.control_period_s > 0.0 && self.control_period_s <= 0.01) {
+            return Err(SilError::invalid("control.period_s", self.control_period_s, "0 < period <= 0.01 s"));
+        }
+        if !(1..=1000).contains(&self.plant_substeps) {
+            return Err(SilError::invalid("control.plant_substeps", self.plant_substeps, "1 ..= 1000"));
+        }
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
+            return Err(SilError::invalid("duration_s", self.duration_s, "0 < duration <= 3600 s"));
+        }
+        if self.record_every == 0 {
+            return Err(SilError::invalid("record_every", 0, ">= 1"));
+        }
+        self.sensors.validate()?;
+        self.actuator.validate()
+    }
+}
+
+/// Time series of one run (true plant quantities, not the measured ones), one sample per recorded period.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Trace {
+    pub time_s: Vec<f64>,
+    pub speed_rad_s: Vec<f64>,
+    pub disc_x_m: Vec<f64>,
+    pub disc_y_m: Vec<f64>,
+    pub command_a: Vec<f64>,
+    pub coil_current_a: Vec<f64>,
+    /// Mean `I^2` over the period (A^2), for the coil power.
+    pub current_sq_a2: Vec<f64>,
+    pub viscosity_pa_s: Vec<f64>,
+    pub damper_force_n: Vec<f64>,
+}
+
+impl Trace {
+    pub fn len(&self) -> usize {
+        self.time_s.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.time_s.is_empty()
+    }
+    pub fn disc_radius_m(&self, i: usize) -> f64 {
+        self.disc_x_m[i].hypot(self.disc_y_m[i])
+    }
+}
+
+/// Result of one loop run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LoopRun {
+    pub trace: Trace,
+    pub frames: FrameCounters,
+    pub periods: u64,
+    pub wall_s: f64,
+}
+
+impl LoopRun {
+    /// Simulated seconds per wall-clock second.
+    pub fn realtime_factor(&self) -> f64 {
+        let sim = self.trace.time_s.last().copied().unwrap_or(0.0) - self.trace.time_s.first().copied().unwrap_or(0.0);
+        if self.wall_s > 0.0 {
+            sim / self.wall_s
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// Run the loop for `settings.duration_s` from the plant's present state. `initial_current_a` is the coil and
+/// fluid state at the start (the plant's state is assumed settled at the matching viscosity).
+pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
+    plant: &mut P,
+    commander: &mut C,
+    settings: &LoopSettings,
+    initial_current_a: f64,
+) -> Result<LoopRun, SilError> {
+    settings.validate()?;
+    let start = std::time::Instant::now();
+    let mut sensors = SensorChain::new(settings.sensors, settings.seed)?;
+    let mut actuator = Actuator::new(settings.actuator, settings.plant_mu_f_pa_s, initial_current_a)?;
+    let mut keyphasor = Keyphasor::new(plant.time_s(), plant.spin_angle_rad(), plant.speed_rad_s());
+    let t = settings.control_period_s;
+    let h = t / settings.plant_substeps as f64;
+    let periods = (settings.duration_s / t).round() as u64;
+    let mut trace = Trace::default();
+    let cap = (periods as usize / settings.record_every) + 1;
+    for v in [
+        &mut trace.time_s,
+        &mut trace.speed_rad_s,
+        &mut trace.disc_x_m,
+        &mut trace.disc_y_m,
+        &mut trace.command_a,
+        &mut trace.coil_current_a,
+        &mut trace.current_sq_a2,
+        &mut trace.viscosity_pa_s,
+        &mut trace.damper_force_n,
+    ] {
+        v.reserve(cap);
+    }
+    let mut command = initial_current_a;
+    for k in 0..periods {
+        let now = plant.time_s();
+        keyphasor.update(now, plant.spin_angle_rad());
+        let m = Measurement {
+            seq: k as u32,
+            time_s: now,
+            probes_m: sensors.probes_m(plant.disc_xy_m(), plant.damper_xy_m()),
+            coil_current_a: sensors.coil_current_a(actuator.coil_current_a()),
+            speed_rad_s: keyphasor.speed_rad_s(),
+            phase_rad: keyphasor.phase_rad(now),
+        };
+        if let Some(c) = commander.command_a(&m, plant)? {
+            command = c;
+        }
+        let disc = plant.disc_xy_m();
+        let step = actuator.step(command, t);
+        let mut f_max = 0.0f64;
+        for _ in 0..settings.plant_substeps {
+            plant.advance(h, step.viscosity_pa_s)?;
+            let f = plant.sfd_force_n();
+            f_max = f_max.max(f[0].hypot(f[1]));
+        }
+        if (k as usize).is_multiple_of(settings.record_every) {
+            trace.time_s.push(now);
+            trace.speed_rad_s.push(plant.speed_rad_s());
+            trace.disc_x_m.push(disc[0]);
+            trace.disc_y_m.push(disc[1]);
+            trace.command_a.push(command);
+            trace.coil_current_a.push(step.coil_current_a);
+            trace.current_sq_a2.push(step.current_sq_mean_a2);
+            trace.viscosity_pa_s.push(step.viscosity_pa_s);
+            trace.damper_force_n.push(f_max);
+        }
+    }
+    Ok(LoopRun { trace, frames: commander.frames(), periods, wall_s: start.elapsed().as_secs_f64() })
+}
+
+impl SilPlant for crate::integrate::Plant {
+    fn advance(&mut self, dt_s: f64, viscosity_pa_s: f64) -> Result<(), SilError> {
+        crate::integrate::Plant::advance(self, dt_s, viscosity_pa_s).map_err(|e| SilError::Plant(e.to_string()))
+    }
+    fn time_s(&self) -> f64 {
+        crate::integrate::Plant::time_s(self)
+    }
+    fn spin_angle_rad(&self) -> f64 {
+        crate::integrate::Plant::spin_angle_rad(self)
+    }
+    fn speed_rad_s(&self) -> f64 {
+        crate::integrate::Plant::speed_rad_s(self)
+    }
+    fn disc_xy_m(&self) -> [f64; 2] {
+        crate::integrate::Plant::disc_xy_m(self)
+    }
+    fn damper_xy_m(&self) -> [f64; 2] {
+        crate::integrate::Plant::damper_xy_m(self)
+    }
+    fn sfd_force_n(&self) -> [f64; 2] {
+        crate::integrate::Plant::sfd_force_n(self)
+    }
+    fn displacements_m(&self) -> &[f64] {
+        crate::integrate::Plant::displacements_m(self)
+    }
+    fn velocities_m_s(&self) -> &[f64] {
+        crate::integrate::Plant::velocities_m_s(self)
+    }
+    fn spin_accel_rad_s2(&self) -> f64 {
+        self.profile().accel_rad_s2(crate::integrate::Plant::time_s(self))
+    }
+}
