@@ -13,9 +13,10 @@ use host_sim::plot::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 
-/// Disc x response from rest, full linear model: Newmark average acceleration (unconditionally stable, period
-/// error `(omega dt)^2 / 12` ~ 1.5e-5 for the first mode at 100 us).
-pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps: usize) -> Vec<f64> {
+/// Probe displacements `[disc x, disc y, damper x, damper y]` from rest under the unbalance, full linear model:
+/// Newmark average acceleration (unconditionally stable, period error `(omega dt)^2 / 12` ~ 1.5e-5 for the first
+/// mode at 100 us). One entry per step, starting with `t = 0`.
+pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps: usize) -> Vec<[f64; 4]> {
     let n = rotor.ndof();
     let bw = rotor.bandwidth;
     let cg = &rotor.c + &rotor.g * spin_rad_s;
@@ -35,8 +36,9 @@ pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps
     let mut v = DVector::zeros(n);
     // Initial acceleration from M a = f(0) (q = v = 0).
     let mut a = rotor.m.clone().cholesky().expect("M is positive definite").solve(&force(0.0));
+    let probes = rotor.probe_dofs();
     let mut out = Vec::with_capacity(steps + 1);
-    out.push(0.0);
+    out.push([0.0; 4]);
     for k in 1..=steps {
         let rhs = force(k as f64 * dt_s) + &rotor.m * (&q * a0 + &v * (2.0 * a1) + &a) + &cg * (&q * a1 + &v);
         let mut qn = rhs;
@@ -46,7 +48,7 @@ pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps
         q = qn;
         v = vn;
         a = an;
-        out.push(q[rotor.disc[0]]);
+        out.push(probes.map(|d| q[d]));
     }
     out
 }
@@ -119,7 +121,7 @@ pub fn write_all(
         "time (s)",
         "disc x (um)",
     )
-    .with(Series::line("full FE, Newmark", t.clone(), um(full_t)))
+    .with(Series::line("full FE, Newmark", t.clone(), um(full_t.iter().map(|p| p[0]).collect())))
     .with(Series::dashed("reduced, exported f32 ZOH", t, um(red_t)));
     line_chart(&dir.join("time_response.png"), &chart).map_err(io)?;
     written.push("time_response.png".into());
