@@ -3,6 +3,7 @@
 //! Rotor spec -> FE assembly (banded M, K, C, G) -> nonlinear forces (cubic foundation, unbalance, pi-film MRSFD)
 //! -> implicit time integration and linear analyses. Software-in-the-loop runs drive `controller-core` through frames.
 
+pub mod analysis;
 pub mod band;
 pub mod band_lu;
 pub mod fe;

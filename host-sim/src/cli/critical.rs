@@ -1,0 +1,29 @@
+//! `host-sim critical --max-rpm R [--json]`: critical speeds (damped frequency = 1x) up to `R`.
+
+use super::{print_json, RotorArgs};
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Highest speed searched, rpm.
+    #[arg(long)]
+    pub max_rpm: f64,
+    /// Speeds of the bracketing grid (each a full eigen-solve); roots are then refined to machine precision.
+    #[arg(long, default_value_t = 21)]
+    pub grid_points: usize,
+    /// JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub rotor: RotorArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let rotor = a.rotor.linear_rotor()?;
+    let res = rotor.critical_speeds(a.max_rpm, a.grid_points)?;
+    if a.json {
+        print_json(&res.to_json())
+    } else {
+        print!("{}", res.table());
+        Ok(())
+    }
+}

@@ -1,0 +1,76 @@
+//! Sub-commands of the `host-sim` binary, one file each.
+//!
+//! To add a sub-command `foo`: write `cli/foo.rs` with `#[derive(clap::Args)] pub struct Args` and
+//! `pub fn run(args: Args) -> anyhow::Result<()>`, then add three lines here: `pub mod foo;`, a variant
+//! `Foo(foo::Args)` in [`Command`] and an arm `Command::Foo(a) => foo::run(a)` in [`dispatch`].
+
+pub mod campbell;
+pub mod critical;
+pub mod modal;
+pub mod unbalance;
+
+use clap::{Parser, Subcommand};
+use host_sim::spec::RotorSpec;
+use std::path::PathBuf;
+
+/// Full 81-node FE rotor with a magnetorheological squeeze-film damper: analyses and simulations.
+#[derive(Debug, Parser)]
+#[command(name = "host-sim", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Damped modes at one speed (frequency, damping ratio, whirl).
+    Modal(modal::Args),
+    /// Critical speeds (damped frequency = 1x) up to a speed.
+    Critical(critical::Args),
+    /// Campbell diagram as PNG and CSV.
+    Campbell(campbell::Args),
+    /// Linear unbalance response against speed (frequency-domain solve).
+    Unbalance(unbalance::Args),
+}
+
+pub fn dispatch(command: Command) -> anyhow::Result<()> {
+    match command {
+        Command::Modal(a) => modal::run(a),
+        Command::Critical(a) => critical::run(a),
+        Command::Campbell(a) => campbell::run(a),
+        Command::Unbalance(a) => unbalance::run(a),
+    }
+}
+
+/// Options shared by the analyses of the linear rotor.
+#[derive(Debug, Clone, clap::Args)]
+pub struct RotorArgs {
+    /// Partial TOML overriding any subset of the built-in rotor (rotor-default.toml).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Include the MRSFD as its small-motion damping pi mu R L^3 / (2 c^3) at this viscosity (Pa s); without it
+    /// the linear model is the rotor on its bearings only.
+    #[arg(long, value_name = "MU")]
+    pub damper_viscosity_pa_s: Option<f64>,
+}
+
+/// The built-in rotor, or the built-in rotor with the `--config` overrides merged in.
+pub fn load_spec(config: &Option<PathBuf>) -> anyhow::Result<RotorSpec> {
+    Ok(match config {
+        None => RotorSpec::default(),
+        Some(path) => RotorSpec::from_override_file(path)?,
+    })
+}
+
+impl RotorArgs {
+    pub fn linear_rotor(&self) -> anyhow::Result<host_sim::analysis::LinearRotor> {
+        let spec = load_spec(&self.config)?;
+        Ok(host_sim::analysis::LinearRotor::new(&spec, self.damper_viscosity_pa_s)?)
+    }
+}
+
+/// Print a JSON value on stdout.
+pub fn print_json(v: &serde_json::Value) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(v)?);
+    Ok(())
+}

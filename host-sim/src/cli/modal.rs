@@ -1,0 +1,36 @@
+//! `host-sim modal --rpm R [--json] [--modes N] [--out DIR]`: damped modes at one speed.
+
+use super::{print_json, RotorArgs};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Spin speed in rpm.
+    #[arg(long)]
+    pub rpm: f64,
+    /// Number of modes, lowest frequency first.
+    #[arg(long, default_value_t = 12)]
+    pub modes: usize,
+    /// JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write modes.json, modes.csv and mode_shapes.png into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub rotor: RotorArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let rotor = a.rotor.linear_rotor()?;
+    let res = rotor.damped_modes_rpm(a.rpm, a.modes)?;
+    if let Some(dir) = &a.out {
+        res.write_all(dir)?;
+    }
+    if a.json {
+        print_json(&res.to_json())
+    } else {
+        print!("{}", res.table());
+        Ok(())
+    }
+}
