@@ -197,27 +197,7 @@ impl<const R: usize> TsModel<R> {
 mod tests {
     use super::*;
     use crate::damper::{radial_tangential_per_viscosity, SfdGeometry};
-
-    /// A hand-made 5-rule fit of the corrected coefficients on eps in [0, 0.6]: consequents are the tangent lines of
-    /// the true curves at the centres, so the output is exact at each centre when the others are far away.
-    fn tangent_fit() -> TsModelData<5> {
-        let g = SfdGeometry::PAPER;
-        let mut d = TsModelData::<5>::zeroed();
-        for i in 0..5 {
-            let c = 0.15 * i as f32;
-            let h = 1e-3;
-            let (r0, t0) = radial_tangential_per_viscosity(&g, c, 1.0);
-            let (r1, t1) = radial_tangential_per_viscosity(&g, c + h, 1.0);
-            for (sys, v0, v1) in [(&mut d.br, r0, r1), (&mut d.bt, t0, t1)] {
-                let slope = (v1 - v0) / h;
-                sys.center[i] = c;
-                sys.sigma[i] = 0.04;
-                sys.slope[i] = slope;
-                sys.offset[i] = v0 - slope * c;
-            }
-        }
-        d
-    }
+    use crate::testkit::tangent_fit;
 
     #[test]
     fn weighted_average_matches_hand_computation() {

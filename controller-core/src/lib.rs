@@ -12,6 +12,7 @@
 //! - [`law`]: the control laws (feedback linearisation, sliding mode, fuzzy, passive, on-off).
 //! - [`supervisor`]: measurement checks, link watchdog, safe current and recovery.
 //! - [`protocol`]: sensor / actuator / config frames (postcard + CRC-32 + COBS).
+//! - [`Controller`]: the per-period pipeline (decode, supervise, observe, law, clip, encode).
 //!
 //! Parameters that come from outside are checked and rejected with a [`ParamError`] that names the field and the
 //! accepted range; nothing in the per-period path panics.
@@ -23,6 +24,7 @@ extern crate std;
 
 pub mod actuator;
 mod blob;
+mod controller;
 pub mod damper;
 pub mod fuzzy;
 pub mod generated;
@@ -34,6 +36,7 @@ pub mod supervisor;
 mod testkit;
 
 pub use blob::BlobError;
+pub use controller::{Controller, ControllerConfig, LawSet, Reply};
 
 /// A parameter outside its accepted range: names the field and what is accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

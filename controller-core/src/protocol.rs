@@ -310,7 +310,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
 ///
 /// Bytes beyond [`FRAME_MAX`] without a terminator are dropped and reported once as [`FrameError::TooLong`] when
 /// the terminator finally comes, so a lost terminator costs at most two frames.
-#[derive(Debug, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct FrameReceiver {
     buf: heapless::Vec<u8, FRAME_MAX>,
     overflow: bool,

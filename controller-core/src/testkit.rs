@@ -8,6 +8,7 @@
 use nalgebra::SMatrix;
 
 use crate::damper::{self, SfdGeometry};
+use crate::fuzzy::TsModelData;
 use crate::model::ReducedModelData;
 
 pub const N: usize = 6;
@@ -197,4 +198,25 @@ impl Plant {
     pub fn take_peak_m(&mut self) -> f64 {
         core::mem::take(&mut self.peak_m)
     }
+}
+
+/// A hand-made 5-rule TS fit of the corrected coefficients on eps in [0, 0.6]: consequents are the tangent lines of
+/// the true curves at the centres, so the output is nearly exact at each centre.
+pub fn tangent_fit() -> TsModelData<5> {
+    let g = SfdGeometry::PAPER;
+    let mut d = TsModelData::<5>::zeroed();
+    for i in 0..5 {
+        let c = 0.15 * i as f32;
+        let h = 1e-3;
+        let (r0, t0) = damper::radial_tangential_per_viscosity(&g, c, 1.0);
+        let (r1, t1) = damper::radial_tangential_per_viscosity(&g, c + h, 1.0);
+        for (sys, v0, v1) in [(&mut d.br, r0, r1), (&mut d.bt, t0, t1)] {
+            let slope = (v1 - v0) / h;
+            sys.center[i] = c;
+            sys.sigma[i] = 0.04;
+            sys.slope[i] = slope;
+            sys.offset[i] = v0 - slope * c;
+        }
+    }
+    d
 }

@@ -1,0 +1,568 @@
+//! The whole per-period pipeline, shared by the firmware and the host-side software-in-the-loop:
+//!
+//! ```text
+//! bytes -> decode -> supervisor -> observer -> law -> semi-active clip -> safe-current override -> actuator frame
+//! ```
+//!
+//! Call [`Controller::step`] with each sensor frame (or [`Controller::handle_bytes`] / [`Controller::push_byte`]
+//! with what the link received), and [`Controller::tick`] in every period in which no frame arrived (watchdog;
+//! the observer then predicts without correction).
+//!
+//! Observer input: the damper force over the last period is the viscosity of the *measured* coil current (when the
+//! frame is accepted; else the last command) times `B_MRSFD` at the previous estimate. The law's clipped command,
+//! not its raw demand, is what reaches the plant and the observer, so nothing winds up.
+
+use crate::actuator::ViscosityMap;
+use crate::damper::SfdGeometry;
+use crate::fuzzy::TsModel;
+use crate::law::{
+    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, OnOff,
+    Passive, SlidingMode,
+};
+use crate::model::{Estimate, ObserverState, ReducedModel};
+use crate::protocol::{
+    decode_any, encode_actuator, encode_config, ActuatorFrame, ConfigFrame, ConfigOp, Diagnostics, Frame, FrameError,
+    FrameReceiver, SensorFrame,
+};
+use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig};
+use crate::ParamError;
+
+/// Everything configurable about the controller besides the model data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerConfig {
+    pub geom: SfdGeometry,
+    pub map: ViscosityMap,
+    pub law: LawKind,
+    pub gains: LawGains,
+    /// `supervisor.i_max_a` is overwritten with `map.i_max_a`.
+    pub supervisor: SupervisorConfig,
+}
+
+impl Default for ControllerConfig {
+    fn default() -> Self {
+        ControllerConfig {
+            geom: SfdGeometry::PAPER,
+            map: ViscosityMap::default(),
+            law: LawKind::default(),
+            gains: LawGains::default(),
+            supervisor: SupervisorConfig::default(),
+        }
+    }
+}
+
+impl ControllerConfig {
+    /// Checks every part; names the first bad field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.geom.validate()?;
+        self.map.validate()?;
+        self.gains.validate()?;
+        SupervisorConfig { i_max_a: self.map.i_max_a, ..self.supervisor }.validate()
+    }
+}
+
+/// All laws, each with its own state, so switching law never reuses another law's state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawSet<const R: usize> {
+    pub fl: FeedbackLinearization,
+    pub smc: SlidingMode,
+    pub fuzzy: FuzzyLaw<R>,
+    pub passive: Passive,
+    pub onoff: OnOff,
+}
+
+impl<const R: usize> LawSet<R> {
+    pub fn new(g: &LawGains, map: ViscosityMap, ts: TsModel<R>) -> Self {
+        LawSet {
+            fl: FeedbackLinearization::new(g),
+            smc: SlidingMode::new(g),
+            fuzzy: FuzzyLaw::new(g, ts),
+            passive: Passive::new(g, map),
+            onoff: OnOff::new(g, map),
+        }
+    }
+
+    fn law(&mut self, kind: LawKind) -> &mut dyn ControlLaw {
+        match kind {
+            LawKind::Passive => &mut self.passive,
+            LawKind::OnOff => &mut self.onoff,
+            LawKind::FeedbackLinearization => &mut self.fl,
+            LawKind::SlidingMode => &mut self.smc,
+            LawKind::Fuzzy => &mut self.fuzzy,
+        }
+    }
+
+    /// The demand of law `kind`.
+    pub fn demand(&mut self, kind: LawKind, input: &LawInput) -> Demand {
+        self.law(kind).viscosity_demand(input)
+    }
+
+    /// Resets every law's state.
+    pub fn reset(&mut self) {
+        self.fl.reset();
+        self.smc.reset();
+        self.fuzzy.reset();
+        self.passive.reset();
+        self.onoff.reset();
+    }
+}
+
+/// What the controller sends back for a received frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reply {
+    /// Answer to a sensor frame.
+    Actuator(ActuatorFrame),
+    /// Answer to a config / hello frame: the configuration now in force.
+    Config(ConfigFrame),
+}
+
+/// The controller: model, observer, laws and supervisor (`N` states, `R` TS rules).
+#[derive(Debug, Clone)]
+pub struct Controller<const N: usize, const R: usize> {
+    model: ReducedModel<N>,
+    obs: ObserverState<N>,
+    laws: LawSet<R>,
+    cfg: ControllerConfig,
+    sup: Supervisor,
+    seq: u32,
+    sensor_seq: u32,
+    speed_rad_s: f32,
+    last_cmd_a: f32,
+    /// `B_MRSFD` at the latest estimate: the damper force per unit viscosity over the coming period.
+    b_last: [f32; 2],
+    last_input: LawInput,
+    rx: FrameReceiver,
+}
+
+impl<const N: usize, const R: usize> Controller<N, R> {
+    /// A controller in `Startup` (safe current until `recovery_frames` good frames have arrived).
+    pub fn new(model: ReducedModel<N>, ts: TsModel<R>, cfg: ControllerConfig) -> Result<Self, ParamError> {
+        cfg.validate()?;
+        let cfg =
+            ControllerConfig { supervisor: SupervisorConfig { i_max_a: cfg.map.i_max_a, ..cfg.supervisor }, ..cfg };
+        let sup = Supervisor::new(cfg.supervisor);
+        Ok(Controller {
+            model,
+            obs: ObserverState::default(),
+            laws: LawSet::new(&cfg.gains, cfg.map, ts),
+            cfg,
+            last_cmd_a: sup.command_a(0.0),
+            sup,
+            seq: 0,
+            sensor_seq: 0,
+            speed_rad_s: 0.0,
+            b_last: [0.0; 2],
+            last_input: LawInput::default(),
+            rx: FrameReceiver::new(),
+        })
+    }
+
+    /// One control period with a received sensor frame.
+    pub fn step(&mut self, frame: &SensorFrame) -> ActuatorFrame {
+        let verdict = self.sup.on_frame(frame);
+        self.apply_reset_request();
+        let result = if verdict.accept {
+            self.sensor_seq = frame.seq;
+            self.speed_rad_s = frame.speed_rad_s;
+            let force = self.force_n(self.cfg.map.viscosity_pa_s(frame.coil_current_a));
+            self.model.observer_step(&mut self.obs, frame.probes_m, force, self.speed_rad_s)
+        } else {
+            let force = self.force_n(self.cfg.map.viscosity_pa_s(self.last_cmd_a));
+            self.model.predict(&mut self.obs, force, self.speed_rad_s)
+        };
+        if result.is_err() {
+            self.sup.on_estimator_fault();
+            self.apply_reset_request();
+        }
+        self.finish()
+    }
+
+    /// One control period without a sensor frame: watchdog, prediction only.
+    pub fn tick(&mut self) -> ActuatorFrame {
+        self.sup.on_tick();
+        self.apply_reset_request();
+        let force = self.force_n(self.cfg.map.viscosity_pa_s(self.last_cmd_a));
+        if self.model.predict(&mut self.obs, force, self.speed_rad_s).is_err() {
+            self.sup.on_estimator_fault();
+            self.apply_reset_request();
+        }
+        self.finish()
+    }
+
+    /// Handles one received frame (COBS bytes, terminator optional). Bytes that are not a sensor or config frame
+    /// give the error and are reported as [`Faults::DECODE`] in the next actuator frame; they do not count as a
+    /// period (call [`Self::tick`] if no good frame arrives in time).
+    pub fn handle_bytes(&mut self, bytes: &[u8]) -> Result<Reply, FrameError> {
+        self.dispatch(decode_any(bytes))
+    }
+
+    /// Feeds one received byte of a stream; returns the reply when the byte completes a frame.
+    pub fn push_byte(&mut self, byte: u8) -> Option<Result<Reply, FrameError>> {
+        let decoded = self.rx.push(byte)?;
+        Some(self.dispatch(decoded))
+    }
+
+    /// Encodes a reply into `out` (at least [`crate::protocol::FRAME_MAX`] bytes).
+    pub fn encode_reply(reply: &Reply, out: &mut [u8]) -> Result<usize, FrameError> {
+        match reply {
+            Reply::Actuator(a) => encode_actuator(a, out),
+            Reply::Config(c) => encode_config(c, out),
+        }
+    }
+
+    /// Applies (`ConfigOp::Apply`) or just reports (`Hello`) the configuration; answers with the one in force. A
+    /// rejected configuration leaves everything unchanged and is reported as [`Faults::CONFIG`].
+    pub fn configure(&mut self, c: &ConfigFrame) -> ConfigFrame {
+        if c.op == ConfigOp::Apply {
+            let new_cfg = ControllerConfig {
+                law: c.law,
+                gains: c.gains,
+                supervisor: SupervisorConfig { safe_current_a: c.safe_current_a, ..self.cfg.supervisor },
+                ..self.cfg
+            };
+            match new_cfg.validate() {
+                Ok(()) => {
+                    self.cfg = new_cfg;
+                    self.sup.cfg.safe_current_a = c.safe_current_a;
+                    self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts);
+                }
+                Err(_) => self.sup.note(Faults::CONFIG),
+            }
+        }
+        self.config_frame()
+    }
+
+    /// The configuration in force, as a config frame (the answer to a hello).
+    pub fn config_frame(&mut self) -> ConfigFrame {
+        ConfigFrame {
+            seq: self.next_seq(),
+            op: ConfigOp::Apply,
+            law: self.cfg.law,
+            gains: self.cfg.gains,
+            safe_current_a: self.sup.cfg.safe_current_a,
+        }
+    }
+
+    pub fn mode(&self) -> Mode {
+        self.sup.mode()
+    }
+
+    pub fn config(&self) -> &ControllerConfig {
+        &self.cfg
+    }
+
+    pub fn model(&self) -> &ReducedModel<N> {
+        &self.model
+    }
+
+    pub fn observer(&self) -> &ObserverState<N> {
+        &self.obs
+    }
+
+    /// The estimate the law used in the last period.
+    pub fn estimate(&self) -> &Estimate {
+        &self.last_input.est
+    }
+
+    /// The last coil current command, A.
+    pub fn last_command_a(&self) -> f32 {
+        self.last_cmd_a
+    }
+
+    fn dispatch(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
+        match decoded {
+            Ok(Frame::Sensor(f)) => Ok(Reply::Actuator(self.step(&f))),
+            Ok(Frame::Config(c)) => Ok(Reply::Config(self.configure(&c))),
+            Ok(Frame::Actuator(_)) => {
+                self.sup.note(Faults::DECODE);
+                Err(FrameError::Kind { found: crate::protocol::FrameKind::Actuator as u8 })
+            }
+            Err(e) => {
+                self.sup.note(Faults::DECODE);
+                Err(e)
+            }
+        }
+    }
+
+    fn next_seq(&mut self) -> u32 {
+        let s = self.seq;
+        self.seq = self.seq.wrapping_add(1);
+        s
+    }
+
+    fn force_n(&self, viscosity_pa_s: f32) -> [f32; 2] {
+        [viscosity_pa_s * self.b_last[0], viscosity_pa_s * self.b_last[1]]
+    }
+
+    fn apply_reset_request(&mut self) {
+        if self.sup.take_reset_request() {
+            self.obs.reset();
+            self.laws.reset();
+            self.b_last = [0.0; 2];
+        }
+    }
+
+    fn finish(&mut self) -> ActuatorFrame {
+        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom);
+        let demand = self.laws.demand(self.cfg.law, &input);
+        let law_current_a = semi_active_current_a(&self.cfg.map, &demand);
+        let cmd = self.sup.command_a(law_current_a);
+        self.last_cmd_a = cmd;
+        self.b_last = input.b_mrsfd_n_per_pa_s;
+        let [x, y] = input.est.disc_pos_m;
+        let rho = x * x + y * y;
+        self.last_input = input;
+        ActuatorFrame {
+            seq: self.next_seq(),
+            sensor_seq: self.sensor_seq,
+            current_cmd_a: cmd,
+            law: self.cfg.law,
+            mode: self.sup.mode(),
+            faults: self.sup.take_status(),
+            diag: Diagnostics {
+                rho_m2: if rho.is_finite() { rho } else { 0.0 },
+                s: demand.s,
+                q: demand.q,
+                demand_pa_s: demand.viscosity_pa_s,
+            },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::{decode_actuator, encode_config, encode_sensor, FRAME_MAX};
+    use crate::testkit::{self, Jeffcott};
+    use proptest::prelude::*;
+
+    type Ctl = Controller<{ testkit::N }, 5>;
+
+    fn controller(law: LawKind) -> Ctl {
+        let j = Jeffcott::default();
+        let model = ReducedModel::from_data(&j.model_data()).unwrap();
+        let ts = TsModel::from_data(&testkit::tangent_fit()).unwrap();
+        let cfg = ControllerConfig { law, ..ControllerConfig::default() };
+        Controller::new(model, ts, cfg).unwrap()
+    }
+
+    /// Closed loop on the Jeffcott rotor with instant viscosity; returns the peak disc radius over the last
+    /// `window_s` and every command issued.
+    fn closed_loop(law: LawKind, seconds: f32, window_s: f32) -> (f64, std::vec::Vec<ActuatorFrame>) {
+        let j = Jeffcott::default();
+        let mut ctl = controller(law);
+        let mut plant = j.plant();
+        let steps = (seconds / j.period_s) as u32;
+        let window = (window_s / j.period_s) as u32;
+        let mut current_a = 0.0f32;
+        let mut peak = 0.0f64;
+        let mut out = std::vec::Vec::new();
+        for k in 0..steps {
+            let f = SensorFrame {
+                seq: k,
+                time_us: 100 * k as u64,
+                probes_m: plant.probes_m(),
+                coil_current_a: current_a,
+                speed_rad_s: j.speed_rad_s,
+                keyphasor_phase_rad: 0.0,
+            };
+            let a = ctl.step(&f);
+            current_a = a.current_cmd_a;
+            let mu = ctl.config().map.viscosity_pa_s(current_a);
+            plant.step(plant.damper_force_n(mu));
+            if k + window >= steps {
+                peak = peak.max(plant.radius_m());
+            }
+            out.push(a);
+        }
+        (peak, out)
+    }
+
+    #[test]
+    fn closed_loop_every_law_is_bounded_and_reaches_running() {
+        let (passive0, _) = closed_loop(LawKind::Passive, 1.5, 0.3);
+        // analytic steady orbit of the undamped-damper Jeffcott rotor at I = 0 (mu_f): F / |k - m w^2 + i c w|
+        let j = Jeffcott::default();
+        let w = j.speed_rad_s as f64;
+        let c = j.damping_ns_m + 0.061 * SfdGeometry::PAPER.c0_per_viscosity_m() as f64;
+        let f = j.unbalance_kg_m * w * w;
+        let analytic = f / ((j.stiffness_n_m - j.mass_kg * w * w).powi(2) + (c * w).powi(2)).sqrt();
+        assert!((passive0 / analytic - 1.0).abs() < 0.03, "passive orbit {passive0} vs linear {analytic}");
+        for law in [LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy] {
+            let (peak, frames) = closed_loop(law, 1.5, 0.3);
+            std::println!("{law:?}: peak {:.2} um vs passive 0 A {:.2} um", peak * 1e6, passive0 * 1e6);
+            assert!(frames.iter().all(|a| a.current_cmd_a.is_finite() && (0.0..=2.0).contains(&a.current_cmd_a)));
+            assert_eq!(frames.last().unwrap().mode, Mode::Running);
+            assert!(frames[..199].iter().all(|a| a.current_cmd_a == 1.0), "safe current while starting");
+            // on this colocated rotor the damper's authority for the y-laws is only the radial film force, so
+            // the reductions differ a lot; each law must still reduce the orbit below the 0 A reference
+            let bound = match law {
+                LawKind::OnOff | LawKind::FeedbackLinearization => 0.6,
+                LawKind::SlidingMode => 0.8,
+                _ => 1.0,
+            };
+            assert!(peak < bound * passive0, "{law:?}: {peak} vs passive {passive0}");
+        }
+    }
+
+    fn frame(seq: u32, probes_m: [f32; 4]) -> SensorFrame {
+        SensorFrame {
+            seq,
+            time_us: 100 * seq as u64 + 1,
+            probes_m,
+            coil_current_a: 0.0,
+            speed_rad_s: 104.7,
+            keyphasor_phase_rad: 0.0,
+        }
+    }
+
+    #[test]
+    fn fault_gives_safe_current_with_reason_then_recovers() {
+        let mut ctl = controller(LawKind::OnOff);
+        let big = [1e-4f32, 0.0, 1e-4, 0.0];
+        let mut seq = 0;
+        while ctl.mode() != Mode::Running {
+            ctl.step(&frame(seq, big));
+            seq += 1;
+        }
+        assert_eq!(seq, 200);
+        assert_eq!(ctl.step(&frame(seq, big)).current_cmd_a, 2.0, "on-off is on at 100 um");
+        seq += 1;
+        let a = ctl.step(&frame(seq, [f32::NAN, 0.0, 0.0, 0.0]));
+        seq += 1;
+        assert_eq!((a.mode, a.current_cmd_a), (Mode::Fault, 1.0));
+        assert!(a.faults.contains(Faults::NON_FINITE));
+        assert!(ctl.observer().x.iter().all(|v| *v == 0.0), "observer reset on fault");
+        let mut last = a;
+        for _ in 0..200 {
+            last = ctl.step(&frame(seq, big));
+            seq += 1;
+            if last.mode == Mode::Recovering {
+                assert_eq!(last.current_cmd_a, 1.0);
+                assert!(last.faults.contains(Faults::NON_FINITE), "cause reported while recovering");
+            }
+        }
+        assert_eq!(last.mode, Mode::Running);
+        assert!(last.faults.is_empty());
+        assert_eq!(last.current_cmd_a, 2.0);
+    }
+
+    #[test]
+    fn watchdog_tick_goes_to_safe_current() {
+        let mut ctl = controller(LawKind::Passive);
+        for seq in 0..250 {
+            ctl.step(&frame(seq, [0.0; 4]));
+        }
+        assert_eq!(ctl.last_command_a(), 0.0);
+        for _ in 0..10 {
+            assert_eq!(ctl.tick().current_cmd_a, 0.0, "short gaps ride through on prediction");
+        }
+        let a = ctl.tick();
+        assert_eq!((a.mode, a.current_cmd_a), (Mode::Fault, 1.0));
+        assert!(a.faults.contains(Faults::WATCHDOG));
+    }
+
+    #[test]
+    fn bytes_in_bytes_out_and_config() {
+        let mut ctl = controller(LawKind::Passive);
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_sensor(&frame(0, [1e-5, 0.0, 1e-5, 0.0]), &mut buf).unwrap();
+        let reply = ctl.handle_bytes(&buf[..n]).unwrap();
+        let mut out = [0u8; FRAME_MAX];
+        let m = Ctl::encode_reply(&reply, &mut out).unwrap();
+        let a = decode_actuator(&out[..m]).unwrap();
+        assert_eq!(Reply::Actuator(a), reply);
+        assert_eq!((a.sensor_seq, a.mode, a.current_cmd_a), (0, Mode::Recovering, 1.0));
+        // streamed byte by byte, with a corrupted frame in between
+        let n1 = encode_sensor(&frame(1, [0.0; 4]), &mut buf).unwrap();
+        let mut bad = buf;
+        bad[3] ^= 0x40;
+        let mut replies = std::vec::Vec::new();
+        for &b in bad[..n1].iter().chain(buf[..n1].iter()) {
+            if let Some(r) = ctl.push_byte(b) {
+                replies.push(r);
+            }
+        }
+        assert_eq!(replies.len(), 2);
+        assert!(replies[0].is_err());
+        match replies[1] {
+            Ok(Reply::Actuator(a)) => {
+                assert_eq!(a.sensor_seq, 1);
+                assert!(a.faults.contains(Faults::DECODE), "decode error reported in the next frame");
+            }
+            ref r => panic!("{r:?}"),
+        }
+        // config: apply a valid one, refuse an invalid one
+        let good = ConfigFrame {
+            seq: 0,
+            op: ConfigOp::Apply,
+            law: LawKind::SlidingMode,
+            gains: LawGains { smc_boundary_m: 1e-5, ..LawGains::default() },
+            safe_current_a: 0.8,
+        };
+        let n = encode_config(&good, &mut buf).unwrap();
+        match ctl.handle_bytes(&buf[..n]).unwrap() {
+            Reply::Config(c) => assert_eq!((c.law, c.gains, c.safe_current_a), (good.law, good.gains, 0.8)),
+            r => panic!("{r:?}"),
+        }
+        assert_eq!(ctl.step(&frame(2, [0.0; 4])).current_cmd_a, 0.8, "new safe current while recovering");
+        let invalid = ConfigFrame { safe_current_a: 5.0, law: LawKind::Fuzzy, ..good };
+        let c = ctl.configure(&invalid);
+        assert_eq!((c.law, c.safe_current_a), (LawKind::SlidingMode, 0.8));
+        assert!(ctl.step(&frame(3, [0.0; 4])).faults.contains(Faults::CONFIG));
+        let hello = ctl.configure(&ConfigFrame { op: ConfigOp::Hello, law: LawKind::Passive, ..good });
+        assert_eq!(hello.law, LawKind::SlidingMode);
+    }
+
+    fn any_f32() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            Just(f32::NAN),
+            Just(f32::INFINITY),
+            Just(f32::NEG_INFINITY),
+            -2e-3f32..2e-3f32,
+            0.0f32..2000.0,
+            any::<f32>(),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(300))]
+
+        /// Any sequence of frames with any values, ticks and garbage: every command finite and in [0, I_max].
+        #[test]
+        fn controller_output_always_in_range(
+            law in 0u8..5,
+            events in proptest::collection::vec(
+                (0u8..10, any::<u32>(), [any_f32(), any_f32(), any_f32(), any_f32()], any_f32(), any_f32(),
+                 proptest::collection::vec(any::<u8>(), 0..40)),
+                1..300),
+        ) {
+            let kinds = [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode,
+                         LawKind::Fuzzy];
+            let mut ctl = controller(kinds[law as usize]);
+            let mut seq = 0u32;
+            for (what, jump, probes, current, speed, garbage) in events {
+                let a = match what {
+                    0 => ctl.tick(),
+                    1 => {
+                        let _ = ctl.handle_bytes(&garbage);
+                        continue;
+                    }
+                    2 => {
+                        seq = seq.wrapping_add(jump % 8);
+                        ctl.step(&SensorFrame { seq, time_us: seq as u64, probes_m: probes, coil_current_a: current,
+                                                speed_rad_s: speed, keyphasor_phase_rad: 0.0 })
+                    }
+                    _ => {
+                        // mostly plausible frames so that the laws actually run
+                        seq = seq.wrapping_add(1);
+                        let p = probes.map(|v| if v.is_finite() { v.clamp(-1e-3, 1e-3) } else { 1e-4 });
+                        ctl.step(&SensorFrame { seq, time_us: seq as u64, probes_m: p, coil_current_a: 0.5,
+                                                speed_rad_s: 104.7, keyphasor_phase_rad: 0.0 })
+                    }
+                };
+                prop_assert!(a.current_cmd_a.is_finite() && (0.0..=2.0).contains(&a.current_cmd_a));
+                prop_assert!(a.diag.rho_m2.is_finite() && a.diag.s.is_finite() && a.diag.q.is_finite());
+            }
+        }
+    }
+}
