@@ -60,9 +60,19 @@ pub fn ensure_apt(binary: &str, package: &str) -> Result<()> {
         return Ok(());
     }
     eprintln!("xtask: `{binary}` not found; installing Debian package {package}");
-    let root = Command::new("id").arg("-u").output().map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0").unwrap_or(false);
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim() == "0")
+        .unwrap_or(false);
     let apt = |args: &[&str]| {
-        let mut c = if root { Command::new("apt-get") } else { let mut c = Command::new("sudo"); c.arg("apt-get"); c };
+        let mut c = if root {
+            Command::new("apt-get")
+        } else {
+            let mut c = Command::new("sudo");
+            c.arg("apt-get");
+            c
+        };
         c.args(args).env("DEBIAN_FRONTEND", "noninteractive");
         c
     };
@@ -71,7 +81,11 @@ pub fn ensure_apt(binary: &str, package: &str) -> Result<()> {
 }
 
 pub fn have_command(binary: &str) -> bool {
-    Command::new("sh").args(["-c", &format!("command -v {binary} >/dev/null")]).status().map(|s| s.success()).unwrap_or(false)
+    Command::new("sh")
+        .args(["-c", &format!("command -v {binary} >/dev/null")])
+        .status()
+        .map(|s| s.success())
+        .unwrap_or(false)
 }
 
 fn cargo() -> Command {
@@ -80,13 +94,49 @@ fn cargo() -> Command {
     c
 }
 
+/// Every step of the suite, in dependency order; the first failure stops the run.
 pub fn test(args: &TestArgs) -> Result<()> {
+    let t0 = std::time::Instant::now();
     ensure_thumb_target()?;
-    // The host test suite, in release: the simulation tests integrate seconds of rotor motion.
-    run(cargo().args(["test", "--workspace", "--release"]))?;
-    if args.quick {
-        return Ok(());
+    if !args.quick {
+        // Processor-in-the-loop tests boot the firmware in QEMU's mps2-an386 (Cortex-M4F).
+        ensure_apt("qemu-system-arm", "qemu-system-arm")?;
     }
-    eprintln!("xtask: all test steps passed");
+
+    step("controller-core for the MCU (thumbv7em-none-eabihf, with and without defmt)");
+    run(cargo().args(["build", "-p", "controller-core", "--release", "--target", THUMB]))?;
+    run(cargo().args(["build", "-p", "controller-core", "--release", "--target", THUMB, "--features", "defmt"]))?;
+
+    if !args.quick {
+        step("firmware: both boards (release), the panic-never link check, host tests of the drivers");
+        let fw = repo_root().join("firmware");
+        let fw_cargo = || {
+            let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+            c.current_dir(&fw);
+            c
+        };
+        run(fw_cargo().args(["build", "--release"]))?;
+        run(fw_cargo().args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
+        run(fw_cargo().args(["test", "-p", "mrsfd-drivers", "--target", "x86_64-unknown-linux-gnu"]))?;
+    }
+
+    step("host test suite (release: the simulation tests integrate seconds of rotor motion)");
+    run(cargo().args(["test", "--workspace", "--release"]))?;
+
+    if !args.quick {
+        step("firmware size against the budgets");
+        crate::size::size(&crate::size::SizeArgs { json: false, no_build: false, panic_sites: false })?;
+
+        step("bounded fuzzing of every decoder and of the whole controller");
+        crate::fuzz::fuzz(&crate::fuzz::FuzzArgs { seconds: FUZZ_SECONDS_IN_SUITE, targets: Vec::new() })?;
+    }
+    eprintln!("xtask: all test steps passed in {:.0} s", t0.elapsed().as_secs_f64());
     Ok(())
+}
+
+/// Seconds per fuzz target inside the test suite; long campaigns use `cargo xtask fuzz --seconds N`.
+const FUZZ_SECONDS_IN_SUITE: u64 = 5;
+
+fn step(what: &str) {
+    eprintln!("\nxtask: ==== {what}");
 }
