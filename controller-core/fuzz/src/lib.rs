@@ -55,3 +55,62 @@ pub fn encoded<E: core::fmt::Debug>(len: usize, encode: impl FnOnce(&mut [u8]) -
     buf.truncate(n);
     buf
 }
+
+/// Wraps `payload` as the protocol does (version byte, kind byte, payload, CRC-32, COBS, terminator), so the fuzzer's
+/// bytes reach the payload parser with a valid CRC. `payload` is cut so the frame stays within the receive buffer.
+pub fn framed(version: u8, kind: u8, payload: &[u8]) -> Vec<u8> {
+    let cap = controller_core::protocol::FRAME_MAX.saturating_sub(8);
+    let mut raw = vec![version, kind];
+    raw.extend_from_slice(&payload[..payload.len().min(cap)]);
+    let crc = CRC32.checksum(&raw).to_le_bytes();
+    raw.extend_from_slice(&crc);
+    let mut out = vec![0u8; cobs::max_encoding_length(raw.len()) + 1];
+    let n = cobs::encode(&raw, &mut out);
+    out.truncate(n);
+    out.push(0);
+    out
+}
+
+/// The invariants every frame decoder must keep, for one frame type: never panics; an accepted frame re-encodes
+/// within the documented wire size, and that encoding decodes back to the bit-identical frame (compared through a
+/// second encoding, since frames may hold NaN); `decode_any` agrees with the typed decoder.
+pub fn check_frame<T: Copy>(
+    bytes: &[u8],
+    decode: fn(&[u8]) -> Result<T, controller_core::protocol::FrameError>,
+    encode: fn(&T, &mut [u8]) -> Result<usize, controller_core::protocol::FrameError>,
+    wire_max: usize,
+) -> Option<T> {
+    let typed = decode(bytes);
+    let any = controller_core::protocol::decode_any(bytes);
+    let Ok(frame) = typed else {
+        // the typed decoder may refuse a valid frame of another kind, never a frame of its own kind
+        return None;
+    };
+    assert!(any.is_ok(), "typed decoder accepted what decode_any refused: {any:?}");
+    let once = encoded(wire_max, |b| encode(&frame, b));
+    assert!(once.len() <= wire_max);
+    let back = decode(&once).expect("a re-encoded frame decodes");
+    let twice = encoded(wire_max, |b| encode(&back, b));
+    assert_eq!(once, twice, "re-encoding is not stable");
+    Some(frame)
+}
+
+/// The body of the three frame-decoder targets: arbitrary bytes, CRC-valid frames of the decoder's own `kind` with
+/// the fuzzer's bytes as payload (through [`check_frame`]), and CRC-valid frames of `other_kind` or another protocol
+/// version, which must be refused.
+pub fn frame_target<T: Copy>(
+    data: &[u8],
+    kind: u8,
+    other_kind: u8,
+    decode: fn(&[u8]) -> Result<T, controller_core::protocol::FrameError>,
+    encode: fn(&T, &mut [u8]) -> Result<usize, controller_core::protocol::FrameError>,
+    wire_max: usize,
+) {
+    use controller_core::protocol::{FrameError, PROTOCOL_VERSION};
+    check_frame(data, decode, encode, wire_max);
+    check_frame(&framed(PROTOCOL_VERSION, kind, data), decode, encode, wire_max);
+    let other = decode(&framed(PROTOCOL_VERSION, other_kind, data));
+    assert!(other.is_err(), "a frame of kind {other_kind} decoded as kind {kind}");
+    let version = decode(&framed(PROTOCOL_VERSION.wrapping_add(1), kind, data));
+    assert!(matches!(version, Err(FrameError::Version { .. })), "another version gave {:?}", version.err());
+}
