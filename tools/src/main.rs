@@ -3,6 +3,7 @@
 //! Sub-commands are thin: each lives in its own module and shells out to cargo / qemu with the exact command it
 //! prints first, so a user can rerun any step by hand.
 
+mod pil;
 mod size;
 mod xtask;
 

@@ -4,8 +4,16 @@
 //! with contents (vector table, code, read-only data, and the initial image of `.data`); static RAM is every
 //! allocated writable section (`.data`, `.bss`, `.uninit`). The stack is not static RAM: cortex-m-rt places it at
 //! the top of RAM, below it grows down toward the statics.
+//!
+//! `--panic-sites` also lists every call into the core panic machinery left in each image after LTO (disassembly
+//! with `llvm-objdump`, inlined call chains with `llvm-addr2line`), and walks the static call graph from each board's
+//! control entry point (`TIM3`, the 10 kHz interrupt, on the NUCLEO; `main` on QEMU, whose whole program is the
+//! control loop). The command fails if a panic function is reachable from that entry. The QEMU image has no panic
+//! site at all (its `panic-never` build links); the NUCLEO keeps the HAL's configuration checks in start-up code
+//! and defmt-rtt's re-entrancy guard in the main loop's logger, none of them reachable from the interrupt.
 
-use crate::xtask::{ensure_thumb_target, repo_root, run};
+use crate::pil::qemu::{build_firmware, THUMB_TARGET};
+use crate::xtask::{ensure_thumb_target, repo_root};
 use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -26,6 +34,9 @@ pub struct SizeArgs {
     /// Use the ELF files already built instead of building them first.
     #[arg(long)]
     pub no_build: bool,
+    /// List the remaining panic call sites of each image (needs llvm-objdump and llvm-addr2line).
+    #[arg(long)]
+    pub panic_sites: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
@@ -34,37 +45,22 @@ pub struct Sizes {
     pub ram_bytes: u64,
 }
 
-pub fn firmware_dir() -> PathBuf {
-    repo_root().join("firmware")
-}
-
-/// A `cargo` for the firmware workspace: its own directory, its own target dir, no host-workspace overrides.
-pub fn firmware_cargo() -> Command {
-    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-    c.current_dir(firmware_dir());
-    for v in ["CARGO_TARGET_DIR", "CARGO_BUILD_TARGET", "RUSTFLAGS", "CARGO_ENCODED_RUSTFLAGS"] {
-        c.env_remove(v);
-    }
-    c
-}
-
-/// Path of a board's release ELF.
+/// Path of a board's release ELF (default profile).
 pub fn elf_path(board: &str) -> PathBuf {
-    firmware_dir().join("target/thumbv7em-none-eabihf/release").join(board)
+    repo_root().join("firmware/target").join(THUMB_TARGET).join("release").join(board)
 }
 
-/// Build a board's release firmware, with extra cargo arguments (e.g. `--features`).
-pub fn build_board(board: &str, extra: &[&str]) -> Result<PathBuf> {
+/// Build a board's release firmware (installing the rustup target first if missing).
+pub fn build_board(board: &str) -> Result<PathBuf> {
     ensure_thumb_target()?;
-    run(firmware_cargo().args(["build", "--release", "-p", board]).args(extra))?;
-    Ok(elf_path(board))
+    Ok(build_firmware(&repo_root(), board, &[], None)?)
 }
 
 pub fn size(args: &SizeArgs) -> Result<()> {
     let mut all = serde_json::Map::new();
     let mut over = Vec::new();
     for board in BOARDS {
-        let elf = if args.no_build { elf_path(board) } else { build_board(board, &[])? };
+        let elf = if args.no_build { elf_path(board) } else { build_board(board)? };
         let s = elf_sizes(&elf)?;
         if s.flash_bytes > FLASH_LIMIT_BYTES {
             over.push(format!("{board}: flash {} B > {} B", s.flash_bytes, FLASH_LIMIT_BYTES));
@@ -82,7 +78,40 @@ pub fn size(args: &SizeArgs) -> Result<()> {
                 goal(s.ram_bytes, RAM_GOAL_BYTES)
             );
         }
-        all.insert(board.to_string(), serde_json::to_value(s)?);
+        let mut entry = serde_json::to_value(s)?;
+        if args.panic_sites {
+            let (sites, graph) = panic_sites(&elf)?;
+            let entry_fn = control_entry(board);
+            let reach = graph.reachable_from(entry_fn);
+            if reach.functions == 0 {
+                bail!("{board}: control entry `{entry_fn}` not found in the disassembly");
+            }
+            if !args.json {
+                println!("  {} panic call sites", sites.len());
+                let mut groups: std::collections::BTreeMap<String, usize> = Default::default();
+                for p in &sites {
+                    *groups.entry(p.summary()).or_default() += 1;
+                }
+                for (g, n) in groups {
+                    println!("    {n:3} x {g}");
+                }
+            }
+            if !args.json {
+                println!(
+                    "  from `{entry_fn}`: {} functions reachable, {} panic functions, {} indirect calls (not followed)",
+                    reach.functions,
+                    reach.panics.len(),
+                    reach.indirect_calls
+                );
+            }
+            for p in &reach.panics {
+                over.push(format!("{board}: panic function reachable from `{entry_fn}`: {p}"));
+            }
+            entry["panic_sites"] = serde_json::json!(sites.len());
+            entry["panics_reachable_from_control"] = serde_json::json!(reach.panics.len());
+            entry["indirect_calls_in_control"] = serde_json::json!(reach.indirect_calls);
+        }
+        all.insert(board.to_string(), entry);
     }
     if args.json {
         println!("{}", serde_json::Value::Object(all));
@@ -96,6 +125,174 @@ pub fn size(args: &SizeArgs) -> Result<()> {
 pub fn elf_sizes(path: &Path) -> Result<Sizes> {
     let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     parse_elf32_sizes(&bytes).with_context(|| format!("parsing ELF {}", path.display()))
+}
+
+/// One call into the panic machinery: its address and the inlined call chain, innermost first.
+#[derive(Debug, Clone)]
+pub struct PanicSite {
+    pub address: u64,
+    /// (function, file:line), innermost first.
+    pub frames: Vec<(String, String)>,
+}
+
+impl PanicSite {
+    /// The innermost frame outside `core`, and the outermost frame (where the chain enters from a real call).
+    pub fn summary(&self) -> String {
+        let short = |f: &str| {
+            let f = f.rsplit_once("/registry/src/").map(|(_, r)| r).unwrap_or(f);
+            let f = f.split_once('/').filter(|(h, _)| h.starts_with("index.crates.io")).map(|(_, r)| r).unwrap_or(f);
+            f.rsplit_once("/library/").map(|(_, r)| r.to_string()).unwrap_or_else(|| f.to_string())
+        };
+        let origin = self.frames.iter().find(|(_, file)| !file.contains("/library/core/")).map(|(_, f)| short(f));
+        let outer = self.frames.last().map(|(func, _)| func.clone()).unwrap_or_default();
+        format!("{} (in {outer})", origin.unwrap_or_else(|| format!("{:#x}", self.address)))
+    }
+}
+
+/// The control entry point of a board: the root of the "no panic reachable" walk.
+pub fn control_entry(board: &str) -> &'static str {
+    if board == "nucleo-f446" {
+        "TIM3"
+    } else {
+        "main"
+    }
+}
+
+const PANIC_TARGETS: [&str; 6] = [
+    "core::panicking::",
+    "core::slice::index::slice_index_fail",
+    "core::option::unwrap_failed",
+    "core::option::expect_failed",
+    "core::result::unwrap_failed",
+    "core::cell::panic_already",
+];
+
+/// Direct call/branch edges between functions of a disassembled image.
+#[derive(Debug, Default)]
+pub struct CallGraph {
+    edges: std::collections::HashMap<String, std::collections::BTreeSet<String>>,
+    indirect: std::collections::HashMap<String, usize>,
+}
+
+/// What a walk of the call graph found.
+#[derive(Debug, Default)]
+pub struct Reach {
+    pub functions: usize,
+    pub panics: Vec<String>,
+    /// Register-indirect calls (`blx rN`) in reachable functions: their targets are not followed.
+    pub indirect_calls: usize,
+}
+
+impl CallGraph {
+    pub fn reachable_from(&self, root: &str) -> Reach {
+        let mut seen = std::collections::BTreeSet::new();
+        let mut stack = vec![root.to_string()];
+        let mut reach = Reach::default();
+        while let Some(f) = stack.pop() {
+            if !seen.insert(f.clone()) {
+                continue;
+            }
+            if is_panic_fn(&f) {
+                reach.panics.push(f);
+                continue;
+            }
+            reach.indirect_calls += self.indirect.get(&f).copied().unwrap_or(0);
+            if let Some(next) = self.edges.get(&f) {
+                stack.extend(next.iter().cloned());
+            }
+        }
+        reach.functions = seen.iter().filter(|f| self.edges.contains_key(*f) || self.indirect.contains_key(*f)).count();
+        reach
+    }
+}
+
+fn is_panic_fn(name: &str) -> bool {
+    PANIC_TARGETS.iter().any(|t| name.starts_with(t))
+}
+
+/// Calls into the panic machinery from outside it, with their inlined call chains, and the call graph.
+pub fn panic_sites(elf: &Path) -> Result<(Vec<PanicSite>, CallGraph)> {
+    let out = Command::new("llvm-objdump")
+        .args(["-d", "-C", "--no-show-raw-insn"])
+        .arg(elf)
+        .output()
+        .context("running llvm-objdump (Debian package llvm)")?;
+    if !out.status.success() {
+        bail!("llvm-objdump failed on {}", elf.display());
+    }
+    let (addrs, graph) = parse_disassembly(&String::from_utf8_lossy(&out.stdout));
+    if addrs.is_empty() {
+        return Ok((Vec::new(), graph));
+    }
+    let out = Command::new("llvm-addr2line")
+        .args(["-f", "-C", "-i", "--output-style=JSON", "-e"])
+        .arg(elf)
+        .args(addrs.iter().map(|a| format!("{a:#x}")))
+        .output()
+        .context("running llvm-addr2line (Debian package llvm)")?;
+    // One JSON array for all addresses, in order: [{"Address": .., "Symbol": [frames, innermost first]}, ..].
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("llvm-addr2line JSON output")?;
+    let entries = v.as_array().context("llvm-addr2line JSON: expected an array")?;
+    let mut sites = Vec::new();
+    for (entry, &address) in entries.iter().zip(&addrs) {
+        let frames = entry
+            .get("Symbol")
+            .and_then(|s| s.as_array())
+            .map(|syms| {
+                syms.iter()
+                    .map(|f| {
+                        let func = f.get("FunctionName").and_then(|x| x.as_str()).unwrap_or("").to_string();
+                        let file = f.get("FileName").and_then(|x| x.as_str()).unwrap_or("");
+                        let line = f.get("Line").and_then(|x| x.as_u64()).unwrap_or(0);
+                        (func, format!("{file}:{line}"))
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        sites.push(PanicSite { address, frames });
+    }
+    Ok((sites, graph))
+}
+
+/// Calls into the panic machinery (addresses) and the call graph from `llvm-objdump -d -C` output.
+fn parse_disassembly(text: &str) -> (Vec<u64>, CallGraph) {
+    let is_panic = is_panic_fn;
+    let mut current = String::new();
+    let mut addrs = Vec::new();
+    let mut graph = CallGraph::default();
+    for line in text.lines() {
+        if let Some(name) = line.strip_suffix(">:").and_then(|l| l.split_once(" <")).map(|(_, n)| n) {
+            current = name.to_string();
+            graph.edges.entry(current.clone()).or_default();
+            continue;
+        }
+        // "  8000a9e:      \tbl\t0x8001efe <core::slice::index::slice_index_fail> @ imm = #5212"
+        let mut parts = line.split_whitespace();
+        let (Some(addr), Some(op)) = (parts.next(), parts.next()) else { continue };
+        let Some(addr) = addr.strip_suffix(':').and_then(|a| u64::from_str_radix(a, 16).ok()) else { continue };
+        if op == "blx" && parts.next().is_some_and(|r| r.starts_with('r') || r == "lr") {
+            *graph.indirect.entry(current.clone()).or_default() += 1;
+            continue;
+        }
+        // Every branch to another function is an edge: calls (bl), tail calls (b, b.w) and conditional tail
+        // calls (bne.w ...). Branches inside the function carry a "+offset" of its own name.
+        if !op.starts_with('b') || matches!(op, "bic" | "bics" | "bfi" | "bfc" | "bkpt") {
+            continue;
+        }
+        let Some(target) =
+            line.split_once(" <").map(|(_, r)| r.trim_end()).and_then(|r| r.split_once('>')).map(|(t, _)| t)
+        else {
+            continue;
+        };
+        let target = target.split_once('+').map(|(t, _)| t).unwrap_or(target);
+        if target != current {
+            graph.edges.entry(current.clone()).or_default().insert(target.to_string());
+        }
+        if matches!(op, "bl" | "b" | "b.w") && is_panic(target) && !is_panic(&current) {
+            addrs.push(addr);
+        }
+    }
+    (addrs, graph)
 }
 
 const SHF_WRITE: u32 = 0x1;
@@ -172,6 +369,35 @@ mod tests {
             (PROGBITS, 0, 99_999),                    // .debug_info: neither
         ]);
         assert_eq!(parse_elf32_sizes(&b).unwrap(), Sizes { flash_bytes: 1230, ram_bytes: 430 });
+    }
+
+    #[test]
+    fn call_graph_finds_panics_reachable_from_the_entry_only() {
+        let text = "\
+08000220 <TIM3>:
+ 8000222:      \tbl\t0x8000300 <helper> @ imm = #1
+ 8000226:      \tbeq\t0x8000230 <TIM3+0x10> @ imm = #2
+ 800022a:      \tblx\tr3
+
+08000300 <helper>:
+ 8000302:      \tbne.w\t0x8000400 <leaf> @ imm = #1
+
+08000400 <leaf>:
+ 8000402:      \tbx\tlr
+
+08000500 <init>:
+ 8000502:      \tbl\t0x8000600 <core::panicking::panic> @ imm = #1
+ 8000506:      \tb.w\t0x8000300 <helper> @ imm = #1
+
+08000600 <core::panicking::panic>:
+ 8000602:      \tbl\t0x8000700 <core::panicking::panic_fmt> @ imm = #1
+";
+        let (sites, graph) = parse_disassembly(text);
+        assert_eq!(sites, [0x8000502], "only calls from outside the panic machinery are sites");
+        let r = graph.reachable_from("TIM3");
+        assert_eq!((r.functions, r.panics.len(), r.indirect_calls), (3, 0, 1));
+        let r = graph.reachable_from("init");
+        assert_eq!(r.panics, ["core::panicking::panic"]);
     }
 
     #[test]
