@@ -13,6 +13,9 @@ pub enum IdentError {
     /// Two slices that must pair up element by element have different lengths.
     #[error("`{field}` has {len} entries but {expected} were expected")]
     LengthMismatch { field: &'static str, len: usize, expected: usize },
+    /// A value rejected by a check that has no single number to report (e.g. the damper geometry).
+    #[error("`{field}` is invalid: expected {expected}")]
+    Invalid { field: &'static str, expected: &'static str },
     /// A numerical step failed (non-finite intermediate values, no singular value decomposition).
     #[error("numerical failure in {0}")]
     Numerical(&'static str),
