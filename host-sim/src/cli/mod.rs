@@ -5,8 +5,11 @@
 //! `Foo(foo::Args)` in [`Command`] and an arm `Command::Foo(a) => foo::run(a)` in [`dispatch`].
 
 pub mod campbell;
+pub mod compare;
 pub mod critical;
 pub mod modal;
+pub mod robustness;
+pub mod runup;
 pub mod unbalance;
 
 use clap::{Parser, Subcommand};
@@ -31,6 +34,12 @@ pub enum Command {
     Campbell(campbell::Args),
     /// Linear unbalance response against speed (frequency-domain solve).
     Unbalance(unbalance::Args),
+    /// Software-in-the-loop: every control law at one speed through frames (the main job).
+    Compare(compare::Args),
+    /// Software-in-the-loop with the plant perturbed and the controllers nominal.
+    Robustness(robustness::Args),
+    /// Software-in-the-loop run-up through the first critical speed.
+    Runup(runup::Args),
 }
 
 pub fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -39,6 +48,9 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Critical(a) => critical::run(a),
         Command::Campbell(a) => campbell::run(a),
         Command::Unbalance(a) => unbalance::run(a),
+        Command::Compare(a) => compare::run(a),
+        Command::Robustness(a) => robustness::run(a),
+        Command::Runup(a) => runup::run(a),
     }
 }
 

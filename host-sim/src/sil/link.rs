@@ -1,23 +1,242 @@
-//! The frame link to `controller-core`: the in-process transport and the commander that speaks frames.
+//! The frame link to `controller-core`: the in-process transport around the unmodified [`Controller`], and the
+//! commander that speaks frames to any [`Transport`].
 //!
-//! (Filled in with the controller pipeline; until it exists, the core laws report that they are unavailable.)
+//! Per period the [`LinkCommander`] encodes a `SensorFrame` from the digitised measurements, optionally damages it
+//! ([`LinkFaults`]), hands the bytes to the transport and decodes the `ActuatorFrame` that comes back. The in-process
+//! transport feeds the bytes to `Controller::handle_bytes`; when no good sensor frame arrived in the period it runs
+//! `Controller::tick`, as the firmware's control interrupt does, so the controller's watchdog and prediction-only
+//! path are exercised exactly as on the MCU.
+//!
+//! Counters: `sent` sensor frames; `received` actuator frames the host decoded (and applied: the command of a tick
+//! reply drives the coil too, as it would on the board); `rejected` frames refused by either end: a sensor frame the
+//! controller did not accept (its reply does not echo our `seq`) or a reply the host could not decode.
 
 use super::cases::Scenario;
-use super::run::Commander;
+use super::run::{Commander, Measurement, SilPlant};
+use super::stats::FrameCounters;
+use super::transport::{LinkFaults, Transport};
 use super::SilError;
 use crate::integrate::Plant;
+use controller_core::actuator::ViscosityMap;
+use controller_core::damper::SfdGeometry;
 use controller_core::fuzzy::TsModel;
+use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
+use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
 use controller_core::law::LawKind;
+use controller_core::model::ReducedModel;
+use controller_core::protocol::{
+    decode_actuator, decode_config, encode_config, encode_sensor, ActuatorFrame, ConfigFrame, ConfigOp, SensorFrame,
+    FRAME_MAX,
+};
+use controller_core::supervisor::SupervisorConfig;
+use controller_core::{Controller, ControllerConfig, Reply};
 
 /// Number of TS rules of the generated default model.
-pub const TS_RULES: usize = 4;
+pub const TS_RULES: usize = RULES;
+
+/// The controller type of the default (generated) model.
+pub type DefaultController = Controller<STATES, RULES>;
 
 /// The generated default Takagi-Sugeno damper model.
 pub fn default_ts() -> Result<TsModel<TS_RULES>, SilError> {
-    Err(SilError::Transport("the default TS model is not generated yet".into()))
+    TsModel::from_data(&DEFAULT_TS).map_err(|e| SilError::Plant(format!("default TS model: {e:?}")))
 }
 
-/// A commander running `kind` in the controller behind the in-process transport.
-pub fn core_commander(_scn: &Scenario, kind: LawKind) -> Result<Box<dyn Commander<Plant>>, SilError> {
-    Err(SilError::Transport(format!("the controller pipeline for {kind:?} is not available yet")))
+/// A controller on the generated default model, configured from the nominal rotor and actuator. It starts with the
+/// passive law; the law is selected through a config frame over the link.
+pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError> {
+    let model =
+        ReducedModel::from_data(&DEFAULT_MODEL).map_err(|e| SilError::Plant(format!("default model: {e:?}")))?;
+    let s = &scn.nominal_spec.sfd;
+    let a = &scn.settings.actuator;
+    let cfg = ControllerConfig {
+        geom: SfdGeometry {
+            radius_m: s.radius_m as f32,
+            length_m: s.length_m as f32,
+            clearance_m: s.clearance_m as f32,
+        },
+        map: ViscosityMap {
+            mu_f_pa_s: s.mu_f_pa_s as f32,
+            k_mu_pa_s_per_a: a.k_mu_pa_s_per_a as f32,
+            i_max_a: a.i_max_a as f32,
+        },
+        law: LawKind::Passive,
+        gains: scn.gains,
+        supervisor: SupervisorConfig { probe_range_m: scn.settings.sensors.probe_range_m as f32, ..Default::default() },
+    };
+    Controller::new(model, default_ts()?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+}
+
+/// The controller in this process, reached through its byte interface only.
+pub struct InProcess<const N: usize, const R: usize> {
+    pub controller: Controller<N, R>,
+    out: [u8; FRAME_MAX],
+}
+
+impl<const N: usize, const R: usize> InProcess<N, R> {
+    pub fn new(controller: Controller<N, R>) -> Self {
+        InProcess { controller, out: [0; FRAME_MAX] }
+    }
+}
+
+impl<const N: usize, const R: usize> Transport for InProcess<N, R> {
+    fn exchange(&mut self, request: &[u8], reply: &mut Vec<u8>) -> Result<(), SilError> {
+        let mut answered_sensor = false;
+        let mut any_frame = false;
+        for frame in request.split_inclusive(|&b| b == 0) {
+            any_frame = true;
+            let r = match self.controller.handle_bytes(frame) {
+                Ok(r) => r,
+                // Refused bytes are the controller's business (it flags DECODE); the period still ends below.
+                Err(_) => continue,
+            };
+            answered_sensor |= matches!(r, Reply::Actuator(_));
+            let n = Controller::<N, R>::encode_reply(&r, &mut self.out)
+                .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
+            reply.extend_from_slice(&self.out[..n]);
+        }
+        if any_frame && !answered_sensor && !is_config_only(request) {
+            // No good sensor frame this period: the firmware's periodic tick answers instead.
+            let a = self.controller.tick();
+            let n = Controller::<N, R>::encode_reply(&Reply::Actuator(a), &mut self.out)
+                .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
+            reply.extend_from_slice(&self.out[..n]);
+        }
+        Ok(())
+    }
+
+    fn name(&self) -> &str {
+        "in-process"
+    }
+}
+
+/// A request that decodes as config frames only is a configuration exchange, not a control period.
+fn is_config_only(request: &[u8]) -> bool {
+    request.split_inclusive(|&b| b == 0).all(|f| decode_config(f).is_ok())
+}
+
+/// Speaks frames to a controller behind any transport.
+pub struct LinkCommander<T: Transport> {
+    pub transport: T,
+    pub faults: LinkFaults,
+    counters: FrameCounters,
+    replies_seen: u64,
+    tx: Vec<u8>,
+    rx: Vec<u8>,
+    /// The last actuator frame applied.
+    pub last_reply: Option<ActuatorFrame>,
+}
+
+impl<T: Transport> LinkCommander<T> {
+    /// Select `law` in the controller with a config frame over the link and check the answer.
+    pub fn connect(mut transport: T, law: LawKind, scn: &Scenario, faults: LinkFaults) -> Result<Self, SilError> {
+        let cfg = ConfigFrame {
+            seq: 0,
+            op: ConfigOp::Apply,
+            law,
+            gains: scn.gains,
+            safe_current_a: SupervisorConfig::default().safe_current_a,
+        };
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_config(&cfg, &mut buf).map_err(|e| SilError::Transport(format!("config frame: {e:?}")))?;
+        let mut reply = Vec::new();
+        transport.exchange(&buf[..n], &mut reply)?;
+        let answer = reply
+            .split_inclusive(|&b| b == 0)
+            .find_map(|f| decode_config(f).ok())
+            .ok_or_else(|| SilError::Transport(format!("{} did not answer the config frame", transport.name())))?;
+        if answer.law != law {
+            return Err(SilError::Transport(format!("controller refused law {law:?} (runs {:?})", answer.law)));
+        }
+        Ok(LinkCommander {
+            transport,
+            faults,
+            counters: FrameCounters::default(),
+            replies_seen: 0,
+            tx: vec![0; FRAME_MAX],
+            rx: Vec::with_capacity(4 * FRAME_MAX),
+            last_reply: None,
+        })
+    }
+}
+
+/// The sensor frame of a measurement (what the board's firmware would assemble).
+pub fn sensor_frame(m: &Measurement) -> SensorFrame {
+    SensorFrame {
+        seq: m.seq,
+        time_us: (m.time_s * 1e6).round().max(0.0) as u64,
+        probes_m: m.probes_m.map(|p| p as f32),
+        coil_current_a: m.coil_current_a as f32,
+        speed_rad_s: m.speed_rad_s as f32,
+        keyphasor_phase_rad: m.phase_rad as f32,
+    }
+}
+
+impl<P: SilPlant + ?Sized, T: Transport> Commander<P> for LinkCommander<T> {
+    fn command_a(&mut self, m: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
+        let frame = sensor_frame(m);
+        let n = encode_sensor(&frame, &mut self.tx).map_err(|e| SilError::Transport(format!("sensor frame: {e:?}")))?;
+        if self.faults.corrupt_requests.contains(&self.counters.sent) {
+            LinkFaults::corrupt(&mut self.tx[..n], self.counters.sent);
+        }
+        self.rx.clear();
+        self.transport.exchange(&self.tx[..n], &mut self.rx)?;
+        self.counters.sent += 1;
+        let mut command = None;
+        let mut echoed = false;
+        for f in self.rx.split_inclusive(|&b| b == 0) {
+            let mut bytes = f.to_vec();
+            if self.faults.corrupt_replies.contains(&self.replies_seen) {
+                LinkFaults::corrupt(&mut bytes, self.replies_seen);
+            }
+            self.replies_seen += 1;
+            match decode_actuator(&bytes) {
+                Ok(a) => {
+                    self.counters.received += 1;
+                    echoed |= a.sensor_seq == m.seq;
+                    command = Some(a.current_cmd_a as f64);
+                    self.last_reply = Some(a);
+                }
+                Err(_) => self.counters.rejected += 1,
+            }
+        }
+        if !echoed && command.is_some() {
+            // A reply came, but not to our frame: the controller refused it.
+            self.counters.rejected += 1;
+        } else if command.is_none() && self.rx.is_empty() {
+            // Nothing came back at all: lost in the link.
+            self.counters.rejected += 1;
+        }
+        Ok(command)
+    }
+
+    fn frames(&self) -> FrameCounters {
+        self.counters
+    }
+}
+
+/// A commander running `kind` in the default controller behind the in-process transport.
+pub fn core_commander(scn: &Scenario, kind: LawKind) -> Result<Box<dyn Commander<Plant>>, SilError> {
+    core_commander_with_faults(scn, kind, LinkFaults::none())
+}
+
+/// As [`core_commander`], with frames damaged in flight.
+pub fn core_commander_with_faults(
+    scn: &Scenario,
+    kind: LawKind,
+    faults: LinkFaults,
+) -> Result<Box<dyn Commander<Plant>>, SilError> {
+    let transport = InProcess::new(default_controller(scn)?);
+    Ok(Box::new(LinkCommander::connect(transport, kind, scn, faults)?))
+}
+
+/// The same controller called directly with the decoded frame, no bytes: the reference the link must reproduce.
+pub struct DirectCommander<const N: usize, const R: usize> {
+    pub controller: Controller<N, R>,
+}
+
+impl<P: SilPlant + ?Sized, const N: usize, const R: usize> Commander<P> for DirectCommander<N, R> {
+    fn command_a(&mut self, m: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
+        Ok(Some(self.controller.step(&sensor_frame(m)).current_cmd_a as f64))
+    }
 }

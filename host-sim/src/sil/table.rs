@@ -154,6 +154,8 @@ pub fn format_table(rows: &[CompareRow], sweep: &[(f64, f64)], is_baseline: impl
             "baseline".to_string()
         } else {
             match margin_vs_fixed_um(r, sweep) {
+                // Within 0.05 um the law is indistinguishable from a fixed current of the same power.
+                Some(m) if m.abs() < 0.05 => "same as fixed current".to_string(),
                 Some(m) if m > 0.0 => format!("BETTER by {m:.1} um"),
                 Some(m) => format!("worse by {:.1} um", -m),
                 None => "-".into(),

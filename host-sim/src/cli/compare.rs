@@ -1,0 +1,135 @@
+//! `host-sim compare [--rpm R] [--duration-s T] [--paper] [--json] [--out DIR]`: every law in the loop at one speed
+//! (the paper's Table 6 and Figs. 7-15, plus baselines, full-state references and a constant-current sweep).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use controller_core::law::LawGains;
+use host_sim::integrate::SpeedProfile;
+use host_sim::plot::PlotError;
+use host_sim::sil::actuator::ActuatorSettings;
+use host_sim::sil::cases::Scenario;
+use host_sim::sil::experiments::{self, CompareResult};
+use host_sim::sil::run::LoopSettings;
+use host_sim::sil::sensors::SensorSettings;
+use host_sim::spec::RotorSpec;
+
+use super::load_spec;
+
+/// Options shared by the SIL commands.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SilArgs {
+    /// Partial TOML overriding any subset of the built-in rotor (rotor-default.toml).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// The paper's instant actuator: coil and MR-fluid lags set to zero.
+    #[arg(long)]
+    pub paper: bool,
+    /// Seed of the sensor noise (runs are deterministic for a seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Probe noise, RMS (um).
+    #[arg(long, default_value_t = 0.5)]
+    pub noise_um: f64,
+    /// Control period (us).
+    #[arg(long, default_value_t = 100.0)]
+    pub period_us: f64,
+    /// Open-loop settling before the laws start, from the linear steady state (s).
+    #[arg(long, default_value_t = 0.5)]
+    pub settle_s: f64,
+    /// Statistics over the last this many revolutions of the run.
+    #[arg(long, default_value_t = 10.0)]
+    pub window_rev: f64,
+    /// JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write CSV time series, PNG plots and the JSON result into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+impl SilArgs {
+    pub fn spec(&self) -> anyhow::Result<RotorSpec> {
+        load_spec(&self.config)
+    }
+
+    /// A scenario on the nominal rotor with `profile`, closed loop for `duration_s` after the settle.
+    pub fn scenario(&self, spec: RotorSpec, profile: SpeedProfile, duration_s: f64) -> anyhow::Result<Scenario> {
+        if !(self.settle_s.is_finite() && self.settle_s >= 0.0 && self.settle_s <= 100.0) {
+            anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", self.settle_s);
+        }
+        if !(self.window_rev.is_finite() && self.window_rev >= 1.0) {
+            anyhow::bail!("invalid `--window-rev` = {}: expected >= 1", self.window_rev);
+        }
+        let actuator = if self.paper { ActuatorSettings::default().paper() } else { ActuatorSettings::default() };
+        let settings = LoopSettings {
+            control_period_s: self.period_us * 1e-6,
+            plant_substeps: 1,
+            duration_s,
+            sensors: SensorSettings { probe_noise_rms_m: self.noise_um * 1e-6, ..Default::default() },
+            actuator,
+            plant_mu_f_pa_s: spec.sfd.mu_f_pa_s,
+            seed: self.seed,
+            record_every: 1,
+        };
+        settings.validate()?;
+        Ok(Scenario {
+            plant_spec: spec.clone(),
+            nominal_spec: spec,
+            profile,
+            settle_s: self.settle_s,
+            settings,
+            gains: LawGains::default(),
+        })
+    }
+
+    pub fn progress(&self) -> bool {
+        true
+    }
+
+    /// Write the outputs (with `--out`) and print JSON (with `--json`) or the table.
+    pub fn emit<T: serde::Serialize>(
+        &self,
+        res: &T,
+        table: impl FnOnce(&T) -> String,
+        write: impl FnOnce(&T, &Path) -> Result<(), PlotError>,
+    ) -> anyhow::Result<()> {
+        if let Some(dir) = &self.out {
+            write(res, dir).with_context(|| format!("writing outputs to {}", dir.display()))?;
+        }
+        if self.json {
+            println!("{}", serde_json::to_string_pretty(res)?);
+        } else {
+            print!("{}", table(res));
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm` (1000).
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// Closed-loop duration after the settle (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub duration_s: f64,
+    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, fl-full, smc-full, fuzzy-full); the
+    /// baselines and the constant-current sweep always run.
+    #[arg(long, value_delimiter = ',')]
+    pub laws: Option<Vec<String>>,
+    #[command(flatten)]
+    pub sil: SilArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let spec = a.sil.spec()?;
+    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
+    if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
+        anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
+    }
+    let profile = SpeedProfile::constant_rpm(rpm)?;
+    let scn = a.sil.scenario(spec, profile, a.duration_s)?;
+    let res = experiments::compare(&scn, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
+    a.sil.emit(&res, CompareResult::table, CompareResult::write_outputs)
+}

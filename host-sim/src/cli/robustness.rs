@@ -1,0 +1,36 @@
+//! `host-sim robustness --param unbalance|length|viscosity --alpha 0.95,1.0,1.05 [--json] [--out DIR]`: the paper's
+//! Figs. 16-18. The plant is perturbed by `alpha`; every controller keeps the nominal model.
+
+use host_sim::integrate::SpeedProfile;
+use host_sim::sil::experiments::{self, RobustParam, RobustnessResult};
+
+use super::compare::SilArgs;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Which plant parameter is scaled.
+    #[arg(long, value_enum)]
+    pub param: RobustParam,
+    /// Scale factors, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.95,1.0,1.05")]
+    pub alpha: Vec<f64>,
+    /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// Closed-loop duration after the settle (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub duration_s: f64,
+    #[command(flatten)]
+    pub sil: SilArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let spec = a.sil.spec()?;
+    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
+    if a.alpha.is_empty() {
+        anyhow::bail!("`--alpha` needs at least one factor");
+    }
+    let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s)?;
+    let res = experiments::robustness(&scn, a.param, &a.alpha, a.sil.window_rev, a.sil.progress())?;
+    a.sil.emit(&res, RobustnessResult::table, RobustnessResult::write_outputs)
+}

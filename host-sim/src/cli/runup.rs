@@ -1,0 +1,46 @@
+//! `host-sim runup --from-rpm 600 --to-rpm 1800 --rate-rpm-s 200 [--json] [--out DIR]`: every law through the
+//! first critical speed; the peak radius and the speed where it occurs.
+
+use host_sim::integrate::SpeedProfile;
+use host_sim::sil::experiments::{self, RunupResult};
+use host_sim::spec::rpm_to_rad_s;
+
+use super::compare::SilArgs;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[arg(long, default_value_t = 600.0)]
+    pub from_rpm: f64,
+    #[arg(long, default_value_t = 1800.0)]
+    pub to_rpm: f64,
+    /// Acceleration (rpm/s), > 0.
+    #[arg(long, default_value_t = 200.0)]
+    pub rate_rpm_s: f64,
+    #[command(flatten)]
+    pub sil: SilArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    for (name, v) in [("--from-rpm", a.from_rpm), ("--to-rpm", a.to_rpm)] {
+        if !(v.is_finite() && v > 0.0 && v <= 100_000.0) {
+            anyhow::bail!("invalid `{name}` = {v}: expected 0 < rpm <= 100000");
+        }
+    }
+    if !(a.rate_rpm_s.is_finite() && a.rate_rpm_s > 0.0) {
+        anyhow::bail!("invalid `--rate-rpm-s` = {}: expected > 0", a.rate_rpm_s);
+    }
+    let ramp_s = (a.to_rpm - a.from_rpm).abs() / a.rate_rpm_s;
+    if ramp_s <= 0.0 {
+        anyhow::bail!("`--from-rpm` and `--to-rpm` must differ");
+    }
+    let spec = a.sil.spec()?;
+    let settle = a.sil.settle_s;
+    let profile = SpeedProfile::piecewise_linear_rad_s(vec![
+        (0.0, rpm_to_rad_s(a.from_rpm)),
+        (settle.max(1e-6), rpm_to_rad_s(a.from_rpm)),
+        (settle.max(1e-6) + ramp_s, rpm_to_rad_s(a.to_rpm)),
+    ])?;
+    let scn = a.sil.scenario(spec, profile, ramp_s)?;
+    let res = experiments::runup(&scn, a.sil.progress())?;
+    a.sil.emit(&res, RunupResult::table, RunupResult::write_outputs)
+}
