@@ -20,6 +20,9 @@ pub mod cband;
 pub mod modal;
 pub mod unbalance;
 
+#[cfg(test)]
+mod tests;
+
 pub use campbell::{CampbellResult, CriticalSpeed, CriticalSpeeds};
 pub use cband::C64;
 pub use modal::{ModalResult, Mode, Whirl};
