@@ -3,14 +3,18 @@
 //! Short-bearing, pi-film (cavitated half film), circular centred whirl: the paper's Eqs. 5-6 with the errata applied
 //! (`errata.md` sections 2-3):
 //!
-//! - `B_r = -2 omega R l^3 eps^2 / (c^2 (1 - eps^2)^2)` (Eq. 5, signed: centring for forward whirl),
+//! - `B_r = -2 |omega| R l^3 eps^2 / (c^2 (1 - eps^2)^2)` (Eq. 5, signed: always centring),
 //! - `B_t = -pi omega R l^3 eps / (2 c^2 (1 - eps^2)^(3/2))` (Eq. 6 halved, signed: opposes the whirl),
 //! - `F_x = F_r cos(phi) - F_t sin(phi)`, `F_y = F_r sin(phi) + F_t cos(phi)` (a proper rotation),
 //! - `omega = phi_dot = (x y' - y x') / (x^2 + y^2)`, the instantaneous precession rate, not the spin.
 //!
+//! Eqs. 5-6 integrate over `theta in (pi, 2 pi)`, which is the positive-pressure film only for forward whirl. For
+//! backward whirl the film is the other half, which flips `B_t` with `omega` but leaves `B_r` centring: hence
+//! `|omega|` in `B_r` (the same as the general pi-film model of `errata.md` section 4 for a circular orbit).
+//!
 //! With `k = R l^3 / c^3` and `I11 = 2 eps / (1 - eps^2)^2`, `I20 = pi / (2 (1 - eps^2)^(3/2))` (the film integrals of
-//! the errata, circular case) the force is `F = -k c omega (I11 [x, y] + I20 [-y, x]) / c`, written with the
-//! displacement scaled by the clearance. That form has no `1/e` apart from the whirl rate itself, which is why it is
+//! the errata, circular case) the force is `F = -k c (|omega| I11 [x, y] + omega I20 [-y, x]) / c`, written with
+//! the displacement scaled by the clearance. That form has no `1/e` apart from the whirl rate itself, which is why it is
 //! used: the rotation never divides by a tiny eccentricity.
 //!
 //! Guards, chosen because the paper is silent:
@@ -84,15 +88,16 @@ fn film_integrals(eps: f32) -> (f32, f32) {
 /// Signed radial and tangential film force per unit viscosity `(B_r, B_t)` in N/(Pa s), corrected Eqs. 5-6.
 ///
 /// `eps` is the eccentricity ratio `e / c` (clamped to `[0, EPS_MAX]`), `whirl_rad_s` the precession rate (positive
-/// = forward, in the spin direction). For forward whirl both components are negative. Non-finite input gives zero.
+/// = forward, in the spin direction). `B_r` is negative (centring) for either whirl direction, `B_t` opposes the
+/// whirl (negative for forward whirl). Non-finite input gives zero.
 pub fn radial_tangential_per_viscosity(geom: &SfdGeometry, eps: f32, whirl_rad_s: f32) -> (f32, f32) {
     if !(eps.is_finite() && whirl_rad_s.is_finite()) {
         return (0.0, 0.0);
     }
     let e = eps.clamp(0.0, EPS_MAX);
     let (i11, i20) = film_integrals(e);
-    let scale = -geom.film_scale_m() * geom.clearance_m * whirl_rad_s * e;
-    finite_pair(scale * i11, scale * i20)
+    let scale = -geom.film_scale_m() * geom.clearance_m * e;
+    finite_pair(scale * whirl_rad_s.abs() * i11, scale * whirl_rad_s * i20)
 }
 
 fn finite_pair(a: f32, b: f32) -> (f32, f32) {
@@ -190,15 +195,19 @@ mod tests {
     }
 
     /// Signed forces of the circular pi-film by direct quadrature of the paper's pressure (Eq. 4, Newtonian branch)
-    /// over theta in (pi, 2 pi) and z in (-l/2, l/2), in the whirling frame.
+    /// where it is positive (the film; theta in (pi, 2 pi) for forward whirl), z in (-l/2, l/2), whirling frame.
     fn quadrature_force(eps: f64, omega: f64) -> (f64, f64) {
         let (r, l, c) = (G.radius_m as f64, G.length_m as f64, G.clearance_m as f64);
         // int (z^2 - l^2/4) dz over the length = -l^3/6
         let zint = -l * l * l / 6.0;
         let p = |th: f64| 6.0 * omega * eps * th.sin() / (c * c * (1.0 + eps * th.cos()).powi(3)) * zint;
         let pi = std::f64::consts::PI;
-        let fr = r * simpson(|th| p(th) * th.cos(), pi, 2.0 * pi, 4000);
-        let ft = r * simpson(|th| p(th) * th.sin(), pi, 2.0 * pi, 4000);
+        let (a, b) = if omega >= 0.0 { (pi, 2.0 * pi) } else { (0.0, pi) };
+        // the pressure is >= 0 on exactly this half; check that, then integrate it there
+        let mid = 0.5 * (a + b);
+        assert!(p(mid) > 0.0 && p(mid + pi) < 0.0);
+        let fr = r * simpson(|th| p(th) * th.cos(), a, b, 4000);
+        let ft = r * simpson(|th| p(th) * th.sin(), a, b, 4000);
         (fr, ft)
     }
 
@@ -240,8 +249,9 @@ mod tests {
     fn forward_whirl_components_are_negative() {
         let (br, bt) = radial_tangential_per_viscosity(&G, 0.3, 100.0);
         assert!(br < 0.0 && bt < 0.0);
-        let (br, bt) = radial_tangential_per_viscosity(&G, 0.3, -100.0);
-        assert!(br > 0.0 && bt > 0.0);
+        // backward whirl: still centring, tangential flips to oppose the (backward) whirl
+        let (br2, bt2) = radial_tangential_per_viscosity(&G, 0.3, -100.0);
+        assert!(br2 == br && bt2 == -bt);
     }
 
     /// Circular orbit state at angle `phi`, radius `eps c`, whirl `omega`.

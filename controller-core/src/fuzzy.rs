@@ -6,8 +6,8 @@
 //!
 //! Normalisation (the paper is silent; the identification tool follows this): the outputs are the **signed**
 //! coefficients per unit viscosity **and per unit whirl rate**, i.e. they approximate
-//! `damper::radial_tangential_per_viscosity(geom, eps, 1.0)` (negative for `eps > 0`, N/(Pa s)/(rad/s)); the law
-//! multiplies them by the estimated whirl rate. The paper's Eqs. 31-32 give magnitudes for its own (uncorrected)
+//! `damper::radial_tangential_per_viscosity(geom, eps, 1.0)` (negative for `eps > 0`, N/(Pa s)/(rad/s)) at unit
+//! *forward* whirl; the law multiplies `B_r` by `|omega|` and `B_t` by `omega` (the film is always centring). The paper's Eqs. 31-32 give magnitudes for its own (uncorrected)
 //! forces and are not used.
 //!
 //! The weights are evaluated relative to the largest one, so their sum is at least 1 and the division is always

@@ -341,7 +341,8 @@ mod tests {
 
     #[test]
     fn each_bad_measurement_faults_with_its_reason_and_recovers() {
-        let cases: [(fn(&mut SensorFrame), Faults); 6] = [
+        type Spoil = fn(&mut SensorFrame);
+        let cases: [(Spoil, Faults); 6] = [
             (|f| f.probes_m[2] = f32::NAN, Faults::NON_FINITE),
             (|f| f.speed_rad_s = f32::INFINITY, Faults::NON_FINITE),
             (|f| f.probes_m[0] = 2e-3, Faults::PROBE_RANGE),

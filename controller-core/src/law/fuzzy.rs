@@ -1,6 +1,6 @@
 //! Fuzzy law (paper Eqs. 33-35): the `y = sqrt(rho)` linearising law `u = (v2 - P) / Q_hat`, `v2 = k e_dot`,
 //! `e = r_c - y` (Table 5: `k = 10`, `r_c = 0`), where `Q_hat` uses the Takagi-Sugeno model of the damper instead of
-//! the film formula: `B_hat = rotate(TS_r(eps) omega, TS_t(eps) omega)` at the estimated damper eccentricity,
+//! the film formula: `B_hat = rotate(TS_r(eps) |omega|, TS_t(eps) omega)` at the estimated damper eccentricity,
 //! whirl rate and direction. Below `damper::EPS_SMALL` the direction is unknown and `Q_hat = 0`: no demand.
 
 use super::{authority_divide, finite_demand, ControlLaw, Demand, DiscTerms, LawGains, LawInput};
@@ -25,7 +25,8 @@ impl<const R: usize> FuzzyLaw<R> {
         match input.damper {
             Some(k) => {
                 let (br, bt) = self.ts.per_whirl(k.eps);
-                k.to_xy(br * k.whirl_rad_s, bt * k.whirl_rad_s)
+                // TS values are at unit forward whirl: B_r scales with |omega| (always centring), B_t with omega
+                k.to_xy(br * k.whirl_rad_s.abs(), bt * k.whirl_rad_s)
             }
             None => [0.0, 0.0],
         }
