@@ -9,7 +9,9 @@
 //! the observer then predicts without correction).
 //!
 //! Observer input: the damper force over the last period is the viscosity of the *measured* coil current (when the
-//! frame is accepted; else the last command) times `B_MRSFD` at the previous estimate. The law's clipped command,
+//! frame is accepted; else the last command) times `B_MRSFD` at the previous estimate, minus the linear film
+//! damping `c0(mu_f) v_damper` that the model's `a_d` already contains (the reduced-model exporter's convention,
+//! see [`crate::model`]; `c0(mu_f) = mu_f pi R l^3 / (2 c^3)` from this controller's geometry and actuator map). The law's clipped command,
 //! not its raw demand, is what reaches the plant and the observer, so nothing winds up.
 
 use crate::actuator::ViscosityMap;
@@ -289,8 +291,17 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         s
     }
 
+    /// The linear film damping at `mu_f` that the model's `a_d` contains, N s/m.
+    fn film_damping_ns_m(&self) -> f32 {
+        self.cfg.map.mu_f_pa_s * self.cfg.geom.c0_per_viscosity_m()
+    }
+
+    /// The model input over the last period: the film force at `viscosity_pa_s` in excess of the linear film
+    /// damping already in `a_d`.
     fn force_n(&self, viscosity_pa_s: f32) -> [f32; 2] {
-        [viscosity_pa_s * self.b_last[0], viscosity_pa_s * self.b_last[1]]
+        let c = self.film_damping_ns_m();
+        let [vx, vy] = self.last_input.est.damper_vel_m_s;
+        [viscosity_pa_s * self.b_last[0] + c * vx, viscosity_pa_s * self.b_last[1] + c * vy]
     }
 
     fn apply_reset_request(&mut self) {
@@ -298,11 +309,12 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             self.obs.reset();
             self.laws.reset();
             self.b_last = [0.0; 2];
+            self.last_input = LawInput::default();
         }
     }
 
     fn finish(&mut self) -> ActuatorFrame {
-        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom);
+        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom, self.film_damping_ns_m());
         let demand = self.laws.demand(self.cfg.law, &input);
         let law_current_a = semi_active_current_a(&self.cfg.map, &demand);
         let cmd = self.sup.command_a(law_current_a);

@@ -6,7 +6,12 @@
 //! model tracks speed changes without being regenerated. (Any coupling of other states into the two unbalance rows
 //! is kept as exported.)
 //!
-//! The input is the damper force `[F_x, F_y]` in N at the damper node. The observer runs in current (filter) form:
+//! The input is the damper force `[F_x, F_y]` in N at the damper node **in excess of the linear film damping
+//! `c0 v_damper` at the field-off viscosity `mu_f` that `a_d` already contains**, `f = f_film + c0(mu_f) v_damper`
+//! (the exporter's convention: with the field off and a small orbit `f ~ 0`, and the model alone is the uncontrolled
+//! rotor). Accordingly `disc_acc` is the acceleration at zero *input*, which includes `-c0 v_damper`; the
+//! [`crate::Controller`] adds `c0 v_damper` to the input and to the law's `P`. A model without film damping in
+//! `a_d` is the special case `mu_f = 0` of this convention. The observer runs in current (filter) form:
 //!
 //! ```text
 //! x_pred = A_d x + B_d f
@@ -461,8 +466,11 @@ mod tests {
                 amp = amp.max(plant.radius_m());
                 err_late = err_late.max(err_pos / 1e-4).max(err_vel / 1e-2).max(err_unb / 1.0);
             }
-            f_prev = plant.damper_force_n(mu);
-            plant.step(f_prev);
+            // model input: the film force in excess of the c0 damping already in a_d
+            let film = plant.damper_force_n(mu);
+            let c0 = j.film_c0_ns_m();
+            f_prev = [film[0] + (c0 * v[0]) as f32, film[1] + (c0 * v[1]) as f32];
+            plant.step(film);
         }
         assert!(amp > 5e-5, "orbit {amp}");
         // relative to orbit scale (1e-4 m, 1e-2 m/s, 1 N): under 0.1 %, and far better than at the start

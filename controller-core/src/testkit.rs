@@ -3,7 +3,9 @@
 //! given a steady-state filter-form Kalman gain by Riccati iteration, all in f64.
 //!
 //! States `[x, y, vx, vy, F_ux, F_uy]`; the disc and the damper journal are the same point, so the four probes read
-//! `[x, y, x, y]`.
+//! `[x, y, x, y]`. As the exported models do, the model's `A` contains the linear film damping `c0` at `mu_f`
+//! (the plant does not: it gets the full nonlinear film force), so the model input is the film force in excess
+//! of `c0 v`.
 
 use nalgebra::SMatrix;
 
@@ -52,9 +54,19 @@ fn to_f32<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[f32; C]; 
 }
 
 impl Jeffcott {
+    /// Linear film damping at `mu_f = 0.061 Pa s`, N s/m, contained in the model's `A`.
+    pub fn film_c0_ns_m(&self) -> f64 {
+        0.061 * self.geom.c0_per_viscosity_m() as f64
+    }
+
+    /// The model's continuous matrices (structural damping plus `c0`).
     pub fn continuous(&self) -> (M6, B6) {
+        self.continuous_with_damping(self.damping_ns_m + self.film_c0_ns_m())
+    }
+
+    fn continuous_with_damping(&self, damping_ns_m: f64) -> (M6, B6) {
         let w = self.speed_rad_s as f64;
-        let (k, c, m) = (self.stiffness_n_m / self.mass_kg, self.damping_ns_m / self.mass_kg, 1.0 / self.mass_kg);
+        let (k, c, m) = (self.stiffness_n_m / self.mass_kg, damping_ns_m / self.mass_kg, 1.0 / self.mass_kg);
         let mut a = M6::zeros();
         a[(0, 2)] = 1.0;
         a[(1, 3)] = 1.0;
@@ -73,13 +85,16 @@ impl Jeffcott {
         (a, b)
     }
 
-    /// Exact ZOH discretisation.
+    /// Exact ZOH discretisation of the model.
     pub fn discrete(&self) -> (M6, B6) {
-        let (a, b) = self.continuous();
+        Self::zoh(self.continuous(), self.period_s)
+    }
+
+    fn zoh((a, b): (M6, B6), period_s: f32) -> (M6, B6) {
         let mut aug = SMatrix::<f64, 8, 8>::zeros();
         aug.fixed_view_mut::<6, 6>(0, 0).copy_from(&a);
         aug.fixed_view_mut::<6, 2>(0, 6).copy_from(&b);
-        let aug = aug * self.period_s as f64;
+        let aug = aug * period_s as f64;
         let mut term = SMatrix::<f64, 8, 8>::identity();
         let mut e = SMatrix::<f64, 8, 8>::identity();
         for n in 1..30 {
@@ -144,8 +159,9 @@ impl Jeffcott {
         d
     }
 
+    /// The true plant: structural damping only, the film force comes in through `step`.
     pub fn plant(&self) -> Plant {
-        let (a, b) = self.discrete();
+        let (a, b) = Self::zoh(self.continuous_with_damping(self.damping_ns_m), self.period_s);
         let f = self.unbalance_kg_m * (self.speed_rad_s as f64).powi(2);
         let mut x = SMatrix::<f64, 6, 1>::zeros();
         x[4] = f;

@@ -139,21 +139,33 @@ pub struct LawInput {
 
 impl LawInput {
     /// Law input from an estimate and the damper geometry.
-    pub fn from_estimate(est: &Estimate, geom: &SfdGeometry) -> Self {
+    ///
+    /// `film_damping_in_model_ns_m` is the linear film damping the model's `a_d` already contains at the damper
+    /// (see [`crate::model`]): the estimate's zero-input acceleration includes `-c v_damper` through it, which is
+    /// added back here so that `P` is the acceleration with zero film force and `Q` multiplies the whole film force.
+    pub fn from_estimate(est: &Estimate, geom: &SfdGeometry, film_damping_in_model_ns_m: f32) -> Self {
+        let mut est = *est;
+        let c = film_damping_in_model_ns_m;
+        let [vx, vy] = est.damper_vel_m_s;
+        let g = est.disc_acc_per_force;
+        est.disc_acc_m_s2[0] += c * (g[0][0] * vx + g[0][1] * vy);
+        est.disc_acc_m_s2[1] += c * (g[1][0] * vx + g[1][1] * vy);
         LawInput {
-            est: *est,
+            est,
             b_mrsfd_n_per_pa_s: damper::force_per_viscosity_xy(geom, est.damper_pos_m, est.damper_vel_m_s),
             damper: Kinematics::new(geom, est.damper_pos_m, est.damper_vel_m_s),
         }
     }
 
-    /// Law input for the state `x` of any reduced model.
+    /// Law input for the state `x` of any reduced model (`film_damping_in_model_ns_m` as in
+    /// [`Self::from_estimate`]).
     pub fn from_model<const N: usize>(
         model: &ReducedModel<N>,
         x: &nalgebra::SVector<f32, N>,
         geom: &SfdGeometry,
+        film_damping_in_model_ns_m: f32,
     ) -> Self {
-        Self::from_estimate(&model.estimate(x), geom)
+        Self::from_estimate(&model.estimate(x), geom, film_damping_in_model_ns_m)
     }
 
     /// Disc acceleration per unit viscosity produced by a damper force `b` (N/(Pa s)): `G b`.
@@ -319,7 +331,7 @@ pub(crate) mod test_support {
             damper_pos_m: pos,
             damper_vel_m_s: vel,
         };
-        LawInput::from_estimate(&est, &SfdGeometry::PAPER)
+        LawInput::from_estimate(&est, &SfdGeometry::PAPER, 0.0)
     }
 
     fn ts2() -> crate::fuzzy::TsModel<2> {
