@@ -525,6 +525,60 @@ mod tests {
         assert_eq!(hello.law, LawKind::SlidingMode);
     }
 
+    /// The generated default model as its own plant (f32, linear rotor + the nonlinear film force from this crate):
+    /// every law closes the loop on it with finite, in-range commands; returns the peak disc radius at the end.
+    fn default_model_loop(law: LawKind) -> f64 {
+        use crate::generated::rotor_default::{DEFAULT_MODEL, STATES};
+        use crate::generated::ts_default::{DEFAULT_TS, RULES};
+        let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).unwrap();
+        let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).unwrap();
+        let mut ctl =
+            Controller::new(model.clone(), ts, ControllerConfig { law, ..ControllerConfig::default() }).unwrap();
+        let cfg = *ctl.config();
+        let c0 = cfg.map.mu_f_pa_s * cfg.geom.c0_per_viscosity_m();
+        let mut plant = ObserverState::<STATES>::default();
+        plant.x[STATES - 2] = 1e-4 * model.design_speed_rad_s * model.design_speed_rad_s;
+        let mut open = model.clone();
+        open.l_gain = nalgebra::SMatrix::zeros();
+        let mut current_a = 0.0f32;
+        let mut peak = 0.0f64;
+        let steps = 20_000u32;
+        for k in 0..steps {
+            let f = SensorFrame {
+                seq: k,
+                time_us: 100 * k as u64,
+                probes_m: model.probes_m(&plant.x),
+                coil_current_a: current_a,
+                speed_rad_s: model.design_speed_rad_s,
+                keyphasor_phase_rad: 0.0,
+            };
+            let a = ctl.step(&f);
+            assert!(a.current_cmd_a.is_finite() && (0.0..=2.0).contains(&a.current_cmd_a));
+            current_a = a.current_cmd_a;
+            let e = model.estimate(&plant.x);
+            let mu = cfg.map.viscosity_pa_s(current_a);
+            let b = crate::damper::force_per_viscosity_xy(&cfg.geom, e.damper_pos_m, e.damper_vel_m_s);
+            let u = [mu * b[0] + c0 * e.damper_vel_m_s[0], mu * b[1] + c0 * e.damper_vel_m_s[1]];
+            open.predict(&mut plant, u, model.design_speed_rad_s).unwrap();
+            if k > steps - 3000 {
+                peak = peak.max(libm::hypotf(e.disc_pos_m[0], e.disc_pos_m[1]) as f64);
+            }
+        }
+        assert_eq!(ctl.mode(), Mode::Running);
+        peak
+    }
+
+    #[test]
+    fn generated_default_model_closes_the_loop_with_every_law() {
+        let passive = default_model_loop(LawKind::Passive);
+        assert!(passive > 50e-6 && passive < 300e-6, "uncontrolled orbit {passive}");
+        for law in [LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy] {
+            let peak = default_model_loop(law);
+            std::println!("default model, {law:?}: peak {:.2} um vs 0 A {:.2} um", peak * 1e6, passive * 1e6);
+            assert!(peak.is_finite() && peak < 2.0 * passive);
+        }
+    }
+
     fn any_f32() -> impl Strategy<Value = f32> {
         prop_oneof![
             Just(f32::NAN),

@@ -30,6 +30,8 @@ pub mod fuzzy;
 pub mod generated;
 pub mod law;
 pub mod model;
+#[cfg(test)]
+mod numerics;
 pub mod protocol;
 pub mod supervisor;
 #[cfg(test)]

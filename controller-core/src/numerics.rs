@@ -1,0 +1,81 @@
+//! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
+//!
+//! The core calls `libm::{sqrtf, sincosf, expf, hypotf}` (the same code on the host and on the MCU). `micromath`
+//! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
+//! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
+//!   the radius of the y-laws would be off by up to 6 %);
+//! - `sin`/`cos` of the per-step unbalance rotation angle (1e-6 .. 0.15 rad): libm 5.8e-8, micromath 1.1e-1, and
+//!   `|R| - 1` = 8e-5 per step, i.e. the unbalance estimate would grow by ~0.8 per second of prediction;
+//! - `exp` of membership exponents on [-87, 0]: libm 6.3e-8, micromath 2.4e-3.
+
+use micromath::F32Ext;
+
+fn log_space(lo: f64, hi: f64, n: usize) -> impl Iterator<Item = f64> {
+    (0..=n).map(move |i| lo * (hi / lo).powf(i as f64 / n as f64))
+}
+
+fn rel(a: f32, b: f64) -> f64 {
+    ((a as f64) - b).abs() / b.abs().max(f64::MIN_POSITIVE)
+}
+
+#[test]
+fn sqrt_over_eccentricity_and_radius_ranges() {
+    let (mut lib, mut micro) = (0.0f64, 0.0f64);
+    // eps^2 from EPS_SMALL^2 to 1, 1 - eps^2 from 1 - EPS_MAX^2, rho from (0.1 um)^2 to (2 mm)^2
+    for v in log_space(1e-8, 1.0, 4000).chain(log_space(0.0975, 1.0, 500)).chain(log_space(1e-14, 4e-6, 4000)) {
+        let x = v as f32;
+        let truth = (x as f64).sqrt();
+        lib = lib.max(rel(libm::sqrtf(x), truth));
+        micro = micro.max(rel(F32Ext::sqrt(x), truth));
+    }
+    std::println!("sqrt max rel error: libm {lib:.2e}, micromath {micro:.2e}");
+    assert!(lib <= 6e-8, "libm sqrtf must be correctly rounded: {lib}");
+    assert!(micro > 1e-3, "if micromath became exact, reconsider using it: {micro}");
+}
+
+#[test]
+fn sincos_over_the_per_step_rotation_angle() {
+    let (mut lib, mut micro, mut norm_lib, mut norm_micro) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    // Omega T from 1e-6 rad to 1500 rad/s * 100 us
+    for a in log_space(1e-6, 0.15, 4000) {
+        let x = a as f32;
+        let t = x as f64;
+        let (s, c) = libm::sincosf(x);
+        lib = lib.max(rel(s, t.sin())).max(rel(c, t.cos()));
+        norm_lib = norm_lib.max(((s as f64).hypot(c as f64) - 1.0).abs());
+        let (ms, mc) = (F32Ext::sin(x), F32Ext::cos(x));
+        micro = micro.max(rel(ms, t.sin())).max(rel(mc, t.cos()));
+        norm_micro = norm_micro.max(((ms as f64).hypot(mc as f64) - 1.0).abs());
+    }
+    std::println!(
+        "sin/cos max rel error: libm {lib:.2e} (|R|-1 {norm_lib:.1e}), micromath {micro:.2e} (|R|-1 {norm_micro:.1e})"
+    );
+    assert!(lib <= 1.2e-7 && norm_lib <= 1.2e-7);
+    // the observer corrects a drift of |R|-1 per step; 1e-7 x 1e4 steps/s is a 0.1 %/s bias at most
+}
+
+#[test]
+fn exp_over_membership_exponents() {
+    let (mut lib, mut micro) = (0.0f64, 0.0f64);
+    for i in 0..=4000 {
+        let x = -(i as f32) * 87.0 / 4000.0;
+        let truth = (x as f64).exp();
+        lib = lib.max(rel(libm::expf(x), truth));
+        micro = micro.max(rel(F32Ext::exp(x), truth));
+    }
+    std::println!("exp max rel error on [-87, 0]: libm {lib:.2e}, micromath {micro:.2e}");
+    assert!(lib <= 2.4e-7);
+}
+
+#[test]
+fn hypot_over_radii() {
+    let mut lib = 0.0f64;
+    for a in log_space(1e-9, 2e-3, 300) {
+        for b in log_space(1e-9, 2e-3, 30) {
+            let truth = a.hypot(b);
+            lib = lib.max(rel(libm::hypotf(a as f32, b as f32), truth));
+        }
+    }
+    std::println!("hypot max rel error: libm {lib:.2e}");
+    assert!(lib <= 2.4e-7);
+}
