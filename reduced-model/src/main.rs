@@ -108,8 +108,17 @@ fn summary(r: &FidelityReport) -> String {
     s
 }
 
-fn main() -> Result<()> {
-    let cli = Cli::parse();
+fn main() -> std::process::ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
     let spec = load_spec(&cli.spec)?;
     match cli.cmd {
         Cmd::Export { dir, check } => {
