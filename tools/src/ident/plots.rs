@@ -10,7 +10,7 @@ use host_sim::plot::{bar_chart, line_chart, BarChart, Chart, Series};
 use std::path::{Path, PathBuf};
 
 /// Bins of the error histograms.
-pub const HISTOGRAM_BINS: usize = 20;
+pub const HISTOGRAM_BINS: usize = 16;
 
 /// Counts of `v` in `bins` equal bins over [min, max]; returns (bin centres, counts).
 pub fn histogram(v: &[f64], bins: usize) -> (Vec<f64>, Vec<f64>) {
@@ -76,9 +76,11 @@ fn output_plots(id: &Identification, f: &OutputFit, target: &[f64], dir: &Path) 
         ((), c)
     };
     let cats = centres.iter().map(|c| format!("{c:.1e}")).collect();
-    let hist = BarChart::new(format!("{sym}/omega: error histogram (bins of the training errors)"), "samples", cats)
-        .group("training", counts)
-        .group("test", counts_test);
+    let mut hist =
+        BarChart::new(format!("{sym}/omega: error histogram (bins of the training errors)"), "samples", cats)
+            .group("training", counts)
+            .group("test", counts_test);
+    hist.width_px = 1500;
     bar_chart(&path("error_histogram"), &hist)?;
 
     let (lo, hi) = min_max(target);
@@ -94,15 +96,16 @@ fn output_plots(id: &Identification, f: &OutputFit, target: &[f64], dir: &Path) 
     .with(Series::dashed("output = target", vec![lo, hi], vec![lo, hi]));
     line_chart(&path("regression"), &reg)?;
 
-    let mut mf = Chart::new(format!("{sym}/omega: membership functions (dashed: FCM start)"), "eps", "membership");
-    for ser in membership_series(&f.initial, id.config.eps_max, true, "FCM").into_iter().chain(membership_series(
-        &f.training.model,
-        id.config.eps_max,
-        false,
-        "ANFIS",
-    )) {
-        mf.push(ser);
-    }
+    // ANFIS may move a centre past the data (its rule then shapes the upper end through its tail): draw far enough
+    // to show every rule, and mark the end of the data.
+    let eps_max = id.config.eps_max;
+    let x_max = f.training.model.rules.iter().map(|r| r.center + 2.0 * r.sigma).fold(eps_max, f64::max);
+    let title = format!("{sym}/omega: membership functions (dashed: FCM start; data up to eps = {eps_max})");
+    let mut mf = Chart::new(title, "eps", "membership");
+    mf.push(Series::dashed("end of data", vec![eps_max, eps_max], vec![0.0, 1.05]).with_color(7));
+    let fcm = membership_series(&f.initial, x_max, true, "FCM");
+    let anfis = membership_series(&f.training.model, x_max, false, "ANFIS");
+    fcm.into_iter().chain(anfis).for_each(|ser| mf.push(ser));
     line_chart(&path("membership"), &mf.y_range(0.0, 1.05))?;
     Ok(written)
 }
