@@ -11,7 +11,6 @@ use host_sim::sil::actuator::ActuatorSettings;
 use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
-use host_sim::sil::sensors::SensorSettings;
 use host_sim::spec::RotorSpec;
 
 use super::load_spec;
@@ -40,6 +39,9 @@ pub struct SilArgs {
     /// Statistics over the last this many revolutions of the run.
     #[arg(long, default_value_t = 10.0)]
     pub window_rev: f64,
+    /// Modes kept in the full-state laws' disc-acceleration rows (0: the exact inverse mass matrix, all modes).
+    #[arg(long, default_value_t = 4)]
+    pub full_modes: usize,
     /// JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -62,16 +64,10 @@ impl SilArgs {
             anyhow::bail!("invalid `--window-rev` = {}: expected >= 1", self.window_rev);
         }
         let actuator = if self.paper { ActuatorSettings::default().paper() } else { ActuatorSettings::default() };
-        let settings = LoopSettings {
-            control_period_s: self.period_us * 1e-6,
-            plant_substeps: 1,
-            duration_s,
-            sensors: SensorSettings { probe_noise_rms_m: self.noise_um * 1e-6, ..Default::default() },
-            actuator,
-            plant_mu_f_pa_s: spec.sfd.mu_f_pa_s,
-            seed: self.seed,
-            record_every: 1,
-        };
+        let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, self.seed);
+        settings.control_period_s = self.period_us * 1e-6;
+        settings.sensors.probe_noise_rms_m = self.noise_um * 1e-6;
+        settings.actuator = actuator;
         settings.validate()?;
         Ok(Scenario {
             plant_spec: spec.clone(),
@@ -80,6 +76,7 @@ impl SilArgs {
             settle_s: self.settle_s,
             settings,
             gains: LawGains::default(),
+            full_modes: (self.full_modes > 0).then_some(self.full_modes),
         })
     }
 

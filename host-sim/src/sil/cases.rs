@@ -83,6 +83,9 @@ pub struct Scenario {
     pub settle_s: f64,
     pub settings: LoopSettings,
     pub gains: LawGains,
+    /// Modes kept in the full-state laws' disc-acceleration rows (`None`: the exact `M^-1`); see
+    /// [`DiscRows::from_dense`].
+    pub full_modes: Option<usize>,
 }
 
 /// A scenario made ready: the settled plant and the nominal model's pieces the host-side laws need.
@@ -108,7 +111,7 @@ impl Scenario {
             plant.advance(h, mu_f).map_err(plant_err)?;
         }
         let fe = crate::fe::FeModel::assemble(&self.nominal_spec).map_err(spec_err)?;
-        let rows = DiscRows::from_fe(&fe, self.nominal_spec.disc.node, self.nominal_spec.sfd.node)?;
+        let rows = DiscRows::from_fe(&fe, self.nominal_spec.disc.node, self.nominal_spec.sfd.node, self.full_modes)?;
         let nominal_forces = RotorForces::from_spec(&self.nominal_spec).map_err(spec_err)?;
         let a = &self.settings.actuator;
         let nominal_actuator = NominalActuator {

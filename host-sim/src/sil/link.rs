@@ -130,17 +130,9 @@ pub struct LinkCommander<T: Transport> {
 impl<T: Transport> LinkCommander<T> {
     /// Select `law` in the controller with a config frame over the link and check the answer.
     pub fn connect(mut transport: T, law: LawKind, scn: &Scenario, faults: LinkFaults) -> Result<Self, SilError> {
-        let cfg = ConfigFrame {
-            seq: 0,
-            op: ConfigOp::Apply,
-            law,
-            gains: scn.gains,
-            safe_current_a: SupervisorConfig::default().safe_current_a,
-        };
-        let mut buf = [0u8; FRAME_MAX];
-        let n = encode_config(&cfg, &mut buf).map_err(|e| SilError::Transport(format!("config frame: {e:?}")))?;
+        let bytes = config_frame_bytes(scn, law)?;
         let mut reply = Vec::new();
-        transport.exchange(&buf[..n], &mut reply)?;
+        transport.exchange(&bytes, &mut reply)?;
         let answer = reply
             .split_inclusive(|&b| b == 0)
             .find_map(|f| decode_config(f).ok())
@@ -158,6 +150,20 @@ impl<T: Transport> LinkCommander<T> {
             last_reply: None,
         })
     }
+}
+
+/// The encoded config frame that selects `law` with the scenario's gains and the default safe current.
+pub fn config_frame_bytes(scn: &Scenario, law: LawKind) -> Result<Vec<u8>, SilError> {
+    let cfg = ConfigFrame {
+        seq: 0,
+        op: ConfigOp::Apply,
+        law,
+        gains: scn.gains,
+        safe_current_a: SupervisorConfig::default().safe_current_a,
+    };
+    let mut buf = [0u8; FRAME_MAX];
+    let n = encode_config(&cfg, &mut buf).map_err(|e| SilError::Transport(format!("config frame: {e:?}")))?;
+    Ok(buf[..n].to_vec())
 }
 
 /// The sensor frame of a measurement (what the board's firmware would assemble).

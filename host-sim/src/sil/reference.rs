@@ -40,6 +40,13 @@ pub struct DiscRows {
 
 impl DiscRows {
     /// From dense system matrices. `disc` and `damper` are the (x, y) DOF indices (0-based).
+    ///
+    /// `modes`: `None` uses the exact `M^-1` (every mode of the FE model); `Some(m)` keeps only the `m` lowest
+    /// undamped modes of `K phi = lambda M phi` (mass-normalised, `M^-1 = sum phi phi^T` truncated), the
+    /// low-frequency authority a reduced model of the rotor has. With the exact `M^-1` a force at the damper node
+    /// reaches the disc's acceleration only through the consistent-mass coupling of the elements in between, which
+    /// is tiny and of alternating sign with distance; the truncated expansion keeps the path through the shaft's
+    /// flexible modes instead.
     pub fn from_dense(
         m: &DMatrix<f64>,
         k: &DMatrix<f64>,
@@ -47,16 +54,43 @@ impl DiscRows {
         g: &DMatrix<f64>,
         disc: [usize; 2],
         damper: [usize; 2],
+        modes: Option<usize>,
     ) -> Result<Self, SilError> {
         let n = m.nrows();
         let chol =
             m.clone().cholesky().ok_or_else(|| SilError::Plant("mass matrix is not positive definite".into()))?;
-        let col = |dof: usize| {
-            let mut e = DVector::zeros(n);
-            e[dof] = 1.0;
-            chol.solve(&e)
+        let w = match modes {
+            None => {
+                let col = |dof: usize| {
+                    let mut e = DVector::zeros(n);
+                    e[dof] = 1.0;
+                    chol.solve(&e)
+                };
+                [col(disc[0]), col(disc[1])]
+            }
+            Some(count) => {
+                if count == 0 || count > n {
+                    return Err(SilError::invalid("full_modes", count, &format!("1 ..= {n}")));
+                }
+                // L^-1 K L^-T y = lambda y, phi = L^-T y is mass-normalised.
+                let l = chol.l();
+                let linv = l.clone().try_inverse().ok_or_else(|| SilError::Plant("singular mass factor".into()))?;
+                let a = &linv * k * linv.transpose();
+                let a = (&a + a.transpose()) * 0.5;
+                let eig = a.symmetric_eigen();
+                let mut order: Vec<usize> = (0..n).collect();
+                order.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
+                let phi = linv.transpose() * &eig.eigenvectors;
+                let mut w = [DVector::zeros(n), DVector::zeros(n)];
+                for &i in order.iter().take(count) {
+                    let col = phi.column(i);
+                    for (wd, &d) in w.iter_mut().zip(&disc) {
+                        *wd += col * col[d];
+                    }
+                }
+                w
+            }
         };
-        let w = [col(disc[0]), col(disc[1])];
         let kw = [k.transpose() * &w[0], k.transpose() * &w[1]];
         let cw = [c.transpose() * &w[0], c.transpose() * &w[1]];
         let gtw = [g.transpose() * &w[0], g.transpose() * &w[1]];
@@ -69,11 +103,11 @@ impl DiscRows {
         Ok(DiscRows { w: [v(w0), v(w1)], kw: [v(k0), v(k1)], cw: [v(c0), v(c1)], gtw: [v(g0), v(g1)], acc_per_force })
     }
 
-    /// From the assembled FE model, for 1-based disc and damper nodes.
-    pub fn from_fe(fe: &FeModel, disc_node: usize, damper_node: usize) -> Result<Self, SilError> {
+    /// From the assembled FE model, for 1-based disc and damper nodes (see [`Self::from_dense`] for `modes`).
+    pub fn from_fe(fe: &FeModel, disc_node: usize, damper_node: usize, modes: Option<usize>) -> Result<Self, SilError> {
         let d = fe.dense();
         let xy = |node: usize| [dof(node, Dof::Ux), dof(node, Dof::Uy)];
-        Self::from_dense(&d.m, &d.k, &d.c, &d.g, xy(disc_node), xy(damper_node))
+        Self::from_dense(&d.m, &d.k, &d.c, &d.g, xy(disc_node), xy(damper_node), modes)
     }
 
     /// Disc acceleration without the damper force, for displacements `q`, velocities `v`, spin `speed_rad_s` and
@@ -380,7 +414,14 @@ mod tests {
         let (m, k, c) = (spd(n, 1), spd(n, 2), spd(n, 3) * 0.01);
         let g0 = spd(n, 4) + DMatrix::from_fn(n, n, |i, j| (i as f64) - 2.0 * (j as f64));
         let g = &g0 - g0.transpose();
-        let rows = DiscRows::from_dense(&m, &k, &c, &g, [4, 5], [8, 9]).unwrap();
+        let rows = DiscRows::from_dense(&m, &k, &c, &g, [4, 5], [8, 9], None).unwrap();
+        // Keeping every mode reproduces the exact inverse.
+        let all = DiscRows::from_dense(&m, &k, &c, &g, [4, 5], [8, 9], Some(n)).unwrap();
+        for i in 0..2 {
+            for (a, b) in rows.w[i].iter().zip(&all.w[i]) {
+                assert!((a - b).abs() < 1e-10 * rows.w[i].iter().fold(0.0f64, |m, v| m.max(v.abs())));
+            }
+        }
         let q = DVector::from_fn(n, |i, _| (i as f64 * 0.37).sin() * 1e-4);
         let v = DVector::from_fn(n, |i, _| (i as f64 * 0.71).cos() * 1e-2);
         let speed = 104.7;

@@ -86,6 +86,21 @@ pub struct LoopSettings {
 }
 
 impl LoopSettings {
+    /// The default loop (100 us period, one plant step per period, default sensors and actuator, every period
+    /// recorded) for a plant whose field-off viscosity is `plant_mu_f_pa_s`.
+    pub fn new(plant_mu_f_pa_s: f64, duration_s: f64, seed: u64) -> Self {
+        LoopSettings {
+            control_period_s: 1e-4,
+            plant_substeps: 1,
+            duration_s,
+            sensors: SensorSettings::default(),
+            actuator: ActuatorSettings::default(),
+            plant_mu_f_pa_s,
+            seed,
+            record_every: 1,
+        }
+    }
+
     pub fn validate(&self) -> Result<(), SilError> {
         if !(self.control_period_s.is_finite() && self.control_period_s > 0.0 && self.control_period_s <= 0.01) {
             return Err(SilError::invalid("control.period_s", self.control_period_s, "0 < period <= 0.01 s"));

@@ -1,0 +1,158 @@
+//! Software-in-the-loop: the frame link is lossless, damaged frames are refused and counted, the uncontrolled SIL
+//! run is the open-loop plant run, and every law reduces the 1000 rpm orbit of the default rotor.
+
+use controller_core::law::{LawGains, LawKind};
+use controller_core::protocol::{ConfigFrame, ConfigOp};
+use controller_core::supervisor::SupervisorConfig;
+use host_sim::integrate::{Plant, SpeedProfile};
+use host_sim::sil::cases::{Case, LawSpec, Scenario};
+use host_sim::sil::experiments;
+use host_sim::sil::link::{default_controller, DirectCommander, InProcess, LinkCommander};
+use host_sim::sil::run::{run_loop, LoopSettings};
+use host_sim::sil::transport::LinkFaults;
+use host_sim::spec::RotorSpec;
+
+fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {
+    let spec = RotorSpec::default();
+    Scenario {
+        plant_spec: spec.clone(),
+        nominal_spec: spec.clone(),
+        profile: SpeedProfile::constant_rpm(rpm).unwrap(),
+        settle_s,
+        settings: LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, 7),
+        gains: LawGains::default(),
+        full_modes: Some(4),
+    }
+}
+
+#[test]
+fn frames_are_lossless_sil_equals_calling_the_core_directly() {
+    let scn = scenario(1000.0, 0.1, 0.05);
+    let prep = scn.prepare().unwrap();
+    for kind in [LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy, LawKind::OnOff] {
+        let mut linked =
+            LinkCommander::connect(InProcess::new(default_controller(&scn).unwrap()), kind, &scn, LinkFaults::none())
+                .unwrap();
+        let mut direct = DirectCommander { controller: default_controller(&scn).unwrap() };
+        direct.controller.configure(&ConfigFrame {
+            seq: 0,
+            op: ConfigOp::Apply,
+            law: kind,
+            gains: scn.gains,
+            safe_current_a: SupervisorConfig::default().safe_current_a,
+        });
+        let a = run_loop(&mut prep.plant.clone(), &mut linked, &scn.settings, 0.0).unwrap();
+        let b = run_loop(&mut prep.plant.clone(), &mut direct, &scn.settings, 0.0).unwrap();
+        assert_eq!(a.frames.sent, 1000);
+        assert_eq!((a.frames.received, a.frames.rejected), (1000, 0), "{kind:?}");
+        // Bit-identical commands and orbits: the bytes carry exactly what the direct call sees.
+        assert_eq!(a.trace.command_a, b.trace.command_a, "{kind:?}");
+        assert_eq!(a.trace.disc_x_m, b.trace.disc_x_m, "{kind:?}");
+        let active = a.trace.command_a.iter().filter(|&&i| i > 0.0 && i < 2.0).count();
+        let distinct = a.trace.command_a.windows(2).filter(|w| w[0] != w[1]).count();
+        // Not a trivially constant command (the start-up safe current, then the law).
+        assert!(distinct > 0 || active > 0, "{kind:?}: the law never moved the command");
+    }
+}
+
+#[test]
+fn a_corrupted_frame_is_rejected_and_counted_in_each_direction() {
+    let scn = scenario(1000.0, 0.05, 0.05);
+    let prep = scn.prepare().unwrap();
+    let faults = LinkFaults { corrupt_requests: [100, 300].into(), corrupt_replies: [200].into() };
+    let mut c = LinkCommander::connect(
+        InProcess::new(default_controller(&scn).unwrap()),
+        LawKind::FeedbackLinearization,
+        &scn,
+        faults,
+    )
+    .unwrap();
+    let run = run_loop(&mut prep.plant.clone(), &mut c, &scn.settings, 0.0).unwrap();
+    assert_eq!(run.frames.sent, 500);
+    // Two sensor frames refused by the controller (answered by its tick, which is received), one reply refused by
+    // the host (not received).
+    assert_eq!(run.frames.received, 499, "{:?}", run.frames);
+    assert_eq!(run.frames.rejected, 3, "{:?}", run.frames);
+    let last = c.last_reply.unwrap();
+    assert_eq!(last.sensor_seq, 499);
+}
+
+#[test]
+fn uncontrolled_sil_run_is_the_open_loop_plant_run() {
+    let scn = scenario(1000.0, 0.3, 0.0);
+    let prep = scn.prepare().unwrap();
+    let none = scn.run_case(&prep, &Case::new("none", LawSpec::Constant(0.0))).unwrap();
+    let mu = scn.plant_spec.sfd.mu_f_pa_s;
+    let mut plant = Plant::new(&scn.plant_spec, scn.profile.clone()).unwrap();
+    plant.start_from_linear_steady_state(mu).unwrap();
+    for i in 0..none.trace.len() {
+        let d = plant.disc_xy_m();
+        assert_eq!([none.trace.disc_x_m[i], none.trace.disc_y_m[i]], d, "sample {i}");
+        assert_eq!(none.trace.viscosity_pa_s[i], mu);
+        plant.advance(1e-4, mu).unwrap();
+    }
+    assert_eq!(none.frames.sent, 0);
+}
+
+#[test]
+fn uncontrolled_sil_matches_the_simulate_command() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(["simulate", "--rpm", "1000", "--duration-s", "0.6", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let sim: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let scn = scenario(1000.0, 0.6, 0.0);
+    let prep = scn.prepare().unwrap();
+    let run = scn.run_case(&prep, &Case::new("none", LawSpec::Constant(0.0))).unwrap();
+    let window = host_sim::sil::table::SteadyWindow::last_revolutions(0.6, scn.profile.speed_rad_s(0.0), 5.0);
+    let row = host_sim::sil::table::row_of("none", &run, &window, 5.0).unwrap();
+    for key in ["min", "mean", "max"] {
+        let want = sim["disc_radius_um"][key].as_f64().unwrap();
+        let got = match key {
+            "min" => row.radius_um.min,
+            "mean" => row.radius_um.mean,
+            _ => row.radius_um.max,
+        };
+        // Same plant path; the windows differ by one sample (simulate samples after each step).
+        assert!((got - want).abs() < 1e-3 * want, "{key}: SIL {got} um vs simulate {want} um");
+    }
+}
+
+#[test]
+fn every_law_reduces_the_1000_rpm_max_radius() {
+    let scn = scenario(1000.0, 1.0, 0.5);
+    let res = experiments::compare(&scn, 10.0, None, false).unwrap();
+    let none = res.rows.iter().find(|r| r.law == "none").unwrap().radius_um.max;
+    let mut report = String::new();
+    for law in ["on-off", "fl", "smc", "fuzzy", "fl-full", "smc-full", "fuzzy-full", "passive-max"] {
+        let r = res.rows.iter().find(|r| r.law == law).unwrap();
+        report.push_str(&format!(
+            "{law}: {:.2} um ({:.1} % below none {none:.2} um); ",
+            r.radius_um.max, r.reduction_max_pct
+        ));
+    }
+    for law in ["on-off", "fl", "smc", "fuzzy", "fl-full", "smc-full", "fuzzy-full"] {
+        let r = res.rows.iter().find(|r| r.law == law).unwrap();
+        // At least a 10 % cut of the uncontrolled max radius; measured margins are in the message.
+        assert!(r.reduction_max_pct > 10.0, "{law} does not reduce the max radius enough: {report}");
+    }
+    let fl = res.rows.iter().find(|r| r.law == "fl").unwrap();
+    assert_eq!(fl.frames.sent, 10_000);
+    assert_eq!(fl.frames.rejected, 0);
+    eprintln!("{report}");
+}
+
+#[test]
+fn runs_are_deterministic_for_a_seed_and_differ_across_seeds() {
+    let scn = scenario(1000.0, 0.05, 0.02);
+    let prep = scn.prepare().unwrap();
+    let case = Case::new("smc", LawSpec::Core(LawKind::SlidingMode));
+    let a = scn.run_case(&prep, &case).unwrap();
+    let b = scn.run_case(&prep, &case).unwrap();
+    assert_eq!(a.trace.command_a, b.trace.command_a);
+    let mut other = scn.clone();
+    other.settings.seed = 8;
+    let c = other.run_case(&prep, &case).unwrap();
+    assert_ne!(a.trace.command_a, c.trace.command_a, "the sensor noise seed must change the closed loop");
+}
