@@ -119,21 +119,45 @@ impl BandMatrix {
         }
     }
 
-    /// `y += A x + B z` for two matrices of the same shape and band, in one pass over both sets of diagonals (half
-    /// the passes over `y` of two separate products; used for the Newmark right-hand side `M w1 + D w2`).
-    pub fn mul_add_pair(&self, x: &[f64], other: &BandMatrix, z: &[f64], y: &mut [f64]) -> Result<(), BandError> {
+    /// Indices `d` (offset `d - kl`) of the diagonals holding any nonzero: FE matrices have structurally empty
+    /// diagonals (the mass matrix never couples the two bending planes, the gyroscopic matrix only couples them).
+    pub fn nonzero_diagonals(&self) -> Vec<usize> {
+        (0..(self.kl + self.ku + 1))
+            .filter(|&d| self.data[d * self.n..(d + 1) * self.n].iter().any(|&v| v != 0.0))
+            .collect()
+    }
+
+    /// `y += A x` over the listed diagonals only, with `x` given zero-padded: `xp[kl + j] = x_j`, `kl` zeros before
+    /// and `ku` after. The padding removes every bounds case, so rows are processed in blocks of 8 whose partial sums
+    /// stay in registers across all diagonals (one load and store of `y` per block instead of one per diagonal).
+    /// `diags` must come from [`Self::nonzero_diagonals`] of this matrix (or be any subset of `0..=kl+ku`).
+    #[inline(always)]
+    pub fn mul_add_padded(&self, diags: &[usize], xp: &[f64], y: &mut [f64]) -> Result<(), BandError> {
+        const R: usize = 8;
         let n = self.n;
-        if other.n != n || other.kl != self.kl || other.ku != self.ku || x.len() != n || z.len() != n || y.len() != n {
+        let nd = self.kl + self.ku + 1;
+        if xp.len() != n + nd - 1 || y.len() != n || diags.iter().any(|&d| d >= nd) {
             return Err(BandError::ShapeMismatch);
         }
-        for d in 0..(self.kl + self.ku + 1) {
-            let off = d as isize - self.kl as isize;
-            let (i0, i1) = if off >= 0 { (0, n.saturating_sub(off as usize)) } else { (((-off) as usize).min(n), n) };
-            let (j0, j1) = ((i0 as isize + off) as usize, (i1 as isize + off) as usize);
-            let da = &self.data[d * n + i0..d * n + i1];
-            let db = &other.data[d * n + i0..d * n + i1];
-            for ((((yi, &a), &b), &xv), &zv) in y[i0..i1].iter_mut().zip(da).zip(db).zip(&x[j0..j1]).zip(&z[j0..j1]) {
-                *yi += a * xv + b * zv;
+        let full = n / R * R;
+        for (b, yb) in y[..full].chunks_exact_mut(R).enumerate() {
+            let i0 = b * R;
+            let mut acc = [0.0; R];
+            for &d in diags {
+                // Row i, diagonal d multiplies x_{i + d - kl} = xp[i + d].
+                let a = &self.data[d * n + i0..d * n + i0 + R];
+                let xs = &xp[i0 + d..i0 + d + R];
+                for k in 0..R {
+                    acc[k] += a[k] * xs[k];
+                }
+            }
+            for k in 0..R {
+                yb[k] += acc[k];
+            }
+        }
+        for (i, yi) in y.iter_mut().enumerate().skip(full) {
+            for &d in diags {
+                *yi += self.data[d * n + i] * xp[i + d];
             }
         }
         Ok(())
@@ -187,27 +211,30 @@ mod tests {
     }
 
     #[test]
-    fn pair_product_matches_two_products() {
-        let n = 9;
-        let mut a = BandMatrix::zeros(n, 2, 1);
-        let mut b = a.clone();
-        for i in 0..n {
-            for j in i.saturating_sub(2)..(i + 2).min(n) {
-                a.add(i, j, (i * 3 + j) as f64 * 0.5 - 2.0).unwrap();
-                b.add(i, j, (i as f64 - 2.0 * j as f64).cos()).unwrap();
+    fn padded_product_matches_plain_product() {
+        for n in [3, 8, 21] {
+            let mut a = BandMatrix::zeros(n, 3, 2);
+            for i in 0..n {
+                for j in i.saturating_sub(3)..(i + 3).min(n) {
+                    if (j as isize - i as isize) != 1 {
+                        a.add(i, j, 1.0 + (i * 5 + j * 11) as f64 * 0.01).unwrap();
+                    }
+                }
             }
+            let diags = a.nonzero_diagonals();
+            assert!(!diags.contains(&4), "offset +1 is empty");
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+            let mut xp = vec![0.0; 3];
+            xp.extend(&x);
+            xp.extend([0.0; 2]);
+            let (mut y1, mut y2) = (vec![0.25; n], vec![0.25; n]);
+            a.mul_add_padded(&diags, &xp, &mut y1).unwrap();
+            a.mul_add(1.0, &x, &mut y2);
+            for (p, q) in y1.iter().zip(&y2) {
+                assert!((p - q).abs() < 1e-14);
+            }
+            assert_eq!(a.mul_add_padded(&diags, &x, &mut y1), Err(BandError::ShapeMismatch));
         }
-        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
-        let z: Vec<f64> = (0..n).map(|i| 1.0 / (1.0 + i as f64)).collect();
-        let mut y1 = vec![0.5; n];
-        let mut y2 = y1.clone();
-        a.mul_add_pair(&x, &b, &z, &mut y1).unwrap();
-        a.mul_add(1.0, &x, &mut y2);
-        b.mul_add(1.0, &z, &mut y2);
-        for (p, q) in y1.iter().zip(&y2) {
-            assert!((p - q).abs() < 1e-14);
-        }
-        assert_eq!(a.mul_add_pair(&x, &BandMatrix::zeros(n, 1, 1), &z, &mut y1), Err(BandError::ShapeMismatch));
     }
 
     #[test]

@@ -10,10 +10,11 @@
 //! pivoting keeps the factors inside the original band (`kl` below, `ku` above), with no fill. The factorisation
 //! still checks every pivot and records the element growth, and returns an error on a breakdown instead of garbage.
 //!
-//! Storage is row-major with a fixed row stride `w` (a multiple of 8 covering the bandwidth): row `i` of L holds
-//! `L[i, i-w .. i-1]` and row `i` of U holds `U[i, i+1 .. i+w]`, zero-padded. Each substitution step is then a
-//! fixed-length dot product of contiguous memory against a zero-padded work vector: no bounds logic in the inner
-//! loop, and it vectorises.
+//! Storage is row-major with a fixed row stride `w` (a multiple of 8): the two entries nearest the diagonal of each
+//! row of L and U are kept apart, and the rest of the row (`L[i, i-2-w .. i-3]`, `U[i, i+3 .. i+2+w]`, zero-padded)
+//! is a fixed-length dot product of contiguous memory against a zero-padded work vector: no bounds logic in the inner
+//! loop, it vectorises, and it stays off the serial dependency chain of the substitution. U is stored scaled by its
+//! diagonal so that each back-substitution step ends with one multiply-subtract on that chain.
 
 use crate::band::BandMatrix;
 
@@ -40,19 +41,27 @@ impl core::fmt::Display for BandLuError {
 impl std::error::Error for BandLuError {}
 
 const CHUNK: usize = 8;
+/// Sub/super-diagonal terms kept out of the padded rows and applied from registers (see [`BandLu::solve_in_place`]).
+const NEAR: usize = 2;
 
 /// LU factors of a band matrix, with a work vector for allocation-free solves.
 #[derive(Debug, Clone)]
 pub struct BandLu {
     n: usize,
     w: usize,
-    /// `l[i*w + t] = L[i, i - w + t]` (unit diagonal not stored).
-    l: Vec<f64>,
-    /// `u[i*w + t] = U[i, i + 1 + t]`.
-    u: Vec<f64>,
+    /// `lf[i*w + t] = L[i, i - NEAR - w + t]` (the far part of row i of L; unit diagonal not stored).
+    lf: Vec<f64>,
+    /// `L[i, i-1]`, `L[i, i-2]`.
+    l1: Vec<f64>,
+    l2: Vec<f64>,
+    /// `uf[i*w + t] = U[i, i + NEAR + 1 + t] / U[i, i]` (far part of row i of the unit-scaled U).
+    uf: Vec<f64>,
+    /// `U[i, i+1] / U[i, i]`, `U[i, i+2] / U[i, i]`.
+    u1: Vec<f64>,
+    u2: Vec<f64>,
     /// `1 / U[i, i]`.
     dinv: Vec<f64>,
-    /// Work vector `[w zeros | n values | w zeros]`.
+    /// Work vector `[w + NEAR + 1 zeros | n values | w + NEAR + 1 zeros]`.
     pad: Vec<f64>,
     growth: f64,
 }
@@ -73,7 +82,7 @@ impl BandLu {
     /// Factorise `a = L U` without row exchanges (see the module doc for when that is safe).
     pub fn factor(a: &BandMatrix) -> Result<Self, BandLuError> {
         let (n, kl, ku) = (a.n(), a.kl(), a.ku());
-        let w = kl.max(ku).max(1).div_ceil(CHUNK) * CHUNK;
+        let w = kl.max(ku).saturating_sub(NEAR).max(1).div_ceil(CHUNK) * CHUNK;
         // Dense row-major working band: row i, column j at work[i * wb + (j + kl - i)].
         let wb = kl + ku + 1;
         let mut work = vec![0.0; n * wb];
@@ -107,20 +116,39 @@ impl BandLu {
                 umax = umax.max(work[k * wb + j + kl - k].abs());
             }
         }
-        let mut l = vec![0.0; n * w];
-        let mut u = vec![0.0; n * w];
-        let mut dinv = vec![0.0; n];
+        let at = |i: usize, j: usize| work[i * wb + j + kl - i];
+        let mut lu = BandLu {
+            n,
+            w,
+            lf: vec![0.0; n * w],
+            l1: vec![0.0; n],
+            l2: vec![0.0; n],
+            uf: vec![0.0; n * w],
+            u1: vec![0.0; n],
+            u2: vec![0.0; n],
+            dinv: vec![0.0; n],
+            pad: vec![0.0; n + 2 * (w + NEAR + 1)],
+            growth: if amax > 0.0 { umax / amax } else { 1.0 },
+        };
         for i in 0..n {
+            let d = 1.0 / at(i, i);
+            lu.dinv[i] = d;
             for j in i.saturating_sub(kl)..i {
-                l[i * w + (j + w - i)] = work[i * wb + j + kl - i];
+                match i - j {
+                    1 => lu.l1[i] = at(i, j),
+                    2 => lu.l2[i] = at(i, j),
+                    _ => lu.lf[i * w + (j + NEAR + w - i)] = at(i, j),
+                }
             }
-            dinv[i] = 1.0 / work[i * wb + kl];
             for j in (i + 1)..(i + ku + 1).min(n) {
-                u[i * w + (j - i - 1)] = work[i * wb + j + kl - i];
+                match j - i {
+                    1 => lu.u1[i] = at(i, j) * d,
+                    2 => lu.u2[i] = at(i, j) * d,
+                    _ => lu.uf[i * w + (j - i - NEAR - 1)] = at(i, j) * d,
+                }
             }
         }
-        let growth = if amax > 0.0 { umax / amax } else { 1.0 };
-        Ok(BandLu { n, w, l, u, dinv, pad: vec![0.0; n + 2 * w], growth })
+        Ok(lu)
     }
 
     pub fn n(&self) -> usize {
@@ -133,23 +161,42 @@ impl BandLu {
     }
 
     /// Overwrite `b` with `A^-1 b`. No allocation.
+    ///
+    /// Substitution is a serial recurrence, so its speed is set by the latency of the chain from one unknown to the
+    /// next. The two nearest terms are therefore applied from registers, and the rest of each row (which depends only
+    /// on unknowns found at least three steps earlier) is a fixed-width dot product the processor overlaps with the
+    /// chain.
+    #[inline(always)]
     pub fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), BandLuError> {
         let (n, w) = (self.n, self.w);
         if b.len() != n {
             return Err(BandLuError::Length { expected: n, got: b.len() });
         }
-        let pad = &mut self.pad;
-        // Forward: y_i = b_i - L[i, i-w..i] . y[i-w..i]; pad[w + i] = y_i, pad[0..w] = 0.
-        for i in 0..n {
-            let s = dot(&self.l[i * w..(i + 1) * w], &pad[i..i + w]);
-            pad[w + i] = b[i] - s;
+        let off = w + NEAR + 1;
+        let pad = &mut self.pad[..];
+        // Forward: y_i = b_i - L[i, i-w-2..i-3] . y - L[i,i-2] y_{i-2} - L[i,i-1] y_{i-1}; pad[off + j] = y_j.
+        let (mut y1, mut y2) = (0.0, 0.0);
+        for (i, ((bi, (l1, l2)), lrow)) in
+            b.iter().zip(self.l1.iter().zip(&self.l2)).zip(self.lf.chunks_exact(w)).enumerate()
+        {
+            let s = bi - dot(lrow, &pad[i + 1..i + 1 + w]);
+            let y = (s - l2 * y2) - l1 * y1;
+            pad[off + i] = y;
+            y2 = y1;
+            y1 = y;
         }
-        // Backward: x_i = (y_i - U[i, i+1..i+w] . x[i+1..]) / U_ii; pad[w + n..] = 0.
-        for i in (0..n).rev() {
-            let s = dot(&self.u[i * w..(i + 1) * w], &pad[w + i + 1..2 * w + i + 1]);
-            pad[w + i] = (pad[w + i] - s) * self.dinv[i];
+        // Backward on the unit-scaled U: x_i = y_i / U_ii - (far row) . x - u2 x_{i+2} - u1 x_{i+1}.
+        let (mut x1, mut x2) = (0.0, 0.0);
+        for (i, ((d, (u1, u2)), urow)) in
+            self.dinv.iter().zip(self.u1.iter().zip(&self.u2)).zip(self.uf.chunks_exact(w)).enumerate().rev()
+        {
+            let s = pad[off + i] * d - dot(urow, &pad[off + i + NEAR + 1..off + i + NEAR + 1 + w]);
+            let x = (s - u2 * x2) - u1 * x1;
+            pad[off + i] = x;
+            x2 = x1;
+            x1 = x;
         }
-        b.copy_from_slice(&pad[w..w + n]);
+        b.copy_from_slice(&pad[off..off + n]);
         Ok(())
     }
 

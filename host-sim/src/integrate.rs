@@ -15,7 +15,7 @@
 //! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
 //! scaled by `a1`) and the exact foundation stiffness; the damper's position derivative, smaller by a factor of
 //! order `dt * omega`, is left out, so the iteration converges linearly with a tiny ratio. A step therefore costs one
-//! fused band product (`M w1 + D w2`), one banded solve and `O(n x few)` work, with no allocation.
+//! pair of blocked band products (`M w1 + D w2`), one banded solve and `O(n x few)` work, with no allocation.
 //!
 //! Speed: constant or any piecewise-linear profile (run-up, run-down). The spin angle is the exact integral of the
 //! profile; the unbalance includes the tangential inertia term `m r Omega'`. The gyroscopic matrix enters through
@@ -204,10 +204,11 @@ struct Factorised {
     a0: f64,
     a1: f64,
     a2: f64,
-    /// `C + Omega G`.
+    /// `C + Omega G` and its nonzero diagonals.
     d: BandMatrix,
+    d_diags: Vec<usize>,
     lu: BandLu,
-    /// Row-major `n x nl`: `infl[i * nl + j] = (K_eff^-1 e_{loc_j})_i`.
+    /// Column-major `n x nl`: `infl[j * n + i] = (K_eff^-1 e_{loc_j})_i`.
     infl: Vec<f64>,
     /// `nl x nl` block of `infl` at the local DOFs.
     s: Vec<f64>,
@@ -302,8 +303,10 @@ pub struct Plant {
     factorisations: u64,
     fact: Option<Factorised>,
     m_lu: BandLu,
-    w1: Vec<f64>,
-    w2: Vec<f64>,
+    m_diags: Vec<usize>,
+    /// Zero-padded `a0 u + a2 v + acc` and `a1 u + v` (`kl` zeros before, `ku` after) for the band products.
+    w1p: Vec<f64>,
+    w2p: Vec<f64>,
     rhs: Vec<f64>,
     scratch: LocalScratch,
 }
@@ -395,8 +398,9 @@ impl Plant {
             factorisations: 0,
             fact: None,
             m_lu,
-            w1: vec![0.0; n],
-            w2: vec![0.0; n],
+            m_diags: model.m.nonzero_diagonals(),
+            w1p: vec![0.0; n + model.m.kl() + model.m.ku()],
+            w2p: vec![0.0; n + model.c.kl() + model.c.ku()],
             rhs: vec![0.0; n],
             scratch: LocalScratch::new(nl),
             model,
@@ -465,21 +469,20 @@ impl Plant {
         keff.axpy(a1, &d)?;
         let mut lu = BandLu::factor(&keff)?;
         let nl = self.loc.len();
-        let mut infl = vec![0.0; self.n * nl];
-        let mut col = vec![0.0; self.n];
-        for (j, &g) in self.loc.iter().enumerate() {
-            col.iter_mut().for_each(|q| *q = 0.0);
+        let n = self.n;
+        let mut infl = vec![0.0; n * nl];
+        for (col, &g) in infl.chunks_exact_mut(n).zip(&self.loc) {
             col[g] = 1.0;
-            lu.solve_in_place(&mut col)?;
-            for (i, &ci) in col.iter().enumerate() {
-                infl[i * nl + j] = ci;
-            }
+            lu.solve_in_place(col)?;
         }
         let mut s = vec![0.0; nl * nl];
         for (a, &ga) in self.loc.iter().enumerate() {
-            s[a * nl..(a + 1) * nl].copy_from_slice(&infl[ga * nl..(ga + 1) * nl]);
+            for b in 0..nl {
+                s[a * nl + b] = infl[b * n + ga];
+            }
         }
-        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, d, lu, infl, s });
+        let d_diags = d.nonzero_diagonals();
+        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, d, d_diags, lu, infl, s });
         self.factorisations += 1;
         Ok(())
     }
@@ -497,20 +500,38 @@ impl Plant {
         let omega1 = self.profile.speed_rad_s(t1);
         self.ensure_factorised(dt_s, omega1)?;
         let mut fact = self.fact.take().expect("factorised above");
+        #[cfg(target_arch = "x86_64")]
+        let result = if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of `step_avx2`.
+            unsafe { self.step_avx2(&mut fact, t1, viscosity_pa_s) }
+        } else {
+            self.step_with(&mut fact, t1, viscosity_pa_s)
+        };
+        #[cfg(not(target_arch = "x86_64"))]
         let result = self.step_with(&mut fact, t1, viscosity_pa_s);
         self.fact = Some(fact);
         result
     }
 
+    /// One step on a factorised effective matrix. Inlined into both the baseline and the AVX2 entry point of
+    /// [`Self::advance`], so the band passes are compiled for the wider vectors where the processor has them.
+    #[inline(always)]
     fn step_with(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
-        let (n, nl) = (self.n, self.loc.len());
+        let n = self.n;
         let (a0, a1, a2) = (fc.a0, fc.a1, fc.a2);
-        for i in 0..n {
-            self.w1[i] = a0 * self.u[i] + a2 * self.v[i] + self.a[i];
-            self.w2[i] = a1 * self.u[i] + self.v[i];
+        let (km, kd) = (self.model.m.kl(), fc.d.kl());
+        for (((w1, w2), (&ui, &vi)), &ai) in self.w1p[km..km + n]
+            .iter_mut()
+            .zip(self.w2p[kd..kd + n].iter_mut())
+            .zip(self.u.iter().zip(&self.v))
+            .zip(&self.a)
+        {
+            *w1 = a0 * ui + a2 * vi + ai;
+            *w2 = a1 * ui + vi;
         }
-        self.rhs.iter_mut().for_each(|q| *q = 0.0);
-        self.model.m.mul_add_pair(&self.w1, &fc.d, &self.w2, &mut self.rhs)?;
+        self.rhs.fill(0.0);
+        self.model.m.mul_add_padded(&self.m_diags, &self.w1p, &mut self.rhs)?;
+        fc.d.mul_add_padded(&fc.d_diags, &self.w2p, &mut self.rhs)?;
         if self.opts.unbalance {
             let f = self.unbalance_force_n(t1);
             self.rhs[self.unb_dofs[0]] += f[0];
@@ -523,23 +544,31 @@ impl Plant {
             self.f_loc.copy_from_slice(&sc.f);
         }
         self.scratch = sc;
-        let iterations = res?;
-        self.newton_iterations = iterations;
-        // Full update in one pass: u1 = u_lin + infl f, then Newmark velocity and acceleration.
-        let f = &self.f_loc;
-        for i in 0..n {
-            let row = &fc.infl[i * nl..(i + 1) * nl];
-            let un = self.rhs[i] + row.iter().zip(f).map(|(p, q)| p * q).sum::<f64>();
-            let du = un - self.u[i];
-            let vi = self.v[i];
-            self.u[i] = un;
-            self.v[i] = a1 * du - vi;
-            self.a[i] = a0 * du - a2 * vi - self.a[i];
+        self.newton_iterations = res?;
+        // u1 = u_lin + sum_j f_j K_eff^-1 e_j.
+        for (&fj, col) in self.f_loc.iter().zip(fc.infl.chunks_exact(n)) {
+            for (r, &c) in self.rhs.iter_mut().zip(col) {
+                *r += fj * c;
+            }
+        }
+        // Newmark velocity and acceleration.
+        for (((ui, vi), ai), &un) in self.u.iter_mut().zip(self.v.iter_mut()).zip(self.a.iter_mut()).zip(&self.rhs) {
+            let du = un - *ui;
+            let v0 = *vi;
+            *ui = un;
+            *vi = a1 * du - v0;
+            *ai = a0 * du - a2 * v0 - *ai;
         }
         self.sfd_force_n = self.damper_loc.map_or([0.0; 2], |[jx, jy]| [self.f_loc[jx], self.f_loc[jy]]);
         self.t_s = t1;
         self.steps += 1;
         Ok(())
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn step_avx2(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
+        self.step_with(fc, t1, mu)
     }
 
     /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`.
@@ -583,13 +612,21 @@ impl Plant {
             if residual <= self.opts.newton_rtol * scale {
                 return Ok(it + 1);
             }
-            // Newton matrix I - S Jf.
+            // Newton matrix I - S Jf; Jf is sparse (foundation diagonal, damper 2x2 block).
+            sc.jn.fill(0.0);
             for r in 0..nl {
-                for c in 0..nl {
-                    let sj: f64 = (0..nl).map(|j| fc.s[r * nl + j] * sc.jf[j * nl + c]).sum();
-                    sc.jn[r * nl + c] = f64::from(u8::from(r == c)) - sj;
-                }
+                sc.jn[r * nl + r] = 1.0;
                 sc.r[r] = -sc.r[r];
+            }
+            for j in 0..nl {
+                for c in 0..nl {
+                    let jfc = sc.jf[j * nl + c];
+                    if jfc != 0.0 {
+                        for r in 0..nl {
+                            sc.jn[r * nl + c] -= fc.s[r * nl + j] * jfc;
+                        }
+                    }
+                }
             }
             if !small_solve(&mut sc.jn, &mut sc.r) {
                 break;

@@ -10,6 +10,7 @@ pub mod critical;
 pub mod modal;
 pub mod robustness;
 pub mod runup;
+pub mod simulate;
 pub mod unbalance;
 
 use clap::{Parser, Subcommand};
@@ -34,6 +35,8 @@ pub enum Command {
     Campbell(campbell::Args),
     /// Linear unbalance response against speed (frequency-domain solve).
     Unbalance(unbalance::Args),
+    /// Open-loop nonlinear time simulation at one speed and viscosity.
+    Simulate(simulate::Args),
     /// Software-in-the-loop: every control law at one speed through frames (the main job).
     Compare(compare::Args),
     /// Software-in-the-loop with the plant perturbed and the controllers nominal.
@@ -48,6 +51,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Critical(a) => critical::run(a),
         Command::Campbell(a) => campbell::run(a),
         Command::Unbalance(a) => unbalance::run(a),
+        Command::Simulate(a) => simulate::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Robustness(a) => robustness::run(a),
         Command::Runup(a) => runup::run(a),

@@ -1,0 +1,165 @@
+//! `host-sim simulate --rpm R --duration-s T --viscosity-pa-s MU [--json] [--out DIR]`: open-loop nonlinear run at
+//! constant speed and constant damper viscosity.
+//!
+//! The run starts on the linear unbalance steady state (damper linearised at MU), which removes most of the start-up
+//! transient so that short runs already show the nonlinear orbit; `--from-rest` starts from the undeformed rotor
+//! at rest instead. Statistics are over the last `integration.steady_window_revolutions` (5) revolutions; `wall_s`
+//! and `realtime_factor` time the integration loop only (not the set-up or the output files).
+
+use super::load_spec;
+use host_sim::integrate::{Plant, SpeedProfile};
+use host_sim::plot::{line_chart, orbit_plot, write_csv, Chart, Series};
+use serde_json::json;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Shaft speed, rpm (constant).
+    #[arg(long)]
+    pub rpm: f64,
+    /// Simulated time, s.
+    #[arg(long)]
+    pub duration_s: f64,
+    /// Damper fluid viscosity, Pa s (default: the spec's sfd.mu_f_pa_s, the field-off value).
+    #[arg(long, value_name = "MU")]
+    pub viscosity_pa_s: Option<f64>,
+    /// Time step in microseconds (default: one revolution / integration.steps_per_revolution; 100 us at 1000 rpm).
+    #[arg(long)]
+    pub dt_us: Option<f64>,
+    /// Start from rest instead of the linear steady state.
+    #[arg(long)]
+    pub from_rest: bool,
+    /// Write simulate.csv (time series), simulate.json, orbit.png and radius.png into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// JSON on stdout instead of a summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Partial TOML overriding any subset of the built-in rotor (rotor-default.toml).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+}
+
+/// At most this many rows in the CSV (longer runs are decimated evenly).
+const MAX_ROWS: usize = 200_000;
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let spec = load_spec(&a.config)?;
+    if !(a.rpm.is_finite() && a.rpm > 0.0 && a.rpm <= 100_000.0) {
+        anyhow::bail!("invalid --rpm {}: expected a speed in (0, 100000] rpm", a.rpm);
+    }
+    if !(a.duration_s.is_finite() && a.duration_s > 0.0 && a.duration_s <= 3600.0) {
+        anyhow::bail!("invalid --duration-s {}: expected a time in (0, 3600] s", a.duration_s);
+    }
+    let mu = a.viscosity_pa_s.unwrap_or(spec.sfd.mu_f_pa_s);
+    if !(mu.is_finite() && mu >= 0.0) {
+        anyhow::bail!("invalid --viscosity-pa-s {mu}: expected a viscosity >= 0 Pa s");
+    }
+    let rev_s = 60.0 / a.rpm;
+    let spr = spec.integration.steps_per_revolution.max(1) as f64;
+    let dt_s = match a.dt_us {
+        Some(us) if us.is_finite() && us > 0.0 && us <= 1e5 => us * 1e-6,
+        Some(us) => anyhow::bail!("invalid --dt-us {us}: expected a step in (0, 100000] us"),
+        None => rev_s / spr,
+    };
+    let steps = (a.duration_s / dt_s).round().max(1.0) as usize;
+    let window_revs = spec.integration.steady_window_revolutions.max(1);
+    let window_steps = ((window_revs as f64 * rev_s / dt_s).round() as usize).clamp(1, steps);
+
+    let mut plant = Plant::new(&spec, SpeedProfile::constant_rpm(a.rpm)?)?;
+    if !a.from_rest {
+        plant.start_from_linear_steady_state(mu)?;
+    }
+    let every = steps.div_ceil(MAX_ROWS).max(1);
+    let cols = 9;
+    let mut rec: Vec<Vec<f64>> = (0..cols).map(|_| Vec::with_capacity(steps / every + 2)).collect();
+    let record = |p: &Plant, rec: &mut Vec<Vec<f64>>| {
+        let (d, j, f) = (p.disc_xy_m(), p.damper_xy_m(), p.sfd_force_n());
+        let row = [p.time_s(), d[0] * 1e6, d[1] * 1e6, d[0].hypot(d[1]) * 1e6, j[0] * 1e6, j[1] * 1e6];
+        for (c, v) in row.into_iter().chain([p.damper_eccentricity(), f[0], f[1]]).enumerate() {
+            rec[c].push(v);
+        }
+    };
+    if a.out.is_some() {
+        record(&plant, &mut rec);
+    }
+    let (mut rmin, mut rmax, mut rsum) = (f64::INFINITY, 0.0f64, 0.0);
+    let (mut emin, mut emax) = (f64::INFINITY, 0.0f64);
+    let t0 = Instant::now();
+    for k in 1..=steps {
+        plant.advance(dt_s, mu)?;
+        if k > steps - window_steps {
+            let r = plant.disc_xy_m()[0].hypot(plant.disc_xy_m()[1]);
+            let e = plant.damper_eccentricity();
+            rmin = rmin.min(r);
+            rmax = rmax.max(r);
+            rsum += r;
+            emin = emin.min(e);
+            emax = emax.max(e);
+        }
+        if a.out.is_some() && (k % every == 0 || k == steps) {
+            record(&plant, &mut rec);
+        }
+    }
+    let wall_s = t0.elapsed().as_secs_f64();
+    let simulated_s = steps as f64 * dt_s;
+    let out = json!({
+        "speed_rpm": a.rpm,
+        "duration_s": simulated_s,
+        "viscosity_pa_s": mu,
+        "dt_s": dt_s,
+        "start": if a.from_rest { "rest" } else { "linear_steady_state" },
+        "window_revolutions": window_steps as f64 * dt_s / rev_s,
+        "disc_radius_um": {"min": rmin * 1e6, "mean": rsum / window_steps as f64 * 1e6, "max": rmax * 1e6},
+        "damper_eccentricity": {"min": emin, "max": emax},
+        "steps": steps,
+        "wall_s": wall_s,
+        "realtime_factor": simulated_s / wall_s,
+    });
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir)?;
+        let header = [
+            "t_s",
+            "disc_x_um",
+            "disc_y_um",
+            "disc_r_um",
+            "damper_x_um",
+            "damper_y_um",
+            "damper_eps",
+            "sfd_fx_n",
+            "sfd_fy_n",
+        ];
+        let columns: Vec<&[f64]> = rec.iter().map(|c| c.as_slice()).collect();
+        write_csv(&dir.join("simulate.csv"), &header, &columns)?;
+        std::fs::write(dir.join("simulate.json"), serde_json::to_string_pretty(&out)?)?;
+        // Orbit over the statistics window, radius over the whole run.
+        let first = rec[0].len().saturating_sub(window_steps / every + 1);
+        let title =
+            format!("Disc orbit, node {} ({} rpm, mu {mu} Pa s, last {window_revs} rev)", spec.disc.node, a.rpm);
+        let orbit = Chart::new(title, "x (um)", "y (um)")
+            .with(Series::line("disc", rec[1][first..].to_vec(), rec[2][first..].to_vec()))
+            .with(Series::line("damper journal", rec[4][first..].to_vec(), rec[5][first..].to_vec()));
+        orbit_plot(&dir.join("orbit.png"), &orbit)?;
+        let radius = Chart::new(format!("Disc radius ({} rpm, mu {mu} Pa s)", a.rpm), "t (s)", "radius (um)")
+            .with(Series::line("disc", rec[0].clone(), rec[3].clone()));
+        line_chart(&dir.join("radius.png"), &radius)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        println!(
+            "{} rpm, mu {mu} Pa s, {simulated_s} s ({steps} steps of {:.1} us): disc radius over the last {window_revs} rev \
+             min {:.3} mean {:.3} max {:.3} um, damper eccentricity {:.4}..{:.4}; {wall_s:.3} s wall ({:.1}x real time)",
+            a.rpm,
+            dt_s * 1e6,
+            rmin * 1e6,
+            rsum / window_steps as f64 * 1e6,
+            rmax * 1e6,
+            emin,
+            emax,
+            simulated_s / wall_s
+        );
+    }
+    Ok(())
+}
