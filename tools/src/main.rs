@@ -3,6 +3,7 @@
 //! Sub-commands are thin: each lives in its own module and shells out to cargo / qemu with the exact command it
 //! prints first, so a user can rerun any step by hand.
 
+mod fuzz;
 mod pil;
 mod size;
 mod xtask;
@@ -22,11 +23,17 @@ enum Cmd {
     Test(xtask::TestArgs),
     /// Flash and static RAM of the release firmware of each board, checked against the budgets.
     Size(size::SizeArgs),
+    /// Run every cargo-fuzz target of controller-core for N seconds each and print the execution counts.
+    Fuzz(fuzz::FuzzArgs),
+    /// Fuzzy identification of the damper (FCM + ANFIS); rewrites controller-core/src/generated/ts_default.*.
+    Ident(ident::cli::IdentArgs),
 }
 
 fn main() -> anyhow::Result<()> {
     match Cli::parse().cmd {
         Cmd::Test(a) => xtask::test(&a),
         Cmd::Size(a) => size::size(&a),
+        Cmd::Fuzz(a) => fuzz::fuzz(&a),
+        Cmd::Ident(a) => ident::cli::run(&a),
     }
 }
