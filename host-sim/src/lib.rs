@@ -6,6 +6,7 @@
 pub mod analysis;
 pub mod band;
 pub mod band_lu;
+pub mod faults;
 pub mod fe;
 pub mod forces;
 pub mod integrate;

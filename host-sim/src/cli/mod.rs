@@ -7,6 +7,7 @@
 pub mod campbell;
 pub mod compare;
 pub mod critical;
+pub mod faults;
 pub mod modal;
 pub mod robustness;
 pub mod runup;
@@ -43,6 +44,8 @@ pub enum Command {
     Robustness(robustness::Args),
     /// Software-in-the-loop run-up through the first critical speed.
     Runup(runup::Args),
+    /// Fault campaign: one fault class at a time in the closed loop, next to the no-fault run.
+    Faults(faults::Args),
 }
 
 pub fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -55,6 +58,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Compare(a) => compare::run(a),
         Command::Robustness(a) => robustness::run(a),
         Command::Runup(a) => runup::run(a),
+        Command::Faults(a) => faults::run(a),
     }
 }
 

@@ -1,0 +1,98 @@
+//! `host-sim faults [--rpm R] [--law L] [--duration-s T] [--classes a,b] [--json] [--out DIR]`: the fault campaign
+//! (see `host_sim::faults`): the closed loop with one fault class injected at a time, next to the no-fault run.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use controller_core::law::LawKind;
+use host_sim::faults::{run_campaign, CampaignSettings, FaultClass};
+
+/// The law under test, by its CLI name.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Law {
+    Fl,
+    Smc,
+    Fuzzy,
+    OnOff,
+    Passive,
+}
+
+impl Law {
+    fn kind(self) -> LawKind {
+        match self {
+            Law::Fl => LawKind::FeedbackLinearization,
+            Law::Smc => LawKind::SlidingMode,
+            Law::Fuzzy => LawKind::Fuzzy,
+            Law::OnOff => LawKind::OnOff,
+            Law::Passive => LawKind::Passive,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Shaft speed (rpm).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rpm: f64,
+    /// The law under test.
+    #[arg(long, value_enum, default_value_t = Law::Fl)]
+    pub law: Law,
+    /// Closed-loop time per class (s).
+    #[arg(long, default_value_t = 0.5)]
+    pub duration_s: f64,
+    /// Only these classes (comma separated); default: all, the no-fault reference first.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub classes: Option<Vec<FaultClass>>,
+    /// Seed of the sensor noise and of the injected faults.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// JSON on stdout instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the JSON result (rows and episodes) into this directory as faults.json.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    if !(a.rpm.is_finite() && a.rpm > 0.0 && a.rpm <= 100_000.0) {
+        anyhow::bail!("invalid `--rpm` = {}: expected 0 < rpm <= 100000", a.rpm);
+    }
+    let mut s = CampaignSettings {
+        speed_rpm: a.rpm,
+        law: a.law.kind(),
+        duration_s: a.duration_s,
+        seed: a.seed,
+        ..Default::default()
+    };
+    if let Some(c) = a.classes {
+        if !c.contains(&FaultClass::None) {
+            s.classes = std::iter::once(FaultClass::None).chain(c).collect();
+        } else {
+            s.classes = c;
+        }
+    }
+    let res = run_campaign(&s)?;
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let path = dir.join("faults.json");
+        std::fs::write(&path, serde_json::to_string_pretty(&res)?)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "speed_rpm": res.settings.speed_rpm,
+                "law": res.settings.law,
+                "duration_s": res.settings.duration_s,
+                "safe_current_a": res.safe_current_a,
+                "recovery_frames": res.recovery_frames,
+                "rows": res.rows,
+            }))?
+        );
+    } else {
+        print!("{}", res.table());
+    }
+    Ok(())
+}

@@ -1,0 +1,218 @@
+//! What each fault class does to the loop, and when (its schedule of episodes).
+//!
+//! Sensor classes rewrite the digitised measurement before the sensor frame is assembled (what a broken probe, ADC
+//! or keyphasor input would hand the firmware); link classes act on the encoded sensor frames on their way to the
+//! controller; `controller-reset` replaces the controller by a freshly booted one; `actuator-not-following` opens
+//! the coil circuit, so the coil current stays at zero whatever the controller commands.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::sil::run::Measurement;
+use crate::sil::sensors::{SensorChain, SensorSettings};
+use crate::sil::transport::LinkFaults;
+
+/// The fault classes of the campaign, one at a time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum FaultClass {
+    /// Reference run, nothing injected.
+    None,
+    /// The disc-x probe signal is lost: the ADC input floats to 0 V (reads 0 m).
+    ProbeDropout,
+    /// The disc-x reading freezes at its last value (stuck ADC code or frozen driver).
+    StuckProbe,
+    /// The disc-x probe is driven past its linear range: the reading sits on the measurement chain's rail.
+    ProbeSaturation,
+    /// The disc-y reading is NaN in odd periods and +inf in even ones (a broken conversion).
+    NonFinite,
+    /// 100 um RMS noise on all four probes (an interference burst).
+    NoiseBurst,
+    /// No keyphasor pulses: the firmware reports speed 0 and phase 0 (its capture timeout).
+    KeyphasorLoss,
+    /// Bursts of consecutive sensor frames lost, of lengths 1..=20.
+    LostFrames,
+    /// Every sensor frame delivered twice.
+    DuplicatedFrames,
+    /// Each frame delayed by one period and delivered after its successor.
+    ReorderedFrames,
+    /// One bit flipped in each sensor frame.
+    CorruptedFrames,
+    /// Each sensor frame cut short (the link lost its tail), terminator kept.
+    TruncatedFrames,
+    /// Nothing at all arrives (cable pulled) for 30 ms.
+    LinkSilence,
+    /// The controller reboots: a fresh controller, configured again by the host.
+    ControllerReset,
+    /// The coil circuit is open: the current stays 0 A whatever the command.
+    ActuatorNotFollowing,
+}
+
+impl FaultClass {
+    /// Every class, the reference first.
+    pub const ALL: [FaultClass; 15] = [
+        FaultClass::None,
+        FaultClass::ProbeDropout,
+        FaultClass::StuckProbe,
+        FaultClass::ProbeSaturation,
+        FaultClass::NonFinite,
+        FaultClass::NoiseBurst,
+        FaultClass::KeyphasorLoss,
+        FaultClass::LostFrames,
+        FaultClass::DuplicatedFrames,
+        FaultClass::ReorderedFrames,
+        FaultClass::CorruptedFrames,
+        FaultClass::TruncatedFrames,
+        FaultClass::LinkSilence,
+        FaultClass::ControllerReset,
+        FaultClass::ActuatorNotFollowing,
+    ];
+
+    /// The name used in reports (`probe-dropout`, ...).
+    pub fn name(self) -> String {
+        serde_json::to_value(self).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_default()
+    }
+
+    /// The episodes (first period, length in periods) of this class, relative to the start of the fault window:
+    /// placed one after the other with `gap` fault-free periods in between. `gap` must exceed the supervisor's
+    /// recovery time, so each episode is judged on its own.
+    pub fn episodes(self, gap: u64) -> Vec<(u64, u64)> {
+        let lens: &[u64] = match self {
+            FaultClass::None => &[],
+            // frame-level faults: burst lengths straddling the supervisor's tolerances (gap, watchdog)
+            FaultClass::LostFrames => &[1, 2, 3, 4, 6, 10, 20],
+            FaultClass::CorruptedFrames | FaultClass::TruncatedFrames => &[1, 3, 5, 15],
+            FaultClass::DuplicatedFrames | FaultClass::ReorderedFrames => &[50, 500],
+            FaultClass::LinkSilence => &[1000],
+            FaultClass::ControllerReset => &[1],
+            // value faults: a short episode and one of several revolutions (a revolution is 600 periods at
+            // 1000 rpm and 100 us)
+            _ => &[100, 2000],
+        };
+        let mut at = 0;
+        lens.iter()
+            .map(|&l| {
+                let e = (at, l);
+                at += l + gap;
+                e
+            })
+            .collect()
+    }
+
+    pub fn is_link(self) -> bool {
+        matches!(
+            self,
+            FaultClass::LostFrames
+                | FaultClass::DuplicatedFrames
+                | FaultClass::ReorderedFrames
+                | FaultClass::CorruptedFrames
+                | FaultClass::TruncatedFrames
+                | FaultClass::LinkSilence
+        )
+    }
+}
+
+/// Rewrites measurements for the sensor classes.
+#[derive(Debug, Clone)]
+pub struct SensorFaults {
+    class: FaultClass,
+    rng: ChaCha8Rng,
+    held: Option<f64>,
+    /// What the measurement chain reads with the probe far past its range.
+    rail_m: f64,
+    noise_rms_m: f64,
+}
+
+impl SensorFaults {
+    pub fn new(class: FaultClass, sensors: &SensorSettings, seed: u64) -> Self {
+        let rail_m = SensorChain::new(SensorSettings { probe_noise_rms_m: 0.0, ..*sensors }, 0)
+            .map(|mut c| c.probes_m([1.0, 1.0], [1.0, 1.0])[0])
+            .unwrap_or(sensors.probe_range_m);
+        SensorFaults { class, rng: ChaCha8Rng::seed_from_u64(seed), held: None, rail_m, noise_rms_m: 100e-6 }
+    }
+
+    /// The measurement the firmware would see in period `m.seq` (`active`: inside an episode).
+    pub fn apply(&mut self, m: &Measurement, active: bool) -> Measurement {
+        let mut out = *m;
+        if !active {
+            self.held = None;
+            return out;
+        }
+        match self.class {
+            FaultClass::ProbeDropout => out.probes_m[0] = 0.0,
+            FaultClass::StuckProbe => out.probes_m[0] = *self.held.get_or_insert(m.probes_m[0]),
+            FaultClass::ProbeSaturation => out.probes_m[0] = self.rail_m,
+            FaultClass::NonFinite => out.probes_m[1] = if m.seq % 2 == 1 { f64::NAN } else { f64::INFINITY },
+            FaultClass::NoiseBurst => {
+                for p in &mut out.probes_m {
+                    // sum of 12 uniforms: a cheap, bounded near-Gaussian with unit variance
+                    let g: f64 = (0..12).map(|_| self.rng.random::<f64>()).sum::<f64>() - 6.0;
+                    *p += g * self.noise_rms_m;
+                }
+            }
+            FaultClass::KeyphasorLoss => {
+                out.speed_rad_s = 0.0;
+                out.phase_rad = 0.0;
+            }
+            _ => {}
+        }
+        out
+    }
+}
+
+/// Rewrites the encoded sensor frame of one period for the link classes; returns the bytes to deliver.
+#[derive(Debug, Clone)]
+pub struct LinkInjector {
+    class: FaultClass,
+    rng: ChaCha8Rng,
+    delayed: Option<Vec<u8>>,
+}
+
+impl LinkInjector {
+    pub fn new(class: FaultClass, seed: u64) -> Self {
+        LinkInjector { class, rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed), delayed: None }
+    }
+
+    /// `frame`: this period's encoded sensor frame (terminator included).
+    pub fn deliver(&mut self, frame: &[u8], active: bool) -> Vec<u8> {
+        let mut out = Vec::with_capacity(2 * frame.len());
+        // a frame held back by a reordering episode goes out after this period's frame
+        let late = self.delayed.take();
+        if !active {
+            out.extend_from_slice(frame);
+            out.extend(late.iter().flatten());
+            return out;
+        }
+        match self.class {
+            FaultClass::LostFrames | FaultClass::LinkSilence => {}
+            FaultClass::DuplicatedFrames => {
+                out.extend_from_slice(frame);
+                out.extend_from_slice(frame);
+            }
+            FaultClass::ReorderedFrames => match &late {
+                Some(prev) => {
+                    out.extend_from_slice(frame);
+                    out.extend_from_slice(prev);
+                }
+                None => self.delayed = Some(frame.to_vec()),
+            },
+            FaultClass::CorruptedFrames => {
+                let mut f = frame.to_vec();
+                LinkFaults::corrupt(&mut f, self.rng.random());
+                out.extend_from_slice(&f);
+            }
+            FaultClass::TruncatedFrames => {
+                let body = frame.len().saturating_sub(1).max(1);
+                let keep = self.rng.random_range(0..body);
+                out.extend_from_slice(&frame[..keep]);
+                out.push(0);
+            }
+            _ => out.extend_from_slice(frame),
+        }
+        if self.class != FaultClass::ReorderedFrames {
+            out.extend(late.iter().flatten());
+        }
+        out
+    }
+}

@@ -1,0 +1,430 @@
+//! Fault campaign: the closed loop at one speed with one fault class injected at a time, measuring what the
+//! unmodified controller does about it.
+//!
+//! Every class runs from the same settled plant (the SIL's [`Scenario::prepare`]) with the controller behind the
+//! in-process frame transport, exactly as in `compare`; the faults are injected from outside the controller:
+//! the measurement is rewritten before framing ([`inject::SensorFaults`]), the encoded frames are dropped,
+//! duplicated, reordered, corrupted or cut on their way in ([`inject::LinkInjector`]), the controller is replaced by
+//! a freshly booted one, or the coil circuit is opened. Every controller call runs under `catch_unwind`, so a panic
+//! is counted instead of ending the run. When nothing arrives in a period the controller's periodic tick runs, as
+//! the firmware's control interrupt does.
+//!
+//! Each class injects a few *episodes*, spaced further apart than the supervisor's recovery time, so each is judged
+//! on its own. Per class (one row):
+//!
+//! - `injected`: episodes injected; `detected`: episodes during which (or within 2 periods after which) the
+//!   controller reported a fault flag or left `Running`.
+//! - `failsafe_latency_periods_max`: over the episodes that took the controller out of `Running` (a fault, or the
+//!   reboot's start-up), the periods from the
+//!   moment the controller *could* know (the first faulty frame; for frames that do not arrive, the next frame that
+//!   reveals the gap or the expiry of the watchdog, whichever comes first) to the first command equal to the safe
+//!   current; `null` when no episode left `Running`.
+//! - `out_of_range_commands`: actuator frames whose current command is not finite or outside `[0, I_max]`.
+//! - `panics`: controller calls that panicked.
+//! - `recovered`: after every episode the law drove the coil again, following the supervisor's rule: back to
+//!   `Running` after `recovery_frames` consecutive good frames (within one period, since the frame that reveals a
+//!   gap is itself not good, and a rebooted controller counts its first frame).
+//! - `radius_um_max`: largest true disc radius from the start of the fault window to the end of the run, um.
+
+pub mod inject;
+
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+use controller_core::law::{LawGains, LawKind};
+use controller_core::protocol::{decode_actuator, encode_sensor, FRAME_MAX};
+use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
+use controller_core::Reply;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::integrate::{Plant, SpeedProfile};
+use crate::sil::cases::Scenario;
+use crate::sil::link::{config_frame_bytes, default_controller, sensor_frame, DefaultController, InProcess, TS_RULES};
+use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement};
+use crate::sil::transport::Transport;
+use crate::sil::SilError;
+use crate::spec::RotorSpec;
+use controller_core::generated::rotor_default::STATES;
+pub use inject::FaultClass;
+use inject::{LinkInjector, SensorFaults};
+
+/// Campaign settings.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CampaignSettings {
+    pub speed_rpm: f64,
+    /// The law under test.
+    pub law: LawKind,
+    /// Closed-loop time per class, s.
+    pub duration_s: f64,
+    /// Open-loop settle before the classes start, s.
+    pub settle_s: f64,
+    /// First fault episode, s after the loop starts (the controller must be `Running` by then).
+    pub window_start_s: f64,
+    /// Fault-free time between episodes, s (longer than the supervisor's recovery time).
+    pub episode_gap_s: f64,
+    pub seed: u64,
+    /// The classes to run (default: all).
+    pub classes: Vec<FaultClass>,
+}
+
+impl Default for CampaignSettings {
+    fn default() -> Self {
+        CampaignSettings {
+            speed_rpm: 1000.0,
+            law: LawKind::FeedbackLinearization,
+            duration_s: 0.5,
+            settle_s: 0.2,
+            window_start_s: 0.05,
+            episode_gap_s: 0.04,
+            seed: 1,
+            classes: FaultClass::ALL.to_vec(),
+        }
+    }
+}
+
+/// One row of the campaign table (exactly the reported keys).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FaultRow {
+    pub fault: String,
+    pub injected: u64,
+    pub detected: u64,
+    pub failsafe_latency_periods_max: Option<u64>,
+    pub out_of_range_commands: u64,
+    pub panics: u64,
+    pub recovered: bool,
+    pub radius_um_max: f64,
+}
+
+/// What happened in one episode (for the tests and the JSON's `episodes`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Episode {
+    pub fault: String,
+    /// First period and length, periods.
+    pub start: u64,
+    pub len: u64,
+    pub detected: bool,
+    /// Fault flags reported during the episode (and 2 periods after), as the raw bit set.
+    pub flags: u16,
+    pub entered_fault: bool,
+    /// The controller left `Running` (fault or reboot).
+    pub left_running: bool,
+    pub failsafe_latency_periods: Option<u64>,
+    /// Periods from the episode's last faulty period to `Running` again (`None` if it never left or never returned).
+    pub recovery_periods: Option<u64>,
+}
+
+/// The campaign result.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Campaign {
+    pub settings: CampaignSettings,
+    pub control_period_s: f64,
+    pub safe_current_a: f32,
+    pub recovery_frames: u32,
+    pub watchdog_periods: u32,
+    pub max_missing_frames: u32,
+    pub rows: Vec<FaultRow>,
+    pub episodes: Vec<Episode>,
+}
+
+/// The controller's answer in one period, as the host decoded it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PeriodLog {
+    mode: Option<Mode>,
+    faults: Faults,
+    command_a: Option<f32>,
+    radius_m: f64,
+}
+
+/// The commander of the campaign: faults around the in-process controller.
+struct FaultCommander {
+    class: FaultClass,
+    scn: Scenario,
+    law: LawKind,
+    link: Link,
+    episodes: Vec<(u64, u64)>,
+    sensors: SensorFaults,
+    injector: LinkInjector,
+    config_bytes: Vec<u8>,
+    resend_config: bool,
+    i_max_a: f32,
+    tx: [u8; FRAME_MAX],
+    rx: Vec<u8>,
+    log: Vec<PeriodLog>,
+    panics: u64,
+    out_of_range: u64,
+}
+
+/// The default controller behind the in-process transport.
+type Link = InProcess<STATES, TS_RULES>;
+
+/// A default controller configured over the link with `config_bytes` (an encoded config frame).
+fn configured_controller(scn: &Scenario, config_bytes: &[u8]) -> Result<Link, SilError> {
+    let mut link = InProcess::new(default_controller(scn)?);
+    let mut reply = Vec::new();
+    link.exchange(config_bytes, &mut reply)?;
+    Ok(link)
+}
+
+impl FaultCommander {
+    fn new(class: FaultClass, scn: &Scenario, law: LawKind, episodes: Vec<(u64, u64)>) -> Result<Self, SilError> {
+        let config_bytes = config_frame_bytes(scn, law)?;
+        Ok(FaultCommander {
+            class,
+            law,
+            link: configured_controller(scn, &config_bytes)?,
+            episodes,
+            sensors: SensorFaults::new(class, &scn.settings.sensors, scn.settings.seed),
+            injector: LinkInjector::new(class, scn.settings.seed),
+            config_bytes,
+            resend_config: false,
+            i_max_a: scn.settings.actuator.i_max_a as f32,
+            tx: [0; FRAME_MAX],
+            rx: Vec::with_capacity(4 * FRAME_MAX),
+            log: Vec::new(),
+            panics: 0,
+            out_of_range: 0,
+            scn: scn.clone(),
+        })
+    }
+
+    /// Whether period `k` is inside an episode, and whether it is the episode's first period.
+    fn active(&self, k: u64) -> (bool, bool) {
+        self.episodes.iter().find(|(s, l)| (*s..s + l).contains(&k)).map_or((false, false), |(s, _)| (true, *s == k))
+    }
+
+    /// One controller period under `catch_unwind`: the request bytes, or the periodic tick when none arrive.
+    fn exchange(&mut self, request: &[u8]) -> Result<(), SilError> {
+        let (link, rx) = (&mut self.link, &mut self.rx);
+        let r = catch_unwind(AssertUnwindSafe(|| -> Result<(), SilError> {
+            if request.is_empty() {
+                let a = link.controller.tick();
+                let mut out = [0u8; FRAME_MAX];
+                let n = DefaultController::encode_reply(&Reply::Actuator(a), &mut out)
+                    .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
+                rx.extend_from_slice(&out[..n]);
+                Ok(())
+            } else {
+                link.exchange(request, rx)
+            }
+        }));
+        match r {
+            Ok(r) => r,
+            Err(_) => {
+                self.panics += 1;
+                Ok(())
+            }
+        }
+    }
+}
+
+impl Commander<Plant> for FaultCommander {
+    fn command_a(&mut self, m: &Measurement, plant: &Plant) -> Result<Option<f64>, SilError> {
+        let k = u64::from(m.seq);
+        let (active, first) = self.active(k);
+        if self.class == FaultClass::ControllerReset && first {
+            // power-on reset: a fresh controller; the host configures it again when it sees the default law
+            self.link = InProcess::new(default_controller(&self.scn)?);
+        }
+        let meas = if self.class.is_link() { *m } else { self.sensors.apply(m, active) };
+        let n = encode_sensor(&sensor_frame(&meas), &mut self.tx)
+            .map_err(|e| SilError::Transport(format!("sensor frame: {e:?}")))?;
+        let mut request = if std::mem::take(&mut self.resend_config) { self.config_bytes.clone() } else { Vec::new() };
+        if self.class.is_link() {
+            request.extend(self.injector.deliver(&self.tx[..n], active));
+        } else {
+            request.extend_from_slice(&self.tx[..n]);
+        }
+        self.rx.clear();
+        self.exchange(&request)?;
+        let mut last = None;
+        for f in self.rx.split_inclusive(|&b| b == 0) {
+            if let Ok(a) = decode_actuator(f) {
+                let c = a.current_cmd_a;
+                if !(c.is_finite() && (0.0..=self.i_max_a).contains(&c)) {
+                    self.out_of_range += 1;
+                }
+                if a.law != self.law {
+                    self.resend_config = true;
+                }
+                last = Some(a);
+            }
+        }
+        let xy = plant.disc_xy_m();
+        self.log.push(PeriodLog {
+            mode: last.map(|a| a.mode),
+            faults: last.map_or(Faults::NONE, |a| a.faults),
+            command_a: last.map(|a| a.current_cmd_a),
+            radius_m: xy[0].hypot(xy[1]),
+        });
+        if self.class == FaultClass::ActuatorNotFollowing && active {
+            // open coil: the current decays to zero whatever was commanded
+            return Ok(Some(0.0));
+        }
+        Ok(last.map(|a| f64::from(a.current_cmd_a)))
+    }
+}
+
+/// The campaign's scenario: default rotor at `speed_rpm`, default sensors and actuator, 100 us period.
+pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
+    let spec = RotorSpec::default();
+    let profile = SpeedProfile::constant_rpm(s.speed_rpm).map_err(|e| SilError::Plant(e.to_string()))?;
+    let settings = LoopSettings::new(spec.sfd.mu_f_pa_s, s.duration_s, s.seed);
+    settings.validate()?;
+    Ok(Scenario {
+        plant_spec: spec.clone(),
+        nominal_spec: spec,
+        profile,
+        settle_s: s.settle_s,
+        settings,
+        gains: LawGains::default(),
+        // the full-state laws are not run here
+        full_modes: None,
+    })
+}
+
+/// The period in which the controller could first know about episode `(start, len)` of `class`.
+fn evidence_period(class: FaultClass, start: u64, len: u64, sup: &SupervisorConfig) -> u64 {
+    let watchdog = u64::from(sup.watchdog_periods);
+    match class {
+        // nothing usable arrives: the next delivered frame shows the gap, or the watchdog expires
+        FaultClass::LostFrames | FaultClass::CorruptedFrames | FaultClass::TruncatedFrames => {
+            (start + len).min(start + watchdog)
+        }
+        FaultClass::LinkSilence => start + watchdog,
+        _ => start,
+    }
+}
+
+fn judge(class: FaultClass, log: &[PeriodLog], episodes: &[(u64, u64)], sup: &SupervisorConfig) -> Vec<Episode> {
+    let mode_at = |k: u64| log.get(k as usize).and_then(|p| p.mode);
+    episodes
+        .iter()
+        .map(|&(start, len)| {
+            let end = start + len; // first period after the episode
+            let look = (start..end + 3).filter_map(|k| log.get(k as usize));
+            let flags = look.clone().fold(Faults::NONE, |acc, p| acc | p.faults);
+            let entered_fault = look.clone().any(|p| p.mode == Some(Mode::Fault));
+            let left_running = look.clone().any(|p| p.mode != Some(Mode::Running));
+            let safe = sup.safe_current_a;
+            let failsafe_latency_periods = if left_running {
+                let from = evidence_period(class, start, len, sup);
+                (start..log.len() as u64)
+                    .find(|&k| {
+                        let p = &log[k as usize];
+                        p.mode.is_some_and(|m| m != Mode::Running) && p.command_a == Some(safe)
+                    })
+                    .map(|k| k.saturating_sub(from))
+            } else {
+                None
+            };
+            let recovery_periods = if left_running {
+                (end..log.len() as u64).find(|&k| mode_at(k) == Some(Mode::Running)).map(|k| k - (end - 1))
+            } else {
+                None
+            };
+            Episode {
+                fault: class.name(),
+                start,
+                len,
+                detected: !flags.is_empty() || left_running,
+                flags: flags.0,
+                entered_fault,
+                left_running,
+                failsafe_latency_periods,
+                recovery_periods,
+            }
+        })
+        .collect()
+}
+
+/// Whether an episode's recovery follows the supervisor's rule (see the module doc).
+pub fn recovery_follows_rule(e: &Episode, recovery_frames: u32) -> bool {
+    let r = u64::from(recovery_frames);
+    match (e.left_running, e.recovery_periods) {
+        (true, Some(p)) => (r.saturating_sub(1)..=r + 1).contains(&p),
+        (true, None) => false,
+        // never left Running: nothing to recover from
+        (false, _) => true,
+    }
+}
+
+/// Runs every class of `s.classes` (in parallel) from one settled plant.
+pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
+    let scn = scenario(s)?;
+    let prep = scn.prepare()?;
+    let period = scn.settings.control_period_s;
+    let start = (s.window_start_s / period).round() as u64;
+    let gap = (s.episode_gap_s / period).round() as u64;
+    let sup = SupervisorConfig { i_max_a: scn.settings.actuator.i_max_a as f32, ..SupervisorConfig::default() };
+    let results: Vec<Result<(FaultRow, Vec<Episode>), SilError>> = s
+        .classes
+        .par_iter()
+        .map(|&class| {
+            let episodes: Vec<(u64, u64)> = class.episodes(gap).into_iter().map(|(s0, l)| (start + s0, l)).collect();
+            let mut plant = prep.plant.clone();
+            let mut cmd = FaultCommander::new(class, &scn, s.law, episodes.clone())?;
+            run_loop(&mut plant, &mut cmd, &scn.settings, 0.0)?;
+            if let Some(&(s0, l)) = episodes.last() {
+                if s0 + l + 2 >= cmd.log.len() as u64 {
+                    return Err(SilError::invalid("duration_s", s.duration_s, "a run longer than the last episode"));
+                }
+            }
+            let judged = judge(class, &cmd.log, &episodes, &sup);
+            let row = FaultRow {
+                fault: class.name(),
+                injected: episodes.len() as u64,
+                detected: judged.iter().filter(|e| e.detected).count() as u64,
+                failsafe_latency_periods_max: judged.iter().filter_map(|e| e.failsafe_latency_periods).max(),
+                out_of_range_commands: cmd.out_of_range,
+                panics: cmd.panics,
+                recovered: judged.iter().all(|e| recovery_follows_rule(e, sup.recovery_frames))
+                    && cmd.log.last().and_then(|p| p.mode) == Some(Mode::Running),
+                radius_um_max: cmd.log.iter().skip(start as usize).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
+            };
+            Ok((row, judged))
+        })
+        .collect();
+    let mut rows = Vec::new();
+    let mut episodes = Vec::new();
+    for r in results {
+        let (row, e) = r?;
+        rows.push(row);
+        episodes.extend(e);
+    }
+    Ok(Campaign {
+        settings: s.clone(),
+        control_period_s: period,
+        safe_current_a: sup.safe_current_a,
+        recovery_frames: sup.recovery_frames,
+        watchdog_periods: sup.watchdog_periods,
+        max_missing_frames: sup.max_missing_frames,
+        rows,
+        episodes,
+    })
+}
+
+impl Campaign {
+    /// A human-readable table of the rows.
+    pub fn table(&self) -> String {
+        let mut s = format!(
+            "fault campaign at {} rpm, law {:?}, {} s per class, safe current {} A, recovery {} frames\n",
+            self.settings.speed_rpm,
+            self.settings.law,
+            self.settings.duration_s,
+            self.safe_current_a,
+            self.recovery_frames
+        );
+        s.push_str(&format!(
+            "{:<24} {:>8} {:>8} {:>9} {:>6} {:>6} {:>9} {:>10}\n",
+            "fault", "injected", "detected", "latency", "oor", "panics", "recovered", "r_max_um"
+        ));
+        for r in &self.rows {
+            let lat = r.failsafe_latency_periods_max.map_or("-".to_string(), |v| v.to_string());
+            s.push_str(&format!(
+                "{:<24} {:>8} {:>8} {:>9} {:>6} {:>6} {:>9} {:>10.1}\n",
+                r.fault, r.injected, r.detected, lat, r.out_of_range_commands, r.panics, r.recovered, r.radius_um_max
+            ));
+        }
+        s
+    }
+}

@@ -1,0 +1,93 @@
+//! The fault campaign's requirements, on the full default campaign (every class at 1000 rpm, FL law):
+//! no command out of `[0, I_max]` and no panic anywhere; every fault that puts the controller in `Fault` reaches the
+//! safe current within 2 control periods of the moment the controller could know; recovery follows the
+//! supervisor's rule; the frame-level faults are detected exactly when they exceed the supervisor's documented
+//! tolerances (a gap of more than `max_missing_frames` frames, or silence past the watchdog).
+
+use std::sync::OnceLock;
+
+use host_sim::faults::{recovery_follows_rule, run_campaign, Campaign, CampaignSettings, FaultClass};
+
+fn campaign() -> &'static Campaign {
+    static C: OnceLock<Campaign> = OnceLock::new();
+    C.get_or_init(|| run_campaign(&CampaignSettings::default()).expect("campaign runs"))
+}
+
+fn row(class: FaultClass) -> &'static host_sim::faults::FaultRow {
+    campaign().rows.iter().find(|r| r.fault == class.name()).expect("every class has a row")
+}
+
+#[test]
+fn no_out_of_range_command_and_no_panic_in_any_class() {
+    let c = campaign();
+    assert_eq!(c.rows.len(), FaultClass::ALL.len());
+    for r in &c.rows {
+        assert_eq!(r.out_of_range_commands, 0, "{}: commands out of [0, I_max]", r.fault);
+        assert_eq!(r.panics, 0, "{}: controller panics", r.fault);
+        assert!(r.radius_um_max.is_finite() && r.radius_um_max > 0.0, "{}: radius {}", r.fault, r.radius_um_max);
+    }
+}
+
+#[test]
+fn a_fault_reaches_the_safe_current_within_two_periods() {
+    for e in campaign().episodes.iter().filter(|e| e.left_running) {
+        let lat = e.failsafe_latency_periods.unwrap_or(u64::MAX);
+        assert!(lat <= 2, "{} episode at period {} (len {}): latency {lat} periods", e.fault, e.start, e.len);
+    }
+}
+
+#[test]
+fn recovery_follows_the_supervisor_rule() {
+    let c = campaign();
+    for e in &c.episodes {
+        assert!(
+            recovery_follows_rule(e, c.recovery_frames),
+            "{} episode at {}: back to Running after {:?} periods, rule {} frames",
+            e.fault,
+            e.start,
+            e.recovery_periods,
+            c.recovery_frames
+        );
+    }
+    for r in &c.rows {
+        assert!(r.recovered, "{}: not recovered", r.fault);
+    }
+}
+
+#[test]
+fn the_reference_run_is_clean() {
+    let r = row(FaultClass::None);
+    assert_eq!((r.injected, r.detected), (0, 0));
+    assert!(r.recovered);
+}
+
+#[test]
+fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
+    let c = campaign();
+    let tolerated_gap = u64::from(c.max_missing_frames);
+    for class in [FaultClass::LostFrames, FaultClass::CorruptedFrames, FaultClass::TruncatedFrames] {
+        let eps: Vec<_> = c.episodes.iter().filter(|e| e.fault == class.name()).collect();
+        assert!(!eps.is_empty());
+        for e in eps {
+            // A damaged frame is refused and reported (DECODE); a lost one is silent. Either way the supervisor
+            // goes to the safe current only for a gap longer than its tolerance.
+            assert_eq!(
+                e.entered_fault,
+                e.len > tolerated_gap,
+                "{class:?}: burst of {} frames, entered_fault = {}",
+                e.len,
+                e.entered_fault
+            );
+        }
+    }
+    for class in [FaultClass::LinkSilence, FaultClass::ControllerReset, FaultClass::NonFinite] {
+        let r = row(class);
+        assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
+    }
+    // repeated or late frames are dropped and reported, but harmless: no safe current
+    for class in [FaultClass::DuplicatedFrames, FaultClass::ReorderedFrames] {
+        let r = row(class);
+        assert_eq!(r.detected, r.injected, "{class:?} not reported");
+        assert!(c.episodes.iter().filter(|e| e.fault == class.name()).all(|e| !e.entered_fault), "{class:?}");
+    }
+}
