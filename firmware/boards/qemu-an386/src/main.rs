@@ -1,6 +1,13 @@
 #![no_std]
 #![no_main]
 //! MRSFD firmware on QEMU mps2-an386: processor-in-the-loop.
+//!
+//! Sensor frames arrive on UART0; each complete frame goes through the same `controller_core::Controller` the
+//! host's software-in-the-loop uses (decode, supervisor, observer, law, actuator map, encode) and the reply goes
+//! back on UART0, followed by the step's cost record (instructions, from SysTick). A period whose bytes are not a
+//! good frame is answered by the controller's tick (watchdog, prediction only), as on the real board where the
+//! timer interrupt runs the tick when no frame arrived. This mirrors host-sim's in-process transport exactly, so a
+//! PIL run and a SIL run see the same controller behaviour.
 
 mod cmsdk_uart;
 mod log;
@@ -8,7 +15,14 @@ mod step_cost;
 mod vectors;
 
 use cmsdk_uart::{CmsdkUart, UART0_BASE};
-use controller_core::protocol::{self, ActuatorFrame, Frame, FrameReceiver};
+use controller_core::fuzzy::TsModel;
+use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
+use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
+use controller_core::model::ReducedModel;
+use controller_core::protocol::FRAME_MAX;
+use controller_core::{Controller, ControllerConfig, Reply};
+use core::mem::MaybeUninit;
+use core::ptr::addr_of_mut;
 use cortex_m_rt::entry;
 use embedded_io::Write;
 use step_cost::{CostStats, StepTimer};
@@ -16,35 +30,46 @@ use step_cost::{CostStats, StepTimer};
 /// System clock of mps2-an386 (UART baud divider and SysTick source).
 const SYSCLK_HZ: u32 = 25_000_000;
 
+type DefaultController = Controller<STATES, RULES>;
+
+/// The controller lives in static RAM (counted by `cargo xtask size`), not on the stack.
+static mut CONTROLLER: MaybeUninit<DefaultController> = MaybeUninit::uninit();
+
 #[entry]
 fn main() -> ! {
     let Some(cp) = cortex_m::Peripherals::take() else { fail() };
     let timer = StepTimer::new(cp.SYST);
     // SAFETY: UART0 is used by nothing else in this program.
     let mut uart = unsafe { CmsdkUart::new(UART0_BASE, SYSCLK_HZ, 115_200) };
-    let mut rx = FrameReceiver::new();
-    let mut seq = 0u32;
+    let (Ok(model), Ok(ts)) = (ReducedModel::from_data(&DEFAULT_MODEL), TsModel::from_data(&DEFAULT_TS)) else {
+        defmt::error!("generated model data rejected");
+        fail()
+    };
+    let Ok(controller) = Controller::new(model, ts, ControllerConfig::default()) else {
+        defmt::error!("default controller configuration rejected");
+        fail()
+    };
+    // SAFETY: written once here, before the only other use below; single-threaded, no interrupt handlers.
+    let ctl = unsafe { (*addr_of_mut!(CONTROLLER)).write(controller) };
     let mut cost = CostStats::default();
-    defmt::info!("qemu-an386: waiting for frames on UART0");
+    let mut out = [0u8; FRAME_MAX];
+    defmt::info!("qemu-an386: {} observer states, {} TS rules; waiting for frames on UART0", STATES, RULES);
     loop {
         let byte = uart.read_byte_blocking();
         let t0 = timer.now();
-        let Some(frame) = rx.push(byte) else { continue };
-        let mut out = [0u8; protocol::ACTUATOR_FRAME_MAX];
-        let n = match frame {
-            Ok(Frame::Sensor(f)) => {
-                seq = seq.wrapping_add(1);
-                let a = ActuatorFrame { seq, sensor_seq: f.seq, current_cmd_a: f.coil_current_a, ..Default::default() };
-                protocol::encode_actuator(&a, &mut out).unwrap_or(0)
-            }
-            _ => 0,
+        let Some(result) = ctl.push_byte(byte) else { continue };
+        let reply = match result {
+            Ok(r) => r,
+            // Not a good frame: this period's answer is the tick, as host-sim's in-process transport does.
+            Err(_) => Reply::Actuator(ctl.tick()),
         };
+        let n = DefaultController::encode_reply(&reply, &mut out).unwrap_or(0);
         let t1 = timer.now();
         cost.record(StepTimer::instructions_between(t0, t1));
         let _ = uart.write_all(out.get(..n).unwrap_or_default());
         let _ = uart.write_all(&step_cost::cost_record(cost.last));
-        if cost.steps % 500 == 0 {
-            defmt::info!("steps {} mean {} max {} instructions", cost.steps, cost.mean(), cost.max);
+        if cost.steps % 10_000 == 0 {
+            defmt::info!("{} steps: mean {} max {} instructions per step", cost.steps, cost.mean(), cost.max);
         }
     }
 }
