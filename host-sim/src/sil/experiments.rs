@@ -41,6 +41,14 @@ fn run_unique(
     Ok(index.into_iter().map(|i| runs[i].clone()).collect())
 }
 
+/// Speed of one case's closed loop.
+#[derive(Debug, Clone, Serialize)]
+pub struct RealtimeFactor {
+    pub law: String,
+    pub cpu: f64,
+    pub wall: f64,
+}
+
 /// Result of a compare.
 #[derive(Debug, Clone, Serialize)]
 pub struct CompareResult {
@@ -51,8 +59,9 @@ pub struct CompareResult {
     pub paper_actuator: bool,
     pub seed: u64,
     pub rows: Vec<CompareRow>,
-    /// Simulated seconds per wall second of each case's closed loop (plant + sensors + frames + controller).
-    pub realtime_factor: Vec<(String, f64)>,
+    /// Per case: simulated seconds per CPU second of its thread (one core) and per wall second, for the whole
+    /// closed loop (plant + sensors + frames + controller).
+    pub realtime_factor: Vec<RealtimeFactor>,
     #[serde(skip)]
     pub runs: Vec<LoopRun>,
     #[serde(skip)]
@@ -91,8 +100,12 @@ impl CompareResult {
             "vs fixed current: the law's max radius against the fixed-current curve at the same coil power \
              (interpolated along the sweep); \"worse\" means a fixed current does better for the same energy.\n",
         );
-        let rt = self.realtime_factor.iter().map(|(_, f)| *f).fold(f64::INFINITY, f64::min);
-        s.push_str(&format!("closed-loop realtime factor (slowest case): {rt:.1}x\n"));
+        let slowest = |f: fn(&RealtimeFactor) -> f64| self.realtime_factor.iter().map(f).fold(f64::INFINITY, f64::min);
+        s.push_str(&format!(
+            "closed-loop realtime factor, slowest case: {:.1}x per CPU core ({:.1}x wall clock on this machine)\n",
+            slowest(|r| r.cpu),
+            slowest(|r| r.wall)
+        ));
         s
     }
 
@@ -155,7 +168,15 @@ pub fn compare(
         steady_window: window,
         paper_actuator: scn.settings.actuator.coil_lag_s == 0.0 && scn.settings.actuator.fluid_lag_s == 0.0,
         seed: scn.settings.seed,
-        realtime_factor: cases.iter().zip(&runs).map(|(c, r)| (c.label.clone(), r.realtime_factor())).collect(),
+        realtime_factor: cases
+            .iter()
+            .zip(&runs)
+            .map(|(c, r)| RealtimeFactor {
+                law: c.label.clone(),
+                cpu: r.realtime_factor_cpu(scn.settings.control_period_s),
+                wall: r.realtime_factor(scn.settings.control_period_s),
+            })
+            .collect(),
         rows,
         runs,
         sweep_labels: sweep.iter().map(|&i| sweep_label(i)).collect(),

@@ -153,17 +153,23 @@ pub struct LoopRun {
     pub frames: FrameCounters,
     pub periods: u64,
     pub wall_s: f64,
+    /// CPU time of the thread that ran the loop (s): the cost of the loop alone, whatever else loads the machine.
+    pub cpu_s: f64,
 }
 
 impl LoopRun {
+    fn simulated_s(&self, period_s: f64) -> f64 {
+        self.periods as f64 * period_s
+    }
+
     /// Simulated seconds per wall-clock second.
-    pub fn realtime_factor(&self) -> f64 {
-        let sim = self.trace.time_s.last().copied().unwrap_or(0.0) - self.trace.time_s.first().copied().unwrap_or(0.0);
-        if self.wall_s > 0.0 {
-            sim / self.wall_s
-        } else {
-            f64::INFINITY
-        }
+    pub fn realtime_factor(&self, period_s: f64) -> f64 {
+        self.simulated_s(period_s) / self.wall_s.max(1e-12)
+    }
+
+    /// Simulated seconds per CPU second of the loop's thread (one core).
+    pub fn realtime_factor_cpu(&self, period_s: f64) -> f64 {
+        self.simulated_s(period_s) / self.cpu_s.max(1e-12)
     }
 }
 
@@ -177,6 +183,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
 ) -> Result<LoopRun, SilError> {
     settings.validate()?;
     let start = std::time::Instant::now();
+    let cpu0 = thread_cpu_s();
     let mut sensors = SensorChain::new(settings.sensors, settings.seed)?;
     let mut actuator = Actuator::new(settings.actuator, settings.plant_mu_f_pa_s, initial_current_a)?;
     let mut keyphasor = Keyphasor::new(plant.time_s(), plant.spin_angle_rad(), plant.speed_rad_s());
@@ -233,7 +240,20 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             trace.damper_force_n.push(f_max);
         }
     }
-    Ok(LoopRun { trace, frames: commander.frames(), periods, wall_s: start.elapsed().as_secs_f64() })
+    let cpu_s = thread_cpu_s() - cpu0;
+    Ok(LoopRun { trace, frames: commander.frames(), periods, wall_s: start.elapsed().as_secs_f64(), cpu_s })
+}
+
+/// CPU time consumed by the calling thread (s); 0 where the clock is unavailable.
+pub fn thread_cpu_s() -> f64 {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer and has no other effect.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc == 0 {
+        ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9
+    } else {
+        0.0
+    }
 }
 
 impl SilPlant for crate::integrate::Plant {
