@@ -497,6 +497,21 @@ impl RotorSpec {
         positive("sfd.length_m", sfd.length_m)?;
         positive("sfd.clearance_m", sfd.clearance_m)?;
         positive("sfd.radius_m", sfd.radius_m)?;
+        // the film is thin against the journal (short-bearing theory needs c << R) and the damper sits on the shaft
+        if sfd.clearance_m >= sfd.radius_m {
+            return Err(SpecError::invalid(
+                "sfd.clearance_m",
+                sfd.clearance_m,
+                format!("a clearance smaller than the journal radius sfd.radius_m = {} m", sfd.radius_m),
+            ));
+        }
+        if sfd.length_m > s.length_m {
+            return Err(SpecError::invalid(
+                "sfd.length_m",
+                sfd.length_m,
+                format!("a film length no longer than the shaft, shaft.length_m = {} m", s.length_m),
+            ));
+        }
         non_negative("sfd.mu_f_pa_s", sfd.mu_f_pa_s)?;
         if let Some(v) = sfd.mean_diameter_m {
             derived("sfd.mean_diameter_m", v, 2.0 * sfd.radius_m)?;

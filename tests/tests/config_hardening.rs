@@ -11,6 +11,8 @@ use controller_core::actuator::ViscosityMap;
 use controller_core::damper::SfdGeometry;
 use controller_core::fuzzy::{TsModel, TsModelData};
 use controller_core::model::{ReducedModel, ReducedModelData};
+use controller_core::supervisor::SupervisorConfig;
+use controller_core::ControllerConfig;
 use host_sim::sil::actuator::ActuatorSettings;
 use host_sim::sil::sensors::SensorSettings;
 use host_sim::spec::{RotorSpec, SpecError, DEFAULT_TOML};
@@ -97,6 +99,17 @@ fn model_with(f: impl FnOnce(&mut ReducedModelData<3>)) -> Result<(), String> {
     ReducedModel::from_data(&d).map(|_| ()).map_err(|e| e.to_string())
 }
 
+/// The controller's whole configuration (what a config frame or the firmware's build carries), one value spoiled.
+fn controller_with(f: impl FnOnce(&mut ControllerConfig)) -> Result<(), String> {
+    let mut c = ControllerConfig::default();
+    f(&mut c);
+    c.validate().map_err(|e| e.to_string())
+}
+
+fn supervisor_with(f: impl FnOnce(&mut SupervisorConfig)) -> Result<(), String> {
+    controller_with(|c| f(&mut c.supervisor))
+}
+
 fn ts_with(f: impl FnOnce(&mut TsModelData<2>)) -> Result<(), String> {
     let mut d = TsModelData::<2>::zeroed();
     d.br.sigma = [0.1; 2];
@@ -169,6 +182,8 @@ fn cases() -> Vec<Case> {
         case("negative clearance", RotorOverride("[sfd]\nclearance_m = -1e-3"), "sfd.clearance_m"),
         case("NaN clearance", RotorOverride("[sfd]\nclearance_m = nan"), "sfd.clearance_m"),
         case("NaN damper radius", RotorOverride("[sfd]\nradius_m = nan"), "sfd.radius_m"),
+        case("clearance larger than the journal radius", RotorOverride("[sfd]\nclearance_m = 0.05"), "sfd.clearance_m"),
+        case("damper longer than the shaft", RotorOverride("[sfd]\nlength_m = 5.0"), "sfd.length_m"),
         case("stale derived damping", RotorOverride("[sfd]\nclearance_m = 2e-3\nc0_ns_m = 1.0"), "sfd.c0_ns_m"),
         // plant-side actuator and sensors
         case("zero current limit", Actuator("i_max_a = 0.0"), "actuator.i_max_a"),
@@ -191,6 +206,19 @@ fn cases() -> Vec<Case> {
             "core: infinite design speed",
             Core(|| model_with(|d| d.design_speed_rad_s = f32::INFINITY)),
             "design_speed_rad_s",
+        ),
+        case("core: safe current above I_max", Core(|| supervisor_with(|s| s.safe_current_a = 2.5)), "safe_current_a"),
+        case("core: negative safe current", Core(|| supervisor_with(|s| s.safe_current_a = -1.0)), "safe_current_a"),
+        case("core: watchdog of 0 periods", Core(|| supervisor_with(|s| s.watchdog_periods = 0)), "watchdog_periods"),
+        case("core: NaN probe range", Core(|| supervisor_with(|s| s.probe_range_m = f32::NAN)), "probe_range_m"),
+        case("core: zero speed limit", Core(|| supervisor_with(|s| s.speed_max_rad_s = 0.0)), "speed_max_rad_s"),
+        case("core: NaN FL gain", Core(|| controller_with(|c| c.gains.fl_k1 = f32::NAN)), "fl_k1"),
+        case("core: negative SMC switching gain", Core(|| controller_with(|c| c.gains.smc_eta = -2.41)), "smc_eta"),
+        case("core: zero authority floor", Core(|| controller_with(|c| c.gains.y_q_min = 0.0)), "y_q_min"),
+        case(
+            "core: on-off thresholds crossed",
+            Core(|| controller_with(|c| (c.gains.onoff_low_m, c.gains.onoff_high_m) = (60e-6, 50e-6))),
+            "onoff_low_m",
         ),
         case("core: zero TS width", Core(|| ts_with(|d| d.bt.sigma[1] = 0.0)), "bt.sigma"),
         case("core: NaN TS slope", Core(|| ts_with(|d| d.br.slope[0] = f32::NAN)), "br.slope"),
@@ -226,6 +254,7 @@ fn the_good_configs_of_the_table_are_accepted() {
     assert!(geometry_with(|_| ()).is_ok());
     assert!(model_with(|_| ()).is_ok());
     assert!(ts_with(|_| ()).is_ok());
+    assert!(controller_with(|_| ()).is_ok());
     // the section filter removes exactly one section
     let no_sfd = without_section("sfd");
     assert!(!no_sfd.contains("[sfd]") && no_sfd.contains("[unbalance]") && no_sfd.contains("[foundation]"));
