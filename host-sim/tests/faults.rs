@@ -91,3 +91,18 @@ fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
         assert!(c.episodes.iter().filter(|e| e.fault == class.name()).all(|e| !e.entered_fault), "{class:?}");
     }
 }
+
+#[test]
+fn the_seed_corpus_covers_every_fuzz_target_with_real_traffic() {
+    let inputs = host_sim::faults::corpus::seed_inputs(campaign());
+    for target in ["sensor_frame", "actuator_frame", "config_frame", "cobs_crc", "model_blob", "ts_blob", "controller"]
+    {
+        assert!(inputs.iter().any(|(t, _)| *t == target), "no seed for {target}");
+    }
+    // the good sensor frames of the traffic decode; the damaged ones of the link classes are there too
+    let sensor: Vec<_> = inputs.iter().filter(|(t, _)| *t == "sensor_frame").collect();
+    let good = sensor.iter().filter(|(_, b)| controller_core::protocol::decode_sensor(b).is_ok()).count();
+    assert!(good > 0 && good < sensor.len(), "{good} of {} sensor seeds decode", sensor.len());
+    let total: usize = inputs.iter().map(|(_, b)| b.len()).sum();
+    assert!(total < 1 << 20, "seed corpus of {total} bytes");
+}

@@ -52,6 +52,9 @@ pub struct Args {
     /// Write the JSON result (rows and episodes) into this directory as faults.json.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Also write the sampled link traffic as fuzz seed corpora into DIR/<target>/ (e.g. controller-core/fuzz/corpus).
+    #[arg(long, value_name = "DIR")]
+    pub seed_corpus: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
@@ -78,6 +81,11 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         let path = dir.join("faults.json");
         std::fs::write(&path, serde_json::to_string_pretty(&res)?)
             .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(dir) = &a.seed_corpus {
+        let (files, bytes) = host_sim::faults::corpus::write_seed_corpus(&res, dir)
+            .with_context(|| format!("writing the seed corpus to {}", dir.display()))?;
+        eprintln!("seed corpus: {files} inputs, {bytes} bytes under {}", dir.display());
     }
     if a.json {
         println!(

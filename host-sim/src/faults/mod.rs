@@ -26,6 +26,7 @@
 //!   gap is itself not good, and a rebooted controller counts its first frame).
 //! - `radius_um_max`: largest true disc radius from the start of the fault window to the end of the run, um.
 
+pub mod corpus;
 pub mod inject;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -124,6 +125,9 @@ pub struct Campaign {
     pub max_missing_frames: u32,
     pub rows: Vec<FaultRow>,
     pub episodes: Vec<Episode>,
+    /// Sampled link traffic `(request, reply)` of every class (not reported; seeds the fuzz corpora).
+    #[serde(skip)]
+    pub traffic: Vec<(Vec<u8>, Vec<u8>)>,
 }
 
 /// The controller's answer in one period, as the host decoded it.
@@ -134,6 +138,9 @@ struct PeriodLog {
     command_a: Option<f32>,
     radius_m: f64,
 }
+
+/// Traffic samples kept per class.
+const TRAFFIC_SAMPLES_PER_CLASS: usize = 16;
 
 /// The commander of the campaign: faults around the in-process controller.
 struct FaultCommander {
@@ -152,29 +159,34 @@ struct FaultCommander {
     log: Vec<PeriodLog>,
     panics: u64,
     out_of_range: u64,
+    /// A sample of the bytes exchanged (request, reply), for seeding the fuzz corpora.
+    traffic: Vec<(Vec<u8>, Vec<u8>)>,
 }
 
 /// The default controller behind the in-process transport.
 type Link = InProcess<STATES, TS_RULES>;
 
 /// A default controller configured over the link with `config_bytes` (an encoded config frame).
-fn configured_controller(scn: &Scenario, config_bytes: &[u8]) -> Result<Link, SilError> {
+/// Also returns the controller's answer.
+fn configured_controller(scn: &Scenario, config_bytes: &[u8]) -> Result<(Link, Vec<u8>), SilError> {
     let mut link = InProcess::new(default_controller(scn)?);
     let mut reply = Vec::new();
     link.exchange(config_bytes, &mut reply)?;
-    Ok(link)
+    Ok((link, reply))
 }
 
 impl FaultCommander {
     fn new(class: FaultClass, scn: &Scenario, law: LawKind, episodes: Vec<(u64, u64)>) -> Result<Self, SilError> {
         let config_bytes = config_frame_bytes(scn, law)?;
+        let (link, answer) = configured_controller(scn, &config_bytes)?;
         Ok(FaultCommander {
             class,
             law,
-            link: configured_controller(scn, &config_bytes)?,
+            link,
             episodes,
             sensors: SensorFaults::new(class, &scn.settings.sensors, scn.settings.seed),
             injector: LinkInjector::new(class, scn.settings.seed),
+            traffic: vec![(config_bytes.clone(), answer)],
             config_bytes,
             resend_config: false,
             i_max_a: scn.settings.actuator.i_max_a as f32,
@@ -236,6 +248,10 @@ impl Commander<Plant> for FaultCommander {
         }
         self.rx.clear();
         self.exchange(&request)?;
+        // sample the traffic: the first periods of each episode (damaged frames) and every 500th period
+        if self.traffic.len() < TRAFFIC_SAMPLES_PER_CLASS && (first || k % 500 == 0) {
+            self.traffic.push((request.clone(), self.rx.clone()));
+        }
         let mut last = None;
         for f in self.rx.split_inclusive(|&b| b == 0) {
             if let Ok(a) = decode_actuator(f) {
@@ -356,7 +372,8 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
     let start = (s.window_start_s / period).round() as u64;
     let gap = (s.episode_gap_s / period).round() as u64;
     let sup = SupervisorConfig { i_max_a: scn.settings.actuator.i_max_a as f32, ..SupervisorConfig::default() };
-    let results: Vec<Result<(FaultRow, Vec<Episode>), SilError>> = s
+    type ClassResult = (FaultRow, Vec<Episode>, Vec<(Vec<u8>, Vec<u8>)>);
+    let results: Vec<Result<ClassResult, SilError>> = s
         .classes
         .par_iter()
         .map(|&class| {
@@ -381,15 +398,17 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                     && cmd.log.last().and_then(|p| p.mode) == Some(Mode::Running),
                 radius_um_max: cmd.log.iter().skip(start as usize).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
             };
-            Ok((row, judged))
+            Ok((row, judged, std::mem::take(&mut cmd.traffic)))
         })
         .collect();
     let mut rows = Vec::new();
     let mut episodes = Vec::new();
+    let mut traffic = Vec::new();
     for r in results {
-        let (row, e) = r?;
+        let (row, e, t) = r?;
         rows.push(row);
         episodes.extend(e);
+        traffic.extend(t);
     }
     Ok(Campaign {
         settings: s.clone(),
@@ -400,6 +419,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         max_missing_frames: sup.max_missing_frames,
         rows,
         episodes,
+        traffic,
     })
 }
 
