@@ -156,3 +156,22 @@ fn runs_are_deterministic_for_a_seed_and_differ_across_seeds() {
     let c = other.run_case(&prep, &case).unwrap();
     assert_ne!(a.trace.command_a, c.trace.command_a, "the sensor noise seed must change the closed loop");
 }
+
+#[test]
+fn every_robustness_perturbation_builds_a_valid_plant_and_keeps_the_nominal_controller() {
+    use host_sim::sil::experiments::{perturbed_spec, RobustParam};
+    let nominal = RotorSpec::default();
+    for p in [RobustParam::Unbalance, RobustParam::Length, RobustParam::Viscosity] {
+        for a in [0.95, 1.0, 1.05] {
+            let s = perturbed_spec(&nominal, p, a).unwrap();
+            s.validate().unwrap();
+            let (got, want) = match p {
+                RobustParam::Unbalance => (s.unbalance.mass_radius_kg_m, nominal.unbalance.mass_radius_kg_m),
+                RobustParam::Length => (s.shaft.length_m, nominal.shaft.length_m),
+                RobustParam::Viscosity => (s.sfd.mu_f_pa_s, nominal.sfd.mu_f_pa_s),
+            };
+            assert!((got - a * want).abs() < 1e-12 * want, "{p:?} {a}");
+        }
+    }
+    assert!(perturbed_spec(&nominal, RobustParam::Length, -1.0).is_err());
+}

@@ -207,7 +207,11 @@ pub fn perturbed_spec(nominal: &RotorSpec, param: RobustParam, alpha: f64) -> Re
             s.shaft.length_m *= alpha;
             s.shaft.element_length_m = s.shaft.element_length_m.map(|l| l * alpha);
         }
-        RobustParam::Viscosity => s.sfd.mu_f_pa_s *= alpha,
+        RobustParam::Viscosity => {
+            s.sfd.mu_f_pa_s *= alpha;
+            // The derived small-motion damping is proportional to the viscosity.
+            s.sfd.c0_ns_m = s.sfd.c0_ns_m.map(|c| c * alpha);
+        }
     }
     s.validate().map_err(|e| SilError::Plant(e.to_string()))?;
     Ok(s)
