@@ -65,7 +65,9 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
         std::process::Command::new("qemu-system-arm").arg("--version").output().is_ok(),
         "qemu-system-arm is missing: `apt-get install qemu-system-arm` (cargo xtask test does this)"
     );
-    let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).expect("firmware build");
+    // MRSFD_PIL_OPT_LEVEL=s|z|2|3 rebuilds the firmware at another opt-level (the step-cost study of the README).
+    let opt = std::env::var("MRSFD_PIL_OPT_LEVEL").ok();
+    let elf = qemu::build_firmware(&root, "qemu-an386", &[], opt.as_deref()).expect("firmware build");
     let log = std::env::temp_dir().join(format!("pil-link-{}.defmt", std::process::id()));
     let mut link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
     let mut host = host_controller();

@@ -172,7 +172,7 @@ impl<const TXN: usize> ControlTask<TXN> {
         };
         self.seq = self.seq.wrapping_add(1);
 
-        let mut frame = [0u8; 64];
+        let mut frame = [0u8; 96];
         let (cmd, n) = ctl.step(&m, &mut frame);
         let coil = if cmd.enable {
             io.coil.update(cmd.current_a, sample.coil_current_a).map(|_| ())

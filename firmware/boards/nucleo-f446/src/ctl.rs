@@ -1,17 +1,55 @@
-//! The controller as the control task sees it (temporary: zero current until controller-core's Controller lands).
+//! `controller_core::Controller` as the control task's [`StepController`]: each period's ADC/keyphasor
+//! measurement becomes a `SensorFrame` (an ADC fault or a stale keyphasor becomes non-finite / zero values, which
+//! the supervisor turns into the safe current), the actuator frame's command drives the coil, and every tenth
+//! actuator frame goes out as telemetry (about 45 bytes per millisecond, half of the 921600 baud link).
+//! Configuration frames received on the serial link are applied between periods.
+
+use controller_core::fuzzy::TsModel;
+use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
+use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
+use controller_core::model::ReducedModel;
+use controller_core::protocol::{encode_actuator, SensorFrame};
+use controller_core::{Controller, ControllerConfig};
 use mrsfd_drivers::control::{Command, Measurement, StepController};
 
-pub struct FirmwareController;
+/// Telemetry decimation: one actuator frame out of this many is sent.
+const TELEMETRY_EVERY: u32 = 10;
+
+pub struct FirmwareController {
+    ctl: Controller<STATES, RULES>,
+    period_us: u64,
+}
 
 impl FirmwareController {
-    pub fn new() -> Result<Self, ()> {
-        Ok(FirmwareController)
+    pub fn new(control_hz: u32) -> Result<Self, ()> {
+        let model = ReducedModel::from_data(&DEFAULT_MODEL).map_err(|_| ())?;
+        let ts = TsModel::from_data(&DEFAULT_TS).map_err(|_| ())?;
+        let ctl = Controller::new(model, ts, ControllerConfig::default()).map_err(|_| ())?;
+        Ok(FirmwareController { ctl, period_us: 1_000_000 / control_hz.max(1) as u64 })
     }
 }
 
 impl StepController for FirmwareController {
-    fn step(&mut self, _m: &Measurement, _tx: &mut [u8]) -> (Command, usize) {
-        (Command { current_a: 0.0, enable: false }, 0)
+    fn step(&mut self, m: &Measurement, tx: &mut [u8]) -> (Command, usize) {
+        let nan = f32::NAN;
+        let frame = SensorFrame {
+            seq: m.seq,
+            time_us: m.seq as u64 * self.period_us,
+            probes_m: if m.sample_ok { m.probes_m } else { [nan; 4] },
+            coil_current_a: if m.sample_ok { m.coil_current_a } else { nan },
+            speed_rad_s: m.shaft.speed_rad_s,
+            keyphasor_phase_rad: m.shaft.angle_rad,
+        };
+        let a = self.ctl.step(&frame);
+        let n = if m.seq % TELEMETRY_EVERY == 0 { encode_actuator(&a, tx).unwrap_or(0) } else { 0 };
+        (Command { current_a: a.current_cmd_a, enable: true }, n)
     }
-    fn receive(&mut self, _bytes: &[u8]) {}
+
+    fn receive(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            // The answer to a config frame (the configuration in force) is not sent back here: the next
+            // telemetry frame shows the law in force and any CONFIG fault.
+            let _ = self.ctl.push_byte(b);
+        }
+    }
 }
