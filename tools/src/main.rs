@@ -27,6 +27,8 @@ enum Cmd {
     Fuzz(fuzz::FuzzArgs),
     /// Fuzzy identification of the damper (FCM + ANFIS); rewrites controller-core/src/generated/ts_default.*.
     Ident(ident::cli::IdentArgs),
+    /// Processor-in-the-loop: one law of the compare study with the controller in the QEMU firmware.
+    Pil(pil::PilArgs),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -35,5 +37,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Size(a) => size::size(&a),
         Cmd::Fuzz(a) => fuzz::fuzz(&a),
         Cmd::Ident(a) => ident::cli::run(&a),
+        Cmd::Pil(a) => pil::pil(&a),
     }
 }

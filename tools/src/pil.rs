@@ -1,4 +1,165 @@
 //! `cargo xtask pil`: processor-in-the-loop. The firmware runs in QEMU (mps2-an386) and host-sim's SIL loop
 //! drives it through the same byte transport it uses for the in-process controller.
+//!
+//! `cargo xtask pil --law fl|smc|fuzzy [--duration-s T] [--rpm R] [--seed S] [--json]` builds the release firmware
+//! of `qemu-an386`, settles the plant open loop on the host (as `host-sim compare` does), then runs the law closed
+//! loop with the controller in the emulator and prints the compare row of that law (reductions relative to an
+//! uncontrolled host run from the same settled plant) plus the firmware's instructions per control step.
 
 pub mod qemu;
+pub mod transport;
+
+use std::path::Path;
+use std::time::Duration;
+
+use anyhow::Context;
+use controller_core::law::LawKind;
+use host_sim::sil::cases::{Case, LawSpec};
+use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
+use host_sim::spec::RotorSpec;
+use serde::Serialize;
+
+/// The laws the firmware can run in a PIL comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PilLaw {
+    Fl,
+    Smc,
+    Fuzzy,
+}
+
+impl PilLaw {
+    pub fn kind(self) -> LawKind {
+        match self {
+            PilLaw::Fl => LawKind::FeedbackLinearization,
+            PilLaw::Smc => LawKind::SlidingMode,
+            PilLaw::Fuzzy => LawKind::Fuzzy,
+        }
+    }
+
+    pub fn label(self) -> &'static str {
+        match self {
+            PilLaw::Fl => "fl",
+            PilLaw::Smc => "smc",
+            PilLaw::Fuzzy => "fuzzy",
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PilArgs {
+    /// The law the firmware runs.
+    #[arg(long, value_enum)]
+    pub law: PilLaw,
+    /// Closed-loop duration after the settle (s); QEMU takes ~1-6 ms of wall time per 100 us period.
+    #[arg(long, default_value_t = 0.05)]
+    pub duration_s: f64,
+    /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Open-loop settling on the host before the law starts (s).
+    #[arg(long, default_value_t = 0.5)]
+    pub settle_s: f64,
+    /// Statistics over the last this many revolutions of the run (the whole run if it is shorter).
+    #[arg(long, default_value_t = 10.0)]
+    pub window_rev: f64,
+    /// Timeout of one exchange with the emulator (s).
+    #[arg(long, default_value_t = 2.0)]
+    pub timeout_s: f64,
+    /// JSON on stdout instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Instructions the firmware spent per control step.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct InstructionsPerStep {
+    pub mean: f64,
+    pub max: u32,
+    pub steps: u64,
+}
+
+/// The compare row of the PIL run plus the step cost.
+#[derive(Debug, Clone, Serialize)]
+pub struct PilRow {
+    #[serde(flatten)]
+    pub row: CompareRow,
+    pub transport: &'static str,
+    pub speed_rpm: f64,
+    pub duration_s: f64,
+    pub settle_s: f64,
+    pub seed: u64,
+    pub instructions_per_step: InstructionsPerStep,
+}
+
+pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
+    if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
+        anyhow::bail!("invalid `--timeout-s` = {}: expected > 0", a.timeout_s);
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().context("repo root")?.to_path_buf();
+    let spec = RotorSpec::default();
+    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
+    if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
+        anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
+    }
+    if !(a.settle_s.is_finite() && (0.0..=100.0).contains(&a.settle_s)) {
+        anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", a.settle_s);
+    }
+    let scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
+    let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).context("building the QEMU firmware")?;
+    eprintln!("pil: settling the plant open loop for {} s on the host", a.settle_s);
+    let prep = scn.prepare()?;
+    let start = prep.plant.time_s();
+    let end = start + scn.settings.duration_s;
+    let window = SteadyWindow::last_revolutions(end, scn.profile.speed_rad_s(end), a.window_rev);
+    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    let none = scn.run_case(&prep, &Case::new("none", LawSpec::Constant(0.0)))?;
+    let none_row = row_of("none", &none, &window, r_ohm).context("uncontrolled run shorter than a sample")?;
+
+    let log = std::env::temp_dir().join(format!("mrsfd-pil-{}.defmt", std::process::id()));
+    eprintln!("pil: $ {:?}", qemu::qemu_command(&elf, Path::new("<socket>")));
+    let link = qemu::QemuLink::spawn(&elf, &log)?;
+    let timeout = Duration::from_secs_f64(a.timeout_s);
+    let (run, cost) = transport::run_pil(&scn, &prep, a.law.kind(), link, timeout)?;
+    let row = row_of(a.law.label(), &run, &window, r_ohm).context("PIL run shorter than a sample")?;
+    let reference = none_row.radius_um;
+    let mut rows = [none_row, row];
+    set_reductions(&mut rows, &reference);
+    let [_, row] = rows;
+    let out = PilRow {
+        row,
+        transport: "qemu",
+        speed_rpm: scn.profile.speed_rad_s(start) * 60.0 / std::f64::consts::TAU,
+        duration_s: scn.settings.duration_s,
+        settle_s: scn.settle_s,
+        seed: scn.settings.seed,
+        instructions_per_step: InstructionsPerStep { mean: cost.mean, max: cost.max, steps: cost.steps },
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&out)?);
+    } else {
+        let r = &out.row;
+        println!(
+            "PIL {} in QEMU at {:.0} rpm, {} s after a {} s settle (seed {}), defmt log {}",
+            r.law,
+            out.speed_rpm,
+            out.duration_s,
+            out.settle_s,
+            out.seed,
+            log.display()
+        );
+        println!(
+            "  disc radius (um): min {:.3} mean {:.3} max {:.3}; reduction vs none: max {:.1} % mean {:.1} %",
+            r.radius_um.min, r.radius_um.mean, r.radius_um.max, r.reduction_max_pct, r.reduction_mean_pct
+        );
+        println!(
+            "  current rms {:.3} A max {:.3} A, coil power {:.3} W, damper force max {:.1} N",
+            r.current_a.rms, r.current_a.max, r.coil_power_w, r.damper_force_n_max
+        );
+        println!("  frames: sent {} received {} rejected {}", r.frames.sent, r.frames.received, r.frames.rejected);
+        println!("  instructions per step: mean {:.0} max {} over {} steps", cost.mean, cost.max, cost.steps);
+    }
+    Ok(())
+}

@@ -1,0 +1,70 @@
+//! Processor-in-the-loop reproduces software-in-the-loop: the same closed loop (nominal rotor, settled open loop on
+//! the host, then each of fl, smc and fuzzy for a short run with the same noise seed) once with the controller in
+//! process and once with the controller in the firmware under QEMU, both through host-sim's byte transport. The
+//! firmware's replies are byte-identical to the host controller's (tests/tests/pil_link.rs), so the orbits must be
+//! the same; the test allows 1 % on the disc radius min/mean/max and requires every frame answered on both sides.
+//!
+//! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` rustup target (as pil_link.rs).
+
+#[allow(dead_code)]
+#[path = "../../tools/src/pil/qemu.rs"]
+mod qemu;
+#[allow(dead_code)]
+#[path = "../../tools/src/pil/transport.rs"]
+mod transport;
+
+use controller_core::law::LawKind;
+use host_sim::sil::cases::{Case, LawSpec};
+use host_sim::sil::stats::MinMeanMax;
+use host_sim::sil::table::{row_of, SteadyWindow};
+use host_sim::spec::RotorSpec;
+use std::path::Path;
+use std::time::Duration;
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 0.01 * b.abs().max(1e-9)
+}
+
+#[test]
+fn pil_orbit_matches_sil_for_every_law() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf();
+    assert!(
+        std::process::Command::new("qemu-system-arm").arg("--version").output().is_ok(),
+        "qemu-system-arm is missing: `apt-get install qemu-system-arm` (cargo xtask test does this)"
+    );
+    let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).expect("firmware build");
+    let spec = RotorSpec::default();
+    let rpm = spec.operation.speed_rpm;
+    let scn = transport::compare_scenario(spec, rpm, 0.03, 3, 0.2).expect("scenario");
+    let prep = scn.prepare().expect("settled plant");
+    let start = prep.plant.time_s();
+    let end = start + scn.settings.duration_s;
+    // The whole closed-loop run (shorter than the 10 revolutions of compare's window).
+    let window = SteadyWindow::last_revolutions(end, scn.profile.speed_rad_s(end), 10.0);
+    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    for (label, kind) in
+        [("fl", LawKind::FeedbackLinearization), ("smc", LawKind::SlidingMode), ("fuzzy", LawKind::Fuzzy)]
+    {
+        let sil = scn.run_case(&prep, &Case::new(label, LawSpec::Core(kind))).expect("SIL run");
+        let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-{label}.defmt", std::process::id()));
+        let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
+        let (pil, cost) = transport::run_pil(&scn, &prep, kind, link, Duration::from_secs(5)).expect("PIL run");
+        let s = row_of(label, &sil, &window, r_ohm).expect("SIL row");
+        let p = row_of(label, &pil, &window, r_ohm).expect("PIL row");
+        eprintln!(
+            "{label}: SIL radius {:?} um, PIL radius {:?} um, current rms {:.4} / {:.4} A, {:.0} (max {}) instructions/step",
+            s.radius_um, p.radius_um, s.current_a.rms, p.current_a.rms, cost.mean, cost.max
+        );
+        let pairs = |m: &MinMeanMax| [m.min, m.mean, m.max];
+        for (i, (a, b)) in pairs(&p.radius_um).into_iter().zip(pairs(&s.radius_um)).enumerate() {
+            assert!(close(a, b), "{label}: radius stat {i} (min/mean/max): PIL {a} um vs SIL {b} um");
+        }
+        assert!(close(p.current_a.rms, s.current_a.rms), "{label}: current rms {:?} vs {:?}", p.current_a, s.current_a);
+        assert_eq!(p.frames, s.frames, "{label}: frame counters");
+        // Byte-identical replies: the very same command sequence, hence the same orbit.
+        assert_eq!(pil.trace.command_a, sil.trace.command_a, "{label}: commanded currents");
+        assert_eq!(p.frames.rejected, 0, "{label}: rejected frames");
+        assert_eq!(cost.steps, pil.periods, "{label}: one cost record per period");
+        assert!(cost.mean > 0.0 && cost.max > 0, "{label}: the firmware reports its step cost");
+    }
+}

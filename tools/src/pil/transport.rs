@@ -1,0 +1,90 @@
+//! The PIL side of host-sim's SIL loop: a [`Transport`] over the firmware in QEMU, and one closed-loop run of a
+//! core law through it from a prepared (settled) scenario.
+//!
+//! Shared by `cargo xtask pil` and `tests/tests/pil_vs_sil.rs` (included there with `#[path]` next to `qemu.rs`,
+//! hence `super::qemu`). The firmware's per-step cost record is consumed by [`QemuLink::exchange`], so the loop
+//! only ever sees the reply frames; the instruction counts are collected here.
+
+use std::time::Duration;
+
+use super::qemu::{QemuLink, StepCost};
+use controller_core::law::{LawGains, LawKind};
+use host_sim::integrate::SpeedProfile;
+use host_sim::sil::cases::{Prepared, Scenario};
+use host_sim::sil::link::LinkCommander;
+use host_sim::sil::run::{run_loop, LoopRun, LoopSettings};
+use host_sim::sil::transport::{LinkFaults, Transport};
+use host_sim::sil::SilError;
+use host_sim::spec::RotorSpec;
+
+/// The firmware in QEMU behind host-sim's byte transport.
+pub struct QemuTransport {
+    link: QemuLink,
+    timeout: Duration,
+    /// Instructions of each step the firmware reported, in order.
+    pub instructions: Vec<u32>,
+}
+
+impl QemuTransport {
+    pub fn new(link: QemuLink, timeout: Duration) -> Self {
+        QemuTransport { link, timeout, instructions: Vec::new() }
+    }
+}
+
+impl Transport for QemuTransport {
+    fn exchange(&mut self, request: &[u8], reply: &mut Vec<u8>) -> Result<(), SilError> {
+        let n = self
+            .link
+            .exchange(request, reply, self.timeout)
+            .map_err(|e| SilError::Transport(format!("qemu: {e} (defmt log: {})", self.link.defmt_log().display())))?;
+        self.instructions.push(n);
+        Ok(())
+    }
+
+    fn name(&self) -> &str {
+        "qemu"
+    }
+}
+
+/// Run `law` closed loop for the scenario's duration from the settled plant of `prep`, with the controller in the
+/// firmware behind `link` (a freshly started emulator, so the controller starts from reset as in SIL). Returns the
+/// run and the instructions per control step (the config exchange excluded).
+pub fn run_pil(
+    scn: &Scenario,
+    prep: &Prepared,
+    law: LawKind,
+    link: QemuLink,
+    timeout: Duration,
+) -> Result<(LoopRun, StepCost), SilError> {
+    let mut plant = prep.plant.clone();
+    let transport = QemuTransport::new(link, timeout);
+    let mut commander = LinkCommander::connect(transport, law, scn, LinkFaults::none())?;
+    commander.transport.instructions.clear();
+    let run = run_loop(&mut plant, &mut commander, &scn.settings, 0.0)?;
+    Ok((run, StepCost::of(&commander.transport.instructions)))
+}
+
+/// The scenario of `host-sim compare` with its defaults (default actuator, 100 us period, 0.5 um probe noise,
+/// 4 modes in the full-state rows) on `spec` at `rpm`.
+pub fn compare_scenario(
+    spec: RotorSpec,
+    rpm: f64,
+    duration_s: f64,
+    seed: u64,
+    settle_s: f64,
+) -> Result<Scenario, SilError> {
+    let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, seed);
+    settings.control_period_s = 100e-6;
+    settings.sensors.probe_noise_rms_m = 0.5e-6;
+    settings.validate()?;
+    let profile = SpeedProfile::constant_rpm(rpm).map_err(|e| SilError::Plant(e.to_string()))?;
+    Ok(Scenario {
+        plant_spec: spec.clone(),
+        nominal_spec: spec,
+        profile,
+        settle_s,
+        settings,
+        gains: LawGains::default(),
+        full_modes: Some(4),
+    })
+}
