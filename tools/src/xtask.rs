@@ -108,25 +108,20 @@ pub fn test(args: &TestArgs) -> Result<()> {
     run(cargo().args(["build", "-p", "controller-core", "--release", "--target", THUMB, "--features", "defmt"]))?;
 
     if !args.quick {
-        step("firmware: both boards (release), the panic-never link check, host tests of the drivers");
-        let fw = repo_root().join("firmware");
-        let fw_cargo = || {
-            let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
-            c.current_dir(&fw);
-            c
-        };
-        run(fw_cargo().args(["build", "--release"]))?;
-        run(fw_cargo().args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
-        run(fw_cargo().args(["test", "-p", "mrsfd-drivers", "--target", "x86_64-unknown-linux-gnu"]))?;
+        // `size --panic-sites` disassembles the images to prove no panic is reachable from the control interrupt.
+        ensure_apt("llvm-objdump", "llvm")?;
+        step("firmware: the panic-never link check (QEMU board) and host tests of the drivers");
+        let fw = || crate::pil::qemu::firmware_cargo(&repo_root());
+        run(fw().args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
+        run(fw().args(["test", "-p", "mrsfd-drivers", "--target", "x86_64-unknown-linux-gnu"]))?;
+        step("firmware: both boards as shipped, size against the budgets, panic reachability from the control entry");
+        crate::size::size(&crate::size::SizeArgs { json: false, no_build: false, panic_sites: true })?;
     }
 
     step("host test suite (release: the simulation tests integrate seconds of rotor motion)");
     run(cargo().args(["test", "--workspace", "--release"]))?;
 
     if !args.quick {
-        step("firmware size against the budgets");
-        crate::size::size(&crate::size::SizeArgs { json: false, no_build: false, panic_sites: false })?;
-
         step("bounded fuzzing of every decoder and of the whole controller");
         crate::fuzz::fuzz(&crate::fuzz::FuzzArgs { seconds: FUZZ_SECONDS_IN_SUITE, targets: Vec::new() })?;
     }

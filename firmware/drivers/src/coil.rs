@@ -145,7 +145,8 @@ impl<PWM: SetDutyCycle, EN: OutputPin> CoilDriver<PWM, EN> {
             self.enable.set_high().map_err(|_| CoilError::Enable)?;
             self.enabled = true;
         }
-        let cmd = if command_a.is_finite() { command_a.clamp(0.0, self.config.i_max_a) } else { 0.0 };
+        // `max`/`min` rather than `clamp`: `f32::clamp` asserts its bounds, a panic path the control interrupt must not have.
+        let cmd = if command_a.is_finite() { command_a.max(0.0).min(self.config.i_max_a) } else { 0.0 };
         let meas = if measured_a.is_finite() { measured_a } else { cmd };
         let err = cmd - meas;
         let v_bus = self.config.bus_voltage_v;
@@ -156,9 +157,9 @@ impl<PWM: SetDutyCycle, EN: OutputPin> CoilDriver<PWM, EN> {
         // in the direction the error pushes it.
         let saturated = (duty >= 1.0 && err > 0.0) || (duty <= 0.0 && err < 0.0);
         if !saturated {
-            self.integral_v = integral.clamp(0.0, v_bus);
+            self.integral_v = integral.max(0.0).min(v_bus);
         }
-        let duty = duty.clamp(0.0, 1.0);
+        let duty = duty.max(0.0).min(1.0);
         let max = self.pwm.max_duty_cycle();
         let ticks = (duty * max as f32 + 0.5) as u16;
         self.pwm.set_duty_cycle(ticks.min(max)).map_err(|_| CoilError::Pwm)?;
