@@ -4,6 +4,7 @@
 //! reset to zero.
 #![no_main]
 
+use controller_core::generated::rotor_default::STATES;
 use controller_core::model::{ObserverState, ReducedModel, ReducedModelData};
 use controller_core_fuzz::{encoded, floats, repaired_blob, tame};
 use libfuzzer_sys::fuzz_target;
@@ -39,8 +40,9 @@ fn check<const N: usize>(bytes: &[u8], inputs: &[f32]) {
 
 fuzz_target!(|data: &[u8]| {
     let inputs = floats(data, 7);
+    // the smallest model, and the generated default one (whose blob seeds the corpus)
     check::<3>(data, &inputs);
-    check::<10>(data, &inputs);
+    check::<STATES>(data, &inputs);
     check::<3>(&repaired_blob(&template::<3>(), data), &inputs);
-    check::<10>(&repaired_blob(&template::<10>(), data), &inputs);
+    check::<STATES>(&repaired_blob(&template::<STATES>(), data), &inputs);
 });

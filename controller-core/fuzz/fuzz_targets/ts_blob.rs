@@ -4,6 +4,7 @@
 #![no_main]
 
 use controller_core::fuzzy::{TsModel, TsModelData};
+use controller_core::generated::ts_default::RULES;
 use controller_core_fuzz::{encoded, floats, repaired_blob};
 use libfuzzer_sys::fuzz_target;
 
@@ -33,8 +34,9 @@ fn check<const R: usize>(bytes: &[u8], eps: &[f32]) {
 
 fuzz_target!(|data: &[u8]| {
     let eps = floats(data, 4);
+    // one rule, and the generated default's rule count (whose blob seeds the corpus)
     check::<1>(data, &eps);
-    check::<5>(data, &eps);
+    check::<RULES>(data, &eps);
     check::<1>(&repaired_blob(&template::<1>(), data), &eps);
-    check::<5>(&repaired_blob(&template::<5>(), data), &eps);
+    check::<RULES>(&repaired_blob(&template::<RULES>(), data), &eps);
 });
