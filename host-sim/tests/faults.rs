@@ -80,7 +80,9 @@ fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
             );
         }
     }
-    for class in [FaultClass::LinkSilence, FaultClass::ControllerReset, FaultClass::NonFinite] {
+    for class in
+        [FaultClass::LinkSilence, FaultClass::ControllerReset, FaultClass::NonFinite, FaultClass::ProbeSaturation]
+    {
         let r = row(class);
         assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
     }

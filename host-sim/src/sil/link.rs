@@ -62,7 +62,10 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
         },
         law: LawKind::Passive,
         gains: scn.gains,
-        supervisor: SupervisorConfig { probe_range_m: scn.settings.sensors.probe_range_m as f32, ..Default::default() },
+        supervisor: SupervisorConfig {
+            probe_range_m: scn.settings.sensors.supervisor_probe_range_m() as f32,
+            ..Default::default()
+        },
     };
     Controller::new(model, default_ts()?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
 }

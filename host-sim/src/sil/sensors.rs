@@ -77,6 +77,14 @@ impl SensorSettings {
     pub fn adc_lsb_v(&self) -> f64 {
         2.0 * self.adc_range_v / (1u64 << self.adc_bits) as f64
     }
+
+    /// The probe range the supervisor should enforce, m: the probe's linear range or what the ADC can represent,
+    /// whichever is smaller, less 2 %. With 7.87 V/mm into +-10 V the ADC saturates at 1.27 mm, inside the probe's
+    /// 1.5 mm, so a range check at 1.5 mm could never see a saturated probe; the 2 % margin puts the limit below
+    /// the rail reading, so a saturated channel is out of range.
+    pub fn supervisor_probe_range_m(&self) -> f64 {
+        self.probe_range_m.min(self.adc_range_v / self.probe_sensitivity_v_per_m) * 0.98
+    }
 }
 
 /// A bipolar ADC: clip to the input range, round to the nearest code, return the code's voltage.
@@ -200,6 +208,19 @@ impl Keyphasor {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_saturated_probe_reads_beyond_the_supervisor_range() {
+        let s = SensorSettings { probe_noise_rms_m: 0.0, ..SensorSettings::default() };
+        let range = s.supervisor_probe_range_m();
+        let rail = SensorChain::new(s, 0).unwrap().probes_m([1.0, -1.0], [1.0, -1.0]);
+        for p in rail {
+            assert!(p.abs() > range, "rail reading {p} m within the range {range} m");
+        }
+        // and the largest in-range displacement the ADC can still represent reads within it
+        let mut c = SensorChain::new(s, 0).unwrap();
+        assert!(c.probes_m([range * 0.99, 0.0], [0.0, 0.0])[0].abs() <= range);
+    }
 
     #[test]
     fn quantisation_error_is_within_half_an_lsb_and_noise_free_chain_is_deterministic() {
