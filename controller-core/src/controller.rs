@@ -132,6 +132,8 @@ pub struct Controller<const N: usize, const R: usize> {
     /// `B_MRSFD` at the latest estimate: the damper force per unit viscosity over the coming period.
     b_last: [f32; 2],
     last_input: LawInput,
+    /// The last actuator frame sent: the answer to a stale frame, which must not advance the model.
+    last_reply: Option<ActuatorFrame>,
     rx: FrameReceiver,
 }
 
@@ -154,13 +156,23 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             speed_rad_s: 0.0,
             b_last: [0.0; 2],
             last_input: LawInput::default(),
+            last_reply: None,
             rx: FrameReceiver::new(),
         })
     }
 
     /// One control period with a received sensor frame.
+    ///
+    /// A frame refused only as stale (a duplicate or a late one) is not a period: the period's own frame came or
+    /// will come, or the tick stands in for it. It gets the last reply again, flagged [`Faults::STALE`], and the
+    /// model does not predict, so the observer advances exactly once per period.
     pub fn step(&mut self, frame: &SensorFrame) -> ActuatorFrame {
         let verdict = self.sup.on_frame(frame);
+        if !verdict.accept && verdict.faults == Faults::STALE {
+            if let Some(last) = self.last_reply {
+                return ActuatorFrame { seq: self.next_seq(), faults: self.sup.take_status(), ..last };
+            }
+        }
         self.apply_reset_request();
         let result = if verdict.accept {
             self.sensor_seq = frame.seq;
@@ -323,7 +335,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         let [x, y] = input.est.disc_pos_m;
         let rho = x * x + y * y;
         self.last_input = input;
-        ActuatorFrame {
+        let reply = ActuatorFrame {
             seq: self.next_seq(),
             sensor_seq: self.sensor_seq,
             current_cmd_a: cmd,
@@ -336,7 +348,9 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 q: demand.q,
                 demand_pa_s: demand.viscosity_pa_s,
             },
-        }
+        };
+        self.last_reply = Some(reply);
+        reply
     }
 }
 
@@ -456,6 +470,27 @@ mod tests {
         assert_eq!(last.mode, Mode::Running);
         assert!(last.faults.is_empty());
         assert_eq!(last.current_cmd_a, 2.0);
+    }
+
+    #[test]
+    fn a_stale_frame_does_not_advance_the_model() {
+        let probes = |k: u32| [1e-4 * (0.3 * k as f32).sin(), 1e-4 * (0.3 * k as f32).cos(), 0.0, 0.0];
+        let mut clean = controller(LawKind::FeedbackLinearization);
+        for seq in 0..250 {
+            clean.step(&frame(seq, probes(seq)));
+        }
+        let mut dup = clean.clone();
+        let last = clean.step(&frame(250, probes(250)));
+        dup.step(&frame(250, probes(250)));
+        // the same frame again (duplicated in the link), then an older one (reordered)
+        for old in [250, 249] {
+            let a = dup.step(&frame(old, probes(old)));
+            assert!(a.faults.contains(Faults::STALE));
+            assert_eq!((a.current_cmd_a, a.sensor_seq, a.mode), (last.current_cmd_a, 250, last.mode));
+        }
+        assert_eq!(dup.observer().x, clean.observer().x, "stale frames moved the observer");
+        let (a, b) = (clean.step(&frame(251, probes(251))), dup.step(&frame(251, probes(251))));
+        assert_eq!((a.current_cmd_a, a.diag, a.mode, a.faults), (b.current_cmd_a, b.diag, b.mode, b.faults));
     }
 
     #[test]
