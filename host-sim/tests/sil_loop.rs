@@ -2,14 +2,15 @@
 //! run is the open-loop plant run, and every law reduces the 1000 rpm orbit of the default rotor.
 
 use controller_core::law::{LawGains, LawKind};
+use controller_core::protocol::{decode_actuator, encode_sensor, ActuatorFrame, FRAME_MAX};
 use controller_core::protocol::{ConfigFrame, ConfigOp};
-use controller_core::supervisor::SupervisorConfig;
+use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
 use host_sim::integrate::{Plant, SpeedProfile};
 use host_sim::sil::cases::{Case, LawSpec, Scenario};
 use host_sim::sil::experiments;
-use host_sim::sil::link::{default_controller, DirectCommander, InProcess, LinkCommander};
-use host_sim::sil::run::{run_loop, LoopSettings};
-use host_sim::sil::transport::LinkFaults;
+use host_sim::sil::link::{default_controller, sensor_frame, DirectCommander, InProcess, LinkCommander};
+use host_sim::sil::run::{run_loop, LoopSettings, Measurement};
+use host_sim::sil::transport::{LinkFaults, Transport};
 use host_sim::spec::RotorSpec;
 
 fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {
@@ -52,6 +53,49 @@ fn frames_are_lossless_sil_equals_calling_the_core_directly() {
         let distinct = a.trace.command_a.windows(2).filter(|w| w[0] != w[1]).count();
         // Not a trivially constant command (the start-up safe current, then the law).
         assert!(distinct > 0 || active > 0, "{kind:?}: the law never moved the command");
+    }
+}
+
+/// Exchanges `request` with `t` and decodes the one actuator frame that must come back.
+fn one_reply<const N: usize, const R: usize>(t: &mut InProcess<N, R>, request: &[u8]) -> ActuatorFrame {
+    let mut reply = Vec::new();
+    t.exchange(request, &mut reply).unwrap();
+    let frames: Vec<_> = reply.split_inclusive(|&b| b == 0).map(|f| decode_actuator(f).unwrap()).collect();
+    assert_eq!(frames.len(), 1, "one reply per period");
+    frames[0]
+}
+
+#[test]
+fn a_silent_or_stale_only_link_runs_the_watchdog_in_sil() {
+    let scn = scenario(1000.0, 0.1, 0.05);
+    let m = |seq: u32| Measurement {
+        seq,
+        time_s: 1e-4 * f64::from(seq + 1),
+        probes_m: [1e-5, -1e-5, 1e-5, -1e-5],
+        coil_current_a: 1.0,
+        speed_rad_s: 104.7,
+        phase_rad: 0.0,
+    };
+    let frame = |seq: u32| {
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_sensor(&sensor_frame(&m(seq)), &mut buf).unwrap();
+        buf[..n].to_vec()
+    };
+    let watchdog = SupervisorConfig::default().watchdog_periods;
+    for silent in [true, false] {
+        let mut t = InProcess::new(default_controller(&scn).unwrap());
+        let a = one_reply(&mut t, &frame(0));
+        assert!(!a.faults.contains(Faults::WATCHDOG));
+        // a silent link sends nothing; a link that only repeats sends the last frame again each period
+        let request = if silent { Vec::new() } else { frame(0) };
+        for k in 1..=watchdog + 1 {
+            let mut reply = Vec::new();
+            t.exchange(&request, &mut reply).unwrap();
+            let last = reply.split_inclusive(|&b| b == 0).map(|f| decode_actuator(f).unwrap()).last();
+            let a = last.expect("the tick answers every period");
+            assert_eq!(a.faults.contains(Faults::WATCHDOG), k > watchdog, "silent {silent}, period {k}");
+        }
+        assert_eq!(t.controller.mode(), Mode::Fault, "silent {silent}");
     }
 }
 

@@ -28,7 +28,7 @@ use controller_core::protocol::{
     decode_actuator, decode_config, encode_config, encode_sensor, ActuatorFrame, ConfigFrame, ConfigOp, SensorFrame,
     FRAME_MAX,
 };
-use controller_core::supervisor::SupervisorConfig;
+use controller_core::supervisor::{Faults, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig, Reply};
 
 /// Number of TS rules of the generated default model.
@@ -85,21 +85,21 @@ impl<const N: usize, const R: usize> InProcess<N, R> {
 impl<const N: usize, const R: usize> Transport for InProcess<N, R> {
     fn exchange(&mut self, request: &[u8], reply: &mut Vec<u8>) -> Result<(), SilError> {
         let mut answered_sensor = false;
-        let mut any_frame = false;
         for frame in request.split_inclusive(|&b| b == 0) {
-            any_frame = true;
             let r = match self.controller.handle_bytes(frame) {
                 Ok(r) => r,
                 // Refused bytes are the controller's business (it flags DECODE); the period still ends below.
                 Err(_) => continue,
             };
-            answered_sensor |= matches!(r, Reply::Actuator(_));
+            // A frame refused only as stale is answered but is not this period's frame: the tick still runs.
+            answered_sensor |= matches!(r, Reply::Actuator(a) if !a.faults.contains(Faults::STALE));
             let n = Controller::<N, R>::encode_reply(&r, &mut self.out)
                 .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
             reply.extend_from_slice(&self.out[..n]);
         }
-        if any_frame && !answered_sensor && !is_config_only(request) {
-            // No good sensor frame this period: the firmware's periodic tick answers instead.
+        if !answered_sensor && !is_config_only(request) {
+            // No good sensor frame this period (lost, damaged, stale, or a silent link: an empty request): the
+            // firmware's periodic tick answers instead, so the watchdog runs in SIL as on the MCU.
             let a = self.controller.tick();
             let n = Controller::<N, R>::encode_reply(&Reply::Actuator(a), &mut self.out)
                 .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
@@ -113,9 +113,10 @@ impl<const N: usize, const R: usize> Transport for InProcess<N, R> {
     }
 }
 
-/// A request that decodes as config frames only is a configuration exchange, not a control period.
+/// A request that decodes as config frames only is a configuration exchange, not a control period. An empty
+/// request is a control period in which nothing arrived.
 fn is_config_only(request: &[u8]) -> bool {
-    request.split_inclusive(|&b| b == 0).all(|f| decode_config(f).is_ok())
+    !request.is_empty() && request.split_inclusive(|&b| b == 0).all(|f| decode_config(f).is_ok())
 }
 
 /// Speaks frames to a controller behind any transport.
