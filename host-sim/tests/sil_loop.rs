@@ -91,7 +91,7 @@ fn a_silent_or_stale_only_link_runs_the_watchdog_in_sil() {
         for k in 1..=watchdog + 1 {
             let mut reply = Vec::new();
             t.exchange(&request, &mut reply).unwrap();
-            let last = reply.split_inclusive(|&b| b == 0).map(|f| decode_actuator(f).unwrap()).last();
+            let last = reply.split_inclusive(|&b| b == 0).map(|f| decode_actuator(f).unwrap()).next_back();
             let a = last.expect("the tick answers every period");
             assert_eq!(a.faults.contains(Faults::WATCHDOG), k > watchdog, "silent {silent}, period {k}");
         }
