@@ -170,7 +170,15 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         let verdict = self.sup.on_frame(frame);
         if !verdict.accept && verdict.faults == Faults::STALE {
             if let Some(last) = self.last_reply {
-                return ActuatorFrame { seq: self.next_seq(), faults: self.sup.take_status(), ..last };
+                // Mode and command come from the supervisor now: a config or a tick since the last reply may have
+                // changed the safe current or left `Running`.
+                return ActuatorFrame {
+                    seq: self.next_seq(),
+                    mode: self.sup.mode(),
+                    current_cmd_a: self.sup.command_a(last.current_cmd_a),
+                    faults: self.sup.take_status(),
+                    ..last
+                };
             }
         }
         self.apply_reset_request();
