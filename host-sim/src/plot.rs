@@ -188,11 +188,7 @@ fn color(i: usize) -> RGBColor {
 
 fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(), PlotError> {
     ensure_font()?;
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
-    }
-    let root = BitMapBackend::new(path, (chart.width_px, chart.height_px)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let root = white_bitmap(path, chart.width_px, chart.height_px)?;
     let mut cc = ChartBuilder::on(&root)
         .caption(&chart.title, (FAMILY, 24))
         .margin(15)
@@ -306,11 +302,7 @@ pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<(), PlotError> {
     }
     let (ylo, yhi) = padded((lo, hi), 0.08);
     let (ylo, yhi) = (if lo >= 0.0 { 0.0 } else { ylo }, if hi <= 0.0 { 0.0 } else { yhi });
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
-    }
-    let root = BitMapBackend::new(path, (chart.width_px, chart.height_px)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    let root = white_bitmap(path, chart.width_px, chart.height_px)?;
     let mut cc = ChartBuilder::on(&root)
         .caption(&chart.title, (FAMILY, 24))
         .margin(15)
@@ -387,11 +379,29 @@ pub fn write_csv(path: &Path, header: &[&str], columns: &[&[f64]]) -> Result<(),
     write_text(path, &out)
 }
 
-/// Write a text file (CSV with mixed text columns, JSON), creating parent directories.
-pub fn write_text(path: &Path, text: &str) -> Result<(), PlotError> {
+/// Create the parent directories of `path` (none for a bare file name).
+fn create_parent_dir(path: &Path) -> Result<(), PlotError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| io_err(path, e))?;
     }
+    Ok(())
+}
+
+/// A white bitmap canvas of the given size at `path`, its parent directories created.
+fn white_bitmap(
+    path: &Path,
+    width_px: u32,
+    height_px: u32,
+) -> Result<DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>, PlotError> {
+    create_parent_dir(path)?;
+    let root = BitMapBackend::new(path, (width_px, height_px)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+    Ok(root)
+}
+
+/// Write a text file (CSV with mixed text columns, JSON), creating parent directories.
+pub fn write_text(path: &Path, text: &str) -> Result<(), PlotError> {
+    create_parent_dir(path)?;
     std::fs::write(path, text).map_err(|e| io_err(path, e))
 }
 
