@@ -23,12 +23,16 @@ fn ready_plant() -> Plant {
     p
 }
 
-fn run(p: &mut Plant) {
+/// Run the 2 s; returns the total number of local Newton iterations.
+fn run(p: &mut Plant) -> usize {
     let steps = (SIM_S / DT_S).round() as usize;
+    let mut iterations = 0;
     for _ in 0..steps {
         p.advance(DT_S, MU_PA_S).expect("step");
+        iterations += p.newton_iterations();
     }
     black_box(p.disc_xy_m());
+    iterations
 }
 
 fn thread_cpu_time() -> Duration {
@@ -49,10 +53,11 @@ fn bench(c: &mut Criterion) {
 
 fn realtime_factor() {
     let (mut best_wall, mut best_cpu) = (f64::MAX, f64::MAX);
+    let mut iterations = 0;
     for _ in 0..5 {
         let mut p = ready_plant();
         let (w0, c0) = (Instant::now(), thread_cpu_time());
-        run(&mut p);
+        iterations = run(&mut p);
         best_wall = best_wall.min(w0.elapsed().as_secs_f64());
         best_cpu = best_cpu.min((thread_cpu_time() - c0).as_secs_f64());
     }
@@ -67,6 +72,7 @@ fn realtime_factor() {
         best_cpu,
         best_cpu / steps * 1e6
     );
+    println!("local Newton iterations per step: {:.2} (mean)", iterations as f64 / steps);
 }
 
 criterion_group!(benches, bench);

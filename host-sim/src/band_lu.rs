@@ -1,24 +1,23 @@
-//! Banded LU factorisation (no pivoting) and fast triangular solves for the Newmark effective matrix.
+//! Banded LU factorisation (no pivoting) with twisted substitution chains, for the Newmark effective matrix.
 //!
 //! Why no pivoting: the effective matrix `K_eff = K + a1 (C + Omega G) + a0 M` has the symmetric part
 //! `K + a1 C + a0 M`, which is positive definite (M positive definite, K and C positive semi-definite, a0, a1 > 0), and
 //! the skew part `a1 Omega G`. Every leading principal block of a matrix with positive definite symmetric part has a
 //! positive definite symmetric part too, hence is nonsingular, so Gaussian elimination without row exchanges never
-//! meets a zero pivot (Golub & Van Loan, "positive definite nonsymmetric systems"). Its growth is bounded in terms of
-//! `||S T^-1||` (S skew, T symmetric part); for a rotor `a1 Omega G` is tiny next to `a0 M` (gyroscopic coupling of
-//! the disc's tilt is about 1 % of its inertia term at 100 us steps), so elimination is as stable as Cholesky. Not
-//! pivoting keeps the factors inside the original band (`kl` below, `ku` above), with no fill. The factorisation
-//! still checks every pivot and records the element growth, and returns an error on a breakdown instead of garbage.
+//! meets a zero pivot (Golub & Van Loan, "positive definite nonsymmetric systems"); the same holds for any symmetric
+//! reordering of the rows and columns. Its growth is bounded in terms of `||S T^-1||` (S skew, T symmetric part); for
+//! a rotor `a1 Omega G` is tiny next to `a0 M` (gyroscopic coupling of the disc's tilt is about 1 % of its inertia
+//! term at 100 us steps), so elimination is as stable as Cholesky. Not pivoting keeps the factors inside the band,
+//! with no fill. The factorisation still checks every pivot and records the element growth, and returns an error on
+//! a breakdown instead of garbage.
 //!
-//! Storage is row-major with a fixed row stride `w` (a multiple of 8): the two entries nearest the diagonal of each
-//! row of L and U are kept apart, and the rest of the row (`L[i, i-2-w .. i-3]`, `U[i, i+3 .. i+2+w]`, zero-padded)
-//! is a fixed-length dot product of contiguous memory against a zero-padded work vector: no bounds logic in the inner
-//! loop, it vectorises, and it stays off the serial dependency chain of the substitution. U is stored scaled by its
-//! diagonal so that each back-substitution step ends with one multiply-subtract on that chain.
+//! Why twisted: a substitution is a serial recurrence, each unknown waiting for the previous one, so its speed is set
+//! by the latency of one multiply-add, not by the arithmetic. Ordering the rows so that elimination proceeds from both
+//! ends of the band towards the middle ([`BandLu`]) gives two independent recurrences of half the length, which the
+//! processor advances side by side in the two lanes of one vector register.
 
 use crate::band::BandMatrix;
 
-/// Why a factorisation failed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BandLuError {
     /// Pivot `index` is zero, not finite, or negligible against the matrix scale (the matrix is singular to working
@@ -26,6 +25,8 @@ pub enum BandLuError {
     Breakdown { index: usize, pivot: f64 },
     /// Right-hand side of the wrong length.
     Length { expected: usize, got: usize },
+    /// The band is wider than the solver's register window.
+    Band { kl: usize, ku: usize, max: usize },
 }
 
 impl core::fmt::Display for BandLuError {
@@ -35,116 +36,207 @@ impl core::fmt::Display for BandLuError {
                 write!(f, "banded LU breakdown at pivot {index} (value {pivot:e}): matrix singular or indefinite")
             }
             BandLuError::Length { expected, got } => write!(f, "vector of length {got}, expected {expected}"),
+            BandLuError::Band { kl, ku, max } => {
+                write!(f, "band with {kl} sub- and {ku} super-diagonals: at most {max} each supported")
+            }
         }
     }
 }
 impl std::error::Error for BandLuError {}
+/// LU without row exchanges, in place, of an `n x n` band held row-major with row stride `kl + ku + 1` (entry
+/// `(i, j)` at `i * (kl + ku + 1) + j + kl - i`): afterwards the strict lower band holds L (unit diagonal implied) and
+/// the rest U. A pivot that is not finite or not above `tiny` in magnitude is a breakdown. Returns `max |U|`.
+fn eliminate(work: &mut [f64], n: usize, kl: usize, ku: usize, tiny: f64) -> Result<f64, BandLuError> {
+    let wb = kl + ku + 1;
+    let mut umax: f64 = 0.0;
+    for k in 0..n {
+        let piv = work[k * wb + kl];
+        if !piv.is_finite() || piv.abs() <= tiny {
+            return Err(BandLuError::Breakdown { index: k, pivot: piv });
+        }
+        let i_end = (k + kl + 1).min(n);
+        let j_end = (k + ku + 1).min(n);
+        for i in (k + 1)..i_end {
+            let lik = work[i * wb + k + kl - i] / piv;
+            work[i * wb + k + kl - i] = lik;
+            if lik != 0.0 {
+                for j in (k + 1)..j_end {
+                    work[i * wb + j + kl - i] -= lik * work[k * wb + j + kl - k];
+                }
+            }
+        }
+        for j in k..j_end {
+            umax = umax.max(work[k * wb + j + kl - k].abs());
+        }
+    }
+    Ok(umax)
+}
 
-const CHUNK: usize = 8;
-/// Sub/super-diagonal terms kept out of the padded rows and applied from registers (see [`BandLu::solve_in_place`]).
-const NEAR: usize = 2;
+/// Register window of [`BandLu`]: the widest band (sub- or super-diagonals) it takes.
+pub const MAX_BAND: usize = 8;
+const TW: usize = MAX_BAND;
 
-/// LU factors of a band matrix, with a work vector for allocation-free solves.
+/// `a b + c`, fused where the caller knows the processor has FMA (a software `fma` would be far slower than the
+/// two operations it replaces).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// One row of a pair of substitution chains: `x = r + sum_k c_k win_k` per lane, the newest unknown (`win[0]`)
+/// added last so that only one multiply-add lies between consecutive unknowns of a chain; then `x` enters the window.
+#[inline(always)]
+fn chain_step<const FMA: bool>(c: &[[f64; 2]; TW], win: &mut [[f64; 2]; TW], r: [f64; 2]) -> [f64; 2] {
+    let mut acc = r;
+    for k in (1..TW).rev() {
+        for l in 0..2 {
+            acc[l] = madd::<FMA>(c[k][l], win[k][l], acc[l]);
+        }
+    }
+    let x = [madd::<FMA>(c[0][0], win[0][0], acc[0]), madd::<FMA>(c[0][1], win[0][1], acc[1])];
+    for k in (1..TW).rev() {
+        win[k] = win[k - 1];
+    }
+    win[0] = x;
+    x
+}
+
+/// Twisted banded LU without pivoting: the factors of `P A P^T` with `P` taking the top rows `0..m` in order and the bottom rows
+/// `m..n` reversed, so that forward and back substitution are two independent chains (one from each end of the
+/// band) that advance side by side, two unknowns per multiply-add latency instead of one.
+///
+/// With `T = 0..m`, `B` the reversed rest and `J` the reversal, the block factors are `A_TT = L1 U1`,
+/// `L21 = J A_BT U1^-1`, `U12 = L1^-1 A_TB J` and `J A_BB J - L21 U12 = L2 U2`. The coupling `A_TB` lives in the last
+/// `kc = max(kl, ku)` rows of `T` and the last `kc` columns of `B` (its rows/columns next to the split), so `L21`
+/// and `U12` are `kc x kc` blocks and `L21 U12` only changes the last `kc x kc` corner of `B`, inside its band: no
+/// fill. Both diagonal blocks have positive definite symmetric parts when `A` has (a Schur complement inherits it),
+/// so no pivoting is needed (see the module doc). `m = (n - kc) / 2` makes the chains equally long apart from `kc`
+/// rows of `B` next to the split, which run alone (the end of the forward chain, the start of the backward one).
+///
+/// Each row's coefficients of both chains are stored side by side (`[top, bottom]`), negated, so a step is `TW`
+/// two-lane multiply-adds from registers; the unknowns of both chains stay in a register window.
 #[derive(Debug, Clone)]
 pub struct BandLu {
     n: usize,
-    w: usize,
-    /// `lf[i*w + t] = L[i, i - NEAR - w + t]` (the far part of row i of L; unit diagonal not stored).
-    lf: Vec<f64>,
-    /// `L[i, i-1]`, `L[i, i-2]`.
-    l1: Vec<f64>,
-    l2: Vec<f64>,
-    /// `uf[i*w + t] = U[i, i + NEAR + 1 + t] / U[i, i]` (far part of row i of the unit-scaled U).
-    uf: Vec<f64>,
-    /// `U[i, i+1] / U[i, i]`, `U[i, i+2] / U[i, i]`.
-    u1: Vec<f64>,
-    u2: Vec<f64>,
-    /// `1 / U[i, i]`.
-    dinv: Vec<f64>,
-    /// Work vector `[w + NEAR + 1 zeros | n values | w + NEAR + 1 zeros]`.
-    pad: Vec<f64>,
+    /// Rows of the top chain.
+    m: usize,
+    /// Size of the coupling blocks (0 when the matrix is too small to split).
+    kc: usize,
+    /// `fwd[s][k - 1] = [-L1[s, s - k], -L2[s, s - k]]` (zero where absent; the top lane is zero for `s >= m`).
+    fwd: Vec<[[f64; 2]; TW]>,
+    /// `bwd[s][k - 1] = [-U1[s, s + k] / U1[s, s], -U2[s, s + k] / U2[s, s]]`.
+    bwd: Vec<[[f64; 2]; TW]>,
+    /// `[1 / U1[s, s], 1 / U2[s, s]]` (top lane zero for `s >= m`, which keeps its window at zero).
+    dinv: Vec<[f64; 2]>,
+    /// `kc x kc` row-major: `l21[r * kc + c] = L21[nb - kc + r, m - kc + c]` (rows of B, columns of T).
+    l21: Vec<f64>,
+    /// `kc x kc` row-major: `u12[r * kc + c] = U12[m - kc + r, nb - kc + c]` (rows of T, columns of B).
+    u12: Vec<f64>,
+    /// Forward results of both chains, `[top, bottom]` per step.
+    y: Vec<[f64; 2]>,
     growth: f64,
 }
 
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    // Fixed 8-wide chunks with independent lanes: the compiler maps them onto SIMD registers.
-    let mut acc = [0.0; CHUNK];
-    for (ca, cb) in a.chunks_exact(CHUNK).zip(b.chunks_exact(CHUNK)) {
-        for k in 0..CHUNK {
-            acc[k] += ca[k] * cb[k];
-        }
-    }
-    ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]))
-}
-
 impl BandLu {
-    /// Factorise `a = L U` without row exchanges (see the module doc for when that is safe).
+    /// Factorise (see the type doc); the band may have at most [`MAX_BAND`] sub- and super-diagonals.
     pub fn factor(a: &BandMatrix) -> Result<Self, BandLuError> {
-        let (n, kl, ku) = (a.n(), a.kl(), a.ku());
-        let w = kl.max(ku).saturating_sub(NEAR).max(1).div_ceil(CHUNK) * CHUNK;
-        // Dense row-major working band: row i, column j at work[i * wb + (j + kl - i)].
-        let wb = kl + ku + 1;
-        let mut work = vec![0.0; n * wb];
+        let (n, kb) = (a.n(), a.kl().max(a.ku()));
+        if kb > TW {
+            return Err(BandLuError::Band { kl: a.kl(), ku: a.ku(), max: TW });
+        }
+        let get = |i: usize, j: usize| a.get(i, j).expect("inside the matrix by construction");
         let mut amax: f64 = 0.0;
         for i in 0..n {
-            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
-                let v = a.get(i, j).expect("inside the matrix by construction");
-                work[i * wb + j + kl - i] = v;
-                amax = amax.max(v.abs());
+            for j in i.saturating_sub(kb)..(i + kb + 1).min(n) {
+                amax = amax.max(get(i, j).abs());
             }
         }
         let tiny = amax * f64::EPSILON * n as f64;
-        let mut umax: f64 = 0.0;
-        for k in 0..n {
-            let piv = work[k * wb + kl];
-            if !piv.is_finite() || piv.abs() <= tiny {
-                return Err(BandLuError::Breakdown { index: k, pivot: piv });
-            }
-            let i_end = (k + kl + 1).min(n);
-            let j_end = (k + ku + 1).min(n);
-            for i in (k + 1)..i_end {
-                let lik = work[i * wb + k + kl - i] / piv;
-                work[i * wb + k + kl - i] = lik;
-                if lik != 0.0 {
-                    for j in (k + 1)..j_end {
-                        work[i * wb + j + kl - i] -= lik * work[k * wb + j + kl - k];
-                    }
-                }
-            }
-            for j in k..j_end {
-                umax = umax.max(work[k * wb + j + kl - k].abs());
+        // Too small to split into two chains with their coupling blocks: everything in the bottom chain.
+        let kc = if kb > 0 && n >= 4 * kb { kb } else { 0 };
+        let m = if kc > 0 { (n - kc) / 2 } else { 0 };
+        let nb = n - m;
+        let wb = 2 * kb + 1;
+        let at = |w: &[f64], i: usize, j: usize| w[i * wb + j + kb - i];
+        // Top block in natural order.
+        let mut top = vec![0.0; m * wb];
+        for i in 0..m {
+            for j in i.saturating_sub(kb)..(i + kb + 1).min(m) {
+                top[i * wb + j + kb - i] = get(i, j);
             }
         }
-        let at = |i: usize, j: usize| work[i * wb + j + kl - i];
+        let umax_top = eliminate(&mut top, m, kb, kb, tiny)?;
+        // Coupling blocks from the trailing kc x kc blocks of L1 and U1. Row r of B's last kc rows is original row
+        // m + kc - 1 - r (B is reversed), row r of T's last kc rows is m - kc + r.
+        let mut l21 = vec![0.0; kc * kc];
+        let mut u12 = vec![0.0; kc * kc];
+        let (t0, b_orig) = (m - kc, |r: usize| m + kc - 1 - r);
+        for r in 0..kc {
+            // L21[r, :] Ut = A[B row r, T cols]  (Ut upper triangular).
+            for c in 0..kc {
+                let mut v = get(b_orig(r), t0 + c);
+                for q in 0..c {
+                    v -= l21[r * kc + q] * at(&top, t0 + q, t0 + c);
+                }
+                l21[r * kc + c] = v / at(&top, t0 + c, t0 + c);
+            }
+        }
+        for r in 0..kc {
+            // Lt U12 = A[T rows, B cols]  (Lt unit lower triangular); rows in order so earlier ones are final.
+            for c in 0..kc {
+                let mut v = get(t0 + r, b_orig(c));
+                for q in 0..r {
+                    v -= at(&top, t0 + r, t0 + q) * u12[q * kc + c];
+                }
+                u12[r * kc + c] = v;
+            }
+        }
+        // Bottom block reversed, minus L21 U12 in its last corner.
+        let mut bot = vec![0.0; nb * wb];
+        for s in 0..nb {
+            for t in s.saturating_sub(kb)..(s + kb + 1).min(nb) {
+                bot[s * wb + t + kb - s] = get(n - 1 - s, n - 1 - t);
+            }
+        }
+        for r in 0..kc {
+            for c in 0..kc {
+                let corr: f64 = (0..kc).map(|q| l21[r * kc + q] * u12[q * kc + c]).sum();
+                let (s, t) = (nb - kc + r, nb - kc + c);
+                bot[s * wb + t + kb - s] -= corr;
+            }
+        }
+        let umax_bot = eliminate(&mut bot, nb, kb, kb, tiny).map_err(|e| match e {
+            BandLuError::Breakdown { index, pivot } => BandLuError::Breakdown { index: n - 1 - index, pivot },
+            other => other,
+        })?;
+        let umax_c = u12.iter().fold(0.0_f64, |q, v| q.max(v.abs()));
         let mut lu = BandLu {
             n,
-            w,
-            lf: vec![0.0; n * w],
-            l1: vec![0.0; n],
-            l2: vec![0.0; n],
-            uf: vec![0.0; n * w],
-            u1: vec![0.0; n],
-            u2: vec![0.0; n],
-            dinv: vec![0.0; n],
-            pad: vec![0.0; n + 2 * (w + NEAR + 1)],
-            growth: if amax > 0.0 { umax / amax } else { 1.0 },
+            m,
+            kc,
+            fwd: vec![[[0.0; 2]; TW]; nb],
+            bwd: vec![[[0.0; 2]; TW]; nb],
+            dinv: vec![[0.0; 2]; nb],
+            l21,
+            u12,
+            y: vec![[0.0; 2]; nb],
+            growth: if amax > 0.0 { umax_top.max(umax_bot).max(umax_c) / amax } else { 1.0 },
         };
-        for i in 0..n {
-            let d = 1.0 / at(i, i);
-            lu.dinv[i] = d;
-            for j in i.saturating_sub(kl)..i {
-                match i - j {
-                    1 => lu.l1[i] = at(i, j),
-                    2 => lu.l2[i] = at(i, j),
-                    _ => lu.lf[i * w + (j + NEAR + w - i)] = at(i, j),
-                }
-            }
-            for j in (i + 1)..(i + ku + 1).min(n) {
-                match j - i {
-                    1 => lu.u1[i] = at(i, j) * d,
-                    2 => lu.u2[i] = at(i, j) * d,
-                    _ => lu.uf[i * w + (j - i - NEAR - 1)] = at(i, j) * d,
+        for (lane, (w, len)) in [(&top, m), (&bot, nb)].into_iter().enumerate() {
+            for s in 0..len {
+                let d = 1.0 / at(w, s, s);
+                lu.dinv[s][lane] = d;
+                for k in 1..=kb {
+                    if s >= k {
+                        lu.fwd[s][k - 1][lane] = -at(w, s, s - k);
+                    }
+                    if s + k < len {
+                        lu.bwd[s][k - 1][lane] = -at(w, s, s + k) * d;
+                    }
                 }
             }
         }
@@ -155,49 +247,57 @@ impl BandLu {
         self.n
     }
 
-    /// Element growth `max |U| / max |A|` of the elimination (1 for a diagonally dominant matrix).
+    /// Element growth `max |U| / max |A|` over both chains and the coupling block.
     pub fn growth(&self) -> f64 {
         self.growth
     }
 
-    /// Overwrite `b` with `A^-1 b`. No allocation.
-    ///
-    /// Substitution is a serial recurrence, so its speed is set by the latency of the chain from one unknown to the
-    /// next. The two nearest terms are therefore applied from registers, and the rest of each row (which depends only
-    /// on unknowns found at least three steps earlier) is a fixed-width dot product the processor overlaps with the
-    /// chain.
+    /// Overwrite `b` with `A^-1 b`, multiply-adds fused. No allocation. Call with `FMA = true` only where the
+    /// processor has fused multiply-add (inside a function compiled for it); `false` gives plain multiply and add.
     #[inline(always)]
-    pub fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), BandLuError> {
-        let (n, w) = (self.n, self.w);
+    pub fn solve_in_place_with<const FMA: bool>(&mut self, b: &mut [f64]) -> Result<(), BandLuError> {
+        let (n, m, kc) = (self.n, self.m, self.kc);
         if b.len() != n {
             return Err(BandLuError::Length { expected: n, got: b.len() });
         }
-        let off = w + NEAR + 1;
-        let pad = &mut self.pad[..];
-        // Forward: y_i = b_i - L[i, i-w-2..i-3] . y - L[i,i-2] y_{i-2} - L[i,i-1] y_{i-1}; pad[off + j] = y_j.
-        let (mut y1, mut y2) = (0.0, 0.0);
-        for (i, ((bi, (l1, l2)), lrow)) in
-            b.iter().zip(self.l1.iter().zip(&self.l2)).zip(self.lf.chunks_exact(w)).enumerate()
-        {
-            let s = bi - dot(lrow, &pad[i + 1..i + 1 + w]);
-            let y = (s - l2 * y2) - l1 * y1;
-            pad[off + i] = y;
-            y2 = y1;
-            y1 = y;
+        let nb = n - m;
+        // Forward: top rows s and bottom rows n - 1 - s side by side; the bottom chain's last kc rows also need the
+        // top chain's last kc results (L21), which are ready because the top chain is shorter.
+        let mut win = [[0.0; 2]; TW];
+        for s in 0..nb {
+            let mut r = [if s < m { b[s] } else { 0.0 }, b[n - 1 - s]];
+            if s + kc >= nb {
+                let row = &self.l21[(s + kc - nb) * kc..(s + kc - nb + 1) * kc];
+                for (c, &l) in row.iter().enumerate() {
+                    r[1] -= l * self.y[m - kc + c][0];
+                }
+            }
+            self.y[s] = chain_step::<FMA>(&self.fwd[s], &mut win, r);
         }
-        // Backward on the unit-scaled U: x_i = y_i / U_ii - (far row) . x - u2 x_{i+2} - u1 x_{i+1}.
-        let (mut x1, mut x2) = (0.0, 0.0);
-        for (i, ((d, (u1, u2)), urow)) in
-            self.dinv.iter().zip(self.u1.iter().zip(&self.u2)).zip(self.uf.chunks_exact(w)).enumerate().rev()
-        {
-            let s = pad[off + i] * d - dot(urow, &pad[off + i + NEAR + 1..off + i + NEAR + 1 + w]);
-            let x = (s - u2 * x2) - u1 * x1;
-            pad[off + i] = x;
-            x2 = x1;
-            x1 = x;
+        // Backward: the bottom chain's first rows (B's last, next to the split) alone, the top lane idle at zero;
+        // then U12 couples their results into the top chain's last rows, and both chains run to their ends.
+        let mut win = [[0.0; 2]; TW];
+        for s in (0..nb).rev() {
+            if s + 1 == m {
+                for r in 0..kc {
+                    let row = &self.u12[r * kc..(r + 1) * kc];
+                    let corr: f64 = row.iter().enumerate().map(|(c, &u)| u * b[n - 1 - (nb - kc + c)]).sum();
+                    self.y[m - kc + r][0] -= corr;
+                }
+            }
+            let (y, d) = (self.y[s], self.dinv[s]);
+            let x = chain_step::<FMA>(&self.bwd[s], &mut win, [y[0] * d[0], y[1] * d[1]]);
+            if s < m {
+                b[s] = x[0];
+            }
+            b[n - 1 - s] = x[1];
         }
-        b.copy_from_slice(&pad[off..off + n]);
         Ok(())
+    }
+
+    /// [`Self::solve_in_place_with`] without fused multiply-adds (any processor).
+    pub fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), BandLuError> {
+        self.solve_in_place_with::<false>(b)
     }
 
     /// `A^-1 b` into a new vector.
@@ -229,27 +329,35 @@ mod tests {
         a
     }
 
-    #[test]
-    fn solve_matches_dense_lu_and_residual_is_tiny() {
-        for (n, kl) in [(1, 0), (5, 2), (37, 7), (324, 7), (50, 9)] {
-            let a = rotor_like(n, kl, 0.3);
-            let mut lu = BandLu::factor(&a).unwrap();
-            let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() + 0.1).collect();
-            let x = lu.solve(&b).unwrap();
-            let d = a.to_dense();
-            let xd = d.clone().lu().solve(&nalgebra::DVector::from_vec(b.clone())).unwrap();
-            let mut r = vec![0.0; n];
-            a.mul_add(1.0, &x, &mut r);
-            let res = r.iter().zip(&b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-            let err = x.iter().zip(xd.iter()).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
-            assert!(res < 1e-13, "n={n}: residual {res:e}");
-            assert!(err < 1e-12, "n={n}: vs dense {err:e}");
-            assert!(lu.growth() < 10.0);
+    /// Reference: the same elimination in natural order with a textbook substitution (no reordering, no lanes).
+    fn plain_band_solve(a: &BandMatrix, b: &[f64]) -> Vec<f64> {
+        let (n, kl, ku) = (a.n(), a.kl(), a.ku());
+        let wb = kl + ku + 1;
+        let mut w = vec![0.0; n * wb];
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                w[i * wb + j + kl - i] = a.get(i, j).unwrap();
+            }
         }
+        eliminate(&mut w, n, kl, ku, 0.0).unwrap();
+        let at = |i: usize, j: usize| w[i * wb + j + kl - i];
+        let mut x = b.to_vec();
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..i {
+                x[i] -= at(i, j) * x[j];
+            }
+        }
+        for i in (0..n).rev() {
+            for j in (i + 1)..(i + ku + 1).min(n) {
+                x[i] -= at(i, j) * x[j];
+            }
+            x[i] /= at(i, i);
+        }
+        x
     }
 
     #[test]
-    fn repeated_solves_reuse_the_work_vector() {
+    fn repeated_solves_give_the_same_result() {
         let a = rotor_like(40, 7, 0.1);
         let mut lu = BandLu::factor(&a).unwrap();
         let b1: Vec<f64> = (0..40).map(|i| i as f64).collect();
@@ -258,16 +366,99 @@ mod tests {
         assert_eq!(lu.solve(&b1).unwrap(), x1);
     }
 
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter().zip(b).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max)
+    }
+
+    /// Random band matrix with a dominant diagonal and a skew part (both chains and the coupling blocks non-trivial).
+    fn random_band(n: usize, kl: usize, ku: usize, seed: u64) -> BandMatrix {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut a = BandMatrix::zeros(n, kl, ku);
+        for i in 0..n {
+            for j in i.saturating_sub(kl)..(i + ku + 1).min(n) {
+                let v: f64 = rng.random_range(-1.0..1.0);
+                a.add(i, j, if i == j { 3.0 * (kl + ku) as f64 + 1.0 + v } else { v }).unwrap();
+            }
+        }
+        a
+    }
+
+    /// Twisted solve against the dense LU and the plain band LU (forward error relative to `max |x|` below `fwd_tol`),
+    /// and its normwise backward error `|A x - b| / (|A| |x| + |b|)` (max norms) near the unit round-off.
+    fn check_twin(a: &BandMatrix, what: &str) {
+        check_twin_tol(a, what, 1e-12)
+    }
+
+    fn check_twin_tol(a: &BandMatrix, what: &str, fwd_tol: f64) {
+        let n = a.n();
+        let mut twin = BandLu::factor(a).unwrap();
+        let b: Vec<f64> = (0..n).map(|i| (i as f64 * 0.61).cos() - 0.2).collect();
+        let xd = a.to_dense().lu().solve(&nalgebra::DVector::from_vec(b.clone())).unwrap();
+        let xp = plain_band_solve(a, &b);
+        let scale = xd.iter().fold(1e-300_f64, |q, v| q.max(v.abs()));
+        let mut x = b.clone();
+        twin.solve_in_place_with::<false>(&mut x).unwrap();
+        let mut xf = b.clone();
+        twin.solve_in_place_with::<true>(&mut xf).unwrap();
+        let dense = a.to_dense();
+        let anorm = (0..n).map(|i| dense.row(i).iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max);
+        let bnorm = b.iter().fold(0.0_f64, |q, v| q.max(v.abs()));
+        for (name, sol) in [("plain", &x), ("fused", &xf)] {
+            let err = max_abs_diff(sol, xd.as_slice()) / scale;
+            assert!(err < fwd_tol, "{what}, {name}: twin vs dense {err:e}");
+            let errp = max_abs_diff(sol, &xp) / scale;
+            assert!(errp < fwd_tol, "{what}, {name}: twin vs plain band LU {errp:e}");
+            let mut r: Vec<f64> = b.iter().map(|v| -v).collect();
+            a.mul_add(1.0, sol, &mut r);
+            let xnorm = sol.iter().fold(0.0_f64, |q, v| q.max(v.abs()));
+            let berr = r.iter().fold(0.0_f64, |q, v| q.max(v.abs())) / (anorm * xnorm + bnorm);
+            assert!(berr < 1e-15, "{what}, {name}: backward error {berr:e}");
+        }
+        assert!(twin.growth() < 10.0, "{what}: growth {}", twin.growth());
+    }
+
     #[test]
-    fn breakdown_and_length_are_errors() {
+    fn twin_solve_matches_dense_and_plain_band_lu() {
+        // Small sizes fall back to one chain; kl != ku exercises the reversed bands and the coupling blocks.
+        for (n, kl, ku) in
+            [(1, 0, 0), (2, 1, 1), (5, 2, 2), (27, 7, 7), (28, 7, 7), (29, 7, 7), (37, 7, 7), (324, 7, 7)]
+        {
+            check_twin(&rotor_like(n, kl, 0.3), &format!("rotor-like n={n}"));
+            check_twin(&random_band(n, kl, ku, n as u64), &format!("random n={n} kl={kl} ku={ku}"));
+        }
+        for (n, kl, ku, seed) in [(324, 7, 7, 1), (100, 3, 5, 2), (101, 5, 3, 3), (64, 8, 8, 4), (40, 0, 4, 5)] {
+            check_twin(&random_band(n, kl, ku, seed), &format!("random n={n} kl={kl} ku={ku}"));
+        }
+        assert!(matches!(BandLu::factor(&rotor_like(30, 9, 0.1)), Err(BandLuError::Band { kl: 9, ku: 9, .. })));
+    }
+
+    #[test]
+    fn twin_solve_of_the_rotor_effective_matrix() {
+        // The Newmark effective matrix of the default rotor at 1000 rpm and 100 us steps, as the integrator builds it.
+        let model = crate::fe::FeModel::assemble(&crate::spec::RotorSpec::default()).unwrap();
+        let (dt, omega) = (1e-4, crate::spec::rpm_to_rad_s(1000.0));
+        let mut keff = model.k.clone();
+        keff.axpy(4.0 / (dt * dt), &model.m).unwrap();
+        keff.axpy(2.0 / dt, &model.c).unwrap();
+        keff.axpy(2.0 / dt * omega, &model.g).unwrap();
+        check_twin(&keff, "rotor K_eff");
+        // And a stiffness-dominated one (long step): the symmetric part's conditioning is much worse.
+        let mut kslow = model.k.clone();
+        kslow.axpy(4.0, &model.m).unwrap();
+        kslow.axpy(2.0, &model.c).unwrap();
+        kslow.axpy(2.0 * omega, &model.g).unwrap();
+        // Badly conditioned: the plain band LU is ~4e-10 from the dense LU too; the backward error stays tiny.
+        check_twin_tol(&kslow, "rotor K_eff, 1 s step", 1e-8);
+    }
+
+    #[test]
+    fn twin_breakdown_and_length_are_errors() {
         let mut a = BandMatrix::zeros(3, 1, 1);
         a.add(0, 0, 1.0).unwrap();
-        a.add(0, 1, 1.0).unwrap();
-        a.add(1, 0, 1.0).unwrap();
-        a.add(1, 1, 1.0).unwrap();
         a.add(2, 2, 1.0).unwrap();
         assert!(matches!(BandLu::factor(&a), Err(BandLuError::Breakdown { index: 1, .. })));
-        let mut lu = BandLu::factor(&rotor_like(4, 1, 0.0)).unwrap();
-        assert_eq!(lu.solve_in_place(&mut [0.0; 3]), Err(BandLuError::Length { expected: 4, got: 3 }));
+        let mut lu = BandLu::factor(&rotor_like(40, 7, 0.1)).unwrap();
+        assert_eq!(lu.solve_in_place(&mut [0.0; 39]), Err(BandLuError::Length { expected: 40, got: 39 }));
     }
 }

@@ -501,22 +501,28 @@ impl Plant {
         self.ensure_factorised(dt_s, omega1)?;
         let mut fact = self.fact.take().expect("factorised above");
         #[cfg(target_arch = "x86_64")]
-        let result = if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2 (checked just above), the only requirement of `step_avx2`.
-            unsafe { self.step_avx2(&mut fact, t1, viscosity_pa_s) }
+        let result = if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the processor supports AVX2 and FMA (checked just above), the only requirements of
+            // `step_avx2_fma`.
+            unsafe { self.step_avx2_fma(&mut fact, t1, viscosity_pa_s) }
         } else {
-            self.step_with(&mut fact, t1, viscosity_pa_s)
+            self.step_with::<false>(&mut fact, t1, viscosity_pa_s)
         };
         #[cfg(not(target_arch = "x86_64"))]
-        let result = self.step_with(&mut fact, t1, viscosity_pa_s);
+        let result = self.step_with::<{ cfg!(any(target_arch = "aarch64", target_feature = "fma")) }>(
+            &mut fact,
+            t1,
+            viscosity_pa_s,
+        );
         self.fact = Some(fact);
         result
     }
 
-    /// One step on a factorised effective matrix. Inlined into both the baseline and the AVX2 entry point of
-    /// [`Self::advance`], so the band passes are compiled for the wider vectors where the processor has them.
+    /// One step on a factorised effective matrix. Inlined into both the baseline and the AVX2/FMA entry point of
+    /// [`Self::advance`], so the band passes are compiled for the wider vectors where the processor has them;
+    /// `FMA` fuses the multiply-adds of the substitution chains (only where the processor has FMA).
     #[inline(always)]
-    fn step_with(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
+    fn step_with<const FMA: bool>(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
         let n = self.n;
         let (a0, a1, a2) = (fc.a0, fc.a1, fc.a2);
         let (km, kd) = (self.model.m.kl(), fc.d.kl());
@@ -537,7 +543,7 @@ impl Plant {
             self.rhs[self.unb_dofs[0]] += f[0];
             self.rhs[self.unb_dofs[1]] += f[1];
         }
-        fc.lu.solve_in_place(&mut self.rhs)?;
+        fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
         let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
@@ -566,9 +572,9 @@ impl Plant {
     }
 
     #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn step_avx2(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
-        self.step_with(fc, t1, mu)
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn step_avx2_fma(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
+        self.step_with::<true>(fc, t1, mu)
     }
 
     /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`.
