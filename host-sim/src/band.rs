@@ -5,7 +5,8 @@
 //! Storing the band instead of the dense 324x324 block makes assembly, products and solves O(n) instead of O(n^2).
 //!
 //! Storage is diagonal-major: diagonal `d` (offset `j - i`, from `-kl` to `ku`) is a contiguous vector of length `n`
-//! indexed by row, so a product walks each diagonal contiguously and vectorises.
+//! indexed by row, so a product walks each diagonal contiguously and vectorises. The time step's own product uses
+//! [`InPlanePair`], which stores the node blocks of stiffness and mass in the order a step reads them.
 
 use nalgebra::DMatrix;
 
@@ -119,50 +120,6 @@ impl BandMatrix {
         }
     }
 
-    /// Indices `d` (offset `d - kl`) of the diagonals holding any nonzero: FE matrices have structurally empty
-    /// diagonals (the mass matrix never couples the two bending planes, the gyroscopic matrix only couples them).
-    pub fn nonzero_diagonals(&self) -> Vec<usize> {
-        (0..(self.kl + self.ku + 1))
-            .filter(|&d| self.data[d * self.n..(d + 1) * self.n].iter().any(|&v| v != 0.0))
-            .collect()
-    }
-
-    /// `y += A x` over the listed diagonals only, with `x` given zero-padded: `xp[kl + j] = x_j`, `kl` zeros before
-    /// and `ku` after. The padding removes every bounds case, so rows are processed in blocks of 8 whose partial sums
-    /// stay in registers across all diagonals (one load and store of `y` per block instead of one per diagonal).
-    /// `diags` must come from [`Self::nonzero_diagonals`] of this matrix (or be any subset of `0..=kl+ku`).
-    #[inline(always)]
-    pub fn mul_add_padded(&self, diags: &[usize], xp: &[f64], y: &mut [f64]) -> Result<(), BandError> {
-        const R: usize = 8;
-        let n = self.n;
-        let nd = self.kl + self.ku + 1;
-        if xp.len() != n + nd - 1 || y.len() != n || diags.iter().any(|&d| d >= nd) {
-            return Err(BandError::ShapeMismatch);
-        }
-        let full = n / R * R;
-        for (b, yb) in y[..full].chunks_exact_mut(R).enumerate() {
-            let i0 = b * R;
-            let mut acc = [0.0; R];
-            for &d in diags {
-                // Row i, diagonal d multiplies x_{i + d - kl} = xp[i + d].
-                let a = &self.data[d * n + i0..d * n + i0 + R];
-                let xs = &xp[i0 + d..i0 + d + R];
-                for k in 0..R {
-                    acc[k] += a[k] * xs[k];
-                }
-            }
-            for k in 0..R {
-                yb[k] += acc[k];
-            }
-        }
-        for (i, yi) in y.iter_mut().enumerate().skip(full) {
-            for &d in diags {
-                *yi += self.data[d * n + i] * xp[i + d];
-            }
-        }
-        Ok(())
-    }
-
     /// `self += alpha * other` (same shape and band).
     pub fn axpy(&mut self, alpha: f64, other: &BandMatrix) -> Result<(), BandError> {
         if self.n != other.n || self.kl != other.kl || self.ku != other.ku {
@@ -184,6 +141,106 @@ impl BandMatrix {
             }
         }
         m
+    }
+}
+
+/// `a b + c`, fused where the caller knows the processor has FMA (a software `fma` would be far slower than the
+/// two operations it replaces).
+#[inline(always)]
+pub(crate) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        a * b + c
+    }
+}
+
+/// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.
+const NODE: usize = 4;
+
+/// `y = alpha A x + beta B z` for two FE matrices that couple only the DOFs of neighbouring nodes and never the two
+/// bending planes (stiffness and mass: the beam elements bend in each plane separately, the bearings are
+/// orthotropic, the disc inertia is in-plane).
+///
+/// In the node order `[u_x, u_y, theta_x, theta_y]` the xz plane is `{0, 3}` and the yz plane `{1, 2}`, so a 4x4 node
+/// block of such a matrix is its diagonal plus its anti-diagonal: `B x_j = d * x_j + r * reverse(x_j)` lane by lane.
+/// Each node row is then 12 four-lane multiply-adds (3 neighbours, 2 matrices, 2 patterns) on coefficients stored
+/// contiguously in the order they are used, with no zeros of the band visited (a diagonal-wise band product walks the
+/// 11 nonzero diagonals, about half of whose entries are structural zeros) and no bounds logic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InPlanePair {
+    nodes: usize,
+    /// `coef[i][o][mat] = [diagonal, anti-diagonal]` lanes of block `(i, i + o - 1)` of matrix `mat`, scaled
+    /// (zero for the missing neighbours of the end nodes).
+    coef: Vec<[[[[f64; NODE]; 2]; 2]; 3]>,
+}
+
+impl InPlanePair {
+    /// The pair `(alpha A, beta B)`; both `n x n` with `n` a multiple of 4, every entry inside the neighbour blocks
+    /// and in-plane (else [`BandError::ShapeMismatch`] or [`BandError::OutsideBand`] for the first offending entry).
+    pub fn new(alpha: f64, a: &BandMatrix, beta: f64, b: &BandMatrix) -> Result<Self, BandError> {
+        let n = a.n();
+        if b.n() != n || !n.is_multiple_of(NODE) {
+            return Err(BandError::ShapeMismatch);
+        }
+        let nodes = n / NODE;
+        let mut coef = vec![[[[[0.0; NODE]; 2]; 2]; 3]; nodes];
+        for (mat, (scale, m)) in [(alpha, a), (beta, b)].into_iter().enumerate() {
+            for row in 0..n {
+                for col in row.saturating_sub(m.kl)..(row + m.ku + 1).min(n) {
+                    let v = m.get(row, col)?;
+                    if v == 0.0 {
+                        continue;
+                    }
+                    let (i, j, r, c) = (row / NODE, col / NODE, row % NODE, col % NODE);
+                    let pattern = match c {
+                        _ if c == r => 0,
+                        _ if c == NODE - 1 - r => 1,
+                        _ => return Err(BandError::OutsideBand { row, col, kl: m.kl, ku: m.ku }),
+                    };
+                    if j + 1 < i || j > i + 1 {
+                        return Err(BandError::OutsideBand { row, col, kl: m.kl, ku: m.ku });
+                    }
+                    coef[i][j + 1 - i][mat][pattern][r] = scale * v;
+                }
+            }
+        }
+        Ok(InPlanePair { nodes, coef })
+    }
+
+    pub fn n(&self) -> usize {
+        self.nodes * NODE
+    }
+
+    /// `y = alpha A x + beta B z` (overwrites `y`); `FMA` as for [`madd`].
+    #[inline(always)]
+    pub fn apply_with<const FMA: bool>(&self, x: &[f64], z: &[f64], y: &mut [f64]) -> Result<(), BandError> {
+        let n = self.n();
+        if x.len() != n || z.len() != n || y.len() != n {
+            return Err(BandError::ShapeMismatch);
+        }
+        let node = |v: &[f64], j: usize| -> [f64; NODE] {
+            let s = &v[j * NODE..(j + 1) * NODE];
+            [s[0], s[1], s[2], s[3]]
+        };
+        let last = self.nodes.saturating_sub(1);
+        for (i, (c, yi)) in self.coef.iter().zip(y.chunks_exact_mut(NODE)).enumerate() {
+            // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
+            let nb = [i.saturating_sub(1), i, (i + 1).min(last)];
+            let mut acc = [0.0; NODE];
+            for (o, &j) in nb.iter().enumerate() {
+                for (mat, v) in [x, z].into_iter().enumerate() {
+                    let xj = node(v, j);
+                    let [d, r] = &c[o][mat];
+                    for l in 0..NODE {
+                        acc[l] = madd::<FMA>(d[l], xj[l], acc[l]);
+                        acc[l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[l]);
+                    }
+                }
+            }
+            yi.copy_from_slice(&acc);
+        }
+        Ok(())
     }
 }
 
@@ -211,37 +268,52 @@ mod tests {
     }
 
     #[test]
-    fn padded_product_matches_plain_product() {
-        for n in [3, 8, 21] {
-            let mut a = BandMatrix::zeros(n, 3, 2);
-            for i in 0..n {
-                for j in i.saturating_sub(3)..(i + 3).min(n) {
-                    if (j as isize - i as isize) != 1 {
-                        a.add(i, j, 1.0 + (i * 5 + j * 11) as f64 * 0.01).unwrap();
-                    }
-                }
-            }
-            let diags = a.nonzero_diagonals();
-            assert!(!diags.contains(&4), "offset +1 is empty");
-            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
-            let mut xp = vec![0.0; 3];
-            xp.extend(&x);
-            xp.extend([0.0; 2]);
-            let (mut y1, mut y2) = (vec![0.25; n], vec![0.25; n]);
-            a.mul_add_padded(&diags, &xp, &mut y1).unwrap();
-            a.mul_add(1.0, &x, &mut y2);
-            for (p, q) in y1.iter().zip(&y2) {
-                assert!((p - q).abs() < 1e-14);
-            }
-            assert_eq!(a.mul_add_padded(&diags, &x, &mut y1), Err(BandError::ShapeMismatch));
-        }
-    }
-
-    #[test]
     fn access_errors() {
         let mut b = BandMatrix::zeros(4, 1, 1);
         assert_eq!(b.add(0, 2, 1.0), Err(BandError::OutsideBand { row: 0, col: 2, kl: 1, ku: 1 }));
         assert_eq!(b.get(0, 3), Ok(0.0));
         assert_eq!(b.get(4, 0), Err(BandError::OutOfRange { row: 4, col: 0, n: 4 }));
+    }
+    #[test]
+    fn in_plane_pair_matches_two_band_products() {
+        let model = crate::fe::FeModel::assemble(&crate::spec::RotorSpec::default()).unwrap();
+        let n = model.ndof;
+        let (alpha, beta) = (-2.0, 4e4);
+        let op = InPlanePair::new(alpha, &model.k, beta, &model.m).unwrap();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin() * 1e-4).collect();
+        let z: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() * 1e-2).collect();
+        let mut want = vec![0.0; n];
+        model.k.mul_add(alpha, &x, &mut want);
+        model.m.mul_add(beta, &z, &mut want);
+        let scale = want.iter().fold(0.0_f64, |q, v| q.max(v.abs()));
+        for fused in [false, true] {
+            let mut y = vec![f64::NAN; n];
+            if fused {
+                op.apply_with::<true>(&x, &z, &mut y).unwrap();
+            } else {
+                op.apply_with::<false>(&x, &z, &mut y).unwrap();
+            }
+            for (p, q) in y.iter().zip(&want) {
+                assert!((p - q).abs() <= 1e-13 * scale, "{p} vs {q}");
+            }
+        }
+        assert_eq!(op.apply_with::<false>(&x[1..], &z, &mut vec![0.0; n]), Err(BandError::ShapeMismatch));
+    }
+
+    #[test]
+    fn in_plane_pair_refuses_cross_plane_and_distant_entries() {
+        let model = crate::fe::FeModel::assemble(&crate::spec::RotorSpec::default()).unwrap();
+        // The gyroscopic matrix couples the planes only.
+        assert!(matches!(InPlanePair::new(1.0, &model.k, 1.0, &model.g), Err(BandError::OutsideBand { .. })));
+        let mut far = BandMatrix::zeros(12, 8, 8);
+        far.add(0, 8, 1.0).unwrap();
+        assert_eq!(
+            InPlanePair::new(1.0, &far, 1.0, &far),
+            Err(BandError::OutsideBand { row: 0, col: 8, kl: 8, ku: 8 })
+        );
+        assert_eq!(
+            InPlanePair::new(1.0, &BandMatrix::zeros(6, 1, 1), 1.0, &BandMatrix::zeros(6, 1, 1)),
+            Err(BandError::ShapeMismatch)
+        );
     }
 }

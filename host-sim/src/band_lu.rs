@@ -16,7 +16,7 @@
 //! ends of the band towards the middle ([`BandLu`]) gives two independent recurrences of half the length, which the
 //! processor advances side by side in the two lanes of one vector register.
 
-use crate::band::BandMatrix;
+use crate::band::{madd, BandMatrix};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum BandLuError {
@@ -75,17 +75,6 @@ fn eliminate(work: &mut [f64], n: usize, kl: usize, ku: usize, tiny: f64) -> Res
 /// Register window of [`BandLu`]: the widest band (sub- or super-diagonals) it takes.
 pub const MAX_BAND: usize = 8;
 const TW: usize = MAX_BAND;
-
-/// `a b + c`, fused where the caller knows the processor has FMA (a software `fma` would be far slower than the
-/// two operations it replaces).
-#[inline(always)]
-fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
-    if FMA {
-        a.mul_add(b, c)
-    } else {
-        a * b + c
-    }
-}
 
 /// One row of a pair of substitution chains: `x = r + sum_k c_k win_k` per lane, the newest unknown (`win[0]`)
 /// added last so that only one multiply-add lies between consecutive unknowns of a chain; then `x` enters the window.

@@ -5,27 +5,35 @@
 //! `a0 = 4/dt^2`, `a1 = 2/dt`, `a2 = 4/dt` and `D = C + Omega G`, a step solves
 //!
 //! `K_eff u1 = M (a0 u0 + a2 v0 + acc0) + D (a1 u0 + v0) + f_ext(t1) + f_nl(u1, v1)`,  `K_eff = K + a0 M + a1 D`,
-//! then `v1 = a1 (u1 - u0) - v0`, `acc1 = a0 (u1 - u0) - a2 v0 - acc0`.
+//! then `v1 = a1 (u1 - u0) - v0`, `acc1 = a0 (u1 - u0) - a2 v0 - acc0`. Subtracting `K_eff u0` and using the equation
+//! of motion at t0 (`M acc0 = F0 - D v0 - K u0`, which `acc0` satisfies: the previous step solved it, or
+//! [`Plant::set_state`] made it so) gives the same step in increment form,
+//!
+//! `K_eff (u1 - u0) = F0 + F1 - 2 K u0 + a2 M v0`,  `F = f_ext + f_nl` (F0 known from the previous step),
+//!
+//! which is what is computed: one pass over two in-plane matrices ([`InPlanePair`]) instead of two band products,
+//! no `acc0` in the right-hand side, and `u1 - u0` directly (no cancellation of `a0 M u0` against `K_eff u0`).
 //!
 //! `K_eff` is factorised once per (step, speed) ([`BandLu`], no pivoting: its symmetric part is positive definite).
 //! The nonlinear forces (cubic foundation at the bearing nodes, MRSFD at the damper node) act on a few translational
 //! DOFs only, so with the influence columns `K_eff^-1 e_j` of those DOFs, precomputed at factorisation,
-//! `u1 = u_lin + sum_j col_j f_j` where `u_lin` is the linear predictor (one banded solve). The forces are then
+//! `u1 = u_lin + sum_j col_j f_j` where `u_lin` is the linear predictor (one banded solve, with `f_nl(u1)` left out). The forces are then
 //! found by Newton's method on those few DOFs alone: `x = b + S f(x, v(x))`, `S` the influence block,
 //! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
 //! scaled by `a1`) and the exact foundation stiffness; the damper's position derivative, smaller by a factor of
 //! order `dt * omega`, is left out, so the iteration converges linearly with a tiny ratio. A step therefore costs one
-//! pair of blocked band products (`M w1 + D w2`), one banded solve and `O(n x few)` work, with no allocation.
+//! pass of node-block products (`-2 K u0 + a2 M v0`), one banded solve and `O(n x few)` work, with no allocation.
 //!
 //! Speed: constant or any piecewise-linear profile (run-up, run-down). The spin angle is the exact integral of the
 //! profile; the unbalance includes the tangential inertia term `m r Omega'`. The gyroscopic matrix enters through
 //! `K_eff`, so it is evaluated at the speed of the last factorisation, and the matrix is refactorised when the speed
-//! has moved by more than [`PlantOptions::refactor_tol_rad_s`] (default 0.1 rad/s, about 1 rpm: with the rotor's
+//! has moved by more than [`PlantOptions::refactor_tol_rad_s`]; on the first step after a refactorisation the
+//! increment form gains `(Omega - Omega0) G v0`, `Omega0` the speed the equation at t0 was solved with (default 0.1 rad/s, about 1 rpm: with the rotor's
 //! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative). A factorisation costs
 //! about one step, so even refactorising every step of a run-up only doubles the cost. The viscosity is an input of
 //! every step.
 
-use crate::band::{BandError, BandMatrix};
+use crate::band::{BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -204,9 +212,8 @@ struct Factorised {
     a0: f64,
     a1: f64,
     a2: f64,
-    /// `C + Omega G` and its nonzero diagonals.
-    d: BandMatrix,
-    d_diags: Vec<usize>,
+    /// `-2 K` and `a2 M` of the step's right-hand side.
+    rhs_op: InPlanePair,
     lu: BandLu,
     /// Column-major `n x nl`: `infl[j * n + i] = (K_eff^-1 e_{loc_j})_i`.
     infl: Vec<f64>,
@@ -303,10 +310,10 @@ pub struct Plant {
     factorisations: u64,
     fact: Option<Factorised>,
     m_lu: BandLu,
-    m_diags: Vec<usize>,
-    /// Zero-padded `a0 u + a2 v + acc` and `a1 u + v` (`kl` zeros before, `ku` after) for the band products.
-    w1p: Vec<f64>,
-    w2p: Vec<f64>,
+    /// Unbalance force at the current time.
+    unb_force_n: [f64; 2],
+    /// Speed of the gyroscopic matrix the current acceleration is consistent with (see [`Self::step_with`]).
+    eq_omega_rad_s: f64,
     rhs: Vec<f64>,
     scratch: LocalScratch,
 }
@@ -398,9 +405,8 @@ impl Plant {
             factorisations: 0,
             fact: None,
             m_lu,
-            m_diags: model.m.nonzero_diagonals(),
-            w1p: vec![0.0; n + model.m.kl() + model.m.ku()],
-            w2p: vec![0.0; n + model.c.kl() + model.c.ku()],
+            unb_force_n: [0.0; 2],
+            eq_omega_rad_s: 0.0,
             rhs: vec![0.0; n],
             scratch: LocalScratch::new(nl),
             model,
@@ -481,8 +487,8 @@ impl Plant {
                 s[a * nl + b] = infl[b * n + ga];
             }
         }
-        let d_diags = d.nonzero_diagonals();
-        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, d, d_diags, lu, infl, s });
+        let rhs_op = InPlanePair::new(-2.0, &self.model.k, a2, &self.model.m)?;
+        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, infl, s });
         self.factorisations += 1;
         Ok(())
     }
@@ -525,23 +531,20 @@ impl Plant {
     fn step_with<const FMA: bool>(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
         let n = self.n;
         let (a0, a1, a2) = (fc.a0, fc.a1, fc.a2);
-        let (km, kd) = (self.model.m.kl(), fc.d.kl());
-        for (((w1, w2), (&ui, &vi)), &ai) in self.w1p[km..km + n]
-            .iter_mut()
-            .zip(self.w2p[kd..kd + n].iter_mut())
-            .zip(self.u.iter().zip(&self.v))
-            .zip(&self.a)
-        {
-            *w1 = a0 * ui + a2 * vi + ai;
-            *w2 = a1 * ui + vi;
+        // Increment form: with the equation of motion at t0, `M acc0 = F0 - D0 v0 - K u0`, the step's system becomes
+        // `K_eff (u1 - u0) = F0 + F1 - 2 K u0 + a2 M v0 + (D - D0) v0`, one product pair fewer than
+        // `M (a0 u0 + a2 v0 + acc0) + D (a1 u0 + v0) - K_eff u0` and identical to it. `D0` is the damping of the
+        // equation `acc0` satisfies; it differs from `D` only on the first step after a refactorisation.
+        fc.rhs_op.apply_with::<FMA>(&self.u, &self.v, &mut self.rhs)?;
+        if fc.omega_rad_s != self.eq_omega_rad_s {
+            self.model.g.mul_add(fc.omega_rad_s - self.eq_omega_rad_s, &self.v, &mut self.rhs);
         }
-        self.rhs.fill(0.0);
-        self.model.m.mul_add_padded(&self.m_diags, &self.w1p, &mut self.rhs)?;
-        fc.d.mul_add_padded(&fc.d_diags, &self.w2p, &mut self.rhs)?;
-        if self.opts.unbalance {
-            let f = self.unbalance_force_n(t1);
-            self.rhs[self.unb_dofs[0]] += f[0];
-            self.rhs[self.unb_dofs[1]] += f[1];
+        for (&g, &f) in self.loc.iter().zip(&self.f_loc) {
+            self.rhs[g] += f;
+        }
+        let f1 = if self.opts.unbalance { self.unbalance_force_n(t1) } else { [0.0; 2] };
+        for (k, &g) in self.unb_dofs.iter().enumerate() {
+            self.rhs[g] += self.unb_force_n[k] + f1[k];
         }
         fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
         let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
@@ -551,20 +554,21 @@ impl Plant {
         }
         self.scratch = sc;
         self.newton_iterations = res?;
-        // u1 = u_lin + sum_j f_j K_eff^-1 e_j.
+        // u1 - u0 = (linear increment) + sum_j f_j K_eff^-1 e_j.
         for (&fj, col) in self.f_loc.iter().zip(fc.infl.chunks_exact(n)) {
             for (r, &c) in self.rhs.iter_mut().zip(col) {
                 *r += fj * c;
             }
         }
         // Newmark velocity and acceleration.
-        for (((ui, vi), ai), &un) in self.u.iter_mut().zip(self.v.iter_mut()).zip(self.a.iter_mut()).zip(&self.rhs) {
-            let du = un - *ui;
+        for (((ui, vi), ai), &du) in self.u.iter_mut().zip(self.v.iter_mut()).zip(self.a.iter_mut()).zip(&self.rhs) {
             let v0 = *vi;
-            *ui = un;
+            *ui += du;
             *vi = a1 * du - v0;
             *ai = a0 * du - a2 * v0 - *ai;
         }
+        self.unb_force_n = f1;
+        self.eq_omega_rad_s = fc.omega_rad_s;
         self.sfd_force_n = self.damper_loc.map_or([0.0; 2], |[jx, jy]| [self.f_loc[jx], self.f_loc[jy]]);
         self.t_s = t1;
         self.steps += 1;
@@ -584,7 +588,7 @@ impl Plant {
             return Ok(0);
         }
         for (k, &g) in self.loc.iter().enumerate() {
-            sc.b[k] = self.rhs[g];
+            sc.b[k] = self.u[g] + self.rhs[g];
             // Start from the linear prediction plus the last step's forces; backtrack toward the last state.
             sc.x[k] = sc.b[k] + (0..nl).map(|j| fc.s[k * nl + j] * self.f_loc[j]).sum::<f64>();
             sc.x_prev[k] = self.u[g];
@@ -687,13 +691,13 @@ impl Plant {
         for (k, &g) in self.loc.iter().enumerate() {
             r[g] += self.f_loc[k];
         }
-        if self.opts.unbalance {
-            let f = self.unbalance_force_n(self.t_s);
-            r[self.unb_dofs[0]] += f[0];
-            r[self.unb_dofs[1]] += f[1];
+        self.unb_force_n = if self.opts.unbalance { self.unbalance_force_n(self.t_s) } else { [0.0; 2] };
+        for (k, &g) in self.unb_dofs.iter().enumerate() {
+            r[g] += self.unb_force_n[k];
         }
         self.m_lu.solve_in_place(&mut r)?;
         self.a = r;
+        self.eq_omega_rad_s = omega;
         self.sfd_force_n = self.damper_loc.map_or([0.0; 2], |[jx, jy]| [self.f_loc[jx], self.f_loc[jy]]);
         Ok(())
     }
