@@ -305,6 +305,8 @@ pub struct Plant {
     a: Vec<f64>,
     /// Converged local forces at the current state.
     f_loc: Vec<f64>,
+    /// Local forces one step earlier (equal to `f_loc` after [`Self::set_state`]), for the Newton predictor.
+    f_loc_prev: Vec<f64>,
     sfd_force_n: [f64; 2],
     newton_iterations: usize,
     factorisations: u64,
@@ -400,6 +402,7 @@ impl Plant {
             v: vec![0.0; n],
             a: vec![0.0; n],
             f_loc: vec![0.0; nl],
+            f_loc_prev: vec![0.0; nl],
             sfd_force_n: [0.0; 2],
             newton_iterations: 0,
             factorisations: 0,
@@ -424,6 +427,7 @@ impl Plant {
 
     /// Local nonlinear forces `f` at local displacements `x` with local velocities `v`, and `jf = df/dx` given
     /// `dv/dx = dvdx` (quasi-Newton: the damper's position derivative is omitted, see the module doc).
+    #[inline(always)]
     fn local_forces(&self, mu_pa_s: f64, dvdx: f64, sc: &mut LocalScratch) -> Result<(), SfdError> {
         let nl = self.loc.len();
         sc.f.iter_mut().for_each(|q| *q = 0.0);
@@ -550,6 +554,7 @@ impl Plant {
         let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
+            self.f_loc_prev.copy_from_slice(&self.f_loc);
             self.f_loc.copy_from_slice(&sc.f);
         }
         self.scratch = sc;
@@ -581,7 +586,9 @@ impl Plant {
         self.step_with::<true>(fc, t1, mu)
     }
 
-    /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`.
+    /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`. Inlined into
+    /// the step so that it is compiled for the step's instruction set.
+    #[inline(always)]
     fn solve_local(&self, fc: &Factorised, sc: &mut LocalScratch, t1: f64, mu: f64) -> Result<usize, PlantError> {
         let nl = self.loc.len();
         if nl == 0 {
@@ -589,8 +596,13 @@ impl Plant {
         }
         for (k, &g) in self.loc.iter().enumerate() {
             sc.b[k] = self.u[g] + self.rhs[g];
-            // Start from the linear prediction plus the last step's forces; backtrack toward the last state.
-            sc.x[k] = sc.b[k] + (0..nl).map(|j| fc.s[k * nl + j] * self.f_loc[j]).sum::<f64>();
+            // Start from the linear prediction plus the forces extrapolated from the last two steps (the orbit turns
+            // by ~0.01 rad per step, so the extrapolation error is ~1e-4 of the force, against ~1e-2 for holding
+            // the last force); backtrack toward the last state.
+            let srow = &fc.s[k * nl..(k + 1) * nl];
+            let pred: f64 =
+                srow.iter().zip(self.f_loc.iter().zip(&self.f_loc_prev)).map(|(s, (f, fp))| s * (2.0 * f - fp)).sum();
+            sc.x[k] = sc.b[k] + pred;
             sc.x_prev[k] = self.u[g];
         }
         let mut residual = f64::INFINITY;
@@ -680,6 +692,7 @@ impl Plant {
         let res = self.local_forces(viscosity_pa_s, 0.0, &mut sc);
         if res.is_ok() {
             self.f_loc.copy_from_slice(&sc.f);
+            self.f_loc_prev.copy_from_slice(&sc.f);
         }
         self.scratch = sc;
         res.map_err(|source| PlantError::Damper { t_s: self.t_s, source })?;
