@@ -72,8 +72,9 @@ fn eliminate(work: &mut [f64], n: usize, kl: usize, ku: usize, tiny: f64) -> Res
     Ok(umax)
 }
 
-/// Register window of [`BandLu`]: the widest band (sub- or super-diagonals) it takes.
-pub const MAX_BAND: usize = 8;
+/// Register window of [`BandLu`]: the widest band (sub- or super-diagonals) it takes. 7 is the band of any model of
+/// 2-node elements with 4 DOFs per node; a wider window would lengthen every step of the chains.
+pub const MAX_BAND: usize = 7;
 const TW: usize = MAX_BAND;
 
 /// One row of a pair of substitution chains: `x = r + sum_k c_k win_k` per lane, the newest unknown (`win[0]`)
@@ -250,36 +251,56 @@ impl BandLu {
             return Err(BandLuError::Length { expected: n, got: b.len() });
         }
         let nb = n - m;
-        // Forward: top rows s and bottom rows n - 1 - s side by side; the bottom chain's last kc rows also need the
-        // top chain's last kc results (L21), which are ready because the top chain is shorter.
+        let (fwd, bwd, dinv, y) = (&self.fwd[..nb], &self.bwd[..nb], &self.dinv[..nb], &mut self.y[..nb]);
+        // Forward: top row s and bottom row n - 1 - s side by side (phase 1), the bottom chain alone (phase 2), and
+        // its last kc rows, which also take the top chain's last kc results through L21 (phase 3).
         let mut win = [[0.0; 2]; TW];
-        for s in 0..nb {
-            let mut r = [if s < m { b[s] } else { 0.0 }, b[n - 1 - s]];
-            if s + kc >= nb {
-                let row = &self.l21[(s + kc - nb) * kc..(s + kc - nb + 1) * kc];
-                for (c, &l) in row.iter().enumerate() {
-                    r[1] -= l * self.y[m - kc + c][0];
-                }
-            }
-            self.y[s] = chain_step::<FMA>(&self.fwd[s], &mut win, r);
+        let (b_top, b_bot) = b.split_at(nb);
+        for ((c, ys), (&bt, &bb)) in
+            fwd[..m].iter().zip(y[..m].iter_mut()).zip(b_top[..m].iter().zip(b_bot.iter().rev()))
+        {
+            *ys = chain_step::<FMA>(c, &mut win, [bt, bb]);
         }
-        // Backward: the bottom chain's first rows (B's last, next to the split) alone, the top lane idle at zero;
-        // then U12 couples their results into the top chain's last rows, and both chains run to their ends.
+        let (y_top, y_rest) = y.split_at_mut(m);
+        let y_top_end = &y_top[m - kc..];
+        let (y_alone, y_coupled) = y_rest.split_at_mut(nb - kc - m);
+        for ((c, ys), &bb) in fwd[m..nb - kc].iter().zip(y_alone.iter_mut()).zip(b_top[m + kc..].iter().rev()) {
+            *ys = chain_step::<FMA>(c, &mut win, [0.0, bb]);
+        }
+        for (((c, ys), &bb), lrow) in fwd[nb - kc..]
+            .iter()
+            .zip(y_coupled.iter_mut())
+            .zip(b_top[m..m + kc].iter().rev())
+            .zip(self.l21.chunks_exact(kc.max(1)))
+        {
+            let corr: f64 = lrow.iter().zip(y_top_end).map(|(l, yt)| l * yt[0]).sum();
+            *ys = chain_step::<FMA>(c, &mut win, [0.0, bb - corr]);
+        }
+        // Backward: the bottom chain's first rows (B's last, next to the split) alone, the top lane idle at zero
+        // (phase 1); U12 couples their results into the top chain's last rows; then both chains run to their ends.
         let mut win = [[0.0; 2]; TW];
-        for s in (0..nb).rev() {
-            if s + 1 == m {
-                for r in 0..kc {
-                    let row = &self.u12[r * kc..(r + 1) * kc];
-                    let corr: f64 = row.iter().enumerate().map(|(c, &u)| u * b[n - 1 - (nb - kc + c)]).sum();
-                    self.y[m - kc + r][0] -= corr;
-                }
-            }
-            let (y, d) = (self.y[s], self.dinv[s]);
-            let x = chain_step::<FMA>(&self.bwd[s], &mut win, [y[0] * d[0], y[1] * d[1]]);
-            if s < m {
-                b[s] = x[0];
-            }
-            b[n - 1 - s] = x[1];
+        let (b_top, b_bot) = b.split_at_mut(nb);
+        let (x_top, x_alone) = b_top.split_at_mut(m);
+        // Bottom rows s = nb - 1 down to m are original rows m up to nb - 1.
+        for (((c, ys), d), xb) in
+            bwd[m..].iter().rev().zip(y[m..].iter().rev()).zip(dinv[m..].iter().rev()).zip(x_alone.iter_mut())
+        {
+            *xb = chain_step::<FMA>(c, &mut win, [0.0, ys[1] * d[1]])[1];
+        }
+        // Bottom rows nb - kc + c are original rows m + kc - 1 - c.
+        for (urow, yt) in self.u12.chunks_exact(kc.max(1)).zip(y[m - kc..m].iter_mut()) {
+            yt[0] -= urow.iter().zip(x_alone[..kc].iter().rev()).map(|(u, x)| u * x).sum::<f64>();
+        }
+        // Top rows s = m - 1 down to 0 beside bottom rows s, i.e. original rows nb up to n - 1.
+        for ((((c, ys), d), xt), xb) in bwd[..m]
+            .iter()
+            .rev()
+            .zip(y[..m].iter().rev())
+            .zip(dinv[..m].iter().rev())
+            .zip(x_top.iter_mut().rev())
+            .zip(b_bot.iter_mut())
+        {
+            [*xt, *xb] = chain_step::<FMA>(c, &mut win, [ys[0] * d[0], ys[1] * d[1]]);
         }
         Ok(())
     }
@@ -416,10 +437,10 @@ mod tests {
             check_twin(&rotor_like(n, kl, 0.3), &format!("rotor-like n={n}"));
             check_twin(&random_band(n, kl, ku, n as u64), &format!("random n={n} kl={kl} ku={ku}"));
         }
-        for (n, kl, ku, seed) in [(324, 7, 7, 1), (100, 3, 5, 2), (101, 5, 3, 3), (64, 8, 8, 4), (40, 0, 4, 5)] {
+        for (n, kl, ku, seed) in [(324, 7, 7, 1), (100, 3, 5, 2), (101, 5, 3, 3), (40, 0, 4, 5)] {
             check_twin(&random_band(n, kl, ku, seed), &format!("random n={n} kl={kl} ku={ku}"));
         }
-        assert!(matches!(BandLu::factor(&rotor_like(30, 9, 0.1)), Err(BandLuError::Band { kl: 9, ku: 9, .. })));
+        assert!(matches!(BandLu::factor(&rotor_like(30, 8, 0.1)), Err(BandLuError::Band { kl: 8, ku: 8, .. })));
     }
 
     #[test]
