@@ -227,18 +227,21 @@ impl InPlanePair {
         for (i, (c, yi)) in self.coef.iter().zip(y.chunks_exact_mut(NODE)).enumerate() {
             // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
             let nb = [i.saturating_sub(1), i, (i + 1).min(last)];
-            let mut acc = [0.0; NODE];
+            // One sum per matrix and pattern keeps the multiply-add chains short.
+            let mut acc = [[0.0; NODE]; 4];
             for (o, &j) in nb.iter().enumerate() {
                 for (mat, v) in [x, z].into_iter().enumerate() {
                     let xj = node(v, j);
                     let [d, r] = &c[o][mat];
                     for l in 0..NODE {
-                        acc[l] = madd::<FMA>(d[l], xj[l], acc[l]);
-                        acc[l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[l]);
+                        acc[2 * mat][l] = madd::<FMA>(d[l], xj[l], acc[2 * mat][l]);
+                        acc[2 * mat + 1][l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[2 * mat + 1][l]);
                     }
                 }
             }
-            yi.copy_from_slice(&acc);
+            for l in 0..NODE {
+                yi[l] = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]);
+            }
         }
         Ok(())
     }

@@ -250,12 +250,26 @@ impl LocalScratch {
     }
 }
 
-/// Solve the small dense system `a x = rhs` in place (partial pivoting); `false` if singular.
+/// Solve the small dense system `a x = rhs` in place (row-major `a`, partial pivoting); `false` if singular or not
+/// finite.
+#[inline(always)]
 fn small_solve(a: &mut [f64], rhs: &mut [f64]) -> bool {
     let n = rhs.len();
+    if a.len() != n * n {
+        return false;
+    }
     for k in 0..n {
-        let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs())).unwrap_or(k);
-        if a[p * n + k] == 0.0 || !a[p * n + k].is_finite() {
+        let (mut p, mut best) = (k, 0.0);
+        for i in k..n {
+            let v = a[i * n + k].abs();
+            if !v.is_finite() {
+                return false;
+            }
+            if v > best {
+                (p, best) = (i, v);
+            }
+        }
+        if best == 0.0 {
             return false;
         }
         if p != k {
@@ -264,19 +278,23 @@ fn small_solve(a: &mut [f64], rhs: &mut [f64]) -> bool {
             }
             rhs.swap(k, p);
         }
-        for i in (k + 1)..n {
-            let l = a[i * n + k] / a[k * n + k];
+        let (head, tail) = a.split_at_mut((k + 1) * n);
+        let prow = &head[k * n + k..];
+        let (rk, rest) = rhs[k..].split_first_mut().expect("k < n");
+        for (row, ri) in tail.chunks_exact_mut(n).zip(rest.iter_mut()) {
+            let l = row[k] / prow[0];
             if l != 0.0 {
-                for j in k..n {
-                    a[i * n + j] -= l * a[k * n + j];
+                for (x, &pv) in row[k..].iter_mut().zip(prow) {
+                    *x -= l * pv;
                 }
-                rhs[i] -= l * rhs[k];
+                *ri -= l * *rk;
             }
         }
     }
     for k in (0..n).rev() {
-        let s: f64 = ((k + 1)..n).map(|j| a[k * n + j] * rhs[j]).sum();
-        rhs[k] = (rhs[k] - s) / a[k * n + k];
+        let row = &a[k * n..(k + 1) * n];
+        let s: f64 = row[k + 1..].iter().zip(&rhs[k + 1..]).map(|(p, q)| p * q).sum();
+        rhs[k] = (rhs[k] - s) / row[k];
     }
     true
 }
