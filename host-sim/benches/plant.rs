@@ -5,7 +5,7 @@
 //! timed runs, in wall time and in thread CPU time (the CPU figure is the one to quote on a shared machine).
 
 use criterion::{criterion_group, Criterion};
-use host_sim::integrate::{Plant, SpeedProfile};
+use host_sim::integrate::{Plant, PlantOptions, SpeedProfile};
 use host_sim::spec::RotorSpec;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -73,6 +73,21 @@ fn realtime_factor() {
         best_cpu / steps * 1e6
     );
     println!("local Newton iterations per step: {:.2} (mean)", iterations as f64 / steps);
+    // Worst case of a run-up: the effective matrix refactorised on every step.
+    let opts = PlantOptions { refactor_tol_rad_s: 0.0, ..PlantOptions::default() };
+    let ramp = SpeedProfile::ramp_rpm(900.0, 1100.0, 1.0).expect("valid ramp");
+    let mut p = Plant::with_options(&RotorSpec::default(), ramp, opts).expect("default rotor");
+    let n = 2000;
+    let c0 = thread_cpu_time();
+    for _ in 0..n {
+        p.advance(DT_S, MU_PA_S).expect("step");
+    }
+    let per = (thread_cpu_time() - c0).as_secs_f64() / n as f64;
+    println!(
+        "run-up step refactorising every step: {:.2} us/step (thread CPU, {} factorisations)",
+        per * 1e6,
+        p.factorisations()
+    );
 }
 
 criterion_group!(benches, bench);

@@ -120,6 +120,45 @@ impl BandMatrix {
         }
     }
 
+    /// `A^T`: diagonal `j - i = o` of `A` at row `i` is diagonal `-o` of `A^T` at row `i + o`.
+    pub fn transpose(&self) -> BandMatrix {
+        let n = self.n;
+        let mut t = BandMatrix::zeros(n, self.ku, self.kl);
+        for d in 0..(self.kl + self.ku + 1) {
+            let off = d as isize - self.kl as isize;
+            let src = &self.data[d * n..(d + 1) * n];
+            // Diagonal index of offset -off in t: -off + t.kl = -off + ku = (kl + ku) - d.
+            let dst = &mut t.data[(self.kl + self.ku - d) * n..(self.kl + self.ku - d + 1) * n];
+            let m = n - off.unsigned_abs().min(n);
+            if off >= 0 {
+                dst[off as usize..off as usize + m].copy_from_slice(&src[..m]);
+            } else {
+                let o = off.unsigned_abs();
+                dst[..m].copy_from_slice(&src[o..o + m]);
+            }
+        }
+        t
+    }
+
+    /// The band row-major with `kb >= kl, ku` entries on each side: entry `(i, j)` at `i * (2 kb + 1) + j + kb - i`,
+    /// zero outside the matrix and the band (one pass over the diagonals, for the factorisations).
+    pub fn to_row_band(&self, kb: usize) -> Vec<f64> {
+        let (n, wb) = (self.n, 2 * kb + 1);
+        let mut w = vec![0.0; n * wb];
+        for d in 0..(self.kl + self.ku + 1) {
+            let off = d as isize - self.kl as isize;
+            if off.unsigned_abs() > kb {
+                continue;
+            }
+            let col = (off + kb as isize) as usize;
+            let (i0, i1) = if off >= 0 { (0, n.saturating_sub(off as usize)) } else { (off.unsigned_abs().min(n), n) };
+            for (i, &v) in self.data[d * n..(d + 1) * n].iter().enumerate().take(i1).skip(i0) {
+                w[i * wb + col] = v;
+            }
+        }
+        w
+    }
+
     /// `self += alpha * other` (same shape and band).
     pub fn axpy(&mut self, alpha: f64, other: &BandMatrix) -> Result<(), BandError> {
         if self.n != other.n || self.kl != other.kl || self.ku != other.ku {
@@ -155,6 +194,29 @@ pub(crate) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
+/// `a . b` with 16 independent partial sums (four 4-lane vectors, enough to cover the multiply-add latency);
+/// `FMA` as for [`madd`].
+#[inline(always)]
+pub(crate) fn dot<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
+    const L: usize = 16;
+    let mut acc = [0.0; L];
+    let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
+    for (pa, pb) in ca.zip(cb) {
+        for k in 0..L {
+            acc[k] = madd::<FMA>(pa[k], pb[k], acc[k]);
+        }
+    }
+    let mut w = L;
+    while w > 1 {
+        w /= 2;
+        for k in 0..w {
+            acc[k] += acc[k + w];
+        }
+    }
+    acc[0] + tail
+}
+
 /// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.
 const NODE: usize = 4;
 
@@ -186,12 +248,14 @@ impl InPlanePair {
         let nodes = n / NODE;
         let mut coef = vec![[[[[0.0; NODE]; 2]; 2]; 3]; nodes];
         for (mat, (scale, m)) in [(alpha, a), (beta, b)].into_iter().enumerate() {
-            for row in 0..n {
-                for col in row.saturating_sub(m.kl)..(row + m.ku + 1).min(n) {
-                    let v = m.get(row, col)?;
+            let kb = m.kl.max(m.ku);
+            let band = m.to_row_band(kb);
+            for (row, vals) in band.chunks_exact(2 * kb + 1).enumerate() {
+                for (t, &v) in vals.iter().enumerate() {
                     if v == 0.0 {
                         continue;
                     }
+                    let col = row + t - kb;
                     let (i, j, r, c) = (row / NODE, col / NODE, row % NODE, col % NODE);
                     let pattern = match c {
                         _ if c == r => 0,
@@ -267,6 +331,31 @@ mod tests {
         for i in 0..n {
             let want = 1.0 + 2.0 * (0..n).map(|j| d[(i, j)] * x[j]).sum::<f64>();
             assert!((y[i] - want).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn transpose_and_dot_match_dense() {
+        let mut b = BandMatrix::zeros(9, 1, 3);
+        for i in 0..9_usize {
+            for j in i.saturating_sub(1)..(i + 4).min(9) {
+                b.add(i, j, (1 + i * 7 + j * 3) as f64 * 0.1).unwrap();
+            }
+        }
+        assert_eq!(b.transpose().to_dense(), b.to_dense().transpose());
+        let w = b.to_row_band(3);
+        for i in 0..9_usize {
+            for j in i.saturating_sub(3)..(i + 4).min(9) {
+                assert_eq!(w[i * 7 + j + 3 - i], b.get(i, j).unwrap());
+            }
+        }
+        assert_eq!((b.transpose().kl(), b.transpose().ku()), (3, 1));
+        for n in [0, 5, 16, 37] {
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
+            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+            let want: f64 = x.iter().zip(&y).map(|(p, q)| p * q).sum();
+            assert!((dot::<false>(&x, &y) - want).abs() < 1e-13);
+            assert!((dot::<true>(&x, &y) - want).abs() < 1e-13);
         }
     }
 

@@ -50,24 +50,27 @@ fn eliminate(work: &mut [f64], n: usize, kl: usize, ku: usize, tiny: f64) -> Res
     let wb = kl + ku + 1;
     let mut umax: f64 = 0.0;
     for k in 0..n {
-        let piv = work[k * wb + kl];
+        let i_end = (k + kl + 1).min(n);
+        let len = (k + ku + 1).min(n) - k;
+        let (head, tail) = work.split_at_mut((k + 1) * wb);
+        // Row k of U from its diagonal on, and below it the rows i whose column k is inside the band.
+        let prow = &head[k * wb + kl..k * wb + kl + len];
+        let piv = prow[0];
         if !piv.is_finite() || piv.abs() <= tiny {
             return Err(BandLuError::Breakdown { index: k, pivot: piv });
         }
-        let i_end = (k + kl + 1).min(n);
-        let j_end = (k + ku + 1).min(n);
-        for i in (k + 1)..i_end {
-            let lik = work[i * wb + k + kl - i] / piv;
-            work[i * wb + k + kl - i] = lik;
+        for (d, row) in tail.chunks_exact_mut(wb).take(i_end - k - 1).enumerate() {
+            // Row i = k + 1 + d holds column k at offset k + kl - i = kl - 1 - d.
+            let ri = &mut row[kl - 1 - d..kl - 1 - d + len];
+            let lik = ri[0] / piv;
+            ri[0] = lik;
             if lik != 0.0 {
-                for j in (k + 1)..j_end {
-                    work[i * wb + j + kl - i] -= lik * work[k * wb + j + kl - k];
+                for (x, &p) in ri[1..].iter_mut().zip(&prow[1..]) {
+                    *x -= lik * p;
                 }
             }
         }
-        for j in k..j_end {
-            umax = umax.max(work[k * wb + j + kl - k].abs());
-        }
+        umax = prow.iter().fold(umax, |q, v| q.max(v.abs()));
     }
     Ok(umax)
 }
@@ -138,25 +141,21 @@ impl BandLu {
         if kb > TW {
             return Err(BandLuError::Band { kl: a.kl(), ku: a.ku(), max: TW });
         }
-        let get = |i: usize, j: usize| a.get(i, j).expect("inside the matrix by construction");
-        let mut amax: f64 = 0.0;
-        for i in 0..n {
-            for j in i.saturating_sub(kb)..(i + kb + 1).min(n) {
-                amax = amax.max(get(i, j).abs());
-            }
-        }
+        let wb = 2 * kb + 1;
+        let full = a.to_row_band(kb);
+        let get = |i: usize, j: usize| if i.abs_diff(j) <= kb { full[i * wb + j + kb - i] } else { 0.0 };
+        let amax = full.iter().fold(0.0_f64, |q, v| q.max(v.abs()));
         let tiny = amax * f64::EPSILON * n as f64;
         // Too small to split into two chains with their coupling blocks: everything in the bottom chain.
         let kc = if kb > 0 && n >= 4 * kb { kb } else { 0 };
         let m = if kc > 0 { (n - kc) / 2 } else { 0 };
         let nb = n - m;
-        let wb = 2 * kb + 1;
         let at = |w: &[f64], i: usize, j: usize| w[i * wb + j + kb - i];
-        // Top block in natural order.
-        let mut top = vec![0.0; m * wb];
-        for i in 0..m {
-            for j in i.saturating_sub(kb)..(i + kb + 1).min(m) {
-                top[i * wb + j + kb - i] = get(i, j);
+        // Top block in natural order: the first m rows, without their columns >= m.
+        let mut top = full[..m * wb].to_vec();
+        for i in m.saturating_sub(kb)..m {
+            for j in m..i + kb + 1 {
+                top[i * wb + j + kb - i] = 0.0;
             }
         }
         let umax_top = eliminate(&mut top, m, kb, kb, tiny)?;
@@ -186,10 +185,15 @@ impl BandLu {
             }
         }
         // Bottom block reversed, minus L21 U12 in its last corner.
+        // Row s of the reversed block is original row n - 1 - s read backwards, without the columns < m.
         let mut bot = vec![0.0; nb * wb];
-        for s in 0..nb {
-            for t in s.saturating_sub(kb)..(s + kb + 1).min(nb) {
-                bot[s * wb + t + kb - s] = get(n - 1 - s, n - 1 - t);
+        for (s, row) in bot.chunks_exact_mut(wb).enumerate() {
+            let src = &full[(n - 1 - s) * wb..(n - s) * wb];
+            for (dst, &v) in row.iter_mut().zip(src.iter().rev()) {
+                *dst = v;
+            }
+            for t in (s + 1).max(nb)..s + kb + 1 {
+                row[t + kb - s] = 0.0;
             }
         }
         for r in 0..kc {

@@ -16,24 +16,28 @@
 //!
 //! `K_eff` is factorised once per (step, speed) ([`BandLu`], no pivoting: its symmetric part is positive definite).
 //! The nonlinear forces (cubic foundation at the bearing nodes, MRSFD at the damper node) act on a few translational
-//! DOFs only, so with the influence columns `K_eff^-1 e_j` of those DOFs, precomputed at factorisation,
-//! `u1 = u_lin + sum_j col_j f_j` where `u_lin` is the linear predictor (one banded solve, with `f_nl(u1)` left out). The forces are then
+//! DOFs only, so at those DOFs `u1 = b + S f` with `b` the linear predictor (the solve with `f_nl(u1)` left out) and
+//! `S` the block of `K_eff^-1` there. Both come from the rows `z_j = K_eff^-T e_j` of `K_eff^-1` at those DOFs,
+//! precomputed at factorisation: `b_j = z_j . rhs` is one dot product each, with no solve. Once the forces are known,
+//! one banded solve with them in the right-hand side gives the whole `u1 - u0`. The forces are then
 //! found by Newton's method on those few DOFs alone: `x = b + S f(x, v(x))`, `S` the influence block,
 //! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
 //! scaled by `a1`) and the exact foundation stiffness; the damper's position derivative, smaller by a factor of
 //! order `dt * omega`, is left out, so the iteration converges linearly with a tiny ratio. A step therefore costs one
-//! pass of node-block products (`-2 K u0 + a2 M v0`), one banded solve and `O(n x few)` work, with no allocation.
+//! pass of node-block products (`-2 K u0 + a2 M v0`), a few dot products, one banded solve and the Newmark update,
+//! with no allocation.
 //!
 //! Speed: constant or any piecewise-linear profile (run-up, run-down). The spin angle is the exact integral of the
 //! profile; the unbalance includes the tangential inertia term `m r Omega'`. The gyroscopic matrix enters through
 //! `K_eff`, so it is evaluated at the speed of the last factorisation, and the matrix is refactorised when the speed
-//! has moved by more than [`PlantOptions::refactor_tol_rad_s`]; on the first step after a refactorisation the
-//! increment form gains `(Omega - Omega0) G v0`, `Omega0` the speed the equation at t0 was solved with (default 0.1 rad/s, about 1 rpm: with the rotor's
-//! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative). A factorisation costs
-//! about one step, so even refactorising every step of a run-up only doubles the cost. The viscosity is an input of
-//! every step.
+//! has moved by more than [`PlantOptions::refactor_tol_rad_s`] (default 0.1 rad/s, about 1 rpm: with the rotor's
+//! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative); on the first step after
+//! a refactorisation the increment form gains `(Omega - Omega0) G v0`, `Omega0` the speed the equation at t0 was
+//! solved with. A factorisation (`K_eff` and its transpose, for the rows `z_j`) costs about 25 constant-speed steps
+//! (~100 us, `cargo bench -p host-sim --bench plant`), so a 200 rpm/s run-up, refactorised every ~50 steps, runs at
+//! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
-use crate::band::{BandError, InPlanePair};
+use crate::band::{dot, BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -215,8 +219,9 @@ struct Factorised {
     /// `-2 K` and `a2 M` of the step's right-hand side.
     rhs_op: InPlanePair,
     lu: BandLu,
-    /// Column-major `n x nl`: `infl[j * n + i] = (K_eff^-1 e_{loc_j})_i`.
-    infl: Vec<f64>,
+    /// Column-major `n x nl`: `zt[j * n + i] = (K_eff^-T e_{loc_j})_i`, so that `zt_j . r = (K_eff^-1 r)_{loc_j}`:
+    /// the linear predictor at the local DOFs without solving for the whole vector.
+    zt: Vec<f64>,
     /// `nl x nl` block of `infl` at the local DOFs.
     s: Vec<f64>,
 }
@@ -495,22 +500,28 @@ impl Plant {
         let mut keff = self.model.k.clone();
         keff.axpy(a0, &self.model.m)?;
         keff.axpy(a1, &d)?;
-        let mut lu = BandLu::factor(&keff)?;
+        let lu = BandLu::factor(&keff)?;
+        let mut lu_t = BandLu::factor(&keff.transpose())?;
         let nl = self.loc.len();
         let n = self.n;
-        let mut infl = vec![0.0; n * nl];
-        for (col, &g) in infl.chunks_exact_mut(n).zip(&self.loc) {
+        let mut zt = vec![0.0; n * nl];
+        for (col, &g) in zt.chunks_exact_mut(n).zip(&self.loc) {
             col[g] = 1.0;
-            lu.solve_in_place(col)?;
+            lu_t.solve_in_place(col)?;
         }
+        // S[a][b] = (K_eff^-1 e_b)_{loc_a} = (K_eff^-T e_{loc_a})_{loc_b}.
         let mut s = vec![0.0; nl * nl];
-        for (a, &ga) in self.loc.iter().enumerate() {
-            for b in 0..nl {
-                s[a * nl + b] = infl[b * n + ga];
+        for (a, z) in zt.chunks_exact(n).enumerate() {
+            for (b, &gb) in self.loc.iter().enumerate() {
+                s[a * nl + b] = z[gb];
             }
         }
-        let rhs_op = InPlanePair::new(-2.0, &self.model.k, a2, &self.model.m)?;
-        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, infl, s });
+        // The right-hand side's operator depends on the step only: keep it across speed changes.
+        let rhs_op = match self.fact.take() {
+            Some(f) if f.dt_s == dt_s => f.rhs_op,
+            _ => InPlanePair::new(-2.0, &self.model.k, a2, &self.model.m)?,
+        };
+        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, zt, s });
         self.factorisations += 1;
         Ok(())
     }
@@ -568,8 +579,11 @@ impl Plant {
         for (k, &g) in self.unb_dofs.iter().enumerate() {
             self.rhs[g] += self.unb_force_n[k] + f1[k];
         }
-        fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
+        // Linear prediction at the local DOFs, Newton there, then one solve with the converged forces included.
         let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
+        for ((b, &g), z) in sc.b.iter_mut().zip(&self.loc).zip(fc.zt.chunks_exact(n)) {
+            *b = self.u[g] + dot::<FMA>(z, &self.rhs);
+        }
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
             self.f_loc_prev.copy_from_slice(&self.f_loc);
@@ -577,12 +591,10 @@ impl Plant {
         }
         self.scratch = sc;
         self.newton_iterations = res?;
-        // u1 - u0 = (linear increment) + sum_j f_j K_eff^-1 e_j.
-        for (&fj, col) in self.f_loc.iter().zip(fc.infl.chunks_exact(n)) {
-            for (r, &c) in self.rhs.iter_mut().zip(col) {
-                *r += fj * c;
-            }
+        for (&g, &f) in self.loc.iter().zip(&self.f_loc) {
+            self.rhs[g] += f;
         }
+        fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
         // Newmark velocity and acceleration.
         for (((ui, vi), ai), &du) in self.u.iter_mut().zip(self.v.iter_mut()).zip(self.a.iter_mut()).zip(&self.rhs) {
             let v0 = *vi;
@@ -613,7 +625,6 @@ impl Plant {
             return Ok(0);
         }
         for (k, &g) in self.loc.iter().enumerate() {
-            sc.b[k] = self.u[g] + self.rhs[g];
             // Start from the linear prediction plus the forces extrapolated from the last two steps (the orbit turns
             // by ~0.01 rad per step, so the extrapolation error is ~1e-4 of the force, against ~1e-2 for holding
             // the last force); backtrack toward the last state.
