@@ -2,7 +2,10 @@
 //! (20 000 Newmark steps with the pi-film damper and the cubic foundations), from the linear steady state.
 //!
 //! Besides criterion's statistics it prints the realtime factor (simulated time / run time) from the best of a few
-//! timed runs, in wall time and in thread CPU time (the CPU figure is the one to quote on a shared machine).
+//! timed runs, in wall time and in thread CPU time (the CPU figure is the one to quote on a shared machine), the mean
+//! number of local Newton iterations (force evaluations) per step, and the cost of a run-up step that refactorises
+//! the effective matrix every step (the worst case of a speed ramp; at the default tolerance a 200 rpm/s ramp
+//! refactorises every ~50 steps).
 
 use criterion::{criterion_group, Criterion};
 use host_sim::integrate::{Plant, PlantOptions, SpeedProfile};
