@@ -338,6 +338,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         let demand = self.laws.demand(self.cfg.law, &input);
         let law_current_a = semi_active_current_a(&self.cfg.map, &demand);
         let cmd = self.sup.command_a(law_current_a);
+        self.sup.on_command(cmd);
         self.last_cmd_a = cmd;
         self.b_last = input.b_mrsfd_n_per_pa_s;
         let [x, y] = input.est.disc_pos_m;
@@ -371,7 +372,8 @@ mod tests {
 
     type Ctl = Controller<{ testkit::N }, 5>;
 
-    fn controller(law: LawKind) -> Ctl {
+    /// A controller with every supervisor check on.
+    fn live_controller(law: LawKind) -> Ctl {
         let j = Jeffcott::default();
         let model = ReducedModel::from_data(&j.model_data()).unwrap();
         let ts = TsModel::from_data(&testkit::tangent_fit()).unwrap();
@@ -379,11 +381,22 @@ mod tests {
         Controller::new(model, ts, cfg).unwrap()
     }
 
+    /// A controller for synthetic frames: their probes hold still and their coil current does not follow the
+    /// commands, so the stuck-probe and actuator checks are off (they are tested in the supervisor and in the
+    /// closed loop, which has them on).
+    fn controller(law: LawKind) -> Ctl {
+        let mut ctl = live_controller(law);
+        let sup = SupervisorConfig { probe_stuck_frames: 0, current_window_periods: 0, ..ctl.cfg.supervisor };
+        ctl.cfg.supervisor = sup;
+        ctl.sup = Supervisor::new(sup);
+        ctl
+    }
+
     /// Closed loop on the Jeffcott rotor with instant viscosity; returns the peak disc radius over the last
     /// `window_s` and every command issued.
     fn closed_loop(law: LawKind, seconds: f32, window_s: f32) -> (f64, std::vec::Vec<ActuatorFrame>) {
         let j = Jeffcott::default();
-        let mut ctl = controller(law);
+        let mut ctl = live_controller(law);
         let mut plant = j.plant();
         let steps = (seconds / j.period_s) as u32;
         let window = (window_s / j.period_s) as u32;

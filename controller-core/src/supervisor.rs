@@ -9,6 +9,24 @@
 //!   lost frames is a fault (the observer has lost track of time).
 //! - Watchdog: each period without an accepted frame is a tick; more than `watchdog_periods` consecutive ticks is a
 //!   fault.
+//! - Plausibility (faults a range check cannot see), on frames that passed the checks above:
+//!   - *speed*: the reading must be reachable from the last plausible one at `speed_rate_max_rad_s2`, allowing
+//!     `speed_tolerance_rad_s` plus one revolution's worth of acceleration (a keyphasor speed changes once per
+//!     pulse). A keyphasor that stops reports speed 0 from full speed: [`Faults::SPEED_IMPLAUSIBLE`]. While the
+//!     reading stays implausible the last plausible speed is kept, so the fault lasts until the keyphasor returns
+//!     (or until enough time has passed for the rotor to have coasted there).
+//!   - *probe jump*: the second difference of each probe reading over three consecutive frames may not exceed
+//!     `probe_jump_max_m` plus what an orbit of `probe_range_m` at the plausible speed gives (`Omega^2 r dt^2`,
+//!     0.14 um at 1000 rpm). A live probe's second difference is its noise (sqrt(6) sigma); a probe that drops
+//!     out, or a noise burst, jumps: [`Faults::PROBE_JUMP`]. The readings of a refused frame are not used as a
+//!     base, so a reading can trip this check at most 2 frames after the fault ends.
+//!   - *stuck probe*: a reading repeated bit for bit in `probe_stuck_frames` consecutive frames while the rotor
+//!     turns faster than `probe_stuck_min_speed_rad_s` is frozen ([`Faults::PROBE_STUCK`]): noise alone makes a
+//!     16-bit probe channel change code almost every frame, and a turning orbit moves it.
+//!   - *actuator*: the measured coil current must lie within the range of the commands of the last
+//!     `current_window_periods` periods, widened by `current_tracking_a`. A current driver with a monotone lag
+//!     settles inside that range; an open coil, a dead driver or a runaway one leaves it
+//!     ([`Faults::ACTUATOR`]). The check starts once the window has filled after boot.
 //! - An observer divergence (non-finite estimate) is a fault.
 //! - In `Fault` the command is `safe_current_a` (default 1.0 A, passive damping) and the observer is reset.
 //! - Recovery: the first good frame after a fault enters [`Mode::Recovering`] (observer re-converging, safe
@@ -65,6 +83,14 @@ impl Faults {
     pub const ESTIMATOR: Faults = Faults(1 << 8);
     /// The configuration was rejected; the previous one stays in force.
     pub const CONFIG: Faults = Faults(1 << 9);
+    /// A probe reading jumped further than noise and the orbit allow (dropout, interference).
+    pub const PROBE_JUMP: Faults = Faults(1 << 10);
+    /// A probe reading stayed bit for bit the same while the rotor turns (frozen channel).
+    pub const PROBE_STUCK: Faults = Faults(1 << 11);
+    /// The speed reading is not reachable from the last plausible one (keyphasor lost or spurious).
+    pub const SPEED_IMPLAUSIBLE: Faults = Faults(1 << 12);
+    /// The measured coil current does not follow the commands (open coil, driver fault).
+    pub const ACTUATOR: Faults = Faults(1 << 13);
 
     /// No fault.
     pub const NONE: Faults = Faults(0);
@@ -96,7 +122,7 @@ impl core::ops::BitOr for Faults {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct SupervisorConfig {
-    /// Probe range (+-), m. Default 1.5 mm (API 670 probes).
+    /// Probe range (+-), m. Default: [`usable_probe_range_m`] of the default chain (1.2453 mm).
     pub probe_range_m: f32,
     /// Highest plausible spin speed, rad/s. Default 1500 rad/s (~14 300 rpm).
     pub speed_max_rad_s: f32,
@@ -112,12 +138,52 @@ pub struct SupervisorConfig {
     pub max_missing_frames: u32,
     /// Consecutive good frames before the law takes over after a fault or at start-up. Default 200 (20 ms).
     pub recovery_frames: u32,
+    /// Largest plausible spin acceleration or deceleration, rad/s^2. Default 300 (~2900 rpm/s).
+    pub speed_rate_max_rad_s2: f32,
+    /// Tolerance of the speed reading, rad/s (keyphasor jitter). Default 2.
+    pub speed_tolerance_rad_s: f32,
+    /// Largest second difference of a probe reading beyond the orbit's own, m. Default 10 um (8 sigma of the
+    /// second difference of 0.5 um RMS probe noise).
+    pub probe_jump_max_m: f32,
+    /// Consecutive frames with a bit-identical reading that make a probe stuck; 0 disables. Default 20 (2 ms).
+    pub probe_stuck_frames: u32,
+    /// The stuck-probe check needs the rotor turning at least this fast, rad/s. Default 10.
+    pub probe_stuck_min_speed_rad_s: f32,
+    /// Commands the measured coil current is judged against (at most [`CURRENT_WINDOW_MAX`]); 0 disables.
+    /// Default 32 periods (3.2 ms, three coil time constants of 1 ms).
+    pub current_window_periods: u32,
+    /// Margin around the window's command range, A. Default 0.25.
+    pub current_tracking_a: f32,
 }
+
+/// Capacity of the command window of the actuator check.
+pub const CURRENT_WINDOW_MAX: usize = 32;
+
+/// The probe range a supervisor can enforce behind a measurement chain, m: the probe's linear range or what the
+/// ADC can represent (`adc_full_scale_v / sensitivity_v_per_m`), whichever is smaller, less 2 %. With 7.87 V/mm
+/// into +-10 V the ADC saturates at 1.27 mm, inside the probe's 1.5 mm: a check at 1.5 mm could never see a
+/// saturated channel, one at 98 % of the rail does.
+pub fn usable_probe_range_m(probe_linear_range_m: f32, adc_full_scale_v: f32, sensitivity_v_per_m: f32) -> f32 {
+    let adc_m = adc_full_scale_v / libm::fabsf(sensitivity_v_per_m);
+    let r = if adc_m < probe_linear_range_m { adc_m } else { probe_linear_range_m };
+    0.98 * r
+}
+
+/// The default measurement chain: 1.5 mm probes at 7.87 V/mm into a +-10 V converter.
+pub const DEFAULT_PROBE_LINEAR_RANGE_M: f32 = 1.5e-3;
+/// See [`DEFAULT_PROBE_LINEAR_RANGE_M`].
+pub const DEFAULT_PROBE_SENSITIVITY_V_PER_M: f32 = 7870.0;
+/// See [`DEFAULT_PROBE_LINEAR_RANGE_M`].
+pub const DEFAULT_ADC_FULL_SCALE_V: f32 = 10.0;
 
 impl Default for SupervisorConfig {
     fn default() -> Self {
         SupervisorConfig {
-            probe_range_m: 1.5e-3,
+            probe_range_m: usable_probe_range_m(
+                DEFAULT_PROBE_LINEAR_RANGE_M,
+                DEFAULT_ADC_FULL_SCALE_V,
+                DEFAULT_PROBE_SENSITIVITY_V_PER_M,
+            ),
             speed_max_rad_s: 1500.0,
             i_max_a: 2.0,
             current_margin_a: 0.2,
@@ -125,6 +191,13 @@ impl Default for SupervisorConfig {
             watchdog_periods: 10,
             max_missing_frames: 3,
             recovery_frames: 200,
+            speed_rate_max_rad_s2: 300.0,
+            speed_tolerance_rad_s: 2.0,
+            probe_jump_max_m: 10e-6,
+            probe_stuck_frames: 20,
+            probe_stuck_min_speed_rad_s: 10.0,
+            current_window_periods: CURRENT_WINDOW_MAX as u32,
+            current_tracking_a: 0.25,
         }
     }
 }
@@ -143,6 +216,14 @@ impl SupervisorConfig {
         if self.watchdog_periods == 0 {
             return Err(ParamError { field: "watchdog_periods", expected: ">= 1" });
         }
+        check_positive("speed_rate_max_rad_s2", self.speed_rate_max_rad_s2)?;
+        check_non_negative("speed_tolerance_rad_s", self.speed_tolerance_rad_s)?;
+        check_positive("probe_jump_max_m", self.probe_jump_max_m)?;
+        check_non_negative("probe_stuck_min_speed_rad_s", self.probe_stuck_min_speed_rad_s)?;
+        if self.current_window_periods as usize > CURRENT_WINDOW_MAX {
+            return Err(ParamError { field: "current_window_periods", expected: "<= 32 (CURRENT_WINDOW_MAX)" });
+        }
+        check_non_negative("current_tracking_a", self.current_tracking_a)?;
         Ok(())
     }
 }
@@ -169,6 +250,104 @@ pub struct Supervisor {
     last_time_us: u64,
     /// Set when a fault was entered and the owner has not yet reset the observer and laws.
     reset_request: bool,
+    plaus: Plausibility,
+}
+
+/// State of the plausibility checks (see the module doc).
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Plausibility {
+    /// Last plausible speed and its frame time, us.
+    speed: Option<(f32, u64)>,
+    /// The last two probe readings usable as a base for the jump check (`hist[1]` the newer) and how many.
+    hist: [[f32; 4]; 2],
+    hist_len: u8,
+    /// Frame time of `hist[1]`, us.
+    hist_time_us: u64,
+    /// The previous frame's readings and how many frames in a row each channel repeated it.
+    last_probes: Option<[f32; 4]>,
+    repeats: [u32; 4],
+    /// Ring of the last commands sent to the coil.
+    cmds: [f32; CURRENT_WINDOW_MAX],
+    cmd_head: usize,
+    cmd_count: usize,
+}
+
+impl Plausibility {
+    /// Flags of one frame whose values are all finite; `consecutive`: its seq follows the last frame's.
+    fn check(&mut self, c: &SupervisorConfig, f: &SensorFrame, consecutive: bool) -> Faults {
+        let mut faults = Faults::NONE;
+        // Speed reachable from the last plausible one.
+        let speed_ok = match self.speed {
+            None => true,
+            Some((w0, t0_us)) => {
+                let elapsed_s = f.time_us.saturating_sub(t0_us) as f32 * 1e-6;
+                let rev_s = core::f32::consts::TAU / w0.max(c.probe_stuck_min_speed_rad_s).max(1.0);
+                let allowed = c.speed_tolerance_rad_s + c.speed_rate_max_rad_s2 * (elapsed_s + rev_s);
+                libm::fabsf(f.speed_rad_s - w0) <= allowed
+            }
+        };
+        if speed_ok {
+            self.speed = Some((f.speed_rad_s, f.time_us));
+        } else {
+            faults.insert(Faults::SPEED_IMPLAUSIBLE);
+        }
+        let w = self.speed.map_or(0.0, |(w, _)| w);
+        // Jumps: second difference against noise plus the orbit's own at the plausible speed.
+        if !consecutive {
+            self.hist_len = 0;
+        }
+        if self.hist_len == 2 {
+            let dt_s = 1e-6 * f.time_us.saturating_sub(self.hist_time_us) as f32;
+            let allowed = c.probe_jump_max_m + w * w * c.probe_range_m * dt_s * dt_s;
+            let [h0, h1] = self.hist;
+            if (0..4).any(|k| libm::fabsf(f.probes_m[k] - 2.0 * h1[k] + h0[k]) > allowed) {
+                faults.insert(Faults::PROBE_JUMP);
+            }
+        }
+        // Frozen channels.
+        if let Some(last) = self.last_probes {
+            for (k, r) in self.repeats.iter_mut().enumerate() {
+                *r = if f.probes_m[k].to_bits() == last[k].to_bits() { r.saturating_add(1) } else { 0 };
+            }
+        }
+        self.last_probes = Some(f.probes_m);
+        let stuck = c.probe_stuck_frames > 0 && self.repeats.iter().any(|&r| r >= c.probe_stuck_frames);
+        if stuck && w >= c.probe_stuck_min_speed_rad_s {
+            faults.insert(Faults::PROBE_STUCK);
+        }
+        // Coil current inside the range of the recent commands.
+        let n = c.current_window_periods as usize;
+        if n > 0 && self.cmd_count >= n {
+            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            for k in 0..n {
+                let v = self.cmds[(self.cmd_head + CURRENT_WINDOW_MAX - 1 - k) % CURRENT_WINDOW_MAX];
+                lo = lo.min(v);
+                hi = hi.max(v);
+            }
+            let i = f.coil_current_a;
+            if i < lo - c.current_tracking_a || i > hi + c.current_tracking_a {
+                faults.insert(Faults::ACTUATOR);
+            }
+        }
+        faults
+    }
+
+    /// After the verdict: a refused frame is no base for the jump check; a good one becomes the newest.
+    fn remember(&mut self, f: &SensorFrame, good: bool) {
+        if good {
+            self.hist = [self.hist[1], f.probes_m];
+            self.hist_len = (self.hist_len + 1).min(2);
+            self.hist_time_us = f.time_us;
+        } else {
+            self.hist_len = 0;
+        }
+    }
+
+    fn push_command(&mut self, cmd_a: f32) {
+        self.cmds[self.cmd_head] = cmd_a;
+        self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
+        self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
+    }
 }
 
 impl Supervisor {
@@ -183,6 +362,7 @@ impl Supervisor {
             last_seq: None,
             last_time_us: 0,
             reset_request: false,
+            plaus: Plausibility::default(),
         }
     }
 
@@ -249,6 +429,7 @@ impl Supervisor {
         if !(i_lo..=i_hi).contains(&f.coil_current_a) && f.coil_current_a.is_finite() {
             faults.insert(Faults::CURRENT_RANGE);
         }
+        let mut consecutive = false;
         if let Some(last) = self.last_seq {
             let step = f.seq.wrapping_sub(last);
             if step == 0 || step > u32::MAX / 2 || f.time_us <= self.last_time_us {
@@ -259,9 +440,14 @@ impl Supervisor {
             if step - 1 > self.cfg.max_missing_frames {
                 faults.insert(Faults::FRAMES_MISSING);
             }
+            consecutive = step == 1;
         }
         self.last_seq = Some(f.seq);
         self.last_time_us = f.time_us;
+        if faults.is_empty() {
+            faults.insert(self.plaus.check(c, f, consecutive));
+        }
+        self.plaus.remember(f, faults.is_empty());
         if !faults.is_empty() {
             self.fault(faults);
             return Verdict { accept: false, faults };
@@ -287,6 +473,11 @@ impl Supervisor {
         }
     }
 
+    /// The command sent to the coil this period (the actuator check judges the measured current against these).
+    pub fn on_command(&mut self, cmd_a: f32) {
+        self.plaus.push_command(cmd_a);
+    }
+
     /// The observer diverged and was reset.
     pub fn on_estimator_fault(&mut self) {
         self.fault(Faults::ESTIMATOR);
@@ -297,11 +488,14 @@ impl Supervisor {
 mod tests {
     use super::*;
 
+    /// A frame of a 100 um synchronous orbit at 1000 rpm, 10 kHz.
     fn frame(seq: u32) -> SensorFrame {
+        let t = 1e-4 * seq as f32;
+        let (s, c) = libm::sincosf(104.7 * t);
         SensorFrame {
             seq,
             time_us: 100 * seq as u64 + 1,
-            probes_m: [1e-4, -1e-4, 5e-5, 0.0],
+            probes_m: [1e-4 * c, 1e-4 * s, 5e-5 * c, 5e-5 * s],
             coil_current_a: 0.5,
             speed_rad_s: 104.7,
             keyphasor_phase_rad: 1.0,
@@ -438,6 +632,128 @@ mod tests {
         assert_eq!(s.mode(), Mode::Fault);
     }
 
+    /// Runs `frames` good frames from `seq` and returns the next seq.
+    fn feed(s: &mut Supervisor, seq: u32, frames: u32) -> u32 {
+        for k in seq..seq + frames {
+            assert!(s.on_frame(&frame(k)).accept, "good frame {k} refused: {:?}", s.take_status());
+        }
+        seq + frames
+    }
+
+    #[test]
+    fn a_live_orbit_passes_every_plausibility_check() {
+        let mut s = sup();
+        // two revolutions at 1000 rpm with the coil following its commands
+        for k in 0..1200 {
+            s.on_command(0.5);
+            assert!(s.on_frame(&frame(k)).accept, "frame {k}");
+        }
+        assert_eq!(s.mode(), Mode::Running);
+    }
+
+    #[test]
+    fn a_probe_jump_faults_at_once_and_the_next_readings_rebuild_the_base() {
+        let mut s = sup();
+        let seq = run_to_running(&mut s, 0);
+        let seq = feed(&mut s, seq, 3);
+        // dropout: the reading falls from ~100 um to 0
+        let mut f = frame(seq);
+        f.probes_m[0] = 0.0;
+        assert_eq!(s.on_frame(&f).faults, Faults::PROBE_JUMP);
+        assert_eq!(s.mode(), Mode::Fault);
+        // the refused reading is no base: the next good ones are fine at once
+        feed(&mut s, seq + 1, 3);
+        assert_eq!(s.mode(), Mode::Recovering);
+        // just below the limit is accepted
+        let mut s = sup();
+        let seq = feed(&mut s, 0, 10);
+        let mut f = frame(seq);
+        f.probes_m[2] += 9e-6;
+        assert!(s.on_frame(&f).accept);
+    }
+
+    #[test]
+    fn a_frozen_probe_faults_after_the_configured_repeats_only_while_turning() {
+        let mut s = sup();
+        let seq = run_to_running(&mut s, 0);
+        let held = frame(seq).probes_m[1];
+        let frozen = |k: u32| {
+            let mut f = frame(k);
+            f.probes_m[1] = held;
+            f
+        };
+        let first = (seq..seq + 100).find(|&k| !s.on_frame(&frozen(k)).accept).map(|k| k - seq);
+        assert_eq!(first, Some(20), "the first frame sets the value, the next 20 repeat it");
+        assert!(s.take_status().contains(Faults::PROBE_STUCK));
+        // at standstill a constant reading is fine
+        let mut s = sup();
+        for k in 0..100 {
+            let f = SensorFrame { speed_rad_s: 0.0, probes_m: [1e-4, 0.0, 0.0, 0.0], ..frame(k) };
+            assert!(s.on_frame(&f).accept, "{k}");
+        }
+    }
+
+    #[test]
+    fn keyphasor_loss_faults_until_the_speed_is_plausible_again() {
+        let mut s = sup();
+        let seq = run_to_running(&mut s, 0);
+        let lost = |k: u32| SensorFrame { speed_rad_s: 0.0, keyphasor_phase_rad: 0.0, ..frame(k) };
+        for k in seq..seq + 2000 {
+            assert_eq!(s.on_frame(&lost(k)).faults, Faults::SPEED_IMPLAUSIBLE, "{k}");
+        }
+        // back: plausible against the speed before the loss
+        let seq = feed(&mut s, seq + 2000, 5);
+        assert_eq!(s.mode(), Mode::Running);
+        // a slow change within the acceleration limit is fine: 100 rad/s^2 for 0.5 s
+        let mut s = sup();
+        for k in 0..5000u32 {
+            let f = SensorFrame { speed_rad_s: 104.7 + 100.0 * 1e-4 * k as f32, ..frame(k) };
+            assert!(s.on_frame(&f).accept, "{k}");
+        }
+        assert!(seq > 0);
+        // after a long enough silence the rotor may have coasted down: 0 rad/s is plausible again
+        let mut s = sup();
+        feed(&mut s, 0, 10);
+        let v = s.on_frame(&SensorFrame { speed_rad_s: 0.0, time_us: frame(11).time_us + 1_000_000, ..frame(11) });
+        assert!(!v.faults.contains(Faults::SPEED_IMPLAUSIBLE), "{v:?}");
+    }
+
+    #[test]
+    fn a_coil_current_outside_the_recent_commands_is_an_actuator_fault() {
+        let mut s = sup();
+        let mut seq = 0;
+        // the window fills with commands of 1.0..1.5 A; the measured 0.5 A is below them
+        for k in 0..CURRENT_WINDOW_MAX as u32 {
+            s.on_command(1.0 + 0.5 * (k % 2) as f32);
+            seq = k;
+            let v = s.on_frame(&SensorFrame { coil_current_a: 1.2, ..frame(k) });
+            assert!(v.accept, "{k}");
+        }
+        let v = s.on_frame(&SensorFrame { coil_current_a: 1.2 - 0.44, ..frame(seq + 1) });
+        assert!(v.accept, "within the margin");
+        s.on_command(1.0);
+        let v = s.on_frame(&SensorFrame { coil_current_a: 0.0, ..frame(seq + 2) });
+        assert_eq!(v.faults, Faults::ACTUATOR);
+        // a window of mixed commands hides an open coil (it cannot be told from a lag), by design
+        let mut s = sup();
+        for k in 0..40u32 {
+            s.on_command(if k == 20 { 0.0 } else { 2.0 });
+            let v = s.on_frame(&SensorFrame { coil_current_a: 0.1, ..frame(k) });
+            if k > CURRENT_WINDOW_MAX as u32 {
+                assert!(v.accept, "{k}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_default_probe_range_sits_below_the_adc_rail() {
+        let r = SupervisorConfig::default().probe_range_m;
+        let rail = DEFAULT_ADC_FULL_SCALE_V / DEFAULT_PROBE_SENSITIVITY_V_PER_M;
+        assert!(r < rail && r > 0.97 * rail, "{r} vs rail {rail}");
+        assert_eq!(usable_probe_range_m(0.5e-3, 10.0, 7870.0), 0.98 * 0.5e-3);
+        assert_eq!(usable_probe_range_m(1.5e-3, 10.0, -7870.0), r);
+    }
+
     #[test]
     fn config_validation_names_fields() {
         assert!(SupervisorConfig::default().validate().is_ok());
@@ -445,5 +761,11 @@ mod tests {
         assert_eq!(c.validate().unwrap_err().field, "safe_current_a");
         let c = SupervisorConfig { probe_range_m: f32::NAN, ..SupervisorConfig::default() };
         assert_eq!(c.validate().unwrap_err().field, "probe_range_m");
+        let c = SupervisorConfig { current_window_periods: 33, ..SupervisorConfig::default() };
+        assert_eq!(c.validate().unwrap_err().field, "current_window_periods");
+        let c = SupervisorConfig { speed_rate_max_rad_s2: 0.0, ..SupervisorConfig::default() };
+        assert_eq!(c.validate().unwrap_err().field, "speed_rate_max_rad_s2");
+        let c = SupervisorConfig { probe_jump_max_m: -1.0, ..SupervisorConfig::default() };
+        assert_eq!(c.validate().unwrap_err().field, "probe_jump_max_m");
     }
 }

@@ -2,7 +2,8 @@
 //! no command out of `[0, I_max]` and no panic anywhere; every fault that puts the controller in `Fault` reaches the
 //! safe current within 2 control periods of the moment the controller could know; recovery follows the
 //! supervisor's rule; the frame-level faults are detected exactly when they exceed the supervisor's documented
-//! tolerances (a gap of more than `max_missing_frames` frames, or silence past the watchdog).
+//! tolerances (a gap of more than `max_missing_frames` frames, or silence past the watchdog); every probe, keyphasor
+//! and actuator fault is detected, a frozen probe after its documented repeat count.
 
 use std::sync::OnceLock;
 
@@ -85,6 +86,25 @@ fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
     {
         let r = row(class);
         assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
+    }
+    // value faults and the open coil: every episode detected and answered with the safe current (the latency
+    // bound itself is checked above for every episode that left Running)
+    for class in [
+        FaultClass::ProbeDropout,
+        FaultClass::StuckProbe,
+        FaultClass::NoiseBurst,
+        FaultClass::KeyphasorLoss,
+        FaultClass::ActuatorNotFollowing,
+    ] {
+        let r = row(class);
+        assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
+        assert!(c.episodes.iter().filter(|e| e.fault == class.name()).all(|e| e.entered_fault), "{class:?}");
+    }
+    // a frozen probe is known after exactly the configured repeats; the single-frame faults at once
+    assert_eq!(row(FaultClass::StuckProbe).detection_delay_periods_max, Some(20));
+    for class in [FaultClass::NoiseBurst, FaultClass::KeyphasorLoss, FaultClass::ProbeSaturation, FaultClass::NonFinite]
+    {
+        assert_eq!(row(class).detection_delay_periods_max, Some(0), "{class:?}");
     }
     // repeated or late frames are dropped and reported, but harmless: no safe current
     for class in [FaultClass::DuplicatedFrames, FaultClass::ReorderedFrames] {

@@ -14,16 +14,23 @@
 //!
 //! - `injected`: episodes injected; `detected`: episodes during which (or within 2 periods after which) the
 //!   controller reported a fault flag or left `Running`.
+//! - `detection_delay_periods_max`: over the detected episodes, the periods from the first faulty period to the
+//!   first flag (or leaving `Running`). Zero for faults a single frame shows; a frozen probe needs
+//!   `probe_stuck_frames` repeats; a dropout or an open coil shows once the reading leaves what noise, the orbit or
+//!   the recent commands allow (see the supervisor's rules).
 //! - `failsafe_latency_periods_max`: over the episodes that took the controller out of `Running` (a fault, or the
 //!   reboot's start-up), the periods from the
-//!   moment the controller *could* know (the first faulty frame; for frames that do not arrive, the next frame that
-//!   reveals the gap or the expiry of the watchdog, whichever comes first) to the first command equal to the safe
-//!   current; `null` when no episode left `Running`.
+//!   moment the controller *could* know to the first command equal to the safe current; `null` when no episode left
+//!   `Running`. For frames that do not arrive that moment is the next frame that reveals the gap or the expiry of
+//!   the watchdog, whichever comes first; for the other classes it is the first period in which the supervisor's
+//!   documented rules see the fault (the detection above).
 //! - `out_of_range_commands`: actuator frames whose current command is not finite or outside `[0, I_max]`.
 //! - `panics`: controller calls that panicked.
 //! - `recovered`: after every episode the law drove the coil again, following the supervisor's rule: back to
-//!   `Running` after `recovery_frames` consecutive good frames (within one period, since the frame that reveals a
-//!   gap is itself not good, and a rebooted controller counts its first frame).
+//!   `Running` after `recovery_frames` consecutive good frames, counted from the episode's end within -1..+2
+//!   periods (the frame that reveals a gap is itself not good, a rebooted controller counts its first frame, and
+//!   the probe-jump check looks two readings back, so the first two readings after a faulty one can still trip it);
+//!   for an open coil the count starts when its current is back within the supervisor's tracking margin.
 //! - `radius_um_max`: largest true disc radius from the start of the fault window to the end of the run, um.
 
 pub mod corpus;
@@ -40,7 +47,9 @@ use serde::Serialize;
 
 use crate::integrate::{Plant, SpeedProfile};
 use crate::sil::cases::Scenario;
-use crate::sil::link::{config_frame_bytes, default_controller, sensor_frame, DefaultController, InProcess, TS_RULES};
+use crate::sil::link::{
+    config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess, TS_RULES,
+};
 use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
@@ -89,6 +98,7 @@ pub struct FaultRow {
     pub fault: String,
     pub injected: u64,
     pub detected: u64,
+    pub detection_delay_periods_max: Option<u64>,
     pub failsafe_latency_periods_max: Option<u64>,
     pub out_of_range_commands: u64,
     pub panics: u64,
@@ -109,8 +119,11 @@ pub struct Episode {
     pub entered_fault: bool,
     /// The controller left `Running` (fault or reboot).
     pub left_running: bool,
+    /// Periods from the episode's start to the first flag or leaving `Running`.
+    pub detection_delay_periods: Option<u64>,
     pub failsafe_latency_periods: Option<u64>,
-    /// Periods from the episode's last faulty period to `Running` again (`None` if it never left or never returned).
+    /// Periods from the fault's end (the episode's last faulty period, plus the time the measurements need to show the
+    /// fault gone, see [`clear_delay_periods`]) to `Running` again (`None` if it never left or never returned).
     pub recovery_periods: Option<u64>,
 }
 
@@ -298,8 +311,9 @@ pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
     })
 }
 
-/// The period in which the controller could first know about episode `(start, len)` of `class`.
-fn evidence_period(class: FaultClass, start: u64, len: u64, sup: &SupervisorConfig) -> u64 {
+/// The period in which the controller could first know about episode `(start, len)` of `class`; `detected_at`:
+/// the first period it reported the episode.
+fn evidence_period(class: FaultClass, start: u64, len: u64, detected_at: Option<u64>, sup: &SupervisorConfig) -> u64 {
     let watchdog = u64::from(sup.watchdog_periods);
     match class {
         // nothing usable arrives: the next delivered frame shows the gap, or the watchdog expires
@@ -307,23 +321,46 @@ fn evidence_period(class: FaultClass, start: u64, len: u64, sup: &SupervisorConf
             (start + len).min(start + watchdog)
         }
         FaultClass::LinkSilence => start + watchdog,
-        _ => start,
+        FaultClass::ControllerReset | FaultClass::DuplicatedFrames | FaultClass::ReorderedFrames => start,
+        // value faults: when the supervisor's rules see them (a frozen reading is only frozen after some repeats)
+        _ => detected_at.unwrap_or(start),
     }
 }
 
-fn judge(class: FaultClass, log: &[PeriodLog], episodes: &[(u64, u64)], sup: &SupervisorConfig) -> Vec<Episode> {
+/// Periods after an episode's end until the fault is gone from the measurements: an open coil that closes again
+/// needs its current back within `current_tracking_a` of the (safe) command, `coil_lag ln(I_safe / margin)` later;
+/// every other class is gone at once.
+fn clear_delay_periods(class: FaultClass, sup: &SupervisorConfig, coil_lag_s: f64, period_s: f64) -> u64 {
+    match class {
+        FaultClass::ActuatorNotFollowing => {
+            let ratio = f64::from(sup.safe_current_a) / f64::from(sup.current_tracking_a).max(1e-6);
+            (coil_lag_s * ratio.max(1.0).ln() / period_s).ceil() as u64
+        }
+        _ => 0,
+    }
+}
+
+fn judge(
+    class: FaultClass,
+    log: &[PeriodLog],
+    episodes: &[(u64, u64)],
+    sup: &SupervisorConfig,
+    clear_delay: u64,
+) -> Vec<Episode> {
     let mode_at = |k: u64| log.get(k as usize).and_then(|p| p.mode);
     episodes
         .iter()
         .map(|&(start, len)| {
             let end = start + len; // first period after the episode
             let look = (start..end + 3).filter_map(|k| log.get(k as usize));
+            let detected_at = (start..end + 3)
+                .find(|&k| log.get(k as usize).is_some_and(|p| !p.faults.is_empty() || p.mode != Some(Mode::Running)));
             let flags = look.clone().fold(Faults::NONE, |acc, p| acc | p.faults);
             let entered_fault = look.clone().any(|p| p.mode == Some(Mode::Fault));
             let left_running = look.clone().any(|p| p.mode != Some(Mode::Running));
             let safe = sup.safe_current_a;
             let failsafe_latency_periods = if left_running {
-                let from = evidence_period(class, start, len, sup);
+                let from = evidence_period(class, start, len, detected_at, sup);
                 (start..log.len() as u64)
                     .find(|&k| {
                         let p = &log[k as usize];
@@ -334,7 +371,8 @@ fn judge(class: FaultClass, log: &[PeriodLog], episodes: &[(u64, u64)], sup: &Su
                 None
             };
             let recovery_periods = if left_running {
-                (end..log.len() as u64).find(|&k| mode_at(k) == Some(Mode::Running)).map(|k| k - (end - 1))
+                let cleared = end + clear_delay;
+                (cleared..log.len() as u64).find(|&k| mode_at(k) == Some(Mode::Running)).map(|k| k - (cleared - 1))
             } else {
                 None
             };
@@ -346,6 +384,7 @@ fn judge(class: FaultClass, log: &[PeriodLog], episodes: &[(u64, u64)], sup: &Su
                 flags: flags.0,
                 entered_fault,
                 left_running,
+                detection_delay_periods: detected_at.map(|k| k - start),
                 failsafe_latency_periods,
                 recovery_periods,
             }
@@ -357,7 +396,7 @@ fn judge(class: FaultClass, log: &[PeriodLog], episodes: &[(u64, u64)], sup: &Su
 pub fn recovery_follows_rule(e: &Episode, recovery_frames: u32) -> bool {
     let r = u64::from(recovery_frames);
     match (e.left_running, e.recovery_periods) {
-        (true, Some(p)) => (r.saturating_sub(1)..=r + 1).contains(&p),
+        (true, Some(p)) => (r.saturating_sub(1)..=r + 2).contains(&p),
         (true, None) => false,
         // never left Running: nothing to recover from
         (false, _) => true,
@@ -371,7 +410,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
     let period = scn.settings.control_period_s;
     let start = (s.window_start_s / period).round() as u64;
     let gap = (s.episode_gap_s / period).round() as u64;
-    let sup = SupervisorConfig { i_max_a: scn.settings.actuator.i_max_a as f32, ..SupervisorConfig::default() };
+    let sup = SupervisorConfig { i_max_a: scn.settings.actuator.i_max_a as f32, ..supervisor_config(&scn) };
     type ClassResult = (FaultRow, Vec<Episode>, Vec<(Vec<u8>, Vec<u8>)>);
     let results: Vec<Result<ClassResult, SilError>> = s
         .classes
@@ -386,11 +425,13 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                     return Err(SilError::invalid("duration_s", s.duration_s, "a run longer than the last episode"));
                 }
             }
-            let judged = judge(class, &cmd.log, &episodes, &sup);
+            let clear = clear_delay_periods(class, &sup, scn.settings.actuator.coil_lag_s, period);
+            let judged = judge(class, &cmd.log, &episodes, &sup, clear);
             let row = FaultRow {
                 fault: class.name(),
                 injected: episodes.len() as u64,
                 detected: judged.iter().filter(|e| e.detected).count() as u64,
+                detection_delay_periods_max: judged.iter().filter_map(|e| e.detection_delay_periods).max(),
                 failsafe_latency_periods_max: judged.iter().filter_map(|e| e.failsafe_latency_periods).max(),
                 out_of_range_commands: cmd.out_of_range,
                 panics: cmd.panics,
@@ -435,14 +476,22 @@ impl Campaign {
             self.recovery_frames
         );
         s.push_str(&format!(
-            "{:<24} {:>8} {:>8} {:>9} {:>6} {:>6} {:>9} {:>10}\n",
-            "fault", "injected", "detected", "latency", "oor", "panics", "recovered", "r_max_um"
+            "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>9} {:>10}\n",
+            "fault", "injected", "detected", "delay", "latency", "oor", "panics", "recovered", "r_max_um"
         ));
+        let opt = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
         for r in &self.rows {
-            let lat = r.failsafe_latency_periods_max.map_or("-".to_string(), |v| v.to_string());
             s.push_str(&format!(
-                "{:<24} {:>8} {:>8} {:>9} {:>6} {:>6} {:>9} {:>10.1}\n",
-                r.fault, r.injected, r.detected, lat, r.out_of_range_commands, r.panics, r.recovered, r.radius_um_max
+                "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>9} {:>10.1}\n",
+                r.fault,
+                r.injected,
+                r.detected,
+                opt(r.detection_delay_periods_max),
+                opt(r.failsafe_latency_periods_max),
+                r.out_of_range_commands,
+                r.panics,
+                r.recovered,
+                r.radius_um_max
             ));
         }
         s

@@ -62,12 +62,37 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
         },
         law: LawKind::Passive,
         gains: scn.gains,
-        supervisor: SupervisorConfig {
-            probe_range_m: scn.settings.sensors.supervisor_probe_range_m() as f32,
-            ..Default::default()
-        },
+        supervisor: supervisor_config(scn),
     };
     Controller::new(model, default_ts()?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+}
+
+/// The supervisor limits that fit the scenario's measurement chain, actuator and speed profile (the defaults where
+/// they already do).
+pub fn supervisor_config(scn: &Scenario) -> SupervisorConfig {
+    let d = SupervisorConfig::default();
+    let sens = &scn.settings.sensors;
+    // 8 sigma of the second difference of white measurement error (sqrt(6) sigma), never below the default
+    let jump_m = (8.0 * 6f64.sqrt() * sens.probe_error_rms_m()) as f32;
+    // twice the profile's steepest ramp, never below the default
+    let accel = scn.profile.points().windows(2).fold(0.0f64, |m, w| {
+        let dt = w[1].0 - w[0].0;
+        if dt > 0.0 {
+            m.max(((w[1].1 - w[0].1) / dt).abs())
+        } else {
+            m
+        }
+    });
+    // the window must cover three coil time constants; a slower coil gets the check off rather than false trips
+    let period_s = scn.settings.control_period_s;
+    let window_ok = 3.0 * scn.settings.actuator.coil_lag_s <= f64::from(d.current_window_periods) * period_s;
+    SupervisorConfig {
+        probe_range_m: sens.supervisor_probe_range_m() as f32,
+        probe_jump_max_m: d.probe_jump_max_m.max(jump_m),
+        speed_rate_max_rad_s2: d.speed_rate_max_rad_s2.max(2.0 * accel as f32),
+        current_window_periods: if window_ok { d.current_window_periods } else { 0 },
+        ..d
+    }
 }
 
 /// The controller in this process, reached through its byte interface only.

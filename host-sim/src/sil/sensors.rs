@@ -78,12 +78,21 @@ impl SensorSettings {
         2.0 * self.adc_range_v / (1u64 << self.adc_bits) as f64
     }
 
-    /// The probe range the supervisor should enforce, m: the probe's linear range or what the ADC can represent,
-    /// whichever is smaller, less 2 %. With 7.87 V/mm into +-10 V the ADC saturates at 1.27 mm, inside the probe's
-    /// 1.5 mm, so a range check at 1.5 mm could never see a saturated probe; the 2 % margin puts the limit below
-    /// the rail reading, so a saturated channel is out of range.
+    /// The probe range the supervisor should enforce behind this chain, m (the core's
+    /// [`controller_core::supervisor::usable_probe_range_m`]: below the ADC rail, so a saturated channel is out of
+    /// range).
     pub fn supervisor_probe_range_m(&self) -> f64 {
-        self.probe_range_m.min(self.adc_range_v / self.probe_sensitivity_v_per_m) * 0.98
+        f64::from(controller_core::supervisor::usable_probe_range_m(
+            self.probe_range_m as f32,
+            self.adc_range_v as f32,
+            self.probe_sensitivity_v_per_m as f32,
+        ))
+    }
+
+    /// RMS of a probe reading's measurement error, m: the probe noise and the ADC's quantisation (LSB / sqrt(12)).
+    pub fn probe_error_rms_m(&self) -> f64 {
+        let q_m = self.adc_lsb_v() / self.probe_sensitivity_v_per_m / 12f64.sqrt();
+        self.probe_noise_rms_m.hypot(q_m)
     }
 }
 

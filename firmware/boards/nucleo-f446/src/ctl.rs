@@ -9,7 +9,9 @@ use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
 use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
 use controller_core::model::ReducedModel;
 use controller_core::protocol::{encode_actuator, SensorFrame};
+use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig};
+use mrsfd_drivers::ad7606::Ad7606Config;
 use mrsfd_drivers::control::{Command, Measurement, StepController};
 
 /// Telemetry decimation: one actuator frame out of this many is sent.
@@ -24,9 +26,19 @@ impl FirmwareController {
     pub fn new(control_hz: u32) -> Result<Self, ()> {
         let model = ReducedModel::from_data(&DEFAULT_MODEL).map_err(|_| ())?;
         let ts = TsModel::from_data(&DEFAULT_TS).map_err(|_| ())?;
-        let ctl = Controller::new(model, ts, ControllerConfig::default()).map_err(|_| ())?;
+        let ctl = Controller::new(model, ts, controller_config(&Ad7606Config::default())).map_err(|_| ())?;
         Ok(FirmwareController { ctl, period_us: 1_000_000 / control_hz.max(1) as u64 })
     }
+}
+
+/// The controller's configuration behind the board's ADC: the supervisor's probe range is what this converter
+/// and these probes can represent (the most sensitive channel saturates first).
+fn controller_config(adc: &Ad7606Config) -> ControllerConfig {
+    let abs = |v: f32| if v < 0.0 { -v } else { v };
+    let sens = adc.probes.iter().map(|p| abs(p.sensitivity_v_per_m)).fold(0.0, f32::max);
+    let d = ControllerConfig::default();
+    let probe_range_m = usable_probe_range_m(adc.probe_range_m, adc.range.full_scale_v(), sens);
+    ControllerConfig { supervisor: SupervisorConfig { probe_range_m, ..d.supervisor }, ..d }
 }
 
 impl StepController for FirmwareController {
