@@ -120,26 +120,6 @@ impl BandMatrix {
         }
     }
 
-    /// `A^T`: diagonal `j - i = o` of `A` at row `i` is diagonal `-o` of `A^T` at row `i + o`.
-    pub fn transpose(&self) -> BandMatrix {
-        let n = self.n;
-        let mut t = BandMatrix::zeros(n, self.ku, self.kl);
-        for d in 0..(self.kl + self.ku + 1) {
-            let off = d as isize - self.kl as isize;
-            let src = &self.data[d * n..(d + 1) * n];
-            // Diagonal index of offset -off in t: -off + t.kl = -off + ku = (kl + ku) - d.
-            let dst = &mut t.data[(self.kl + self.ku - d) * n..(self.kl + self.ku - d + 1) * n];
-            let m = n - off.unsigned_abs().min(n);
-            if off >= 0 {
-                dst[off as usize..off as usize + m].copy_from_slice(&src[..m]);
-            } else {
-                let o = off.unsigned_abs();
-                dst[..m].copy_from_slice(&src[o..o + m]);
-            }
-        }
-        t
-    }
-
     /// The band row-major with `kb >= kl, ku` entries on each side: entry `(i, j)` at `i * (2 kb + 1) + j + kb - i`,
     /// zero outside the matrix and the band (one pass over the diagonals, for the factorisations).
     pub fn to_row_band(&self, kb: usize) -> Vec<f64> {
@@ -335,21 +315,19 @@ mod tests {
     }
 
     #[test]
-    fn transpose_and_dot_match_dense() {
+    fn row_band_and_dot_match_dense() {
         let mut b = BandMatrix::zeros(9, 1, 3);
         for i in 0..9_usize {
             for j in i.saturating_sub(1)..(i + 4).min(9) {
                 b.add(i, j, (1 + i * 7 + j * 3) as f64 * 0.1).unwrap();
             }
         }
-        assert_eq!(b.transpose().to_dense(), b.to_dense().transpose());
         let w = b.to_row_band(3);
         for i in 0..9_usize {
             for j in i.saturating_sub(3)..(i + 4).min(9) {
                 assert_eq!(w[i * 7 + j + 3 - i], b.get(i, j).unwrap());
             }
         }
-        assert_eq!((b.transpose().kl(), b.transpose().ku()), (3, 1));
         for n in [0, 5, 16, 37] {
             let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
             let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();

@@ -33,8 +33,8 @@
 //! has moved by more than [`PlantOptions::refactor_tol_rad_s`] (default 0.1 rad/s, about 1 rpm: with the rotor's
 //! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative); on the first step after
 //! a refactorisation the increment form gains `(Omega - Omega0) G v0`, `Omega0` the speed the equation at t0 was
-//! solved with. A factorisation (`K_eff` and its transpose, for the rows `z_j`) costs about 25 constant-speed steps
-//! (~100 us, `cargo bench -p host-sim --bench plant`), so a 200 rpm/s run-up, refactorised every ~50 steps, runs at
+//! solved with. A factorisation (with the rows `z_j` from transposed solves) costs about 25 constant-speed steps
+//! (~85 us, `cargo bench -p host-sim --bench plant`), so a 200 rpm/s run-up, refactorised every ~50 steps, runs at
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
 use crate::band::{dot, BandError, InPlanePair};
@@ -501,13 +501,12 @@ impl Plant {
         keff.axpy(a0, &self.model.m)?;
         keff.axpy(a1, &d)?;
         let lu = BandLu::factor(&keff)?;
-        let mut lu_t = BandLu::factor(&keff.transpose())?;
         let nl = self.loc.len();
         let n = self.n;
         let mut zt = vec![0.0; n * nl];
         for (col, &g) in zt.chunks_exact_mut(n).zip(&self.loc) {
             col[g] = 1.0;
-            lu_t.solve_in_place(col)?;
+            lu.solve_transposed_in_place(col)?;
         }
         // S[a][b] = (K_eff^-1 e_b)_{loc_a} = (K_eff^-T e_{loc_a})_{loc_b}.
         let mut s = vec![0.0; nl * nl];
