@@ -253,6 +253,12 @@ pub struct Supervisor {
     plaus: Plausibility,
 }
 
+/// Microseconds to seconds through `u32` (saturating at ~71 min): the M4 converts `u32` to `f32` in one
+/// instruction, `u64` only through a library call.
+fn micros_to_s(us: u64) -> f32 {
+    u32::try_from(us).unwrap_or(u32::MAX) as f32 * 1e-6
+}
+
 /// State of the plausibility checks (see the module doc).
 #[derive(Debug, Clone, PartialEq, Default)]
 struct Plausibility {
@@ -280,8 +286,9 @@ impl Plausibility {
         let speed_ok = match self.speed {
             None => true,
             Some((w0, t0_us)) => {
-                let elapsed_s = f.time_us.saturating_sub(t0_us) as f32 * 1e-6;
-                let rev_s = core::f32::consts::TAU / w0.max(c.probe_stuck_min_speed_rad_s).max(1.0);
+                let elapsed_s = micros_to_s(f.time_us.saturating_sub(t0_us));
+                let floor = if c.probe_stuck_min_speed_rad_s > 1.0 { c.probe_stuck_min_speed_rad_s } else { 1.0 };
+                let rev_s = core::f32::consts::TAU / if w0 > floor { w0 } else { floor };
                 let allowed = c.speed_tolerance_rad_s + c.speed_rate_max_rad_s2 * (elapsed_s + rev_s);
                 libm::fabsf(f.speed_rad_s - w0) <= allowed
             }
@@ -297,7 +304,7 @@ impl Plausibility {
             self.hist_len = 0;
         }
         if self.hist_len == 2 {
-            let dt_s = 1e-6 * f.time_us.saturating_sub(self.hist_time_us) as f32;
+            let dt_s = micros_to_s(f.time_us.saturating_sub(self.hist_time_us));
             let allowed = c.probe_jump_max_m + w * w * c.probe_range_m * dt_s * dt_s;
             let [h0, h1] = self.hist;
             if (0..4).any(|k| libm::fabsf(f.probes_m[k] - 2.0 * h1[k] + h0[k]) > allowed) {
@@ -318,11 +325,17 @@ impl Plausibility {
         // Coil current inside the range of the recent commands.
         let n = c.current_window_periods as usize;
         if n > 0 && self.cmd_count >= n {
+            // Plain comparisons: `f32::min`/`max` become `fminf`/`fmaxf` calls on an FPU without VMINNM (the M4's),
+            // and the commands are finite by construction.
             let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
             for k in 0..n {
                 let v = self.cmds[(self.cmd_head + CURRENT_WINDOW_MAX - 1 - k) % CURRENT_WINDOW_MAX];
-                lo = lo.min(v);
-                hi = hi.max(v);
+                if v < lo {
+                    lo = v;
+                }
+                if v > hi {
+                    hi = v;
+                }
             }
             let i = f.coil_current_a;
             if i < lo - c.current_tracking_a || i > hi + c.current_tracking_a {
