@@ -37,13 +37,14 @@
 //! (~85 us, `cargo bench -p host-sim --bench plant`), so a 200 rpm/s run-up, refactorised every ~50 steps, runs at
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
+use crate::analysis::unbalance::{solve_steady, unbalance_force};
 use crate::band::{dot, BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
 use crate::sfd::SfdError;
 use crate::spec::{rpm_to_rad_s, RotorSpec, SpecError};
-use nalgebra::{Complex, DMatrix, DVector};
+use nalgebra::{Complex, DVector};
 
 /// Why a plant could not be built or a step could not be taken.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -752,24 +753,21 @@ impl Plant {
         viscosity_pa_s: f64,
     ) -> Result<Vec<Complex<f64>>, PlantError> {
         let w = speed_rad_s;
-        let dense = self.model.dense();
-        let mut z: DMatrix<Complex<f64>> = DMatrix::from_fn(self.n, self.n, |i, j| {
-            Complex::new(dense.k[(i, j)] - w * w * dense.m[(i, j)], w * (dense.c[(i, j)] + w * dense.g[(i, j)]))
-        });
+        let mut c = self.model.c.clone();
         if self.damper_loc.is_some() {
             let c0 = self.viscous_damper_ns_m(viscosity_pa_s);
             for &g in &self.damper_dofs {
-                z[(g, g)] += Complex::new(0.0, w * c0);
+                c.add(g, g, c0)?;
             }
         }
-        let mut f = DVector::from_element(self.n, Complex::new(0.0, 0.0));
-        if self.opts.unbalance {
-            let ub = &self.forces.unbalance;
-            let amp = Complex::from_polar(ub.mass_radius_kg_m * w * w, ub.phase_rad);
-            f[self.unb_dofs[0]] = amp;
-            f[self.unb_dofs[1]] = amp * Complex::new(0.0, -1.0);
-        }
-        let sol = z.lu().solve(&f).ok_or(PlantError::SteadyState { speed_rad_s: w })?;
+        let ub = &self.forces.unbalance;
+        let f = if self.opts.unbalance {
+            unbalance_force(self.n, ub.node, ub.mass_radius_kg_m, ub.phase_rad, w)
+        } else {
+            DVector::from_element(self.n, Complex::new(0.0, 0.0))
+        };
+        let m = &self.model;
+        let sol = solve_steady(&m.m, &c, &m.k, &m.g, &f, w).map_err(|_| PlantError::SteadyState { speed_rad_s: w })?;
         Ok(sol.iter().copied().collect())
     }
 

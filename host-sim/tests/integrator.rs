@@ -1,6 +1,7 @@
 //! Time-integration checks against independent truth: exact discrete energy conservation and balance of Newmark
 //! average acceleration, the frequency-domain linear steady state, the nonlinear steady orbit, run-up bookkeeping.
 
+use host_sim::analysis::LinearRotor;
 use host_sim::fe::FeModel;
 use host_sim::forces::RotorForces;
 use host_sim::integrate::{DamperMode, Plant, PlantError, PlantOptions, SpeedProfile};
@@ -105,8 +106,18 @@ fn linear_unbalance_run_from_rest_reaches_the_frequency_domain_steady_state() {
     let prof = SpeedProfile::constant_rpm(1000.0).unwrap();
     let mu = 0.061;
     let mut p = Plant::with_options(&spec, prof, opts(DamperMode::Linearised, false, true)).unwrap();
-    let amp = p.linear_unbalance_response(rpm_to_rad_s(1000.0), mu).unwrap();
+    // the truth: the linear analyses' rotor, assembled from the spec on its own, with the damper's c0
+    let amp: Vec<_> = LinearRotor::new(&spec, Some(mu))
+        .unwrap()
+        .unbalance_response(rpm_to_rad_s(1000.0))
+        .unwrap()
+        .iter()
+        .copied()
+        .collect();
+    let plant_amp = p.linear_unbalance_response(rpm_to_rad_s(1000.0), mu).unwrap();
+    let diff = amp.iter().zip(&plant_amp).map(|(a, b)| (a - b).norm()).fold(0.0, f64::max);
     let peak = amp[4 * 47].norm().max(amp[4 * 47 + 1].norm());
+    assert!(diff <= 1e-9 * peak, "plant's linear start state vs the analyses: {diff:e}");
     let mut worst_last: f64 = 0.0;
     let revs = 40;
     for rev in 0..revs {

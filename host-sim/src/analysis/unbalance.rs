@@ -29,7 +29,9 @@ pub fn unbalance_force(
     f
 }
 
-fn solve(
+/// `(K - Omega^2 M + i Omega (C + Omega G)) Q = F` by the banded complex LU: the one steady-state solve of the
+/// linear analyses and of the plant's linear start state.
+pub fn solve_steady(
     m: &BandMatrix,
     c: &BandMatrix,
     k: &BandMatrix,
@@ -60,7 +62,7 @@ pub fn unbalance_response(model: &FeModel, spec: &RotorSpec, speed_rad_s: f64) -
         return Err(arg_err("unbalance.node", u.node, format!("a node in 1..={}", model.n_nodes)));
     }
     let f = unbalance_force(model.ndof, u.node, u.mass_radius_kg_m, u.phase_rad, speed_rad_s);
-    solve(&model.m, &model.c, &model.k, &model.g, &f, speed_rad_s)
+    solve_steady(&model.m, &model.c, &model.k, &model.g, &f, speed_rad_s)
 }
 
 impl LinearRotor {
@@ -72,7 +74,7 @@ impl LinearRotor {
         }
         let (node, mr, phase) = self.unbalance;
         let f = unbalance_force(self.ndof(), node, mr, phase, speed_rad_s);
-        solve(&self.model.m, &self.c, &self.model.k, &self.model.g, &f, speed_rad_s)
+        solve_steady(&self.model.m, &self.c, &self.model.k, &self.model.g, &f, speed_rad_s)
     }
 
     /// Unbalance response at the disc and the damper over `speeds_rpm`.
