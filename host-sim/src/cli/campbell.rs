@@ -1,7 +1,6 @@
 //! `host-sim campbell --max-rpm R --out DIR`: Campbell diagram (campbell.png, campbell.csv, critical_speeds.json).
 
-use super::{print_json, RotorArgs};
-use host_sim::analysis::campbell::speed_grid_rpm;
+use super::{emit, speed_grid, RotorArgs};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -26,20 +25,18 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if !(a.max_rpm.is_finite() && a.max_rpm > 0.0) {
-        anyhow::bail!("invalid --max-rpm {}: expected a speed > 0 rpm", a.max_rpm);
-    }
-    if !(2..=2000).contains(&a.points) {
-        anyhow::bail!("invalid --points {}: expected an integer in 2..=2000", a.points);
-    }
-    let rotor = a.rotor.linear_rotor()?;
-    let res = rotor.campbell(&speed_grid_rpm(a.max_rpm, a.points), a.modes)?;
+    let speeds = speed_grid(a.max_rpm, a.points, 2000)?;
+    let res = a.rotor.linear_rotor()?.campbell(&speeds, a.modes)?;
     res.write_all(&a.out)?;
-    if a.json {
-        print_json(&res.critical.to_json())
-    } else {
-        print!("{}", res.critical.table());
-        println!("wrote {}/campbell.png, campbell.csv, critical_speeds.json", a.out.display());
-        Ok(())
-    }
+    emit(
+        a.json,
+        || res.critical.to_json(),
+        || {
+            format!(
+                "{}wrote {}/campbell.png, campbell.csv, critical_speeds.json\n",
+                res.critical.table(),
+                a.out.display()
+            )
+        },
+    )
 }

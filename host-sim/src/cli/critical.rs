@@ -1,6 +1,6 @@
 //! `host-sim critical --max-rpm R [--json]`: critical speeds (damped frequency = 1x) up to `R`.
 
-use super::{print_json, RotorArgs};
+use super::{emit, RotorArgs};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -18,12 +18,6 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let rotor = a.rotor.linear_rotor()?;
-    let res = rotor.critical_speeds(a.max_rpm, a.grid_points)?;
-    if a.json {
-        print_json(&res.to_json())
-    } else {
-        print!("{}", res.table());
-        Ok(())
-    }
+    let res = a.rotor.linear_rotor()?.critical_speeds(a.max_rpm, a.grid_points)?;
+    emit(a.json, || res.to_json(), || res.table())
 }

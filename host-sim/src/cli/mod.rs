@@ -94,3 +94,28 @@ pub fn print_json(v: &serde_json::Value) -> anyhow::Result<()> {
     println!("{}", serde_json::to_string_pretty(v)?);
     Ok(())
 }
+
+/// An analysis result on stdout: its JSON with `--json`, else its table.
+pub fn emit(
+    json: bool,
+    to_json: impl FnOnce() -> serde_json::Value,
+    table: impl FnOnce() -> String,
+) -> anyhow::Result<()> {
+    if json {
+        print_json(&to_json())
+    } else {
+        print!("{}", table());
+        Ok(())
+    }
+}
+
+/// The validated `--max-rpm` / `--points` pair as an even speed grid from 0, rpm.
+pub fn speed_grid(max_rpm: f64, points: usize, max_points: usize) -> anyhow::Result<Vec<f64>> {
+    if !(max_rpm.is_finite() && max_rpm > 0.0) {
+        anyhow::bail!("invalid --max-rpm {max_rpm}: expected a speed > 0 rpm");
+    }
+    if !(2..=max_points).contains(&points) {
+        anyhow::bail!("invalid --points {points}: expected an integer in 2..={max_points}");
+    }
+    Ok(host_sim::analysis::campbell::speed_grid_rpm(max_rpm, points))
+}

@@ -1,6 +1,6 @@
 //! `host-sim modal --rpm R [--json] [--modes N] [--out DIR]`: damped modes at one speed.
 
-use super::{print_json, RotorArgs};
+use super::{emit, RotorArgs};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -22,15 +22,9 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let rotor = a.rotor.linear_rotor()?;
-    let res = rotor.damped_modes_rpm(a.rpm, a.modes)?;
+    let res = a.rotor.linear_rotor()?.damped_modes_rpm(a.rpm, a.modes)?;
     if let Some(dir) = &a.out {
         res.write_all(dir)?;
     }
-    if a.json {
-        print_json(&res.to_json())
-    } else {
-        print!("{}", res.table());
-        Ok(())
-    }
+    emit(a.json, || res.to_json(), || res.table())
 }

@@ -1,7 +1,6 @@
 //! `host-sim unbalance --max-rpm R [--out DIR] [--json]`: linear unbalance response against speed.
 
-use super::{print_json, RotorArgs};
-use host_sim::analysis::campbell::speed_grid_rpm;
+use super::{emit, speed_grid, RotorArgs};
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -23,21 +22,10 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if !(a.max_rpm.is_finite() && a.max_rpm > 0.0) {
-        anyhow::bail!("invalid --max-rpm {}: expected a speed > 0 rpm", a.max_rpm);
-    }
-    if !(2..=100_000).contains(&a.points) {
-        anyhow::bail!("invalid --points {}: expected an integer in 2..=100000", a.points);
-    }
-    let rotor = a.rotor.linear_rotor()?;
-    let res = rotor.unbalance_sweep(&speed_grid_rpm(a.max_rpm, a.points))?;
+    let speeds = speed_grid(a.max_rpm, a.points, 100_000)?;
+    let res = a.rotor.linear_rotor()?.unbalance_sweep(&speeds)?;
     if let Some(dir) = &a.out {
         res.write_all(dir)?;
     }
-    if a.json {
-        print_json(&res.to_json())
-    } else {
-        print!("{}", res.table());
-        Ok(())
-    }
+    emit(a.json, || res.to_json(), || res.table())
 }
