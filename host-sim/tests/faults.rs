@@ -1,4 +1,5 @@
-//! The fault campaign's requirements, on the full default campaign (every class at 1000 rpm, FL law):
+//! The fault campaign's requirements, on the full default campaign (every class at 1000 rpm) for each of the three
+//! laws (FL, SMC, fuzzy):
 //! no command out of `[0, I_max]` and no panic anywhere; every fault that puts the controller in `Fault` reaches the
 //! safe current within 2 control periods of the moment the controller could know; recovery follows the
 //! supervisor's rule; the frame-level faults are detected exactly when they exceed the supervisor's documented
@@ -7,64 +8,89 @@
 
 use std::sync::OnceLock;
 
+use controller_core::law::LawKind;
 use host_sim::faults::{recovery_follows_rule, run_campaign, Campaign, CampaignSettings, FaultClass};
 
-fn campaign() -> &'static Campaign {
-    static C: OnceLock<Campaign> = OnceLock::new();
-    C.get_or_init(|| run_campaign(&CampaignSettings::default()).expect("campaign runs"))
+/// The default campaign for each law (FL first).
+fn campaigns() -> &'static [Campaign] {
+    static C: OnceLock<Vec<Campaign>> = OnceLock::new();
+    C.get_or_init(|| {
+        [LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy]
+            .into_iter()
+            .map(|law| run_campaign(&CampaignSettings { law, ..CampaignSettings::default() }).expect("campaign runs"))
+            .collect()
+    })
 }
 
-fn row(class: FaultClass) -> &'static host_sim::faults::FaultRow {
-    campaign().rows.iter().find(|r| r.fault == class.name()).expect("every class has a row")
+fn campaign() -> &'static Campaign {
+    &campaigns()[0]
+}
+
+fn row(c: &Campaign, class: FaultClass) -> &host_sim::faults::FaultRow {
+    c.rows.iter().find(|r| r.fault == class.name()).expect("every class has a row")
 }
 
 #[test]
 fn no_out_of_range_command_and_no_panic_in_any_class() {
-    let c = campaign();
-    assert_eq!(c.rows.len(), FaultClass::ALL.len());
-    for r in &c.rows {
-        assert_eq!(r.out_of_range_commands, 0, "{}: commands out of [0, I_max]", r.fault);
-        assert_eq!(r.panics, 0, "{}: controller panics", r.fault);
-        assert!(r.radius_um_max.is_finite() && r.radius_um_max > 0.0, "{}: radius {}", r.fault, r.radius_um_max);
+    for c in campaigns() {
+        assert_eq!(c.rows.len(), FaultClass::ALL.len());
+        for r in &c.rows {
+            let law = c.settings.law;
+            assert_eq!(r.out_of_range_commands, 0, "{law:?} {}: commands out of [0, I_max]", r.fault);
+            assert_eq!(r.panics, 0, "{law:?} {}: controller panics", r.fault);
+            assert!(r.radius_um_max.is_finite() && r.radius_um_max > 0.0, "{}: radius {}", r.fault, r.radius_um_max);
+        }
     }
 }
 
 #[test]
 fn a_fault_reaches_the_safe_current_within_two_periods() {
-    for e in campaign().episodes.iter().filter(|e| e.left_running) {
-        let lat = e.failsafe_latency_periods.unwrap_or(u64::MAX);
-        assert!(lat <= 2, "{} episode at period {} (len {}): latency {lat} periods", e.fault, e.start, e.len);
+    for c in campaigns() {
+        for e in c.episodes.iter().filter(|e| e.left_running) {
+            let lat = e.failsafe_latency_periods.unwrap_or(u64::MAX);
+            let law = c.settings.law;
+            assert!(lat <= 2, "{law:?} {} episode at {} (len {}): latency {lat} periods", e.fault, e.start, e.len);
+        }
     }
 }
 
 #[test]
 fn recovery_follows_the_supervisor_rule() {
-    let c = campaign();
-    for e in &c.episodes {
-        assert!(
-            recovery_follows_rule(e, c.recovery_frames),
-            "{} episode at {}: back to Running after {:?} periods, rule {} frames",
-            e.fault,
-            e.start,
-            e.recovery_periods,
-            c.recovery_frames
-        );
-    }
-    for r in &c.rows {
-        assert!(r.recovered, "{}: not recovered", r.fault);
+    for c in campaigns() {
+        for e in &c.episodes {
+            assert!(
+                recovery_follows_rule(e, c.recovery_frames),
+                "{:?} {} episode at {}: back to Running after {:?} periods, rule {} frames",
+                c.settings.law,
+                e.fault,
+                e.start,
+                e.recovery_periods,
+                c.recovery_frames
+            );
+        }
+        for r in &c.rows {
+            assert!(r.recovered, "{:?} {}: not recovered", c.settings.law, r.fault);
+        }
     }
 }
 
 #[test]
 fn the_reference_run_is_clean() {
-    let r = row(FaultClass::None);
-    assert_eq!((r.injected, r.detected), (0, 0));
-    assert!(r.recovered);
+    for c in campaigns() {
+        let r = row(c, FaultClass::None);
+        assert_eq!((r.injected, r.detected), (0, 0), "{:?}", c.settings.law);
+        assert!(r.recovered);
+    }
 }
 
 #[test]
 fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
-    let c = campaign();
+    for c in campaigns() {
+        frame_and_value_faults(c);
+    }
+}
+
+fn frame_and_value_faults(c: &Campaign) {
     let tolerated_gap = u64::from(c.max_missing_frames);
     for class in [FaultClass::LostFrames, FaultClass::CorruptedFrames, FaultClass::TruncatedFrames] {
         let eps: Vec<_> = c.episodes.iter().filter(|e| e.fault == class.name()).collect();
@@ -84,7 +110,7 @@ fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
     for class in
         [FaultClass::LinkSilence, FaultClass::ControllerReset, FaultClass::NonFinite, FaultClass::ProbeSaturation]
     {
-        let r = row(class);
+        let r = row(c, class);
         assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
     }
     // value faults and the open coil: every episode detected and answered with the safe current (the latency
@@ -96,19 +122,19 @@ fn frame_faults_are_detected_exactly_beyond_the_documented_tolerances() {
         FaultClass::KeyphasorLoss,
         FaultClass::ActuatorNotFollowing,
     ] {
-        let r = row(class);
+        let r = row(c, class);
         assert_eq!(r.detected, r.injected, "{class:?}: {} of {} episodes detected", r.detected, r.injected);
         assert!(c.episodes.iter().filter(|e| e.fault == class.name()).all(|e| e.entered_fault), "{class:?}");
     }
     // a frozen probe is known after exactly the configured repeats; the single-frame faults at once
-    assert_eq!(row(FaultClass::StuckProbe).detection_delay_periods_max, Some(20));
+    assert_eq!(row(c, FaultClass::StuckProbe).detection_delay_periods_max, Some(20));
     for class in [FaultClass::NoiseBurst, FaultClass::KeyphasorLoss, FaultClass::ProbeSaturation, FaultClass::NonFinite]
     {
-        assert_eq!(row(class).detection_delay_periods_max, Some(0), "{class:?}");
+        assert_eq!(row(c, class).detection_delay_periods_max, Some(0), "{class:?}");
     }
     // repeated or late frames are dropped and reported, but harmless: no safe current
     for class in [FaultClass::DuplicatedFrames, FaultClass::ReorderedFrames] {
-        let r = row(class);
+        let r = row(c, class);
         assert_eq!(r.detected, r.injected, "{class:?} not reported");
         assert!(c.episodes.iter().filter(|e| e.fault == class.name()).all(|e| !e.entered_fault), "{class:?}");
     }
