@@ -307,14 +307,15 @@ impl Plausibility {
             let dt_s = micros_to_s(f.time_us.saturating_sub(self.hist_time_us));
             let allowed = c.probe_jump_max_m + w * w * c.probe_range_m * dt_s * dt_s;
             let [h0, h1] = self.hist;
-            if (0..4).any(|k| libm::fabsf(f.probes_m[k] - 2.0 * h1[k] + h0[k]) > allowed) {
+            let jumps = f.probes_m.iter().zip(h1.iter().zip(&h0));
+            if jumps.into_iter().any(|(x, (x1, x0))| libm::fabsf(x - 2.0 * x1 + x0) > allowed) {
                 faults.insert(Faults::PROBE_JUMP);
             }
         }
         // Frozen channels.
         if let Some(last) = self.last_probes {
-            for (k, r) in self.repeats.iter_mut().enumerate() {
-                *r = if f.probes_m[k].to_bits() == last[k].to_bits() { r.saturating_add(1) } else { 0 };
+            for (r, (x, x_last)) in self.repeats.iter_mut().zip(f.probes_m.iter().zip(&last)) {
+                *r = if x.to_bits() == x_last.to_bits() { r.saturating_add(1) } else { 0 };
             }
         }
         self.last_probes = Some(f.probes_m);
@@ -328,8 +329,10 @@ impl Plausibility {
             // Plain comparisons: `f32::min`/`max` become `fminf`/`fmaxf` calls on an FPU without VMINNM (the M4's),
             // and the commands are finite by construction.
             let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+            // newest first: the ring read backwards from the slot before `cmd_head` (`get` keeps it panic-free)
             for k in 0..n {
-                let v = self.cmds[(self.cmd_head + CURRENT_WINDOW_MAX - 1 - k) % CURRENT_WINDOW_MAX];
+                let idx = (self.cmd_head + 2 * CURRENT_WINDOW_MAX - 1 - k) % CURRENT_WINDOW_MAX;
+                let Some(&v) = self.cmds.get(idx) else { continue };
                 if v < lo {
                     lo = v;
                 }
@@ -357,7 +360,9 @@ impl Plausibility {
     }
 
     fn push_command(&mut self, cmd_a: f32) {
-        self.cmds[self.cmd_head] = cmd_a;
+        if let Some(slot) = self.cmds.get_mut(self.cmd_head) {
+            *slot = cmd_a;
+        }
         self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
         self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
     }
