@@ -10,3 +10,5 @@ pub mod board;
 pub mod coil;
 pub mod control;
 pub mod keyphasor;
+#[cfg(feature = "panic-never")]
+mod panic_never;

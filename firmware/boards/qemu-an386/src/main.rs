@@ -88,14 +88,6 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
     fail()
 }
 
-/// Link-time proof that no panic is reachable: with `--features panic-never` any remaining panic call site makes
-/// the link fail on this undefined symbol.
+// The panic-never handler lives in the drivers crate; naming the crate links it.
 #[cfg(feature = "panic-never")]
-#[panic_handler]
-fn panic(_: &core::panic::PanicInfo) -> ! {
-    extern "C" {
-        fn firmware_contains_a_reachable_panic() -> !;
-    }
-    // SAFETY: never linked: the build fails instead.
-    unsafe { firmware_contains_a_reachable_panic() }
-}
+use mrsfd_drivers as _;
