@@ -1,11 +1,19 @@
-//! Plant side of the actuator: current driver (first-order current lag), MR-fluid response lag and the
-//! current-to-viscosity map of the damper's fluid.
+//! Plant side of the actuator: current driver (command watchdog, first-order current lag), MR-fluid response lag
+//! and the current-to-viscosity map of the damper's fluid.
 //!
 //! The controller commands a coil current once per control period; the coil current follows with the driver's lag,
 //! the fluid's plastic viscosity follows the field with its own lag. Both are first-order, so the cascade has an exact
 //! zero-order-hold solution; the plant sees the mean viscosity of each period (the integrator holds viscosity constant
 //! over a step). `paper` mode sets both lags to zero: the viscosity jumps to the commanded value, as in the paper.
+//!
+//! Command watchdog (the driver board's own rule; the paper has no driver): a period in which no valid actuator
+//! frame arrives keeps the last command, up to `command_timeout_periods - 1` such periods in a row; the
+//! `command_timeout_periods`-th consecutive period without one, and every further one, is driven at
+//! `safe_current_a`, the current the controller's supervisor applies on a fault. The first valid command ends it:
+//! the driver follows that command in the period it arrives. So a broken reply path (controller -> driver) has a
+//! defined safe state, as a broken sensor path has one in the controller. See [`CommandWatchdog`].
 
+use controller_core::supervisor::SupervisorConfig;
 use serde::{Deserialize, Serialize};
 
 use super::SilError;
@@ -26,6 +34,11 @@ pub struct ActuatorSettings {
     pub coil_lag_s: f64,
     /// MR fluid response time constant (s).
     pub fluid_lag_s: f64,
+    /// Consecutive control periods without a valid actuator frame after which the driver applies
+    /// `safe_current_a` (its command watchdog; see the module doc). 1 ..= 1000.
+    pub command_timeout_periods: u32,
+    /// Current the driver applies once its command watchdog has tripped (A), within `[0, i_max_a]`.
+    pub safe_current_a: f64,
 }
 
 impl Default for ActuatorSettings {
@@ -37,6 +50,14 @@ impl Default for ActuatorSettings {
             coil_inductance_h: 0.025,
             coil_lag_s: 1e-3,
             fluid_lag_s: 2e-3,
+            // The controller's watchdog allowance (10 periods, 1 ms at 10 kHz): both ends of the link then give up
+            // after the same silence. It is beyond the supervisor's 3-frame gap tolerance, so the bursts the
+            // controller rides through are ridden through here too, and short against the coil's 1 ms and the
+            // fluid's 2 ms lags, so a held stale command has moved the damper little before the safe current applies.
+            command_timeout_periods: SupervisorConfig::default().watchdog_periods,
+            // The supervisor's safe current (what the host also sends in the config frame): a dead reply path and a
+            // controller fault leave the damper in the same state.
+            safe_current_a: f64::from(SupervisorConfig::default().safe_current_a),
         }
     }
 }
@@ -61,7 +82,65 @@ impl ActuatorSettings {
         check("actuator.coil_resistance_ohm", self.coil_resistance_ohm, false)?;
         check("actuator.coil_inductance_h", self.coil_inductance_h, false)?;
         check("actuator.coil_lag_s", self.coil_lag_s, false)?;
-        check("actuator.fluid_lag_s", self.fluid_lag_s, false)
+        check("actuator.fluid_lag_s", self.fluid_lag_s, false)?;
+        if !(1..=1000).contains(&self.command_timeout_periods) {
+            return Err(SilError::invalid(
+                "actuator.command_timeout_periods",
+                self.command_timeout_periods,
+                "1 ..= 1000",
+            ));
+        }
+        if !(self.safe_current_a.is_finite() && (0.0..=self.i_max_a).contains(&self.safe_current_a)) {
+            return Err(SilError::invalid(
+                "actuator.safe_current_a",
+                self.safe_current_a,
+                "a finite value in [0, actuator.i_max_a]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The coil driver's command watchdog: which command the driver holds each period, given whether a valid one
+/// arrived (see the module doc for the rule).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandWatchdog {
+    timeout_periods: u32,
+    safe_current_a: f64,
+    /// Consecutive periods without a valid command so far (saturating).
+    missing_periods: u32,
+    /// The last valid command (A).
+    last_a: f64,
+}
+
+impl CommandWatchdog {
+    /// A watchdog holding `initial_a` as if it had just arrived.
+    pub fn new(timeout_periods: u32, safe_current_a: f64, initial_a: f64) -> Self {
+        CommandWatchdog { timeout_periods, safe_current_a, missing_periods: 0, last_a: initial_a }
+    }
+
+    /// The command to apply over this period; `received`: the valid command that arrived in it, if any.
+    pub fn command_a(&mut self, received: Option<f64>) -> f64 {
+        match received {
+            Some(c) => {
+                self.missing_periods = 0;
+                self.last_a = c;
+                c
+            }
+            None => {
+                self.missing_periods = self.missing_periods.saturating_add(1);
+                if self.tripped() {
+                    self.safe_current_a
+                } else {
+                    self.last_a
+                }
+            }
+        }
+    }
+
+    /// Whether this period is driven at the safe current because no valid command came for too long.
+    pub fn tripped(&self) -> bool {
+        self.missing_periods >= self.timeout_periods
     }
 }
 
@@ -73,6 +152,7 @@ pub struct Actuator {
     mu_f_pa_s: f64,
     coil_a: f64,
     fluid_a: f64,
+    watchdog: CommandWatchdog,
 }
 
 /// What the actuator did over one period.
@@ -94,7 +174,21 @@ impl Actuator {
             return Err(SilError::invalid("sfd.mu_f_pa_s", mu_f_pa_s, "a finite value > 0"));
         }
         let i0 = initial_current_a.clamp(0.0, settings.i_max_a);
-        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0 })
+        // the initial current is the command in force when the loop starts (saturated only when applied, by `step`)
+        let watchdog =
+            CommandWatchdog::new(settings.command_timeout_periods, settings.safe_current_a, initial_current_a);
+        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0, watchdog })
+    }
+
+    /// What the driver's input stage does with this period's command (`None`: no valid actuator frame arrived):
+    /// returns the command to [`Actuator::step`] with, after the command watchdog.
+    pub fn receive(&mut self, command_a: Option<f64>) -> f64 {
+        self.watchdog.command_a(command_a)
+    }
+
+    /// Whether the command watchdog holds the safe current this period.
+    pub fn command_timed_out(&self) -> bool {
+        self.watchdog.tripped()
     }
 
     pub fn settings(&self) -> &ActuatorSettings {
@@ -241,5 +335,76 @@ mod tests {
         let s = ActuatorSettings { fluid_lag_s: -1.0, ..Default::default() };
         let e = Actuator::new(s, 0.061, 0.0).unwrap_err().to_string();
         assert!(e.contains("actuator.fluid_lag_s"), "{e}");
+        for n in [0, 1001] {
+            let s = ActuatorSettings { command_timeout_periods: n, ..Default::default() };
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains("actuator.command_timeout_periods") && e.contains("1 ..= 1000"), "{e}");
+        }
+        for i in [-0.1, 2.5, f64::NAN] {
+            let s = ActuatorSettings { safe_current_a: i, ..Default::default() };
+            let e = s.validate().unwrap_err().to_string();
+            assert!(e.contains("actuator.safe_current_a"), "{e}");
+        }
+        // both ends of the range are accepted
+        for n in [1, 1000] {
+            assert!(ActuatorSettings { command_timeout_periods: n, ..Default::default() }.validate().is_ok());
+        }
+    }
+
+    #[test]
+    fn driver_defaults_are_the_supervisors() {
+        let (a, s) = (ActuatorSettings::default(), SupervisorConfig::default());
+        assert_eq!(a.command_timeout_periods, s.watchdog_periods);
+        assert_eq!(a.safe_current_a, f64::from(s.safe_current_a));
+    }
+
+    /// The watchdog on a scripted input: `n` valid commands, then gaps of every length up to past the timeout,
+    /// each followed by a valid command.
+    #[test]
+    fn command_watchdog_trips_exactly_after_the_timeout_and_recovers_on_the_first_valid_command() {
+        for n in [1u32, 2, 10] {
+            let safe = 0.7;
+            let mut w = CommandWatchdog::new(n, safe, 0.0);
+            assert_eq!(w.command_a(Some(1.5)), 1.5);
+            for gap in 1..=(n + 3) {
+                for missing in 1..=gap {
+                    let c = w.command_a(None);
+                    if missing < n {
+                        assert!(!w.tripped(), "n {n}: tripped after {missing} missing periods");
+                        assert_eq!(c, 1.5, "n {n}: holds the last command");
+                    } else {
+                        assert!(w.tripped(), "n {n}: not tripped after {missing} missing periods");
+                        assert_eq!(c, safe, "n {n}, missing {missing}");
+                    }
+                }
+                // the first valid command is followed at once, and the count starts again
+                assert_eq!(w.command_a(Some(0.2)), 0.2);
+                assert!(!w.tripped());
+                assert_eq!(w.command_a(Some(1.5)), 1.5);
+            }
+        }
+    }
+
+    /// Through the actuator: the coil settles at the safe current while the link is dead and returns to the
+    /// commanded one afterwards (the coil lag still applies: the watchdog sets the command, not the current).
+    #[test]
+    fn a_dead_reply_path_drives_the_coil_to_the_safe_current() {
+        let s = ActuatorSettings::default();
+        let mut act = Actuator::new(s, 0.061, 2.0).unwrap();
+        let mut cmds = Vec::new();
+        for k in 0..1000 {
+            let c = act.receive(if k < 500 { None } else { Some(0.0) });
+            cmds.push((c, act.command_timed_out()));
+            act.step(c, 1e-4);
+            if k == 499 {
+                // 50 coil time constants at the safe current
+                assert!((act.coil_current_a() - s.safe_current_a).abs() < 1e-12, "{}", act.coil_current_a());
+            }
+        }
+        let n = s.command_timeout_periods as usize;
+        assert!(cmds[..n - 1].iter().all(|&(c, t)| c == 2.0 && !t));
+        assert!(cmds[n - 1..500].iter().all(|&(c, t)| c == s.safe_current_a && t));
+        assert!(cmds[500..].iter().all(|&(c, t)| c == 0.0 && !t));
+        assert!(act.coil_current_a().abs() < 1e-12);
     }
 }

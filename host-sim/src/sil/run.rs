@@ -6,7 +6,8 @@
 //!
 //! Timing: the probes are sampled at the start of period k; the command computed from them is held over period k
 //! (lockstep link, no transport latency; the driver and fluid lags model the actuator's delay). A period without a
-//! valid reply keeps the last command, as the MCU's output stage would.
+//! valid reply keeps the last command, as the driver's input stage would, until the driver's command watchdog
+//! (`actuator.command_timeout_periods`, see [`super::actuator`]) applies the safe current.
 
 use serde::Serialize;
 
@@ -50,7 +51,8 @@ pub struct Measurement {
 
 /// Decides the coil current each period. `plant` is there for host-only laws that read the true state.
 pub trait Commander<P: SilPlant + ?Sized> {
-    /// The current command (A) for the coming period, or `None` to keep the last one (no valid reply).
+    /// The current command (A) for the coming period, or `None` when no valid reply arrived: the driver keeps the
+    /// last command, and applies its safe current once `actuator.command_timeout_periods` periods in a row had none.
     fn command_a(&mut self, m: &Measurement, plant: &P) -> Result<Option<f64>, SilError>;
     /// Link counters (zero for host-side commanders).
     fn frames(&self) -> FrameCounters {
@@ -132,6 +134,8 @@ pub struct Trace {
     pub current_sq_a2: Vec<f64>,
     pub viscosity_pa_s: Vec<f64>,
     pub damper_force_n: Vec<f64>,
+    /// The driver's command watchdog had tripped: `command_a` is its safe current, not a controller's command.
+    pub command_timed_out: Vec<bool>,
 }
 
 impl Trace {
@@ -205,7 +209,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
     ] {
         v.reserve(cap);
     }
-    let mut command = initial_current_a;
+    trace.command_timed_out.reserve(cap);
     for k in 0..periods {
         let now = plant.time_s();
         keyphasor.update(now, plant.spin_angle_rad());
@@ -217,9 +221,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             speed_rad_s: keyphasor.speed_rad_s(),
             phase_rad: keyphasor.phase_rad(now),
         };
-        if let Some(c) = commander.command_a(&m, plant)? {
-            command = c;
-        }
+        let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
         let step = actuator.step(command, t);
         let mut f_max = 0.0f64;
@@ -238,6 +240,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             trace.current_sq_a2.push(step.current_sq_mean_a2);
             trace.viscosity_pa_s.push(step.viscosity_pa_s);
             trace.damper_force_n.push(f_max);
+            trace.command_timed_out.push(actuator.command_timed_out());
         }
     }
     let cpu_s = thread_cpu_s() - cpu0;
