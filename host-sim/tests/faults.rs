@@ -4,11 +4,16 @@
 //! safe current within 2 control periods of the moment the controller could know; recovery follows the
 //! supervisor's rule; the frame-level faults are detected exactly when they exceed the supervisor's documented
 //! tolerances (a gap of more than `max_missing_frames` frames, or silence past the watchdog); every probe, keyphasor
-//! and actuator fault is detected, a frozen probe after its documented repeat count.
+//! and actuator fault is detected, a frozen probe after its documented repeat count. On the reply path (controller ->
+//! coil driver) the driver's command watchdog trips exactly when `command_timeout_periods` periods in a row bring no
+//! valid actuator frame, applies the safe current in that very period and follows the controller again on the first
+//! valid frame; it never trips in the other classes.
 
 use std::sync::OnceLock;
 
 use controller_core::law::LawKind;
+use controller_core::protocol::decode_actuator;
+use controller_core::supervisor::Faults;
 use host_sim::faults::{recovery_follows_rule, run_campaign, Campaign, CampaignSettings, FaultClass};
 
 /// The default campaign for each law (FL first).
@@ -46,7 +51,8 @@ fn no_out_of_range_command_and_no_panic_in_any_class() {
 #[test]
 fn a_fault_reaches_the_safe_current_within_two_periods() {
     for c in campaigns() {
-        for e in c.episodes.iter().filter(|e| e.left_running) {
+        // the controller's latency where it left Running; on the reply path the driver's, where it tripped
+        for e in c.episodes.iter().filter(|e| if e.reply_path { e.driver_timed_out } else { e.left_running }) {
             let lat = e.failsafe_latency_periods.unwrap_or(u64::MAX);
             let law = c.settings.law;
             assert!(lat <= 2, "{law:?} {} episode at {} (len {}): latency {lat} periods", e.fault, e.start, e.len);
@@ -140,6 +146,58 @@ fn frame_and_value_faults(c: &Campaign) {
     }
 }
 
+const REPLY_CLASSES: [FaultClass; 4] =
+    [FaultClass::LostReplies, FaultClass::CorruptedReplies, FaultClass::TruncatedReplies, FaultClass::ReplySilence];
+
+#[test]
+fn reply_faults_trip_the_driver_exactly_beyond_its_timeout() {
+    for c in campaigns() {
+        let law = c.settings.law;
+        let timeout = u64::from(c.command_timeout_periods);
+        for class in REPLY_CLASSES {
+            assert!(class.is_reply() && !class.is_link(), "{class:?}");
+            let eps: Vec<_> = c.episodes.iter().filter(|e| e.fault == class.name()).collect();
+            assert!(!eps.is_empty() && eps.iter().all(|e| e.reply_path), "{law:?} {class:?}");
+            for e in &eps {
+                let at = format!("{law:?} {class:?} episode at {} (len {})", e.start, e.len);
+                // every period of the episode loses its reply, the one before delivered: the deadline is the
+                // timeout-th period of the episode, and the safe current applies in it
+                assert_eq!(e.detected, e.len >= timeout, "{at}: detected = {}", e.detected);
+                if e.detected {
+                    assert_eq!(e.detection_delay_periods, Some(timeout - 1), "{at}");
+                    assert_eq!(e.failsafe_latency_periods, Some(0), "{at}");
+                } else {
+                    // a burst shorter than the timeout is ridden through on the last command
+                    assert_eq!((e.detection_delay_periods, e.failsafe_latency_periods), (None, None), "{at}");
+                }
+                assert!(e.recovery_periods.is_some_and(|p| p <= 1), "{at}: follows after {:?}", e.recovery_periods);
+                // the controller's input is intact: it reports nothing about its link
+                let link = Faults::DECODE | Faults::WATCHDOG | Faults::FRAMES_MISSING | Faults::STALE;
+                assert_eq!(e.flags & link.0, 0, "{at}: controller link flags {:#x}", e.flags);
+            }
+            // the row counts the episodes at or beyond the timeout, from the schedule
+            let beyond = class.episodes(1).iter().filter(|(_, l)| *l >= timeout).count() as u64;
+            let r = row(c, class);
+            assert_eq!((r.injected, r.detected), (eps.len() as u64, beyond), "{law:?} {class:?}");
+            assert!(r.detected > 0, "{law:?} {class:?}: no episode reaches the timeout");
+            assert_eq!(r.failsafe_latency_periods_max, Some(0), "{law:?} {class:?}");
+        }
+        // the lost-reply bursts straddle the timeout on both sides
+        let lens: Vec<u64> = FaultClass::LostReplies.episodes(1).iter().map(|e| e.1).collect();
+        assert!(lens.contains(&(timeout - 1)) && lens.contains(&timeout), "{lens:?}");
+        assert_eq!(row(c, FaultClass::ReplySilence).detected, row(c, FaultClass::ReplySilence).injected);
+    }
+}
+
+#[test]
+fn the_driver_watchdog_never_trips_outside_the_reply_classes() {
+    for c in campaigns() {
+        for e in c.episodes.iter().filter(|e| !e.reply_path) {
+            assert!(!e.driver_timed_out, "{:?} {} episode at {}: driver timed out", c.settings.law, e.fault, e.start);
+        }
+    }
+}
+
 #[test]
 fn the_seed_corpus_covers_every_fuzz_target_with_real_traffic() {
     let inputs = host_sim::faults::corpus::seed_inputs(campaign());
@@ -151,6 +209,10 @@ fn the_seed_corpus_covers_every_fuzz_target_with_real_traffic() {
     let sensor: Vec<_> = inputs.iter().filter(|(t, _)| *t == "sensor_frame").collect();
     let good = sensor.iter().filter(|(_, b)| controller_core::protocol::decode_sensor(b).is_ok()).count();
     assert!(good > 0 && good < sensor.len(), "{good} of {} sensor seeds decode", sensor.len());
+    // and the actuator target gets good replies and the damaged ones of the reply classes
+    let actuator: Vec<_> = inputs.iter().filter(|(t, _)| *t == "actuator_frame").collect();
+    let good = actuator.iter().filter(|(_, b)| decode_actuator(b).is_ok()).count();
+    assert!(good > 0 && good < actuator.len(), "{good} of {} actuator seeds decode", actuator.len());
     let total: usize = inputs.iter().map(|(_, b)| b.len()).sum();
     assert!(total < 1 << 20, "seed corpus of {total} bytes");
 }

@@ -96,6 +96,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 "duration_s": res.settings.duration_s,
                 "safe_current_a": res.safe_current_a,
                 "recovery_frames": res.recovery_frames,
+                "command_timeout_periods": res.command_timeout_periods,
                 "rows": res.rows,
             }))?
         );

@@ -1,9 +1,10 @@
 //! Seed corpora for the controller-core fuzz targets, from real SIL traffic.
 //!
 //! The campaign's sampled link traffic (good frames, and the duplicated, reordered, corrupted and truncated ones of
-//! the fault classes) is split into frames and written one file per input into `DIR/<target>/`, named by a hash of
-//! the content, as libFuzzer does. The blob targets get the exported default model and TS blobs; the whole-controller
-//! target gets the traffic wrapped in its input format (law byte, then "raw bytes" operations of at most 255 bytes).
+//! the fault classes, sensor frames and replies as their receivers got them) is split into frames and written one
+//! file per input into `DIR/<target>/`, named by a hash of the content, as libFuzzer does. The blob targets get the
+//! exported default model and TS blobs; the whole-controller target gets the traffic wrapped in its input format
+//! (law byte, then "raw bytes" operations of at most 255 bytes).
 
 use std::path::Path;
 
@@ -24,12 +25,16 @@ fn fnv1a(bytes: &[u8]) -> u64 {
 pub fn seed_inputs(c: &Campaign) -> Vec<(&'static str, Vec<u8>)> {
     let mut out = Vec::new();
     for (i, (req, rep)) in c.traffic.iter().enumerate() {
-        for f in req.split_inclusive(|&b| b == 0).chain(rep.split_inclusive(|&b| b == 0)) {
-            // a frame goes to the target of its kind; damaged frames to the sensor target (what the controller reads)
+        // a frame goes to the target of its kind; a damaged one to the decoder of whoever received it: a request to
+        // the controller's sensor-frame decoder, a reply to the driver's actuator-frame decoder
+        let requests = req.split_inclusive(|&b| b == 0).map(|f| (f, "sensor_frame"));
+        let replies = rep.split_inclusive(|&b| b == 0).map(|f| (f, "actuator_frame"));
+        for (f, damaged_to) in requests.chain(replies) {
             let target = match decode_any(f) {
                 Ok(Frame::Actuator(_)) => "actuator_frame",
                 Ok(Frame::Config(_)) => "config_frame",
-                _ => "sensor_frame",
+                Ok(Frame::Sensor(_)) => "sensor_frame",
+                Err(_) => damaged_to,
             };
             out.push((target, f.to_vec()));
         }

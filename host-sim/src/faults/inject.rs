@@ -2,8 +2,10 @@
 //!
 //! Sensor classes rewrite the digitised measurement before the sensor frame is assembled (what a broken probe, ADC
 //! or keyphasor input would hand the firmware); link classes act on the encoded sensor frames on their way to the
-//! controller; `controller-reset` replaces the controller by a freshly booted one; `actuator-not-following` opens
-//! the coil circuit, so the coil current stays at zero whatever the controller commands.
+//! controller; reply classes do the same damage to the encoded actuator frames on their way from the controller to
+//! the coil driver (one [`LinkInjector`] for both directions, see [`FaultClass::frame_damage`]); `controller-reset`
+//! replaces the controller by a freshly booted one; `actuator-not-following` opens the coil circuit, so the coil
+//! current stays at zero whatever the controller commands.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -41,17 +43,25 @@ pub enum FaultClass {
     CorruptedFrames,
     /// Each sensor frame cut short (the link lost its tail), terminator kept.
     TruncatedFrames,
-    /// Nothing at all arrives (cable pulled) for 30 ms.
+    /// No sensor frame at all arrives (cable pulled) for 100 ms.
     LinkSilence,
     /// The controller reboots: a fresh controller, configured again by the host.
     ControllerReset,
     /// The coil circuit is open: the current stays 0 A whatever the command.
     ActuatorNotFollowing,
+    /// Bursts of consecutive actuator frames (controller -> coil driver) lost, of lengths 1..=20.
+    LostReplies,
+    /// One bit flipped in each actuator frame.
+    CorruptedReplies,
+    /// Each actuator frame cut short, terminator kept.
+    TruncatedReplies,
+    /// No actuator frame at all reaches the coil driver for 30 ms.
+    ReplySilence,
 }
 
 impl FaultClass {
     /// Every class, the reference first.
-    pub const ALL: [FaultClass; 15] = [
+    pub const ALL: [FaultClass; 19] = [
         FaultClass::None,
         FaultClass::ProbeDropout,
         FaultClass::StuckProbe,
@@ -67,6 +77,10 @@ impl FaultClass {
         FaultClass::LinkSilence,
         FaultClass::ControllerReset,
         FaultClass::ActuatorNotFollowing,
+        FaultClass::LostReplies,
+        FaultClass::CorruptedReplies,
+        FaultClass::TruncatedReplies,
+        FaultClass::ReplySilence,
     ];
 
     /// The name used in reports (`probe-dropout`, ...).
@@ -85,6 +99,11 @@ impl FaultClass {
             FaultClass::CorruptedFrames | FaultClass::TruncatedFrames => &[1, 3, 5, 15],
             FaultClass::DuplicatedFrames | FaultClass::ReorderedFrames => &[50, 500],
             FaultClass::LinkSilence => &[1000],
+            // reply faults: the same bursts, and 9 and 10 around the driver's default 10-period command timeout
+            FaultClass::LostReplies => &[1, 2, 3, 4, 6, 9, 10, 20],
+            FaultClass::CorruptedReplies | FaultClass::TruncatedReplies => &[1, 3, 5, 9, 10, 15],
+            // 30 ms at the campaign's 100 us period
+            FaultClass::ReplySilence => &[300],
             FaultClass::ControllerReset => &[1],
             // value faults: a short episode and one of several revolutions (a revolution is 600 periods at
             // 1000 rpm and 100 us)
@@ -100,6 +119,7 @@ impl FaultClass {
             .collect()
     }
 
+    /// The class damages the sensor frames (host -> controller).
     pub fn is_link(self) -> bool {
         matches!(
             self,
@@ -110,6 +130,29 @@ impl FaultClass {
                 | FaultClass::TruncatedFrames
                 | FaultClass::LinkSilence
         )
+    }
+
+    /// The class damages the actuator frames (controller -> coil driver).
+    pub fn is_reply(self) -> bool {
+        matches!(
+            self,
+            FaultClass::LostReplies
+                | FaultClass::CorruptedReplies
+                | FaultClass::TruncatedReplies
+                | FaultClass::ReplySilence
+        )
+    }
+
+    /// What a link or reply class does to each frame, named by the sensor-link class that does it: a reply class
+    /// damages the actuator frames the way its twin damages the sensor frames. Every other class is its own.
+    pub fn frame_damage(self) -> FaultClass {
+        match self {
+            FaultClass::LostReplies => FaultClass::LostFrames,
+            FaultClass::CorruptedReplies => FaultClass::CorruptedFrames,
+            FaultClass::TruncatedReplies => FaultClass::TruncatedFrames,
+            FaultClass::ReplySilence => FaultClass::LinkSilence,
+            c => c,
+        }
     }
 }
 
@@ -161,7 +204,8 @@ impl SensorFaults {
     }
 }
 
-/// Rewrites the encoded sensor frame of one period for the link classes; returns the bytes to deliver.
+/// Rewrites the encoded frame of one period for the link classes (sensor frames) and the reply classes (actuator
+/// frames); returns the bytes to deliver.
 #[derive(Debug, Clone)]
 pub struct LinkInjector {
     class: FaultClass,
@@ -171,10 +215,10 @@ pub struct LinkInjector {
 
 impl LinkInjector {
     pub fn new(class: FaultClass, seed: u64) -> Self {
-        LinkInjector { class, rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed), delayed: None }
+        LinkInjector { class: class.frame_damage(), rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5eed), delayed: None }
     }
 
-    /// `frame`: this period's encoded sensor frame (terminator included).
+    /// `frame`: this period's encoded frame (terminator included).
     pub fn deliver(&mut self, frame: &[u8], active: bool) -> Vec<u8> {
         let mut out = Vec::with_capacity(2 * frame.len());
         // a frame held back by a reordering episode goes out after this period's frame

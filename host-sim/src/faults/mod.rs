@@ -4,10 +4,11 @@
 //! Every class runs from the same settled plant (the SIL's [`Scenario::prepare`]) with the controller behind the
 //! in-process frame transport, exactly as in `compare`; the faults are injected from outside the controller:
 //! the measurement is rewritten before framing ([`inject::SensorFaults`]), the encoded frames are dropped,
-//! duplicated, reordered, corrupted or cut on their way in ([`inject::LinkInjector`]), the controller is replaced by
-//! a freshly booted one, or the coil circuit is opened. Every controller call runs under `catch_unwind`, so a panic
-//! is counted instead of ending the run. When nothing arrives in a period the controller's periodic tick runs, as
-//! the firmware's control interrupt does.
+//! duplicated, reordered, corrupted or cut on their way in ([`inject::LinkInjector`]), the controller's encoded
+//! replies are dropped, corrupted or cut on their way to the coil driver (the same injector, on the reply bytes,
+//! before the driver decodes them), the controller is replaced by a freshly booted one, or the coil circuit is
+//! opened. Every controller call runs under `catch_unwind`, so a panic is counted instead of ending the run. When
+//! nothing arrives in a period the controller's periodic tick runs, as the firmware's control interrupt does.
 //!
 //! Each class injects a few *episodes*, spaced further apart than the supervisor's recovery time, so each is judged
 //! on its own. Per class (one row):
@@ -32,6 +33,29 @@
 //!   the probe-jump check looks two readings back, so the first two readings after a faulty one can still trip it);
 //!   for an open coil the count starts when its current is back within the supervisor's tracking margin.
 //! - `radius_um_max`: largest true disc radius from the start of the fault window to the end of the run, um.
+//!
+//! The reply classes (`lost-replies`, `corrupted-replies`, `truncated-replies`, `reply-silence`) leave the
+//! controller's input intact; what answers them is the coil driver's command watchdog ([`crate::sil::actuator`]:
+//! the last command is held until `command_timeout_periods` consecutive periods have brought no valid actuator
+//! frame, then the safe current applies until one arrives). Their rows read:
+//!
+//! - `detected`: the driver's watchdog tripped during the episode (or within 2 periods after). Bursts shorter
+//!   than `command_timeout_periods` are tolerated by design: the driver holds the last command, and the episode
+//!   counts as not detected.
+//! - `detection_delay_periods_max`: periods from the first missing reply to the trip (`command_timeout_periods - 1`:
+//!   the timeout-th missing period is already driven at the safe current).
+//! - `failsafe_latency_periods_max`: periods from the watchdog's deadline (`command_timeout_periods` after the last
+//!   valid reply before the episode) to the first period whose coil command is the supervisor's safe current.
+//! - `recovered`: after every episode the driver follows the controller again (its coil command equals the
+//!   controller's) within 1 period of the first valid reply; and the controller is `Running` again before the next
+//!   episode and at the end of the run. A driver holding the safe current against the law's commands makes the
+//!   coil current leave the recent commands, so the supervisor's actuator check may put the controller in `Fault`
+//!   (it cannot tell a dead reply path from a dead coil); it then commands the safe current itself, the coil
+//!   follows, and it hands back to the law by its `recovery_frames` rule.
+//!
+//! Every episode also records whether the driver's watchdog tripped (`driver_timed_out`): it never does outside
+//! the reply classes, since the in-process controller answers every period, so the watchdog leaves those rows as
+//! they were without it.
 
 pub mod corpus;
 pub mod inject;
@@ -39,7 +63,7 @@ pub mod inject;
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
 use controller_core::law::{LawGains, LawKind};
-use controller_core::protocol::{decode_actuator, encode_sensor, FRAME_MAX};
+use controller_core::protocol::{decode_actuator, encode_sensor, ActuatorFrame, FRAME_MAX};
 use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
 use controller_core::Reply;
 use rayon::prelude::*;
@@ -50,7 +74,7 @@ use crate::sil::cases::Scenario;
 use crate::sil::link::{
     config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess, TS_RULES,
 };
-use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement};
+use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
 use crate::spec::RotorSpec;
@@ -124,7 +148,17 @@ pub struct Episode {
     pub failsafe_latency_periods: Option<u64>,
     /// Periods from the fault's end (the episode's last faulty period, plus the time the measurements need to show the
     /// fault gone, see [`clear_delay_periods`]) to `Running` again (`None` if it never left or never returned).
+    /// For a reply class: periods from the first valid reply after the episode to the driver following the
+    /// controller's command.
     pub recovery_periods: Option<u64>,
+    /// The class damages the replies: `detected`, the delay, the latency and the recovery are the coil driver's.
+    pub reply_path: bool,
+    /// The coil driver's command watchdog tripped during the episode (or 2 periods after).
+    pub driver_timed_out: bool,
+    /// Reply classes whose episode took the controller out of `Running` (its actuator check sees a coil the driver
+    /// holds at the safe current against the law's commands): periods from the episode's end to `Running` again,
+    /// before the next episode starts (`None`: not back by then, or never left).
+    pub controller_back_periods: Option<u64>,
 }
 
 /// The campaign result.
@@ -136,6 +170,8 @@ pub struct Campaign {
     pub recovery_frames: u32,
     pub watchdog_periods: u32,
     pub max_missing_frames: u32,
+    /// The coil driver's command timeout (`actuator.command_timeout_periods`).
+    pub command_timeout_periods: u32,
     pub rows: Vec<FaultRow>,
     pub episodes: Vec<Episode>,
     /// Sampled link traffic `(request, reply)` of every class (not reported; seeds the fuzz corpora).
@@ -148,7 +184,10 @@ pub struct Campaign {
 struct PeriodLog {
     mode: Option<Mode>,
     faults: Faults,
+    /// The controller's command, as it sent it.
     command_a: Option<f32>,
+    /// A valid actuator frame reached the coil driver (the reply classes drop or damage them).
+    delivered: bool,
     radius_m: f64,
 }
 
@@ -163,6 +202,7 @@ struct FaultCommander {
     link: Link,
     episodes: Vec<(u64, u64)>,
     sensors: SensorFaults,
+    /// Damages the sensor frames of the link classes or the actuator frames of the reply classes.
     injector: LinkInjector,
     config_bytes: Vec<u8>,
     resend_config: bool,
@@ -186,6 +226,31 @@ fn configured_controller(scn: &Scenario, config_bytes: &[u8]) -> Result<(Link, V
     let mut reply = Vec::new();
     link.exchange(config_bytes, &mut reply)?;
     Ok((link, reply))
+}
+
+/// The actuator frames of one period's reply bytes, as a receiver decodes them.
+struct Decoded {
+    /// The last frame that decoded.
+    last: Option<ActuatorFrame>,
+    /// Decoded frames whose command is not finite or outside `[0, i_max_a]`.
+    out_of_range: u64,
+    /// A decoded frame runs another law than the one under test.
+    other_law: bool,
+}
+
+fn decode_replies(bytes: &[u8], i_max_a: f32, law: LawKind) -> Decoded {
+    let mut d = Decoded { last: None, out_of_range: 0, other_law: false };
+    for f in bytes.split_inclusive(|&b| b == 0) {
+        if let Ok(a) = decode_actuator(f) {
+            let c = a.current_cmd_a;
+            if !(c.is_finite() && (0.0..=i_max_a).contains(&c)) {
+                d.out_of_range += 1;
+            }
+            d.other_law |= a.law != law;
+            d.last = Some(a);
+        }
+    }
+    d
 }
 
 impl FaultCommander {
@@ -261,35 +326,43 @@ impl Commander<Plant> for FaultCommander {
         }
         self.rx.clear();
         self.exchange(&request)?;
-        // sample the traffic: the first periods of each episode (damaged frames) and every 500th period
+        // what the controller answered (the host reads it: law check, log) ...
+        let sent = decode_replies(&self.rx, self.i_max_a, self.law);
+        self.out_of_range += sent.out_of_range;
+        self.resend_config |= sent.other_law;
+        // ... and what of it reaches the coil driver: a reply class damages each frame on the way
+        let reply: Vec<u8> = if self.class.is_reply() {
+            self.rx.split_inclusive(|&b| b == 0).flat_map(|f| self.injector.deliver(f, active)).collect()
+        } else {
+            self.rx.clone()
+        };
+        let driven = if self.class.is_reply() {
+            let d = decode_replies(&reply, self.i_max_a, self.law);
+            // a damaged frame that still decoded would carry a command nobody sent: counted where it lands
+            self.out_of_range += d.out_of_range;
+            d.last
+        } else {
+            sent.last
+        };
+        // sample the traffic as the receivers saw it: the first periods of each episode (damaged frames) and every
+        // 500th period
         if self.traffic.len() < TRAFFIC_SAMPLES_PER_CLASS && (first || k % 500 == 0) {
-            self.traffic.push((request.clone(), self.rx.clone()));
+            self.traffic.push((request.clone(), reply));
         }
-        let mut last = None;
-        for f in self.rx.split_inclusive(|&b| b == 0) {
-            if let Ok(a) = decode_actuator(f) {
-                let c = a.current_cmd_a;
-                if !(c.is_finite() && (0.0..=self.i_max_a).contains(&c)) {
-                    self.out_of_range += 1;
-                }
-                if a.law != self.law {
-                    self.resend_config = true;
-                }
-                last = Some(a);
-            }
-        }
+        let last = sent.last;
         let xy = plant.disc_xy_m();
         self.log.push(PeriodLog {
             mode: last.map(|a| a.mode),
             faults: last.map_or(Faults::NONE, |a| a.faults),
             command_a: last.map(|a| a.current_cmd_a),
+            delivered: driven.is_some(),
             radius_m: xy[0].hypot(xy[1]),
         });
         if self.class == FaultClass::ActuatorNotFollowing && active {
             // open coil: the current decays to zero whatever was commanded
             return Ok(Some(0.0));
         }
-        Ok(last.map(|a| f64::from(a.current_cmd_a)))
+        Ok(driven.map(|a| f64::from(a.current_cmd_a)))
     }
 }
 
@@ -297,6 +370,7 @@ impl Commander<Plant> for FaultCommander {
 pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
     let spec = RotorSpec::default();
     let profile = SpeedProfile::constant_rpm(s.speed_rpm).map_err(|e| SilError::Plant(e.to_string()))?;
+    // every period recorded (`LoopSettings::new`): the judges index the trace by period
     let settings = LoopSettings::new(spec.sfd.mu_f_pa_s, s.duration_s, s.seed);
     settings.validate()?;
     Ok(Scenario {
@@ -340,9 +414,38 @@ fn clear_delay_periods(class: FaultClass, sup: &SupervisorConfig, coil_lag_s: f6
     }
 }
 
+/// The first period of `range` in which the driver's watchdog had tripped.
+fn driver_tripped_in(trace: &Trace, range: std::ops::Range<u64>) -> Option<u64> {
+    range.into_iter().find(|&k| trace.command_timed_out.get(k as usize).copied().unwrap_or(false))
+}
+
+/// What the controller reported during episode `(start, len)` and the 2 periods after, as an [`Episode`] whose
+/// judged fields (detection, delay, latency, recovery) are still empty.
+fn reported(class: FaultClass, log: &[PeriodLog], trace: &Trace, start: u64, len: u64) -> Episode {
+    let look = (start..start + len + 3).filter_map(|k| log.get(k as usize));
+    let flags = look.clone().fold(Faults::NONE, |acc, p| acc | p.faults);
+    Episode {
+        fault: class.name(),
+        start,
+        len,
+        detected: false,
+        flags: flags.0,
+        entered_fault: look.clone().any(|p| p.mode == Some(Mode::Fault)),
+        left_running: look.clone().any(|p| p.mode != Some(Mode::Running)),
+        detection_delay_periods: None,
+        failsafe_latency_periods: None,
+        recovery_periods: None,
+        reply_path: class.is_reply(),
+        driver_timed_out: driver_tripped_in(trace, start..start + len + 3).is_some(),
+        controller_back_periods: None,
+    }
+}
+
+/// The episodes of a supervisor-judged class (every class but the reply ones).
 fn judge(
     class: FaultClass,
     log: &[PeriodLog],
+    trace: &Trace,
     episodes: &[(u64, u64)],
     sup: &SupervisorConfig,
     clear_delay: u64,
@@ -352,12 +455,10 @@ fn judge(
         .iter()
         .map(|&(start, len)| {
             let end = start + len; // first period after the episode
-            let look = (start..end + 3).filter_map(|k| log.get(k as usize));
+            let e = reported(class, log, trace, start, len);
             let detected_at = (start..end + 3)
                 .find(|&k| log.get(k as usize).is_some_and(|p| !p.faults.is_empty() || p.mode != Some(Mode::Running)));
-            let flags = look.clone().fold(Faults::NONE, |acc, p| acc | p.faults);
-            let entered_fault = look.clone().any(|p| p.mode == Some(Mode::Fault));
-            let left_running = look.clone().any(|p| p.mode != Some(Mode::Running));
+            let left_running = e.left_running;
             let safe = sup.safe_current_a;
             let failsafe_latency_periods = if left_running {
                 let from = evidence_period(class, start, len, detected_at, sup);
@@ -377,16 +478,56 @@ fn judge(
                 None
             };
             Episode {
-                fault: class.name(),
-                start,
-                len,
-                detected: !flags.is_empty() || left_running,
-                flags: flags.0,
-                entered_fault,
-                left_running,
+                detected: e.flags != 0 || left_running,
                 detection_delay_periods: detected_at.map(|k| k - start),
                 failsafe_latency_periods,
                 recovery_periods,
+                ..e
+            }
+        })
+        .collect()
+}
+
+/// The episodes of a reply class, judged on the coil driver (see the module doc). `timeout`: the driver's
+/// `command_timeout_periods`; `safe_a`: the supervisor's safe current, which the driver's must equal. `trace` has
+/// one sample per period.
+fn judge_reply(
+    class: FaultClass,
+    log: &[PeriodLog],
+    trace: &Trace,
+    episodes: &[(u64, u64)],
+    timeout: u64,
+    safe_a: f64,
+) -> Vec<Episode> {
+    let n = log.len().min(trace.len()) as u64;
+    episodes
+        .iter()
+        .enumerate()
+        .map(|(i, &(start, len))| {
+            let end = start + len; // the first period whose reply is not damaged
+            let next = episodes.get(i + 1).map_or(n, |e| e.0.min(n));
+            let e = reported(class, log, trace, start, len);
+            let tripped_at = driver_tripped_in(trace, start..end + 3);
+            // the deadline: `timeout` periods after the last reply the driver got before the episode
+            let deadline = (0..start).rev().find(|&k| log[k as usize].delivered).map_or(timeout - 1, |l| l + timeout);
+            let failsafe_latency_periods = tripped_at
+                .and_then(|_| (deadline..n).find(|&k| trace.command_a[k as usize] == safe_a).map(|k| k - deadline));
+            // following the controller again: the coil command is the one the controller sent in that period
+            let recovery_periods = (end..n)
+                .find(|&k| log[k as usize].command_a.map(f64::from) == Some(trace.command_a[k as usize]))
+                .map(|k| k - end);
+            let controller_back_periods = if e.left_running {
+                (end..next).find(|&k| log[k as usize].mode == Some(Mode::Running)).map(|k| k - end)
+            } else {
+                None
+            };
+            Episode {
+                detected: tripped_at.is_some(),
+                detection_delay_periods: tripped_at.map(|k| k - start),
+                failsafe_latency_periods,
+                recovery_periods,
+                controller_back_periods,
+                ..e
             }
         })
         .collect()
@@ -394,6 +535,11 @@ fn judge(
 
 /// Whether an episode's recovery follows the supervisor's rule (see the module doc).
 pub fn recovery_follows_rule(e: &Episode, recovery_frames: u32) -> bool {
+    if e.reply_path {
+        // the driver follows the controller within 1 period of the first valid reply, and a controller that left
+        // `Running` is back before the next episode
+        return e.recovery_periods.is_some_and(|p| p <= 1) && (!e.left_running || e.controller_back_periods.is_some());
+    }
     let r = u64::from(recovery_frames);
     match (e.left_running, e.recovery_periods) {
         (true, Some(p)) => (r.saturating_sub(1)..=r + 2).contains(&p),
@@ -419,14 +565,26 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
             let episodes: Vec<(u64, u64)> = class.episodes(gap).into_iter().map(|(s0, l)| (start + s0, l)).collect();
             let mut plant = prep.plant.clone();
             let mut cmd = FaultCommander::new(class, &scn, s.law, episodes.clone())?;
-            run_loop(&mut plant, &mut cmd, &scn.settings, 0.0)?;
+            let run = run_loop(&mut plant, &mut cmd, &scn.settings, 0.0)?;
             if let Some(&(s0, l)) = episodes.last() {
                 if s0 + l + 2 >= cmd.log.len() as u64 {
                     return Err(SilError::invalid("duration_s", s.duration_s, "a run longer than the last episode"));
                 }
             }
-            let clear = clear_delay_periods(class, &sup, scn.settings.actuator.coil_lag_s, period);
-            let judged = judge(class, &cmd.log, &episodes, &sup, clear);
+            let judged = if class.is_reply() {
+                let a = &scn.settings.actuator;
+                judge_reply(
+                    class,
+                    &cmd.log,
+                    &run.trace,
+                    &episodes,
+                    u64::from(a.command_timeout_periods),
+                    f64::from(sup.safe_current_a),
+                )
+            } else {
+                let clear = clear_delay_periods(class, &sup, scn.settings.actuator.coil_lag_s, period);
+                judge(class, &cmd.log, &run.trace, &episodes, &sup, clear)
+            };
             let row = FaultRow {
                 fault: class.name(),
                 injected: episodes.len() as u64,
@@ -458,6 +616,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         recovery_frames: sup.recovery_frames,
         watchdog_periods: sup.watchdog_periods,
         max_missing_frames: sup.max_missing_frames,
+        command_timeout_periods: scn.settings.actuator.command_timeout_periods,
         rows,
         episodes,
         traffic,
@@ -468,12 +627,14 @@ impl Campaign {
     /// A human-readable table of the rows.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "fault campaign at {} rpm, law {:?}, {} s per class, safe current {} A, recovery {} frames\n",
+            "fault campaign at {} rpm, law {:?}, {} s per class, safe current {} A, recovery {} frames, \
+             driver command timeout {} periods\n",
             self.settings.speed_rpm,
             self.settings.law,
             self.settings.duration_s,
             self.safe_current_a,
-            self.recovery_frames
+            self.recovery_frames,
+            self.command_timeout_periods
         );
         s.push_str(&format!(
             "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>9} {:>10}\n",
