@@ -57,10 +57,23 @@ fn campbell_writes_png_and_csv() {
     let png = std::fs::read(dir.join("campbell.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
     let csv = std::fs::read_to_string(dir.join("campbell.csv")).unwrap();
-    assert!(csv.starts_with("speed_rpm,mode,freq_hz,damping_ratio,whirl,kappa"));
-    assert!(csv.lines().count() > 3);
-    // table without --json
-    assert!(String::from_utf8_lossy(&out.stdout).contains("Critical speeds"));
+    assert!(csv.starts_with("speed_rpm,mode,freq_hz,damping_ratio,whirl,kappa,curve\n"));
+    // 3 speeds x 8 modes, each on a tracked curve
+    assert_eq!(csv.lines().count(), 1 + 3 * 8);
+    for line in csv.lines().skip(1) {
+        let curve: usize = line.split(',').nth(6).and_then(|c| c.parse().ok()).expect("curve number");
+        assert!((1..=8).contains(&curve), "{line}");
+    }
+    let camp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campbell.json")).unwrap()).unwrap();
+    let curves = camp["curves"].as_array().unwrap();
+    assert_eq!(curves.len(), 8);
+    assert_eq!(curves[0]["whirl"], "backward");
+    assert_eq!(curves[1]["whirl"], "forward");
+    assert_eq!(curves[0]["points"].as_array().unwrap().len(), 3);
+    // tables without --json
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("Critical speeds") && stdout.contains("Tracked modes"), "{stdout}");
 }
 
 #[test]

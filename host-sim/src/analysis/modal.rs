@@ -113,6 +113,27 @@ impl Mode {
     }
 }
 
+/// Modal assurance criterion `|a^H b|^2 / (|a|^2 |b|^2)` of two complex shapes: 1 for the same shape up to a
+/// complex factor, 0 for orthogonal shapes. A forward and a backward circular orbit at a node (`(1, i)` and
+/// `(1, -i)` in `(u_x, u_y)`) are orthogonal, so the MAC tells the members of a split pair apart. 0 when either
+/// shape is zero or the lengths differ.
+pub fn mac(a: &DVector<C64>, b: &DVector<C64>) -> f64 {
+    if a.len() != b.len() {
+        return 0.0;
+    }
+    let (na, nb) = (a.norm_squared(), b.norm_squared());
+    if !(na > 0.0 && nb > 0.0) {
+        return 0.0;
+    }
+    let m = a.dotc(b).norm_sqr() / (na * nb);
+    // rounding can push a perfect match a few ulps above 1
+    if m.is_finite() {
+        m.min(1.0)
+    } else {
+        0.0
+    }
+}
+
 /// Damped modes at one speed.
 #[derive(Debug, Clone)]
 pub struct ModalResult {

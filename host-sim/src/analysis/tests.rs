@@ -180,11 +180,20 @@ fn results_write_their_files_and_reject_bad_arguments() {
     let camp = rotor.campbell(&campbell::speed_grid_rpm(2000.0, 3), 4).unwrap();
     camp.write_all(&dir).unwrap();
     rotor.unbalance_sweep(&[500.0, 1000.0]).unwrap().write_all(&dir).unwrap();
-    for f in ["modes.json", "modes.csv", "mode_shapes.png", "campbell.csv", "campbell.png", "unbalance.png"] {
+    let files = ["modes.json", "modes.csv", "mode_shapes.png", "campbell.csv", "campbell.png", "campbell.json"];
+    for f in files.into_iter().chain(["unbalance.png"]) {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 100, "{f}");
     }
     let csv = std::fs::read_to_string(dir.join("campbell.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 3 * 4);
+    assert_eq!(csv.lines().next(), Some("speed_rpm,mode,freq_hz,damping_ratio,whirl,kappa,curve"));
+    // every sorted mode lies on a tracked curve here (no curve leaves the window below 2000 rpm)
+    assert!(csv.lines().skip(1).all(|l| l.rsplit(',').next().is_some_and(|c| c.parse::<usize>().is_ok())));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("campbell.json")).unwrap()).unwrap();
+    assert_eq!(json["curves"].as_array().map(Vec::len), Some(4));
+    assert!(matches!(rotor.campbell(&[0.0, 100.0], 0), Err(LinearError::Argument { .. })));
+    assert!(matches!(rotor.campbell(&[0.0, 100.0], rotor.ndof() + 1), Err(LinearError::Argument { .. })));
     assert!(matches!(rotor.damped_modes_rpm(-1.0, 4), Err(LinearError::Argument { .. })));
     assert!(matches!(rotor.damped_modes_rpm(f64::NAN, 4), Err(LinearError::Argument { .. })));
     assert!(matches!(rotor.damped_modes_rpm(100.0, 0), Err(LinearError::Argument { .. })));
@@ -192,4 +201,182 @@ fn results_write_their_files_and_reject_bad_arguments() {
     assert!(matches!(rotor.critical_speeds(0.0, 5), Err(LinearError::Argument { .. })));
     assert!(matches!(LinearRotor::new(&RotorSpec::default(), Some(-1.0)), Err(LinearError::Argument { .. })));
     assert!(rotor.unbalance_response(-3.0).is_err());
+}
+
+/// Total score of an assignment.
+fn assignment_score(score: &[Vec<f64>], p: &[usize]) -> f64 {
+    p.iter().enumerate().map(|(i, &j)| score[i][j]).sum()
+}
+
+/// Best total score over all permutations (exhaustive, the independent truth for small matrices).
+fn best_score_exhaustive(score: &[Vec<f64>]) -> f64 {
+    fn go(score: &[Vec<f64>], row: usize, used: &mut Vec<bool>, acc: f64, best: &mut f64) {
+        if row == score.len() {
+            *best = best.max(acc);
+            return;
+        }
+        for j in 0..score.len() {
+            if !used[j] {
+                used[j] = true;
+                go(score, row + 1, used, acc + score[row][j], best);
+                used[j] = false;
+            }
+        }
+    }
+    let mut best = f64::NEG_INFINITY;
+    go(score, 0, &mut vec![false; score.len()], 0.0, &mut best);
+    best
+}
+
+/// Deterministic pseudo-random numbers in [0, 1) (64-bit LCG, top bits).
+fn lcg(state: &mut u64) -> f64 {
+    *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+    (*state >> 11) as f64 / (1u64 << 53) as f64
+}
+
+#[test]
+fn assignment_is_optimal_where_greedy_is_not() {
+    // greedy (best entry first, or row by row) takes (0,0) = 0.9, leaving (1,1) = 0.1: total 2.0; the optimum
+    // pairs row 0 with column 1 and row 1 with column 0: 0.8 + 0.85 + 1 = 2.65
+    let trap = vec![vec![0.9, 0.8, 0.0], vec![0.85, 0.1, 0.0], vec![0.0, 0.0, 1.0]];
+    assert_eq!(campbell::max_score_assignment(&trap), vec![1, 0, 2]);
+    // a known permutation hidden in noise: the strong entries (> 0.9) must be found exactly, n = 30
+    let mut st = 7u64;
+    let n = 30;
+    let mut perm: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        perm.swap(i, (lcg(&mut st) * (i + 1) as f64) as usize);
+    }
+    let score: Vec<Vec<f64>> = (0..n)
+        .map(|i| (0..n).map(|j| if perm[i] == j { 0.9 + 0.1 * lcg(&mut st) } else { 0.45 * lcg(&mut st) }).collect())
+        .collect();
+    assert_eq!(campbell::max_score_assignment(&score), perm);
+    // random dense matrices: the total equals the exhaustive optimum and the result is a permutation
+    for n in 1..=7 {
+        for _ in 0..20 {
+            let score: Vec<Vec<f64>> = (0..n).map(|_| (0..n).map(|_| lcg(&mut st)).collect()).collect();
+            let p = campbell::max_score_assignment(&score);
+            let mut seen = p.clone();
+            seen.sort_unstable();
+            assert_eq!(seen, (0..n).collect::<Vec<_>>());
+            let best = best_score_exhaustive(&score);
+            assert!((assignment_score(&score, &p) - best).abs() < 1e-12, "n = {n}: {p:?}");
+        }
+    }
+    assert!(campbell::max_score_assignment(&[]).is_empty());
+    // a NaN score counts as 0 and cannot derail the search
+    assert_eq!(campbell::max_score_assignment(&[vec![f64::NAN, 0.5], vec![0.7, 0.2]]), vec![1, 0]);
+}
+
+#[test]
+fn mac_is_one_for_a_rescaled_shape_and_zero_between_opposite_whirls() {
+    let i = C64::new(0.0, 1.0);
+    let one = C64::new(1.0, 0.0);
+    let a = DVector::from_vec(vec![one, i, 0.3 * one, -0.2 * i]);
+    assert!((modal::mac(&a, &(&a * C64::new(-2.0, 3.0))) - 1.0).abs() < 1e-15);
+    // forward (u_x, u_y) = (1, i) and backward (1, -i) circular orbits
+    let fwd = DVector::from_vec(vec![one, i]);
+    let bwd = DVector::from_vec(vec![one, -i]);
+    assert!(modal::mac(&fwd, &bwd) < 1e-30);
+    // a planar orbit is half forward, half backward
+    let planar = DVector::from_vec(vec![one, C64::new(0.0, 0.0)]);
+    assert!((modal::mac(&planar, &fwd) - 0.5).abs() < 1e-15 && (modal::mac(&planar, &bwd) - 0.5).abs() < 1e-15);
+    assert_eq!(modal::mac(&fwd, &DVector::zeros(2)), 0.0);
+    assert_eq!(modal::mac(&fwd, &a), 0.0, "length mismatch");
+}
+
+/// Position of the speed `rpm` in a grid.
+fn grid_index(speeds_rpm: &[f64], rpm: f64) -> usize {
+    speeds_rpm.iter().position(|&s| (s - rpm).abs() < 1e-9).unwrap()
+}
+
+#[test]
+fn tracked_campbell_curves_follow_one_mode_each_on_the_default_rotor() {
+    let rotor = default_rotor(None);
+    let speeds = campbell::speed_grid_rpm(10_000.0, 41);
+    let n = 12;
+    let camp = rotor.campbell(&speeds, n).unwrap();
+    assert_eq!(camp.curves.len(), n);
+    // (1) at every speed the tracked curves are the sorted modes, permuted (fresh solves at some speeds)
+    for (k, &rpm) in speeds.iter().enumerate() {
+        let mut tracked: Vec<f64> = camp.curves.iter().map(|c| c.points[k].freq_hz).collect();
+        tracked.sort_by(f64::total_cmp);
+        let sorted: Vec<f64> = camp.points[k].iter().map(|p| p.freq_hz).collect();
+        assert_eq!(tracked, sorted, "{rpm} rpm");
+        let mut pos: Vec<usize> = camp.curves.iter().map(|c| c.mode[k]).collect();
+        pos.sort_unstable();
+        assert_eq!(pos, (1..=n).collect::<Vec<_>>(), "{rpm} rpm");
+    }
+    for rpm in [0.0, 5000.0, 10_000.0] {
+        let k = grid_index(&speeds, rpm);
+        let fresh = rotor.damped_modes_rpm(rpm, n).unwrap();
+        for c in &camp.curves {
+            let f = fresh.modes[c.mode[k] - 1].freq_hz;
+            assert!((c.points[k].freq_hz - f).abs() < 1e-9 * f, "curve {} at {rpm} rpm", c.curve);
+        }
+    }
+    // (2) one whirl per curve at speed; each pair splits into a backward curve below a forward one
+    for c in &camp.curves {
+        for (k, p) in c.points.iter().enumerate().skip(1) {
+            assert_eq!(p.whirl, c.whirl, "curve {} at {} rpm", c.curve, speeds[k]);
+        }
+        let want = if c.curve % 2 == 1 { Whirl::Backward } else { Whirl::Forward };
+        assert_eq!(c.whirl, want, "curve {}", c.curve);
+    }
+    // (3) consecutive shapes of a curve agree (from rest: the orbit-size profiles); a fresh pair of solves
+    // reproduces the recorded MAC of one step
+    for c in &camp.curves {
+        assert!(c.min_link_mac() > 0.9, "curve {}: {:?}", c.curve, c.link_mac);
+    }
+    let (ka, kb) = (grid_index(&speeds, 5000.0), grid_index(&speeds, 5250.0));
+    let (ma, mb) = (rotor.damped_modes_rpm(5000.0, n).unwrap(), rotor.damped_modes_rpm(5250.0, n).unwrap());
+    for c in &camp.curves {
+        let m = modal::mac(&ma.modes[c.mode[ka] - 1].shape, &mb.modes[c.mode[kb] - 1].shape);
+        assert!((m - c.link_mac[ka]).abs() < 1e-9, "curve {}: {m} vs {}", c.curve, c.link_mac[ka]);
+    }
+    // the critical speeds still come from the sorted curves: the same roots as the critical-speed search
+    let crit = rotor.critical_speeds(10_000.0, 41).unwrap();
+    assert_eq!(camp.critical.critical_speeds_rpm.len(), crit.critical_speeds_rpm.len());
+    for (a, b) in camp.critical.critical_speeds_rpm.iter().zip(&crit.critical_speeds_rpm) {
+        assert!((a.rpm - b.rpm).abs() < 1e-6 * b.rpm && a.whirl == b.whirl, "{a:?} vs {b:?}");
+    }
+}
+
+#[test]
+fn tracked_curves_keep_their_whirl_where_a_forward_and_a_backward_mode_cross() {
+    // isotropic bearings (forward and backward whirl decouple exactly, so they cross instead of veering) and a
+    // large thin disc near the left bearing: the forward mode of the third pair rises through the backward mode
+    // of the fourth pair (248 Hz, hardly gyroscopic) near 5100 rpm
+    let spec = RotorSpec::from_toml_overrides(
+        "[bearings]\nky_n_m = 5.0e7\n[disc]\nnode = 10\nouter_diameter_m = 0.3\nthickness_m = 0.005\n",
+    )
+    .unwrap();
+    let rotor = LinearRotor::new(&spec, None).unwrap();
+    // the crossing from independent solves: the 6th and 7th lowest modes swap whirl between 4000 and 6000 rpm
+    let whirls = |rpm: f64| {
+        let m = rotor.damped_modes_rpm(rpm, 8).unwrap();
+        (m.modes[5].whirl, m.modes[6].whirl, m.modes[6].freq_hz - m.modes[5].freq_hz)
+    };
+    let (w6, w7, gap_before) = whirls(4000.0);
+    assert_eq!((w6, w7), (Whirl::Forward, Whirl::Backward));
+    let (w6, w7, gap_after) = whirls(6000.0);
+    assert_eq!((w6, w7), (Whirl::Backward, Whirl::Forward));
+    // a crossing, not a near-miss: the gap closes and reopens
+    assert!(gap_before > 0.3 && gap_after > 0.1, "{gap_before} {gap_after}");
+    let speeds = campbell::speed_grid_rpm(8000.0, 33);
+    let camp = rotor.campbell(&speeds, 10).unwrap();
+    let (k4, k6) = (grid_index(&speeds, 4000.0), grid_index(&speeds, 6000.0));
+    // the sorted curves change whirl there ...
+    assert_eq!((camp.points[k4][5].whirl, camp.points[k6][5].whirl), (Whirl::Forward, Whirl::Backward));
+    // ... the tracked ones do not: the forward curve goes from 6th to 7th place, the backward one the other way
+    let fwd = camp.curves.iter().find(|c| (c.mode[k4], c.mode[k6]) == (6, 7)).expect("forward curve 6 -> 7");
+    let bwd = camp.curves.iter().find(|c| (c.mode[k4], c.mode[k6]) == (7, 6)).expect("backward curve 7 -> 6");
+    assert_eq!((fwd.whirl, bwd.whirl), (Whirl::Forward, Whirl::Backward));
+    for c in &camp.curves {
+        assert!(c.points.iter().skip(1).all(|p| p.whirl == c.whirl), "curve {} changes whirl", c.curve);
+    }
+    // across the crossing the opposite whirls are orthogonal, so each link is sharp
+    for (rpm, (f, b)) in speeds[k4..k6].iter().zip(fwd.link_mac[k4..k6].iter().zip(&bwd.link_mac[k4..k6])) {
+        assert!(*f > 0.99 && *b > 0.99, "{rpm} rpm: {f} {b}");
+    }
 }

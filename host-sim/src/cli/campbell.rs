@@ -1,4 +1,5 @@
-//! `host-sim campbell --max-rpm R --out DIR`: Campbell diagram (campbell.png, campbell.csv, critical_speeds.json).
+//! `host-sim campbell --max-rpm R --out DIR`: Campbell diagram with tracked modes (campbell.png, campbell.csv,
+//! campbell.json, critical_speeds.json); prints the critical speeds and the tracked curves.
 
 use super::{emit, speed_grid, RotorArgs};
 use std::path::PathBuf;
@@ -33,8 +34,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         || res.critical.to_json(),
         || {
             format!(
-                "{}wrote {}/campbell.png, campbell.csv, critical_speeds.json\n",
+                "{}\nTracked modes (MAC between consecutive speeds)\n{}wrote {}/campbell.png, campbell.csv, \
+                 campbell.json, critical_speeds.json\n",
                 res.critical.table(),
+                res.curves_table(),
                 a.out.display()
             )
         },
