@@ -91,6 +91,7 @@ pub fn supervisor_config(scn: &Scenario) -> SupervisorConfig {
         probe_jump_max_m: d.probe_jump_max_m.max(jump_m),
         speed_rate_max_rad_s2: d.speed_rate_max_rad_s2.max(2.0 * accel as f32),
         current_window_periods: if window_ok { d.current_window_periods } else { 0 },
+        safe_current_a: scn.settings.actuator.safe_current_a as f32,
         ..d
     }
 }
@@ -181,14 +182,15 @@ impl<T: Transport> LinkCommander<T> {
     }
 }
 
-/// The encoded config frame that selects `law` with the scenario's gains and the default safe current.
+/// The encoded config frame that selects `law` with the scenario's gains and safe current (the actuator's
+/// `safe_current_a`, the one value the coil driver's watchdog and the controller's supervisor both apply).
 pub fn config_frame_bytes(scn: &Scenario, law: LawKind) -> Result<Vec<u8>, SilError> {
     let cfg = ConfigFrame {
         seq: 0,
         op: ConfigOp::Apply,
         law,
         gains: scn.gains,
-        safe_current_a: SupervisorConfig::default().safe_current_a,
+        safe_current_a: scn.settings.actuator.safe_current_a as f32,
     };
     let mut buf = [0u8; FRAME_MAX];
     let n = encode_config(&cfg, &mut buf).map_err(|e| SilError::Transport(format!("config frame: {e:?}")))?;
@@ -273,5 +275,23 @@ pub struct DirectCommander<const N: usize, const R: usize> {
 impl<P: SilPlant + ?Sized, const N: usize, const R: usize> Commander<P> for DirectCommander<N, R> {
     fn command_a(&mut self, m: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
         Ok(Some(self.controller.step(&sensor_frame(m)).current_cmd_a as f64))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::faults::{scenario, CampaignSettings};
+
+    /// The coil driver's safe current is the one the host configures into the controller: both ends of a dead
+    /// link end at the same current.
+    #[test]
+    fn the_controller_is_configured_with_the_drivers_safe_current() {
+        let mut scn = scenario(&CampaignSettings::default()).unwrap();
+        scn.settings.actuator.safe_current_a = 0.625;
+        let cfg = decode_config(&config_frame_bytes(&scn, LawKind::SlidingMode).unwrap()).unwrap();
+        assert_eq!(cfg.safe_current_a, 0.625);
+        assert_eq!(cfg.law, LawKind::SlidingMode);
+        assert_eq!(supervisor_config(&scn).safe_current_a, 0.625);
     }
 }
