@@ -200,16 +200,16 @@ fn track(grid: &[ModalResult]) -> (Vec<Vec<usize>>, Vec<Vec<f64>>) {
     for w in grid.windows(2) {
         let (a, b) = (&w[0].modes, &w[1].modes);
         let from_rest = w[0].speed_rpm == 0.0;
-        let next: Vec<usize> = if from_rest {
-            (0..n).collect()
+        let score: Vec<Vec<f64>> = if from_rest {
+            Vec::new()
         } else {
-            let score: Vec<Vec<f64>> = a.iter().map(|x| b.iter().map(|y| mac(&x.shape, &y.shape)).collect()).collect();
-            max_score_assignment(&score)
+            a.iter().map(|x| b.iter().map(|y| mac(&x.shape, &y.shape)).collect()).collect()
         };
+        let next: Vec<usize> = if from_rest { (0..n).collect() } else { max_score_assignment(&score) };
         for (chain, m) in chains.iter_mut().zip(macs.iter_mut()) {
             let i = chain[chain.len() - 1];
             let j = next[i];
-            m.push(if from_rest { profile_mac(&a[i], &b[j]) } else { mac(&a[i].shape, &b[j].shape) });
+            m.push(if from_rest { profile_mac(&a[i], &b[j]) } else { score[i][j] });
             chain.push(j);
         }
     }

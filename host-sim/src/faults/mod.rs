@@ -331,23 +331,20 @@ impl Commander<Plant> for FaultCommander {
         self.out_of_range += sent.out_of_range;
         self.resend_config |= sent.other_law;
         // ... and what of it reaches the coil driver: a reply class damages each frame on the way
-        let reply: Vec<u8> = if self.class.is_reply() {
-            self.rx.split_inclusive(|&b| b == 0).flat_map(|f| self.injector.deliver(f, active)).collect()
-        } else {
-            self.rx.clone()
-        };
-        let driven = if self.class.is_reply() {
+        let (damaged, driven) = if self.class.is_reply() {
+            let reply: Vec<u8> =
+                self.rx.split_inclusive(|&b| b == 0).flat_map(|f| self.injector.deliver(f, active)).collect();
             let d = decode_replies(&reply, self.i_max_a, self.law);
             // a damaged frame that still decoded would carry a command nobody sent: counted where it lands
             self.out_of_range += d.out_of_range;
-            d.last
+            (Some(reply), d.last)
         } else {
-            sent.last
+            (None, sent.last)
         };
         // sample the traffic as the receivers saw it: the first periods of each episode (damaged frames) and every
         // 500th period
         if self.traffic.len() < TRAFFIC_SAMPLES_PER_CLASS && (first || k % 500 == 0) {
-            self.traffic.push((request.clone(), reply));
+            self.traffic.push((request.clone(), damaged.unwrap_or_else(|| self.rx.clone())));
         }
         let last = sent.last;
         let xy = plant.disc_xy_m();
