@@ -26,7 +26,7 @@ use crate::protocol::{
     decode_any, encode_actuator, encode_config, ActuatorFrame, ConfigFrame, ConfigOp, Diagnostics, Frame, FrameError,
     FrameReceiver, SensorFrame,
 };
-use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig};
+use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig, Verdict};
 use crate::ParamError;
 
 /// Everything configurable about the controller besides the model data.
@@ -108,6 +108,21 @@ impl<const R: usize> LawSet<R> {
     }
 }
 
+/// The model's period in whole microseconds (the supervisor's `frame_period_us`).
+fn model_period_us(period_s: f32) -> Result<u32, ParamError> {
+    let us = period_s * 1e6;
+    if us.is_finite() && (1.0..=1e6).contains(&us) {
+        Ok((us + 0.5) as u32)
+    } else {
+        Err(ParamError { field: "period_s", expected: "1 us ..= 1 s" })
+    }
+}
+
+/// A frame refused for its counters alone (see the supervisor's freshness rule).
+fn is_stale(v: &Verdict) -> bool {
+    !v.accept && v.faults == Faults::STALE
+}
+
 /// What the controller sends back for a received frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Reply {
@@ -140,9 +155,13 @@ pub struct Controller<const N: usize, const R: usize> {
 impl<const N: usize, const R: usize> Controller<N, R> {
     /// A controller in `Startup` (safe current until `recovery_frames` good frames have arrived).
     pub fn new(model: ReducedModel<N>, ts: TsModel<R>, cfg: ControllerConfig) -> Result<Self, ParamError> {
+        // The frames come at the period the model was discretised for: it bounds their time stamps' advance.
+        let frame_period_us = model_period_us(model.period_s)?;
+        let cfg = ControllerConfig {
+            supervisor: SupervisorConfig { i_max_a: cfg.map.i_max_a, frame_period_us, ..cfg.supervisor },
+            ..cfg
+        };
         cfg.validate()?;
-        let cfg =
-            ControllerConfig { supervisor: SupervisorConfig { i_max_a: cfg.map.i_max_a, ..cfg.supervisor }, ..cfg };
         let sup = Supervisor::new(cfg.supervisor);
         Ok(Controller {
             model,
@@ -165,10 +184,11 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     ///
     /// A frame refused only as stale (a duplicate or a late one) is not a period: the period's own frame came or
     /// will come, or the tick stands in for it. It gets the last reply again, flagged [`Faults::STALE`], and the
-    /// model does not predict, so the observer advances exactly once per period.
+    /// model does not predict, so the observer advances exactly once per period. A caller with one frame per
+    /// period uses [`Self::step_period`] instead.
     pub fn step(&mut self, frame: &SensorFrame) -> ActuatorFrame {
         let verdict = self.sup.on_frame(frame);
-        if !verdict.accept && verdict.faults == Faults::STALE {
+        if is_stale(&verdict) {
             if let Some(last) = self.last_reply {
                 // Mode and command come from the supervisor now: a config or a tick since the last reply may have
                 // changed the safe current or left `Running`.
@@ -181,6 +201,21 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 };
             }
         }
+        self.checked_step(frame, verdict)
+    }
+
+    /// The one control period of a caller that hands over exactly one frame per period (the boards' control
+    /// timer): a stale frame leaves the period without input, so the tick runs (watchdog, prediction only) and a
+    /// sender that only repeats or runs on old counters ends in the safe current within the watchdog time.
+    pub fn step_period(&mut self, frame: &SensorFrame) -> ActuatorFrame {
+        let verdict = self.sup.on_frame(frame);
+        if is_stale(&verdict) {
+            return self.tick();
+        }
+        self.checked_step(frame, verdict)
+    }
+
+    fn checked_step(&mut self, frame: &SensorFrame, verdict: Verdict) -> ActuatorFrame {
         self.apply_reset_request();
         let result = if verdict.accept {
             self.sensor_seq = frame.seq;
@@ -214,13 +249,20 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     /// give the error and are reported as [`Faults::DECODE`] in the next actuator frame; they do not count as a
     /// period (call [`Self::tick`] if no good frame arrives in time).
     pub fn handle_bytes(&mut self, bytes: &[u8]) -> Result<Reply, FrameError> {
-        self.dispatch(decode_any(bytes))
+        self.dispatch(decode_any(bytes), false)
     }
 
     /// Feeds one received byte of a stream; returns the reply when the byte completes a frame.
     pub fn push_byte(&mut self, byte: u8) -> Option<Result<Reply, FrameError>> {
         let decoded = self.rx.push(byte)?;
-        Some(self.dispatch(decoded))
+        Some(self.dispatch(decoded, false))
+    }
+
+    /// As [`Self::push_byte`] for a stream that carries one sensor frame per period: a sensor frame goes through
+    /// [`Self::step_period`].
+    pub fn push_byte_period(&mut self, byte: u8) -> Option<Result<Reply, FrameError>> {
+        let decoded = self.rx.push(byte)?;
+        Some(self.dispatch(decoded, true))
     }
 
     /// Encodes a reply into `out` (at least [`crate::protocol::FRAME_MAX`] bytes).
@@ -290,8 +332,9 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         self.last_cmd_a
     }
 
-    fn dispatch(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
+    fn dispatch(&mut self, decoded: Result<Frame, FrameError>, per_period: bool) -> Result<Reply, FrameError> {
         match decoded {
+            Ok(Frame::Sensor(f)) if per_period => Ok(Reply::Actuator(self.step_period(&f))),
             Ok(Frame::Sensor(f)) => Ok(Reply::Actuator(self.step(&f))),
             Ok(Frame::Config(c)) => Ok(Reply::Config(self.configure(&c))),
             Ok(Frame::Actuator(_)) => {

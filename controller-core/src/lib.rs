@@ -29,6 +29,8 @@ pub mod damper;
 pub mod fuzzy;
 pub mod generated;
 pub mod law;
+#[cfg(any(test, feature = "liveness"))]
+pub mod liveness;
 pub mod model;
 #[cfg(test)]
 mod numerics;

@@ -4,17 +4,32 @@
 //! - Every sensor frame is checked: all values finite, probes within `probe_range_m`, speed in
 //!   `[0, speed_max_rad_s]`, coil current in `[-current_margin_a, i_max + current_margin_a]`. A frame failing any
 //!   check is not used and puts the controller in [`Mode::Fault`].
-//! - Sequence: a frame whose `seq` or `time_us` does not advance is *stale*: it is dropped and flagged but is not a
-//!   fault by itself (the watchdog catches a link that only repeats). A jump of more than `max_missing_frames`
-//!   lost frames is a fault (the observer has lost track of time).
-//! - Watchdog: each period without an accepted frame is a tick; more than `watchdog_periods` consecutive ticks is a
-//!   fault.
+//! - Freshness (which frames are new; see also [`SupervisorConfig::resync_frames`]): the *reference* is the
+//!   `(seq, time_us)` of the last frame that passed every check; a refused frame never moves it. With `p` the
+//!   periods since the reference (ticks and refused frames), a frame is *in sequence* when its `seq` lies
+//!   1..=`p + 1 + max_missing_frames` after the reference's, after every in-sequence frame seen since, and its
+//!   `time_us` advances on the reference's by more than 0 and at most `4 seq-steps x frame_period_us`. Both
+//!   counters are compared wrapping (`seq` at 2^32, `time_us` at 2^64), so a wrap is no event. In-sequence frames
+//!   get every check below; more than `max_missing_frames` frames missing between two in-sequence frames is a
+//!   fault (the observer predicted through a gap it was not told about). Any other frame is *stale*: dropped and
+//!   flagged [`Faults::STALE`], unchecked and unused; it is no fault by itself, and the period's owner runs the
+//!   tick for it ([`crate::Controller::step_period`]), so a link that only repeats ends in the watchdog.
+//! - Re-synchronisation (a restarted sender, a jump in its counters): `resync_frames` consecutive stale frames that
+//!   are consistent with each other (`seq` + 1 each, `time_us` advancing by at most 4 periods) and whose last one
+//!   passes the value checks become the new reference: [`Faults::RESYNC`], a fault (the observer restarts), after
+//!   which recovery runs as below. A single frame, whatever its `seq` or `time_us`, is stale and moves nothing; so
+//!   from any state, `recovery_frames + resync_frames` consecutive good frames of a live sender give `Running`.
+//! - Watchdog: each period without an accepted frame is a tick (stale frames do not feed it); more than
+//!   `watchdog_periods` consecutive ticks is a fault.
 //! - Plausibility (faults a range check cannot see), on frames that passed the checks above:
 //!   - *speed*: the reading must be reachable from the last plausible one at `speed_rate_max_rad_s2`, allowing
 //!     `speed_tolerance_rad_s` plus one revolution's worth of acceleration (a keyphasor speed changes once per
-//!     pulse). A keyphasor that stops reports speed 0 from full speed: [`Faults::SPEED_IMPLAUSIBLE`]. While the
-//!     reading stays implausible the last plausible speed is kept, so the fault lasts until the keyphasor returns
-//!     (or until enough time has passed for the rotor to have coasted there).
+//!     pulse). A keyphasor that stops reports speed 0 from full speed: [`Faults::SPEED_IMPLAUSIBLE`]. The
+//!     speed reference is *confirmed* once the law has taken over (`Running`) and stays so through faults; while
+//!     the reading stays implausible against a confirmed speed, that speed is kept, so the fault lasts until the
+//!     keyphasor returns (or until enough time has passed for the rotor to have coasted there). An unconfirmed
+//!     reference (after boot or a re-synchronisation) is replaced by each reading, flagged when implausible, so a
+//!     single wrong speed costs one fault and cannot lock recovery out.
 //!   - *probe jump*: the second difference of each probe reading over three consecutive frames may not exceed
 //!     `probe_jump_max_m` plus what an orbit of `probe_range_m` at the plausible speed gives (`Omega^2 r dt^2`,
 //!     0.14 um at 1000 rpm). A live probe's second difference is its noise (sqrt(6) sigma); a probe that drops
@@ -91,6 +106,8 @@ impl Faults {
     pub const SPEED_IMPLAUSIBLE: Faults = Faults(1 << 12);
     /// The measured coil current does not follow the commands (open coil, driver fault).
     pub const ACTUATOR: Faults = Faults(1 << 13);
+    /// The sender's `seq`/`time_us` restarted or jumped; the supervisor re-synchronised to the new counters.
+    pub const RESYNC: Faults = Faults(1 << 14);
 
     /// No fault.
     pub const NONE: Faults = Faults(0);
@@ -154,6 +171,12 @@ pub struct SupervisorConfig {
     pub current_window_periods: u32,
     /// Margin around the window's command range, A. Default 0.25.
     pub current_tracking_a: f32,
+    /// The sender's frame period, us: bounds how far `time_us` may advance per `seq` step. [`crate::Controller`]
+    /// sets it from its model's discretisation period. Default 100 (10 kHz).
+    pub frame_period_us: u32,
+    /// Consecutive mutually consistent stale frames that re-synchronise the reference (a restarted sender),
+    /// 2..=64. Default 4.
+    pub resync_frames: u32,
 }
 
 /// Capacity of the command window of the actuator check.
@@ -198,6 +221,8 @@ impl Default for SupervisorConfig {
             probe_stuck_min_speed_rad_s: 10.0,
             current_window_periods: CURRENT_WINDOW_MAX as u32,
             current_tracking_a: 0.25,
+            frame_period_us: 100,
+            resync_frames: 4,
         }
     }
 }
@@ -224,6 +249,12 @@ impl SupervisorConfig {
             return Err(ParamError { field: "current_window_periods", expected: "<= 32 (CURRENT_WINDOW_MAX)" });
         }
         check_non_negative("current_tracking_a", self.current_tracking_a)?;
+        if !(1..=1_000_000).contains(&self.frame_period_us) {
+            return Err(ParamError { field: "frame_period_us", expected: "1..=1000000" });
+        }
+        if !(2..=64).contains(&self.resync_frames) {
+            return Err(ParamError { field: "resync_frames", expected: "2..=64" });
+        }
         Ok(())
     }
 }
@@ -246,8 +277,15 @@ pub struct Supervisor {
     pending: Faults,
     good_run: u32,
     idle_ticks: u32,
-    last_seq: Option<u32>,
-    last_time_us: u64,
+    /// `(seq, time_us)` of the last accepted frame: the freshness reference.
+    reference: Option<(u32, u64)>,
+    /// Periods since the reference (ticks and refused frames).
+    since_ref: u32,
+    /// `seq` of the newest in-sequence frame (accepted or refused for its values): the base of the gap count.
+    newest_seq: u32,
+    /// The newest stale frame `(seq, time_us)` and how many consistent stale frames end with it.
+    chain: Option<(u32, u64)>,
+    chain_len: u32,
     /// Set when a fault was entered and the owner has not yet reset the observer and laws.
     reset_request: bool,
     plaus: Plausibility,
@@ -259,11 +297,26 @@ fn micros_to_s(us: u64) -> f32 {
     u32::try_from(us).unwrap_or(u32::MAX) as f32 * 1e-6
 }
 
+/// How far `to` lies after `from` on the wrapping 64-bit microsecond clock; `None` when it does not advance (equal,
+/// or in the back half of the window: behind).
+fn advance_us(from: u64, to: u64) -> Option<u64> {
+    let d = to.wrapping_sub(from);
+    (d != 0 && d <= u64::MAX / 2).then_some(d)
+}
+
+/// The largest time advance accepted for `steps` sequence steps: four periods per step (jitter and a slower
+/// sender), not more, so that a far-future `time_us` cannot become the reference.
+fn max_advance_us(steps: u32, period_us: u32) -> u64 {
+    4 * u64::from(steps) * u64::from(period_us)
+}
+
 /// State of the plausibility checks (see the module doc).
 #[derive(Debug, Clone, PartialEq, Default)]
 struct Plausibility {
     /// Last plausible speed and its frame time, us.
     speed: Option<(f32, u64)>,
+    /// The speed reference has been confirmed by reaching `Running` (see the module doc).
+    speed_confirmed: bool,
     /// The last two probe readings usable as a base for the jump check (`hist[1]` the newer) and how many.
     hist: [[f32; 4]; 2],
     hist_len: u8,
@@ -286,17 +339,18 @@ impl Plausibility {
         let speed_ok = match self.speed {
             None => true,
             Some((w0, t0_us)) => {
-                let elapsed_s = micros_to_s(f.time_us.saturating_sub(t0_us));
+                let elapsed_s = micros_to_s(f.time_us.wrapping_sub(t0_us));
                 let floor = if c.probe_stuck_min_speed_rad_s > 1.0 { c.probe_stuck_min_speed_rad_s } else { 1.0 };
                 let rev_s = core::f32::consts::TAU / if w0 > floor { w0 } else { floor };
                 let allowed = c.speed_tolerance_rad_s + c.speed_rate_max_rad_s2 * (elapsed_s + rev_s);
                 libm::fabsf(f.speed_rad_s - w0) <= allowed
             }
         };
-        if speed_ok {
-            self.speed = Some((f.speed_rad_s, f.time_us));
-        } else {
+        if !speed_ok {
             faults.insert(Faults::SPEED_IMPLAUSIBLE);
+        }
+        if speed_ok || !self.speed_confirmed {
+            self.speed = Some((f.speed_rad_s, f.time_us));
         }
         let w = self.speed.map_or(0.0, |(w, _)| w);
         // Jumps: second difference against noise plus the orbit's own at the plausible speed.
@@ -304,7 +358,7 @@ impl Plausibility {
             self.hist_len = 0;
         }
         if self.hist_len == 2 {
-            let dt_s = micros_to_s(f.time_us.saturating_sub(self.hist_time_us));
+            let dt_s = micros_to_s(f.time_us.wrapping_sub(self.hist_time_us));
             let allowed = c.probe_jump_max_m + w * w * c.probe_range_m * dt_s * dt_s;
             let [h0, h1] = self.hist;
             let jumps = f.probes_m.iter().zip(h1.iter().zip(&h0));
@@ -359,6 +413,12 @@ impl Plausibility {
         }
     }
 
+    /// A new sender: nothing of the old one's readings is a base (the command ring stays: it is ours).
+    fn restart(&mut self) {
+        *self =
+            Plausibility { cmds: self.cmds, cmd_head: self.cmd_head, cmd_count: self.cmd_count, ..Default::default() };
+    }
+
     fn push_command(&mut self, cmd_a: f32) {
         if let Some(slot) = self.cmds.get_mut(self.cmd_head) {
             *slot = cmd_a;
@@ -366,6 +426,38 @@ impl Plausibility {
         self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
         self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
     }
+}
+
+/// How a frame's counters stand against the freshness reference.
+enum Sequence {
+    /// A new frame: `lost` frames are missing since the newest in-sequence one; `consecutive`: it directly follows
+    /// the reference.
+    InSequence { lost: u32, consecutive: bool },
+    /// Not new (repeated, late, or from other counters).
+    Stale,
+    /// The stale frame that completes `resync_frames` consistent ones: the sender restarted.
+    Resync,
+}
+
+/// The checks each value gets on its own: finite, probes and speed and coil current in range.
+fn value_faults(c: &SupervisorConfig, f: &SensorFrame) -> Faults {
+    let mut faults = Faults::NONE;
+    let values = [f.coil_current_a, f.speed_rad_s, f.keyphasor_phase_rad];
+    if !(f.probes_m.iter().chain(values.iter()).all(|v| v.is_finite())) {
+        faults.insert(Faults::NON_FINITE);
+    }
+    if f.probes_m.iter().any(|p| p.abs() > c.probe_range_m) {
+        faults.insert(Faults::PROBE_RANGE);
+    }
+    if !(0.0..=c.speed_max_rad_s).contains(&f.speed_rad_s) && f.speed_rad_s.is_finite() {
+        faults.insert(Faults::SPEED_RANGE);
+    }
+    let i_lo = -c.current_margin_a;
+    let i_hi = c.i_max_a + c.current_margin_a;
+    if !(i_lo..=i_hi).contains(&f.coil_current_a) && f.coil_current_a.is_finite() {
+        faults.insert(Faults::CURRENT_RANGE);
+    }
+    faults
 }
 
 impl Supervisor {
@@ -377,8 +469,11 @@ impl Supervisor {
             pending: Faults::NONE,
             good_run: 0,
             idle_ticks: 0,
-            last_seq: None,
-            last_time_us: 0,
+            reference: None,
+            since_ref: 0,
+            newest_seq: 0,
+            chain: None,
+            chain_len: 0,
             reset_request: false,
             plaus: Plausibility::default(),
         }
@@ -430,46 +525,52 @@ impl Supervisor {
 
     /// Checks one sensor frame and advances the state machine.
     pub fn on_frame(&mut self, f: &SensorFrame) -> Verdict {
-        let c = &self.cfg;
-        let mut faults = Faults::NONE;
-        let values = [f.coil_current_a, f.speed_rad_s, f.keyphasor_phase_rad];
-        if !(f.probes_m.iter().chain(values.iter()).all(|v| v.is_finite())) {
-            faults.insert(Faults::NON_FINITE);
-        }
-        if f.probes_m.iter().any(|p| p.abs() > c.probe_range_m) {
-            faults.insert(Faults::PROBE_RANGE);
-        }
-        if !(0.0..=c.speed_max_rad_s).contains(&f.speed_rad_s) && f.speed_rad_s.is_finite() {
-            faults.insert(Faults::SPEED_RANGE);
-        }
-        let i_lo = -c.current_margin_a;
-        let i_hi = c.i_max_a + c.current_margin_a;
-        if !(i_lo..=i_hi).contains(&f.coil_current_a) && f.coil_current_a.is_finite() {
-            faults.insert(Faults::CURRENT_RANGE);
-        }
-        let mut consecutive = false;
-        if let Some(last) = self.last_seq {
-            let step = f.seq.wrapping_sub(last);
-            if step == 0 || step > u32::MAX / 2 || f.time_us <= self.last_time_us {
-                // repeated or going back: drop it, let the watchdog judge the link
+        let mut faults = value_faults(&self.cfg, f);
+        let consecutive = match self.sequence(f) {
+            Sequence::InSequence { lost, consecutive } => {
+                if lost > self.cfg.max_missing_frames {
+                    faults.insert(Faults::FRAMES_MISSING);
+                }
+                self.newest_seq = f.seq;
+                consecutive
+            }
+            Sequence::Stale => {
+                self.since_ref = self.since_ref.saturating_add(1);
                 self.pending.insert(Faults::STALE);
                 return Verdict { accept: false, faults: Faults::STALE };
             }
-            if step - 1 > self.cfg.max_missing_frames {
-                faults.insert(Faults::FRAMES_MISSING);
+            Sequence::Resync => {
+                if !faults.is_empty() {
+                    // the new counters stay on probation: the chain goes on, the reference does not move
+                    self.since_ref = self.since_ref.saturating_add(1);
+                    self.fault(faults);
+                    return Verdict { accept: false, faults };
+                }
+                self.reference = Some((f.seq, f.time_us));
+                self.newest_seq = f.seq;
+                self.since_ref = 0;
+                self.chain = None;
+                self.chain_len = 0;
+                self.plaus.restart();
+                self.plaus.remember(f, true);
+                self.fault(Faults::RESYNC);
+                return Verdict { accept: false, faults: Faults::RESYNC };
             }
-            consecutive = step == 1;
-        }
-        self.last_seq = Some(f.seq);
-        self.last_time_us = f.time_us;
+        };
+        let c = &self.cfg;
         if faults.is_empty() {
             faults.insert(self.plaus.check(c, f, consecutive));
         }
         self.plaus.remember(f, faults.is_empty());
         if !faults.is_empty() {
+            self.since_ref = self.since_ref.saturating_add(1);
             self.fault(faults);
             return Verdict { accept: false, faults };
         }
+        self.reference = Some((f.seq, f.time_us));
+        self.since_ref = 0;
+        self.chain = None;
+        self.chain_len = 0;
         self.idle_ticks = 0;
         self.good_run = self.good_run.saturating_add(1);
         self.mode = match self.mode {
@@ -479,13 +580,44 @@ impl Supervisor {
         };
         if self.mode == Mode::Running {
             self.latched = Faults::NONE;
+            self.plaus.speed_confirmed = true;
         }
         Verdict { accept: true, faults }
+    }
+
+    /// Where `f`'s counters stand against the reference (the freshness rule of the module doc); a stale frame
+    /// extends or restarts the chain of consistent stale frames.
+    fn sequence(&mut self, f: &SensorFrame) -> Sequence {
+        let Some((ref_seq, ref_time_us)) = self.reference else {
+            return Sequence::InSequence { lost: 0, consecutive: false };
+        };
+        let period_us = self.cfg.frame_period_us;
+        let window = self.since_ref.saturating_add(1).saturating_add(self.cfg.max_missing_frames).min(u32::MAX / 2);
+        let step = f.seq.wrapping_sub(ref_seq);
+        let time_ok = advance_us(ref_time_us, f.time_us).is_some_and(|d| d <= max_advance_us(step, period_us));
+        if (1..=window).contains(&step) && time_ok {
+            // gaps count from the newest in-sequence frame; one behind it (late) shows none
+            let after_newest = f.seq.wrapping_sub(self.newest_seq);
+            let lost = if (1..=step).contains(&after_newest) { after_newest - 1 } else { 0 };
+            return Sequence::InSequence { lost, consecutive: step == 1 };
+        }
+        let continues = self.chain.is_some_and(|(seq, time_us)| {
+            f.seq == seq.wrapping_add(1)
+                && advance_us(time_us, f.time_us).is_some_and(|d| d <= max_advance_us(1, period_us))
+        });
+        self.chain_len = if continues { self.chain_len.saturating_add(1) } else { 1 };
+        self.chain = Some((f.seq, f.time_us));
+        if self.chain_len >= self.cfg.resync_frames {
+            Sequence::Resync
+        } else {
+            Sequence::Stale
+        }
     }
 
     /// A period passed without an accepted frame.
     pub fn on_tick(&mut self) {
         self.idle_ticks = self.idle_ticks.saturating_add(1);
+        self.since_ref = self.since_ref.saturating_add(1);
         if self.idle_ticks > self.cfg.watchdog_periods {
             self.fault(Faults::WATCHDOG);
         }
@@ -641,10 +773,16 @@ mod tests {
             assert!(s.on_frame(&at(k)).accept, "{k}");
         }
         assert_eq!(s.mode(), Mode::Running, "seq wrapped through 0");
-        // skip 3 frames: tolerated
+        // skip 3 frames (the owner ticks in their periods): tolerated
+        for _ in 0..3 {
+            s.on_tick();
+        }
         assert!(s.on_frame(&at(8)).accept);
         assert_eq!(s.mode(), Mode::Running);
         // skip 4: fault
+        for _ in 0..4 {
+            s.on_tick();
+        }
         let v = s.on_frame(&at(13));
         assert_eq!(v.faults, Faults::FRAMES_MISSING);
         assert_eq!(s.mode(), Mode::Fault);

@@ -20,6 +20,9 @@ use embedded_io::{Read, ReadReady, Write, WriteReady};
 pub struct Measurement {
     /// Period counter since start (wrapping).
     pub seq: u32,
+    /// Microseconds since start, from the board's cycle counter at the start of the step: 64 bits, so it never
+    /// wraps in the product's life (584 000 years), and independent of `seq` (a missed period shows as a gap).
+    pub time_us: u64,
     /// [disc x, disc y, damper x, damper y], m; meaningful only when `sample_ok`.
     pub probes_m: [f32; 4],
     /// Measured coil current, A; meaningful only when `sample_ok`.
@@ -129,6 +132,38 @@ impl<const N: usize> TxQueue<N> {
     }
 }
 
+/// A 64-bit microsecond clock extended from a wrapping 32-bit cycle counter.
+///
+/// Exact as long as it is read more often than the counter wraps (23.9 s at 180 MHz; the control task reads it
+/// every period). Whole cycles per microsecond (the boards' clocks are whole MHz; a fraction would be dropped);
+/// the sub-microsecond rest is carried, so the clock does not drift.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct MicrosClock {
+    last_cycles: Option<u32>,
+    micros: u64,
+    rest_cycles: u32,
+}
+
+impl MicrosClock {
+    /// Advances to the cycle count `now` of a `core_clock_hz` counter; returns microseconds since the first call.
+    pub fn advance(&mut self, now: u32, core_clock_hz: u32) -> u64 {
+        let per_us = (core_clock_hz / 1_000_000).max(1);
+        if let Some(last) = self.last_cycles {
+            let delta = now.wrapping_sub(last);
+            // u32 arithmetic only: u64 division is a library call on the M4
+            let mut us = delta / per_us;
+            self.rest_cycles += delta % per_us;
+            if self.rest_cycles >= per_us {
+                self.rest_cycles -= per_us;
+                us += 1;
+            }
+            self.micros = self.micros.wrapping_add(u64::from(us));
+        }
+        self.last_cycles = Some(now);
+        self.micros
+    }
+}
+
 /// The control task's own state.
 pub struct ControlTask<const TXN: usize> {
     config: TaskConfig,
@@ -136,11 +171,25 @@ pub struct ControlTask<const TXN: usize> {
     stats: TaskStats,
     tx: TxQueue<TXN>,
     seq: u32,
+    clock: MicrosClock,
 }
 
 impl<const TXN: usize> ControlTask<TXN> {
     pub fn new(config: TaskConfig, speed: SpeedEstimator) -> Self {
-        ControlTask { config, speed, stats: TaskStats::default(), tx: TxQueue::new(), seq: 0 }
+        ControlTask {
+            config,
+            speed,
+            stats: TaskStats::default(),
+            tx: TxQueue::new(),
+            seq: 0,
+            clock: MicrosClock::default(),
+        }
+    }
+
+    /// The same task with its period counter starting at `seq` (to run a test across the counter's wrap).
+    pub fn starting_at(mut self, seq: u32) -> Self {
+        self.seq = seq;
+        self
     }
 
     pub fn stats(&self) -> &TaskStats {
@@ -150,8 +199,10 @@ impl<const TXN: usize> ControlTask<TXN> {
     /// One control period. A step also counts as an overrun when the board reports the next timer tick already
     /// pending at its end, whatever its own measured length.
     pub fn step<B: Board, C: StepController>(&mut self, board: &mut B, ctl: &mut C) {
+        let core_clock_hz = board.core_clock_hz();
         let io = board.io();
         let t0 = io.cycles.now_cycles();
+        let time_us = self.clock.advance(t0, core_clock_hz);
 
         let started = io.adc.start_conversion().is_ok();
         let shaft = self.speed.estimate(io.keyphasor.capture());
@@ -165,6 +216,7 @@ impl<const TXN: usize> ControlTask<TXN> {
         };
         let m = Measurement {
             seq: self.seq,
+            time_us,
             probes_m: sample.probes_m,
             coil_current_a: sample.coil_current_a,
             sample_ok,
@@ -241,16 +293,28 @@ mod tests {
     /// An AD7606 on a fake bus: returns fixed codes; BUSY reads high for `busy_polls` polls after CONVST.
     struct FakeSpi {
         codes: [i16; 5],
+        /// Codes of a 1000 rpm orbit on the probes (one revolution per 600 reads), else `codes` as they are.
+        orbit: Option<u32>,
     }
     impl SpiErrorType for FakeSpi {
         type Error = Infallible;
     }
     impl SpiDevice for FakeSpi {
         fn transaction(&mut self, ops: &mut [Operation<'_, u8>]) -> Result<(), Infallible> {
+            let mut codes = self.codes;
+            if let Some(k) = self.orbit.as_mut() {
+                let phase = *k as f64 * core::f64::consts::TAU / 600.0;
+                // 2579 codes = 100 um at the default chain
+                codes[0] = (2579.0 * phase.cos()) as i16;
+                codes[1] = (2579.0 * phase.sin()) as i16;
+                codes[2] = (1290.0 * phase.cos()) as i16;
+                codes[3] = (1290.0 * phase.sin()) as i16;
+                *k += 1;
+            }
             for op in ops {
                 if let Operation::Read(buf) = op {
                     for (i, b) in buf.iter_mut().enumerate() {
-                        *b = self.codes[i / 2].to_be_bytes()[i % 2];
+                        *b = codes[i / 2].to_be_bytes()[i % 2];
                     }
                 }
             }
@@ -409,7 +473,8 @@ mod tests {
 
     fn board(codes: [i16; 5], busy_polls: u32, cycles_per_step: u32) -> Fake {
         let adc =
-            Ad7606::new(FakeSpi { codes }, Pin, Busy { polls_high: busy_polls }, Ad7606Config::default()).unwrap();
+            Ad7606::new(FakeSpi { codes, orbit: None }, Pin, Busy { polls_high: busy_polls }, Ad7606Config::default())
+                .unwrap();
         Fake {
             adc,
             coil: CoilDriver::new(Pwm { duty: 0 }, Pin, CoilConfig::default()).unwrap(),
@@ -513,5 +578,94 @@ mod tests {
         q.pump(&mut port);
         assert_eq!(port.out, [1, 2, 3, 4, 5, 6, 7, 8, 9, 10]);
         assert!(q.is_empty());
+    }
+
+    #[test]
+    fn the_time_base_is_64_bit_and_carries_the_sub_microsecond_rest() {
+        let mut c = MicrosClock::default();
+        assert_eq!(c.advance(u32::MAX - 100, 180_000_000), 0);
+        // across the 32-bit wrap: 281 cycles later
+        assert_eq!(c.advance(180, 180_000_000), 1, "281 cycles = 1 us + 101 cycles carried");
+        let mut t = 0;
+        for k in 1..=100_000u32 {
+            t = c.advance(180u32.wrapping_add(k.wrapping_mul(18_000)), 180_000_000);
+        }
+        assert_eq!(t, 1 + 10_000_000, "100 us per step, exactly, across many counter wraps");
+    }
+
+    /// The board-independent controller wiring on a fake board whose probes see a live orbit: `Running` through
+    /// the wraps of the period counter and the cycle counter; a dead ADC gives the safe current at once, and the
+    /// law comes back by the recovery rule when it lives again.
+    #[test]
+    fn the_real_controller_runs_across_the_counter_wraps_and_fails_safe_on_a_dead_adc() {
+        use crate::app::CoreController;
+        use controller_core::fuzzy::TsModel;
+        use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
+        use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
+        use controller_core::law::{LawGains, LawKind};
+        use controller_core::model::ReducedModel;
+        use controller_core::supervisor::Mode;
+        use controller_core::{Controller, ControllerConfig};
+
+        // passive at 1 A: the fake's current sense reads 1 A, so the actuator check sees a coil that follows
+        let cfg = ControllerConfig {
+            law: LawKind::Passive,
+            gains: LawGains { passive_current_a: 1.0, ..LawGains::default() },
+            ..crate::app::controller_config(&Ad7606Config::default(), ControllerConfig::default())
+        };
+        let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).unwrap();
+        let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).unwrap();
+        let mut c = CoreController::new(Controller::new(model, ts, cfg).unwrap());
+        let sup = c.ctl.config().supervisor;
+        // 100 us per step: 2 clock reads of 50 cycles at 1 MHz
+        let mut b = board([0, 0, 0, 0, 6554], 0, 50);
+        b.adc = Ad7606::new(
+            FakeSpi { codes: [0, 0, 0, 0, 6554], orbit: Some(0) },
+            Pin,
+            Busy { polls_high: 0 },
+            Ad7606Config::default(),
+        )
+        .unwrap();
+        let start = u32::MAX - 300;
+        let mut t = task().starting_at(start);
+        let mut steps = 0u32;
+        while c.ctl.mode() != Mode::Running {
+            t.step(&mut b, &mut c);
+            steps += 1;
+            assert!(steps <= sup.recovery_frames, "not running after {steps} periods");
+        }
+        assert_eq!(steps, sup.recovery_frames);
+        // across the seq wrap (the cycle counter wrapped in the first step): still running, no fault
+        for _ in 0..600 {
+            t.step(&mut b, &mut c);
+            assert_eq!(c.ctl.mode(), Mode::Running, "running across the wraps");
+        }
+        // dead ADC: the conversion never finishes
+        b.adc = Ad7606::new(
+            FakeSpi { codes: [0; 5], orbit: Some(0) },
+            Pin,
+            Busy { polls_high: u32::MAX },
+            Ad7606Config::default(),
+        )
+        .unwrap();
+        for _ in 0..2000 {
+            t.step(&mut b, &mut c);
+            assert_eq!(c.ctl.mode(), Mode::Fault);
+            assert_eq!(c.ctl.last_command_a(), sup.safe_current_a, "safe current, never a frozen command");
+        }
+        b.adc = Ad7606::new(
+            FakeSpi { codes: [0, 0, 0, 0, 6554], orbit: Some(0) },
+            Pin,
+            Busy { polls_high: 0 },
+            Ad7606Config::default(),
+        )
+        .unwrap();
+        let mut back = 0;
+        while c.ctl.mode() != Mode::Running {
+            t.step(&mut b, &mut c);
+            back += 1;
+            assert!(back <= sup.recovery_frames + 2, "not back after {back} periods");
+        }
+        assert!(b.dog.fed > 2500, "the watchdog is fed while the controller is alive");
     }
 }

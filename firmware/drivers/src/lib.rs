@@ -6,6 +6,7 @@
 //! `cargo test -p mrsfd-drivers --target x86_64-unknown-linux-gnu` (from `firmware/`).
 
 pub mod ad7606;
+pub mod app;
 pub mod board;
 pub mod coil;
 pub mod control;

@@ -61,7 +61,7 @@ fn main() -> ! {
     let Some(speed) = SpeedEstimator::new(board::KEYPHASOR_TICK_HZ as f32, MIN_SPEED_RAD_S) else { halt() };
     // 90 % of the period: the rest covers interrupt entry/exit and the main loop's defmt output.
     let config = TaskConfig { budget_cycles: period_cycles / 10 * 9, adc_max_polls: 400 };
-    let ctl = match ctl::FirmwareController::new(CONTROL_HZ) {
+    let ctl = match ctl::firmware_controller() {
         Ok(c) => c,
         Err(()) => {
             defmt::error!("controller parameters rejected");

@@ -4,10 +4,11 @@
 //!
 //! Sensor frames arrive on UART0; each complete frame goes through the same `controller_core::Controller` the
 //! host's software-in-the-loop uses (decode, supervisor, observer, law, actuator map, encode) and the reply goes
-//! back on UART0, followed by the step's cost record (instructions, from SysTick). A period whose bytes are not a
-//! good frame is answered by the controller's tick (watchdog, prediction only), as on the real board where the
-//! timer interrupt runs the tick when no frame arrived. This mirrors host-sim's in-process transport exactly, so a
-//! PIL run and a SIL run see the same controller behaviour.
+//! back on UART0, followed by the step's cost record (instructions, from SysTick). Each sensor frame is one period
+//! (`Controller::step_period`); a period whose bytes are not a good frame, or whose frame the supervisor finds
+//! stale, is answered by the controller's tick (watchdog, prediction only), as on the real board where the timer
+//! interrupt hands each period's measurement over the same way. With one frame per period this is what host-sim's
+//! in-process transport does, so a PIL run and a SIL run see the same controller behaviour.
 
 mod cmsdk_uart;
 mod log;
@@ -57,7 +58,7 @@ fn main() -> ! {
     loop {
         let byte = uart.read_byte_blocking();
         let t0 = timer.now();
-        let Some(result) = ctl.push_byte(byte) else { continue };
+        let Some(result) = ctl.push_byte_period(byte) else { continue };
         let reply = match result {
             Ok(r) => r,
             // Not a good frame: this period's answer is the tick, as host-sim's in-process transport does.
