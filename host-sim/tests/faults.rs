@@ -7,7 +7,9 @@
 //! and actuator fault is detected, a frozen probe after its documented repeat count. On the reply path (controller ->
 //! coil driver) the driver's command watchdog trips exactly when `command_timeout_periods` periods in a row bring no
 //! valid actuator frame, applies the safe current in that very period and follows the controller again on the first
-//! valid frame; it never trips in the other classes.
+//! valid frame; it never trips in the other classes. The sender's counters: a restart re-synchronises after
+//! `resync_frames` frames and recovers by the rule, a rogue frame is refused as stale and changes nothing, a wrap
+//! of `seq` or `time_us` is no event; no class ever leaves the law's command frozen on the coil.
 
 use std::sync::OnceLock;
 
@@ -76,6 +78,34 @@ fn recovery_follows_the_supervisor_rule() {
         }
         for r in &c.rows {
             assert!(r.recovered, "{:?} {}: not recovered", c.settings.law, r.fault);
+        }
+    }
+}
+
+#[test]
+fn the_sender_counters_cannot_lock_the_controller_out() {
+    for c in campaigns() {
+        let law = c.settings.law;
+        for r in &c.rows {
+            assert_eq!(r.frozen_command_periods, 0, "{law:?} {}: frozen command", r.fault);
+        }
+        let eps = |class: FaultClass| c.episodes.iter().filter(move |e| e.fault == class.name());
+        // restart: refused as stale, re-synchronised by the `resync_frames`-th frame (RESYNC), then the rule
+        for e in eps(FaultClass::SenderRestart) {
+            assert!(e.left_running && e.flags & Faults::RESYNC.0 != 0, "{law:?} restart at {}: {e:?}", e.start);
+            assert_eq!(e.recovery_periods, Some(u64::from(c.recovery_frames)), "{law:?} restart at {}", e.start);
+        }
+        assert_eq!(eps(FaultClass::SenderRestart).count(), 3);
+        // a rogue frame is refused (STALE) and the law never stops
+        for e in eps(FaultClass::RogueFrame) {
+            assert!(e.detected && !e.left_running && e.flags == Faults::STALE.0, "{law:?} rogue at {}: {e:?}", e.start);
+        }
+        // a wrap of seq or time is no event at all
+        for e in eps(FaultClass::TimeWrap) {
+            assert!(!e.detected && !e.left_running, "{law:?} wrap at {}: {e:?}", e.start);
+        }
+        for class in [FaultClass::SenderRestart, FaultClass::RogueFrame, FaultClass::TimeWrap] {
+            assert!(row(c, class).recovered, "{law:?} {class:?}");
         }
     }
 }

@@ -4,6 +4,9 @@
 //! firmware's replies are byte-identical to the host controller's (tests/tests/pil_link.rs), so the orbits must be
 //! the same; the test allows 1 % on the disc radius min/mean/max and requires every frame answered on both sides.
 //!
+//! The firmware's time base: a second PIL run of fl starts the sender's `seq` and `time_us` just below their wrap
+//! points, so both wrap inside the run; a wrap is no event, so its commands equal the plain SIL run's.
+//!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` rustup target (as pil_link.rs).
 
 #[allow(dead_code)]
@@ -66,5 +69,17 @@ fn pil_orbit_matches_sil_for_every_law() {
         assert_eq!(p.frames.rejected, 0, "{label}: rejected frames");
         assert_eq!(cost.steps, pil.periods, "{label}: one cost record per period");
         assert!(cost.mean > 0.0 && cost.max > 0, "{label}: the firmware reports its step cost");
+        if kind == LawKind::FeedbackLinearization {
+            // seq wraps 100 periods into the run, time_us (the plant's clock, 100 us per period) 150 periods in
+            let start_us = (start * 1e6).round() as u64;
+            let counters = (u32::MAX - 99, 0u64.wrapping_sub(start_us + 150 * 100));
+            let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-wrap.defmt", std::process::id()));
+            let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
+            let (wrap, _) = transport::run_pil_from(&scn, &prep, kind, link, Duration::from_secs(5), counters)
+                .expect("PIL run across the wraps");
+            assert!(wrap.periods > 200, "the run crosses both wraps");
+            assert_eq!(wrap.trace.command_a, sil.trace.command_a, "commands across the seq and time wraps");
+            assert_eq!(row_of(label, &wrap, &window, r_ohm).expect("row").frames, s.frames, "frames across the wraps");
+        }
     }
 }

@@ -14,6 +14,7 @@ use serde::Serialize;
 use crate::sil::run::Measurement;
 use crate::sil::sensors::{SensorChain, SensorSettings};
 use crate::sil::transport::LinkFaults;
+use controller_core::protocol::SensorFrame;
 
 /// The fault classes of the campaign, one at a time.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, clap::ValueEnum)]
@@ -57,11 +58,20 @@ pub enum FaultClass {
     TruncatedReplies,
     /// No actuator frame at all reaches the coil driver for 30 ms.
     ReplySilence,
+    /// The sender (plant side) restarts after 10 s of uptime: its `seq` and `time_us` start again at 0, with no
+    /// gap in the frames.
+    SenderRestart,
+    /// One CRC-valid frame with hostile counters arrives before the period's own: `time_us = u64::MAX`,
+    /// `seq + 2^31 - 1`, the same with NaN probes, the next period's `seq` 2^40 us in the future.
+    RogueFrame,
+    /// The sender's counters start just below their wrap points: `seq` wraps through 0 in the first episode,
+    /// `time_us` in the second. A wrap is no fault: nothing is to be detected, the law must keep running.
+    TimeWrap,
 }
 
 impl FaultClass {
     /// Every class, the reference first.
-    pub const ALL: [FaultClass; 19] = [
+    pub const ALL: [FaultClass; 22] = [
         FaultClass::None,
         FaultClass::ProbeDropout,
         FaultClass::StuckProbe,
@@ -81,6 +91,9 @@ impl FaultClass {
         FaultClass::CorruptedReplies,
         FaultClass::TruncatedReplies,
         FaultClass::ReplySilence,
+        FaultClass::SenderRestart,
+        FaultClass::RogueFrame,
+        FaultClass::TimeWrap,
     ];
 
     /// The name used in reports (`probe-dropout`, ...).
@@ -105,6 +118,10 @@ impl FaultClass {
             // 30 ms at the campaign's 100 us period
             FaultClass::ReplySilence => &[300],
             FaultClass::ControllerReset => &[1],
+            // counter events: each is one instant (a restart, a rogue frame, a wrap)
+            FaultClass::SenderRestart => &[1, 1, 1],
+            FaultClass::RogueFrame => &[1; ROGUE_KINDS],
+            FaultClass::TimeWrap => &[1, 1],
             // value faults: a short episode and one of several revolutions (a revolution is 600 periods at
             // 1000 rpm and 100 us)
             _ => &[100, 2000],
@@ -153,6 +170,66 @@ impl FaultClass {
             FaultClass::ReplySilence => FaultClass::LinkSilence,
             c => c,
         }
+    }
+}
+
+/// The kinds of rogue frame, one per episode of [`FaultClass::RogueFrame`].
+pub const ROGUE_KINDS: usize = 4;
+
+/// The sender's counters as the counter classes make them: offsets added (wrapping) to the period's `seq` and
+/// `time_us`, and the rogue frame of an episode.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SenderCounters {
+    seq_offset: u32,
+    time_offset_us: u64,
+    episode: usize,
+}
+
+impl SenderCounters {
+    /// The counters of `class` for a run whose episodes start at `starts` (periods) with `period_us` per period:
+    /// a restart class starts with 10 s of uptime; the wrap class starts below the wrap points so that `seq`
+    /// wraps at the first episode and `time_us` at the second.
+    pub fn new(class: FaultClass, starts: &[u64], period_us: u64) -> Self {
+        let mut c = SenderCounters::default();
+        match class {
+            FaultClass::SenderRestart => {
+                c.seq_offset = 100_000;
+                c.time_offset_us = 100_000 * period_us;
+            }
+            FaultClass::TimeWrap => {
+                let at = |i: usize| starts.get(i).copied().unwrap_or(0);
+                c.seq_offset = 0u32.wrapping_sub(at(0) as u32);
+                c.time_offset_us = 0u64.wrapping_sub(at(1) * period_us);
+            }
+            _ => {}
+        }
+        c
+    }
+
+    /// The frame the sender puts on the link for `f` (the period's frame with the plain counters); `first`: the
+    /// first period of an episode, where a restart takes effect. Returns it and the rogue frame to send before it.
+    pub fn apply(&mut self, class: FaultClass, f: &SensorFrame, first: bool) -> (SensorFrame, Option<SensorFrame>) {
+        if class == FaultClass::SenderRestart && first {
+            self.seq_offset = 0u32.wrapping_sub(f.seq);
+            self.time_offset_us = 0u64.wrapping_sub(f.time_us);
+        }
+        let out = SensorFrame {
+            seq: f.seq.wrapping_add(self.seq_offset),
+            time_us: f.time_us.wrapping_add(self.time_offset_us),
+            ..*f
+        };
+        let rogue = (class == FaultClass::RogueFrame && first).then(|| {
+            let kind = self.episode % ROGUE_KINDS;
+            self.episode += 1;
+            let half = u32::MAX / 2;
+            match kind {
+                0 => SensorFrame { time_us: u64::MAX, ..out },
+                1 => SensorFrame { seq: out.seq.wrapping_add(half), ..out },
+                2 => SensorFrame { seq: out.seq.wrapping_add(half), probes_m: [f32::NAN; 4], ..out },
+                _ => SensorFrame { seq: out.seq.wrapping_add(1), time_us: out.time_us.wrapping_add(1 << 40), ..out },
+            }
+        });
+        (out, rogue)
     }
 }
 

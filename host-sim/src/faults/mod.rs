@@ -80,7 +80,7 @@ use crate::sil::SilError;
 use crate::spec::RotorSpec;
 use controller_core::generated::rotor_default::STATES;
 pub use inject::FaultClass;
-use inject::{LinkInjector, SensorFaults};
+use inject::{LinkInjector, SenderCounters, SensorFaults};
 
 /// Campaign settings.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -126,6 +126,12 @@ pub struct FaultRow {
     pub failsafe_latency_periods_max: Option<u64>,
     pub out_of_range_commands: u64,
     pub panics: u64,
+    /// Periods in which the controller was `Running` although more than `watchdog_periods` periods had brought
+    /// it no accepted frame (a frozen command). Zero in every row, or the row is not `recovered`.
+    pub frozen_command_periods: u64,
+    /// Over the episodes that left `Running`: the most periods from the fault's end (see `recovered`) to
+    /// `Running` again; `null` when none left.
+    pub recovery_periods_max: Option<u64>,
     pub recovered: bool,
     pub radius_um_max: f64,
 }
@@ -188,6 +194,8 @@ struct PeriodLog {
     command_a: Option<f32>,
     /// A valid actuator frame reached the coil driver (the reply classes drop or damage them).
     delivered: bool,
+    /// The controller accepted this period's frame (its reply echoes the frame's `seq`, not as stale).
+    accepted: bool,
     radius_m: f64,
 }
 
@@ -206,6 +214,8 @@ struct FaultCommander {
     injector: LinkInjector,
     config_bytes: Vec<u8>,
     resend_config: bool,
+    /// The sender's counters (restarts, wraps, rogue frames of the counter classes).
+    counters: SenderCounters,
     i_max_a: f32,
     tx: [u8; FRAME_MAX],
     rx: Vec<u8>,
@@ -236,12 +246,18 @@ struct Decoded {
     out_of_range: u64,
     /// A decoded frame runs another law than the one under test.
     other_law: bool,
+    /// A decoded frame answers the sensor frame `seq` as accepted (echoes it, not as stale).
+    accepted: bool,
+    /// The flags of every decoded frame (a stale frame's answer comes before the period's own).
+    faults: Faults,
 }
 
-fn decode_replies(bytes: &[u8], i_max_a: f32, law: LawKind) -> Decoded {
-    let mut d = Decoded { last: None, out_of_range: 0, other_law: false };
+fn decode_replies(bytes: &[u8], i_max_a: f32, law: LawKind, seq: u32) -> Decoded {
+    let mut d = Decoded { last: None, out_of_range: 0, other_law: false, accepted: false, faults: Faults::NONE };
     for f in bytes.split_inclusive(|&b| b == 0) {
         if let Ok(a) = decode_actuator(f) {
+            d.faults = d.faults | a.faults;
+            d.accepted |= a.sensor_seq == seq && !a.faults.contains(Faults::STALE);
             let c = a.current_cmd_a;
             if !(c.is_finite() && (0.0..=i_max_a).contains(&c)) {
                 d.out_of_range += 1;
@@ -257,6 +273,8 @@ impl FaultCommander {
     fn new(class: FaultClass, scn: &Scenario, law: LawKind, episodes: Vec<(u64, u64)>) -> Result<Self, SilError> {
         let config_bytes = config_frame_bytes(scn, law)?;
         let (link, answer) = configured_controller(scn, &config_bytes)?;
+        let starts: Vec<u64> = episodes.iter().map(|e| e.0).collect();
+        let period_us = (scn.settings.control_period_s * 1e6).round() as u64;
         Ok(FaultCommander {
             class,
             law,
@@ -264,6 +282,7 @@ impl FaultCommander {
             episodes,
             sensors: SensorFaults::new(class, &scn.settings.sensors, scn.settings.seed),
             injector: LinkInjector::new(class, scn.settings.seed),
+            counters: SenderCounters::new(class, &starts, period_us),
             traffic: vec![(config_bytes.clone(), answer)],
             config_bytes,
             resend_config: false,
@@ -316,9 +335,13 @@ impl Commander<Plant> for FaultCommander {
             self.link = InProcess::new(default_controller(&self.scn)?);
         }
         let meas = if self.class.is_link() { *m } else { self.sensors.apply(m, active) };
-        let n = encode_sensor(&sensor_frame(&meas), &mut self.tx)
-            .map_err(|e| SilError::Transport(format!("sensor frame: {e:?}")))?;
+        let (frame, rogue) = self.counters.apply(self.class, &sensor_frame(&meas), first);
         let mut request = if std::mem::take(&mut self.resend_config) { self.config_bytes.clone() } else { Vec::new() };
+        if let Some(r) = rogue {
+            let n = encode_sensor(&r, &mut self.tx).map_err(|e| SilError::Transport(format!("rogue frame: {e:?}")))?;
+            request.extend_from_slice(&self.tx[..n]);
+        }
+        let n = encode_sensor(&frame, &mut self.tx).map_err(|e| SilError::Transport(format!("sensor frame: {e:?}")))?;
         if self.class.is_link() {
             request.extend(self.injector.deliver(&self.tx[..n], active));
         } else {
@@ -327,14 +350,14 @@ impl Commander<Plant> for FaultCommander {
         self.rx.clear();
         self.exchange(&request)?;
         // what the controller answered (the host reads it: law check, log) ...
-        let sent = decode_replies(&self.rx, self.i_max_a, self.law);
+        let sent = decode_replies(&self.rx, self.i_max_a, self.law, frame.seq);
         self.out_of_range += sent.out_of_range;
         self.resend_config |= sent.other_law;
         // ... and what of it reaches the coil driver: a reply class damages each frame on the way
         let (damaged, driven) = if self.class.is_reply() {
             let reply: Vec<u8> =
                 self.rx.split_inclusive(|&b| b == 0).flat_map(|f| self.injector.deliver(f, active)).collect();
-            let d = decode_replies(&reply, self.i_max_a, self.law);
+            let d = decode_replies(&reply, self.i_max_a, self.law, frame.seq);
             // a damaged frame that still decoded would carry a command nobody sent: counted where it lands
             self.out_of_range += d.out_of_range;
             (Some(reply), d.last)
@@ -350,9 +373,10 @@ impl Commander<Plant> for FaultCommander {
         let xy = plant.disc_xy_m();
         self.log.push(PeriodLog {
             mode: last.map(|a| a.mode),
-            faults: last.map_or(Faults::NONE, |a| a.faults),
+            faults: sent.faults,
             command_a: last.map(|a| a.current_cmd_a),
             delivered: driven.is_some(),
+            accepted: sent.accepted,
             radius_m: xy[0].hypot(xy[1]),
         });
         if self.class == FaultClass::ActuatorNotFollowing && active {
@@ -393,6 +417,8 @@ fn evidence_period(class: FaultClass, start: u64, len: u64, detected_at: Option<
         }
         FaultClass::LinkSilence => start + watchdog,
         FaultClass::ControllerReset | FaultClass::DuplicatedFrames | FaultClass::ReorderedFrames => start,
+        // the restarted counters are believed once `resync_frames` consistent frames have come
+        FaultClass::SenderRestart => start + u64::from(sup.resync_frames) - 1,
         // value faults: when the supervisor's rules see them (a frozen reading is only frozen after some repeats)
         _ => detected_at.unwrap_or(start),
     }
@@ -407,6 +433,8 @@ fn clear_delay_periods(class: FaultClass, sup: &SupervisorConfig, coil_lag_s: f6
             let ratio = f64::from(sup.safe_current_a) / f64::from(sup.current_tracking_a).max(1e-6);
             (coil_lag_s * ratio.max(1.0).ln() / period_s).ceil() as u64
         }
+        // the restarted counters are no base until `resync_frames` of them agree; the last one re-synchronises
+        FaultClass::SenderRestart => u64::from(sup.resync_frames) - 1,
         _ => 0,
     }
 }
@@ -530,6 +558,20 @@ fn judge_reply(
         .collect()
 }
 
+/// Periods in `Running` with more than `watchdog` periods since the last accepted frame: the law's command left on
+/// the coil without fresh measurements.
+fn frozen_command_periods(log: &[PeriodLog], watchdog: u32) -> u64 {
+    let mut idle = 0u32;
+    let mut frozen = 0;
+    for p in log {
+        idle = if p.accepted { 0 } else { idle.saturating_add(1) };
+        if idle > watchdog && p.mode == Some(Mode::Running) {
+            frozen += 1;
+        }
+    }
+    frozen
+}
+
 /// Whether an episode's recovery follows the supervisor's rule (see the module doc).
 pub fn recovery_follows_rule(e: &Episode, recovery_frames: u32) -> bool {
     if e.reply_path {
@@ -590,7 +632,10 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                 failsafe_latency_periods_max: judged.iter().filter_map(|e| e.failsafe_latency_periods).max(),
                 out_of_range_commands: cmd.out_of_range,
                 panics: cmd.panics,
+                frozen_command_periods: frozen_command_periods(&cmd.log, sup.watchdog_periods),
+                recovery_periods_max: judged.iter().filter(|e| e.left_running).filter_map(|e| e.recovery_periods).max(),
                 recovered: judged.iter().all(|e| recovery_follows_rule(e, sup.recovery_frames))
+                    && frozen_command_periods(&cmd.log, sup.watchdog_periods) == 0
                     && cmd.log.last().and_then(|p| p.mode) == Some(Mode::Running),
                 radius_um_max: cmd.log.iter().skip(start as usize).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
             };
@@ -634,13 +679,13 @@ impl Campaign {
             self.command_timeout_periods
         );
         s.push_str(&format!(
-            "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>9} {:>10}\n",
-            "fault", "injected", "detected", "delay", "latency", "oor", "panics", "recovered", "r_max_um"
+            "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10}\n",
+            "fault", "injected", "detected", "delay", "latency", "oor", "panics", "frozen", "recovered", "r_max_um"
         ));
         let opt = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
         for r in &self.rows {
             s.push_str(&format!(
-                "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>9} {:>10.1}\n",
+                "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10.1}\n",
                 r.fault,
                 r.injected,
                 r.detected,
@@ -648,6 +693,7 @@ impl Campaign {
                 opt(r.failsafe_latency_periods_max),
                 r.out_of_range_commands,
                 r.panics,
+                r.frozen_command_periods,
                 r.recovered,
                 r.radius_um_max
             ));

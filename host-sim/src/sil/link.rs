@@ -155,6 +155,10 @@ pub struct LinkCommander<T: Transport> {
     rx: Vec<u8>,
     /// The last actuator frame applied.
     pub last_reply: Option<ActuatorFrame>,
+    /// Added (wrapping) to every sensor frame's `seq` and `time_us`: a sender whose counters started elsewhere
+    /// (e.g. just below their wrap points). Zero by default.
+    pub seq_offset: u32,
+    pub time_offset_us: u64,
 }
 
 impl<T: Transport> LinkCommander<T> {
@@ -178,6 +182,8 @@ impl<T: Transport> LinkCommander<T> {
             tx: vec![0; FRAME_MAX],
             rx: Vec::with_capacity(4 * FRAME_MAX),
             last_reply: None,
+            seq_offset: 0,
+            time_offset_us: 0,
         })
     }
 }
@@ -211,7 +217,12 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
 
 impl<P: SilPlant + ?Sized, T: Transport> Commander<P> for LinkCommander<T> {
     fn command_a(&mut self, m: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
-        let frame = sensor_frame(m);
+        let plain = sensor_frame(m);
+        let frame = SensorFrame {
+            seq: plain.seq.wrapping_add(self.seq_offset),
+            time_us: plain.time_us.wrapping_add(self.time_offset_us),
+            ..plain
+        };
         let n = encode_sensor(&frame, &mut self.tx).map_err(|e| SilError::Transport(format!("sensor frame: {e:?}")))?;
         if self.faults.corrupt_requests.contains(&self.counters.sent) {
             LinkFaults::corrupt(&mut self.tx[..n], self.counters.sent);
@@ -230,7 +241,7 @@ impl<P: SilPlant + ?Sized, T: Transport> Commander<P> for LinkCommander<T> {
             match decode_actuator(&bytes) {
                 Ok(a) => {
                     self.counters.received += 1;
-                    echoed |= a.sensor_seq == m.seq;
+                    echoed |= a.sensor_seq == frame.seq;
                     command = Some(a.current_cmd_a as f64);
                     self.last_reply = Some(a);
                 }

@@ -56,9 +56,22 @@ pub fn run_pil(
     link: QemuLink,
     timeout: Duration,
 ) -> Result<(LoopRun, StepCost), SilError> {
+    run_pil_from(scn, prep, law, link, timeout, (0, 0))
+}
+
+/// As [`run_pil`], with the sender's counters started at `(seq, time_us)` (e.g. just below their wrap points).
+pub fn run_pil_from(
+    scn: &Scenario,
+    prep: &Prepared,
+    law: LawKind,
+    link: QemuLink,
+    timeout: Duration,
+    counters: (u32, u64),
+) -> Result<(LoopRun, StepCost), SilError> {
     let mut plant = prep.plant.clone();
     let transport = QemuTransport::new(link, timeout);
     let mut commander = LinkCommander::connect(transport, law, scn, LinkFaults::none())?;
+    (commander.seq_offset, commander.time_offset_us) = counters;
     commander.transport.instructions.clear();
     let run = run_loop(&mut plant, &mut commander, &scn.settings, 0.0)?;
     Ok((run, StepCost::of(&commander.transport.instructions)))
