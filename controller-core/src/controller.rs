@@ -58,6 +58,9 @@ impl ControllerConfig {
         self.geom.validate()?;
         self.map.validate()?;
         self.gains.validate()?;
+        if self.gains.passive_current_a > self.map.i_max_a {
+            return Err(ParamError { field: "passive_current_a", expected: "<= i_max_a" });
+        }
         SupervisorConfig { i_max_a: self.map.i_max_a, ..self.supervisor }.validate()
     }
 }
@@ -149,6 +152,8 @@ pub struct Controller<const N: usize, const R: usize> {
     last_input: LawInput,
     /// The last actuator frame sent: the answer to a stale frame, which must not advance the model.
     last_reply: Option<ActuatorFrame>,
+    /// `seq` of the last applied config frame (replays and older frames are refused).
+    config_seq: Option<u32>,
     rx: FrameReceiver,
 }
 
@@ -176,6 +181,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             b_last: [0.0; 2],
             last_input: LawInput::default(),
             last_reply: None,
+            config_seq: None,
             rx: FrameReceiver::new(),
         })
     }
@@ -275,6 +281,12 @@ impl<const N: usize, const R: usize> Controller<N, R> {
 
     /// Applies (`ConfigOp::Apply`) or just reports (`Hello`) the configuration; answers with the one in force. A
     /// rejected configuration leaves everything unchanged and is reported as [`Faults::CONFIG`].
+    ///
+    /// What a config frame may not do, whatever it says: weaken the safe state (the safe current stays within
+    /// `[safe_current_min_a, I_max]`, a floor fixed when the controller was built), be replayed (its `seq` must
+    /// follow the last applied one's, wrapping), or switch the law under a running loop (applied in `Running`, it
+    /// restarts the recovery: safe current, observer and law state reset, `recovery_frames` good frames before the
+    /// new law drives). Every gain is validated against its range, the passive current against `I_max`.
     pub fn configure(&mut self, c: &ConfigFrame) -> ConfigFrame {
         if c.op == ConfigOp::Apply {
             let new_cfg = ControllerConfig {
@@ -283,13 +295,16 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 supervisor: SupervisorConfig { safe_current_a: c.safe_current_a, ..self.cfg.supervisor },
                 ..self.cfg
             };
+            let fresh = self.config_seq.is_none_or(|last| (1..=u32::MAX / 2).contains(&c.seq.wrapping_sub(last)));
             match new_cfg.validate() {
-                Ok(()) => {
+                Ok(()) if fresh => {
                     self.cfg = new_cfg;
                     self.sup.cfg.safe_current_a = c.safe_current_a;
                     self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts);
+                    self.config_seq = Some(c.seq);
+                    self.sup.restart_recovery();
                 }
-                Err(_) => self.sup.note(Faults::CONFIG),
+                _ => self.sup.note(Faults::CONFIG),
             }
         }
         self.config_frame()
@@ -505,15 +520,21 @@ mod tests {
         }
     }
 
-    #[test]
-    fn fault_gives_safe_current_with_reason_then_recovers() {
+    /// An on-off controller brought to `Running` by frames with `probes_m`; the next seq.
+    fn running_on_off(probes_m: [f32; 4]) -> (Ctl, u32) {
         let mut ctl = controller(LawKind::OnOff);
-        let big = [1e-4f32, 0.0, 1e-4, 0.0];
         let mut seq = 0;
         while ctl.mode() != Mode::Running {
-            ctl.step(&frame(seq, big));
+            ctl.step(&frame(seq, probes_m));
             seq += 1;
         }
+        (ctl, seq)
+    }
+
+    #[test]
+    fn fault_gives_safe_current_with_reason_then_recovers() {
+        let big = [1e-4f32, 0.0, 1e-4, 0.0];
+        let (mut ctl, mut seq) = running_on_off(big);
         assert_eq!(seq, 200);
         assert_eq!(ctl.step(&frame(seq, big)).current_cmd_a, 2.0, "on-off is on at 100 um");
         seq += 1;
@@ -622,6 +643,66 @@ mod tests {
         assert!(ctl.step(&frame(3, [0.0; 4])).faults.contains(Faults::CONFIG));
         let hello = ctl.configure(&ConfigFrame { op: ConfigOp::Hello, law: LawKind::Passive, ..good });
         assert_eq!(hello.law, LawKind::SlidingMode);
+    }
+
+    #[test]
+    fn config_frames_cannot_weaken_safety() {
+        let big = [1e-4f32, 0.0, 1e-4, 0.0];
+        let (mut ctl, mut seq) = running_on_off(big);
+        let apply = |seq: u32, law: LawKind, safe: f32| ConfigFrame {
+            seq,
+            op: ConfigOp::Apply,
+            law,
+            gains: LawGains::default(),
+            safe_current_a: safe,
+        };
+        // a safe current below the build's floor (0 A: an undamped "safe" state) is refused; so is a passive
+        // current above I_max
+        for bad in [
+            apply(1, LawKind::OnOff, 0.0),
+            apply(1, LawKind::OnOff, f32::NAN),
+            ConfigFrame {
+                gains: LawGains { passive_current_a: 1e30, ..LawGains::default() },
+                ..apply(1, LawKind::Passive, 1.0)
+            },
+        ] {
+            let c = ctl.configure(&bad);
+            assert_eq!((c.law, c.safe_current_a), (LawKind::OnOff, 1.0), "{bad:?} applied");
+            let a = ctl.step(&frame(seq, big));
+            seq += 1;
+            assert!(a.faults.contains(Faults::CONFIG));
+            assert_eq!((a.mode, a.current_cmd_a), (Mode::Running, 2.0), "a refused config changes nothing");
+        }
+        let a = ctl.step(&frame(seq, [f32::NAN; 4]));
+        seq += 1;
+        assert_eq!(a.current_cmd_a, 1.0, "a NaN frame still gets the real safe current");
+        while ctl.mode() != Mode::Running {
+            ctl.step(&frame(seq, big));
+            seq += 1;
+        }
+        // applied in Running: the new law does not take over at once, the recovery restarts
+        let c = ctl.configure(&apply(5, LawKind::Passive, 0.8));
+        assert_eq!((c.law, c.safe_current_a), (LawKind::Passive, 0.8));
+        let a = ctl.step(&frame(seq, big));
+        seq += 1;
+        assert_eq!((a.mode, a.current_cmd_a), (Mode::Recovering, 0.8));
+        let mut n = 1;
+        while ctl.mode() != Mode::Running {
+            ctl.step(&frame(seq, big));
+            seq += 1;
+            n += 1;
+        }
+        assert_eq!(n, ctl.config().supervisor.recovery_frames);
+        // the same config again (replayed), or an older one: refused
+        for old in [5, 4, 5u32.wrapping_sub(u32::MAX / 2)] {
+            let c = ctl.configure(&apply(old, LawKind::OnOff, 1.0));
+            assert_eq!(c.law, LawKind::Passive, "config seq {old} replayed");
+            assert!(ctl.step(&frame(seq, big)).faults.contains(Faults::CONFIG));
+            seq += 1;
+        }
+        assert_eq!(ctl.mode(), Mode::Running, "refused configs leave the loop running");
+        let c = ctl.configure(&apply(6, LawKind::OnOff, 1.0));
+        assert_eq!(c.law, LawKind::OnOff, "the next seq is applied");
     }
 
     /// The generated default model as its own plant (f32, linear rotor + the nonlinear film force from this crate):

@@ -149,6 +149,9 @@ pub struct SupervisorConfig {
     pub current_margin_a: f32,
     /// Current applied on any fault, A. Default 1.0 A.
     pub safe_current_a: f32,
+    /// Lowest safe current a configuration may set, A: fixed when the controller is built (config frames change
+    /// `safe_current_a` only), so that no frame can make the safe state an undamped one. Default 0.5 A.
+    pub safe_current_min_a: f32,
     /// Periods without an accepted frame before the watchdog trips. Default 10 (1 ms at 10 kHz).
     pub watchdog_periods: u32,
     /// Largest tolerated jump in sensor `seq` minus one. Default 3.
@@ -211,6 +214,7 @@ impl Default for SupervisorConfig {
             i_max_a: 2.0,
             current_margin_a: 0.2,
             safe_current_a: 1.0,
+            safe_current_min_a: 0.5,
             watchdog_periods: 10,
             max_missing_frames: 3,
             recovery_frames: 200,
@@ -235,8 +239,12 @@ impl SupervisorConfig {
         check_positive("i_max_a", self.i_max_a)?;
         check_non_negative("current_margin_a", self.current_margin_a)?;
         check_non_negative("safe_current_a", self.safe_current_a)?;
+        check_non_negative("safe_current_min_a", self.safe_current_min_a)?;
         if self.safe_current_a > self.i_max_a {
             return Err(ParamError { field: "safe_current_a", expected: "<= i_max_a" });
+        }
+        if self.safe_current_a < self.safe_current_min_a {
+            return Err(ParamError { field: "safe_current_a", expected: ">= safe_current_min_a (the build's floor)" });
         }
         if self.watchdog_periods == 0 {
             return Err(ParamError { field: "watchdog_periods", expected: ">= 1" });
@@ -611,6 +619,16 @@ impl Supervisor {
             Sequence::Resync
         } else {
             Sequence::Stale
+        }
+    }
+
+    /// A new configuration took effect: a law that was driving hands back to the safe current, and the observer and
+    /// laws restart, until `recovery_frames` good frames have come (as after a fault, without one).
+    pub fn restart_recovery(&mut self) {
+        if self.mode == Mode::Running {
+            self.mode = Mode::Recovering;
+            self.good_run = 0;
+            self.reset_request = true;
         }
     }
 

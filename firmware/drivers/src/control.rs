@@ -607,6 +607,12 @@ mod tests {
         use controller_core::supervisor::Mode;
         use controller_core::{Controller, ControllerConfig};
 
+        // an ADC seeing the orbit and 1 A on the current sense, BUSY high for `busy` polls
+        let orbiting_adc = |busy: u32| {
+            let codes = [0, 0, 0, 0, 6554];
+            Ad7606::new(FakeSpi { codes, orbit: Some(0) }, Pin, Busy { polls_high: busy }, Ad7606Config::default())
+                .unwrap()
+        };
         // passive at 1 A: the fake's current sense reads 1 A, so the actuator check sees a coil that follows
         let cfg = ControllerConfig {
             law: LawKind::Passive,
@@ -619,13 +625,7 @@ mod tests {
         let sup = c.ctl.config().supervisor;
         // 100 us per step: 2 clock reads of 50 cycles at 1 MHz
         let mut b = board([0, 0, 0, 0, 6554], 0, 50);
-        b.adc = Ad7606::new(
-            FakeSpi { codes: [0, 0, 0, 0, 6554], orbit: Some(0) },
-            Pin,
-            Busy { polls_high: 0 },
-            Ad7606Config::default(),
-        )
-        .unwrap();
+        b.adc = orbiting_adc(0);
         let start = u32::MAX - 300;
         let mut t = task().starting_at(start);
         let mut steps = 0u32;
@@ -641,25 +641,13 @@ mod tests {
             assert_eq!(c.ctl.mode(), Mode::Running, "running across the wraps");
         }
         // dead ADC: the conversion never finishes
-        b.adc = Ad7606::new(
-            FakeSpi { codes: [0; 5], orbit: Some(0) },
-            Pin,
-            Busy { polls_high: u32::MAX },
-            Ad7606Config::default(),
-        )
-        .unwrap();
+        b.adc = orbiting_adc(u32::MAX);
         for _ in 0..2000 {
             t.step(&mut b, &mut c);
             assert_eq!(c.ctl.mode(), Mode::Fault);
             assert_eq!(c.ctl.last_command_a(), sup.safe_current_a, "safe current, never a frozen command");
         }
-        b.adc = Ad7606::new(
-            FakeSpi { codes: [0, 0, 0, 0, 6554], orbit: Some(0) },
-            Pin,
-            Busy { polls_high: 0 },
-            Ad7606Config::default(),
-        )
-        .unwrap();
+        b.adc = orbiting_adc(0);
         let mut back = 0;
         while c.ctl.mode() != Mode::Running {
             t.step(&mut b, &mut c);

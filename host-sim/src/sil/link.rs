@@ -92,6 +92,8 @@ pub fn supervisor_config(scn: &Scenario) -> SupervisorConfig {
         speed_rate_max_rad_s2: d.speed_rate_max_rad_s2.max(2.0 * accel as f32),
         current_window_periods: if window_ok { d.current_window_periods } else { 0 },
         safe_current_a: scn.settings.actuator.safe_current_a as f32,
+        // the rig's own safe current is the build's floor: config frames may not go below it
+        safe_current_min_a: d.safe_current_min_a.min(scn.settings.actuator.safe_current_a as f32),
         ..d
     }
 }
