@@ -306,11 +306,13 @@ impl RotorSpec {
         Ok(spec)
     }
 
-    /// Read a partial override file (see [`RotorSpec::from_toml_overrides`]).
+    /// Read a partial override file (see [`RotorSpec::from_toml_overrides`]) with [`read_config_file`].
     pub fn from_override_file(path: &std::path::Path) -> Result<Self, SpecError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| SpecError::Parse(format!("cannot read {}: {e}", path.display())))?;
-        Self::from_toml_overrides(&text)
+        let text = read_config_file(path)?;
+        Self::from_toml_overrides(&text).map_err(|e| match e {
+            SpecError::Parse(m) => SpecError::Parse(format!("{}: {m}", path.display())),
+            other => other,
+        })
     }
 
     /// Serialise the (merged) spec back to TOML, e.g. to record the exact rotor of a run.
@@ -367,17 +369,22 @@ impl RotorSpec {
         Some((m, id, ip))
     }
 
-    /// Check every value against its physical range. The first violation is returned, naming the field.
+    /// Shaft plus disc mass, kg.
+    pub fn rotor_mass_kg(&self) -> f64 {
+        let le = self.element_length_m();
+        let shaft: f64 = (1..=self.shaft.n_elements)
+            .filter_map(|e| self.element_diameter_m(e))
+            .map(|d| self.material.density_kg_m3 * std::f64::consts::PI * d * d / 4.0 * le)
+            .sum();
+        shaft + self.disc_properties().map_or(0.0, |p| p.0)
+    }
+
+    /// Check every value against its physical range (the [`FIELD_BOUNDS`] table) and the cross-field rules. The
+    /// first violation is returned, naming the field. Cheap: every command calls it before any long work.
     pub fn validate(&self) -> Result<(), SpecError> {
         let s = &self.shaft;
-        positive("shaft.length_m", s.length_m)?;
-        if s.n_elements == 0 || s.n_elements > MAX_ELEMENTS {
-            return Err(SpecError::invalid(
-                "shaft.n_elements",
-                s.n_elements,
-                format!("an integer in 1..={MAX_ELEMENTS}"),
-            ));
-        }
+        SHAFT_LENGTH.check(s.length_m)?;
+        SHAFT_ELEMENTS.check_count(s.n_elements)?;
         let n_nodes = self.n_nodes();
         if let Some(n) = s.n_nodes {
             if n != n_nodes {
@@ -414,18 +421,16 @@ impl RotorSpec {
         }
 
         let m = &self.material;
-        positive("material.density_kg_m3", m.density_kg_m3)?;
-        positive("material.youngs_modulus_pa", m.youngs_modulus_pa)?;
-        positive("material.shear_modulus_pa", m.shear_modulus_pa)?;
-        if !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5) {
-            return Err(SpecError::invalid("material.poisson_ratio", m.poisson_ratio, "a number in (-1, 0.5)"));
-        }
+        MATERIAL_DENSITY.check(m.density_kg_m3)?;
+        YOUNGS_MODULUS.check(m.youngs_modulus_pa)?;
+        SHEAR_MODULUS.check(m.shear_modulus_pa)?;
+        POISSON_RATIO.check(m.poisson_ratio)?;
 
         let d = &self.disc;
         node_in_range("disc.node", d.node, n_nodes)?;
-        positive("disc.outer_diameter_m", d.outer_diameter_m)?;
-        positive("disc.thickness_m", d.thickness_m)?;
-        positive("disc.density_kg_m3", d.density_kg_m3)?;
+        DISC_OUTER_DIAMETER.check(d.outer_diameter_m)?;
+        DISC_THICKNESS.check(d.thickness_m)?;
+        DISC_DENSITY.check(d.density_kg_m3)?;
         let bore = if d.bore_equals_local_shaft_diameter {
             self.node_shaft_diameter_m(d.node).unwrap_or(0.0)
         } else {
@@ -436,16 +441,14 @@ impl RotorSpec {
                     "a bore diameter in metres when bore_equals_local_shaft_diameter = false",
                 )
             })?;
-            if !(b.is_finite() && b >= 0.0) {
-                return Err(SpecError::invalid("disc.bore_diameter_m", b, "a finite number >= 0"));
-            }
+            DISC_BORE.check(b)?;
             b
         };
         if d.outer_diameter_m <= bore {
             return Err(SpecError::invalid(
                 "disc.outer_diameter_m",
-                d.outer_diameter_m,
-                format!("a diameter larger than the bore ({bore} m)"),
+                Num(d.outer_diameter_m),
+                format!("a diameter larger than the bore ({} m)", Num(bore)),
             ));
         }
         if let Some((mass, id, ip)) = self.disc_properties() {
@@ -477,10 +480,10 @@ impl RotorSpec {
                 ));
             }
         }
-        non_negative("bearings.kx_n_m", b.kx_n_m)?;
-        non_negative("bearings.ky_n_m", b.ky_n_m)?;
-        non_negative("bearings.cx_ns_m", b.cx_ns_m)?;
-        non_negative("bearings.cy_ns_m", b.cy_ns_m)?;
+        BEARING_KX.check(b.kx_n_m)?;
+        BEARING_KY.check(b.ky_n_m)?;
+        BEARING_CX.check(b.cx_ns_m)?;
+        BEARING_CY.check(b.cy_ns_m)?;
 
         let f = &self.foundation;
         for (i, &n) in f.nodes.iter().enumerate() {
@@ -489,67 +492,87 @@ impl RotorSpec {
                 return Err(SpecError::invalid(format!("foundation.nodes[{i}]"), n, "a node not listed twice"));
             }
         }
-        non_negative("foundation.knb_x_n_m3", f.knb_x_n_m3)?;
-        non_negative("foundation.knb_y_n_m3", f.knb_y_n_m3)?;
+        FOUNDATION_KNB_X.check(f.knb_x_n_m3)?;
+        FOUNDATION_KNB_Y.check(f.knb_y_n_m3)?;
 
         let sfd = &self.sfd;
         node_in_range("sfd.node", sfd.node, n_nodes)?;
-        positive("sfd.length_m", sfd.length_m)?;
-        positive("sfd.clearance_m", sfd.clearance_m)?;
-        positive("sfd.radius_m", sfd.radius_m)?;
-        // the film is thin against the journal (short-bearing theory needs c << R) and the damper sits on the shaft
-        if sfd.clearance_m >= sfd.radius_m {
+        SFD_LENGTH.check(sfd.length_m)?;
+        SFD_CLEARANCE.check(sfd.clearance_m)?;
+        SFD_RADIUS.check(sfd.radius_m)?;
+        SFD_MU_F.check(sfd.mu_f_pa_s)?;
+        // short-bearing (pi-film) theory needs a thin film (c << R) and a short land (L <= D)
+        if sfd.clearance_m > SFD_MAX_CLEARANCE_RATIO * sfd.radius_m {
             return Err(SpecError::invalid(
                 "sfd.clearance_m",
-                sfd.clearance_m,
-                format!("a clearance smaller than the journal radius sfd.radius_m = {} m", sfd.radius_m),
+                Num(sfd.clearance_m),
+                format!(
+                    "a clearance at most {} x the journal radius sfd.radius_m = {} m (thin film)",
+                    Num(SFD_MAX_CLEARANCE_RATIO),
+                    Num(sfd.radius_m)
+                ),
+            ));
+        }
+        if sfd.length_m > 2.0 * sfd.radius_m {
+            return Err(SpecError::invalid(
+                "sfd.length_m",
+                Num(sfd.length_m),
+                format!(
+                    "a land no longer than the journal diameter 2 sfd.radius_m = {} m (short-bearing theory)",
+                    Num(2.0 * sfd.radius_m)
+                ),
             ));
         }
         if sfd.length_m > s.length_m {
             return Err(SpecError::invalid(
                 "sfd.length_m",
-                sfd.length_m,
-                format!("a film length no longer than the shaft, shaft.length_m = {} m", s.length_m),
+                Num(sfd.length_m),
+                format!("a film length no longer than the shaft, shaft.length_m = {} m", Num(s.length_m)),
             ));
         }
-        non_negative("sfd.mu_f_pa_s", sfd.mu_f_pa_s)?;
+        // c0 grows as (L/c)^3: the ranges above alone still allow a film stiffer than any bearing damping
+        let c0 = sfd.small_motion_damping_ns_m(sfd.mu_f_pa_s);
+        if c0 > DAMPING_MAX_NS_M {
+            return Err(SpecError::invalid(
+                "sfd.clearance_m",
+                Num(sfd.clearance_m),
+                format!(
+                    "a clearance giving a small-motion damping pi mu_f R L^3 / (2 c^3) <= {} N s/m (this one gives {} \
+                     N s/m; raise sfd.clearance_m or lower sfd.length_m / sfd.mu_f_pa_s)",
+                    Num(DAMPING_MAX_NS_M),
+                    Num(c0)
+                ),
+            ));
+        }
         if let Some(v) = sfd.mean_diameter_m {
             derived("sfd.mean_diameter_m", v, 2.0 * sfd.radius_m)?;
         }
         if let Some(v) = sfd.c0_ns_m {
-            derived("sfd.c0_ns_m", v, sfd.small_motion_damping_ns_m(sfd.mu_f_pa_s))?;
+            derived("sfd.c0_ns_m", v, c0)?;
         }
 
         let u = &self.unbalance;
         node_in_range("unbalance.node", u.node, n_nodes)?;
-        non_negative("unbalance.mass_radius_kg_m", u.mass_radius_kg_m)?;
-        finite("unbalance.phase_rad", u.phase_rad)?;
+        UNBALANCE.check(u.mass_radius_kg_m)?;
+        UNBALANCE_PHASE.check(u.phase_rad)?;
+        let mass_kg = self.rotor_mass_kg();
+        if u.mass_radius_kg_m > MAX_UNBALANCE_ECCENTRICITY_M * mass_kg {
+            return Err(SpecError::invalid(
+                "unbalance.mass_radius_kg_m",
+                Num(u.mass_radius_kg_m),
+                format!(
+                    "at most {} kg m: a mass eccentricity of {} m on this {} kg rotor",
+                    Num(MAX_UNBALANCE_ECCENTRICITY_M * mass_kg),
+                    Num(MAX_UNBALANCE_ECCENTRICITY_M),
+                    Num(mass_kg)
+                ),
+            ));
+        }
 
-        if !(self.operation.speed_rpm.is_finite()
-            && self.operation.speed_rpm >= 0.0
-            && self.operation.speed_rpm <= MAX_RPM)
-        {
-            return Err(SpecError::invalid(
-                "operation.speed_rpm",
-                self.operation.speed_rpm,
-                format!("a speed in [0, {MAX_RPM}] rpm"),
-            ));
-        }
+        SPEED.check(self.operation.speed_rpm)?;
         let it = &self.integration;
-        if it.steps_per_revolution < 8 || it.steps_per_revolution > 1_000_000 {
-            return Err(SpecError::invalid(
-                "integration.steps_per_revolution",
-                it.steps_per_revolution,
-                "an integer in 8..=1000000",
-            ));
-        }
-        if it.steady_window_revolutions == 0 || it.steady_window_revolutions > 10_000 {
-            return Err(SpecError::invalid(
-                "integration.steady_window_revolutions",
-                it.steady_window_revolutions,
-                "an integer in 1..=10000",
-            ));
-        }
+        STEPS_PER_REVOLUTION.check_count(it.steps_per_revolution)?;
+        STEADY_WINDOW_REVOLUTIONS.check_count(it.steady_window_revolutions)?;
         Ok(())
     }
 
@@ -579,7 +602,7 @@ impl RotorSpec {
                     format!("an element in {}..={}", seg.first_element, s.n_elements),
                 ));
             }
-            positive(&format!("shaft.segments[{i}].diameter_mm"), seg.diameter_mm)?;
+            SEGMENT_DIAMETER.check_as(&format!("shaft.segments[{i}].diameter_mm"), seg.diameter_mm)?;
             next = seg.last_element + 1;
         }
         if next != s.n_elements + 1 {
@@ -593,33 +616,255 @@ impl RotorSpec {
     }
 }
 
-/// Upper bound on elements: keeps the dense analyses (state size 8 (n + 1)) tractable.
-pub const MAX_ELEMENTS: usize = 400;
-/// Upper bound on speeds accepted anywhere in the spec and the CLI.
-pub const MAX_RPM: f64 = 1.0e6;
+/// A closed range `[min, max]` one value must lie in: a rig field of the spec or a command-line flag. Every
+/// range check of the spec and the CLI goes through one of the constants below, so each limit has one source.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Bound {
+    /// The spec field (`section.key`) or the flag (`--name`) the error names.
+    pub name: &'static str,
+    pub min: f64,
+    pub max: f64,
+    /// Unit for messages (empty for dimensionless values and counts).
+    pub unit: &'static str,
+}
 
-fn positive(field: &str, v: f64) -> Result<(), SpecError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::invalid(field, v, "a finite number > 0"))
+impl Bound {
+    const fn new(name: &'static str, min: f64, max: f64, unit: &'static str) -> Self {
+        Bound { name, min, max, unit }
+    }
+
+    pub fn contains(&self, v: f64) -> bool {
+        v.is_finite() && v >= self.min && v <= self.max
+    }
+
+    /// The accepted range as an error message says it.
+    pub fn expected(&self) -> String {
+        let unit = if self.unit.is_empty() { String::new() } else { format!(" {}", self.unit) };
+        format!("a finite number in [{}, {}]{unit}", Num(self.min), Num(self.max))
+    }
+
+    pub fn check(&self, v: f64) -> Result<(), SpecError> {
+        self.check_as(self.name, v)
+    }
+
+    /// The same range for an indexed field such as `shaft.segments[3].diameter_mm`.
+    pub fn check_as(&self, name: &str, v: f64) -> Result<(), SpecError> {
+        if self.contains(v) {
+            Ok(())
+        } else {
+            Err(SpecError::invalid(name, Num(v), self.expected()))
+        }
+    }
+
+    /// An integer count (elements, steps, points, modes) in `min..=max`.
+    pub fn check_count(&self, n: usize) -> Result<(), SpecError> {
+        if self.contains(n as f64) {
+            Ok(())
+        } else {
+            Err(SpecError::invalid(self.name, n, format!("an integer in {}..={}", self.min, self.max)))
+        }
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), SpecError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::invalid(field, v, "a finite number >= 0"))
+/// A number printed the way a person reads it: shortest round-trip digits in a plain range, scientific notation
+/// outside it (`1e300`, not 301 digits).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Num(pub f64);
+
+impl std::fmt::Display for Num {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
     }
 }
 
-fn finite(field: &str, v: f64) -> Result<(), SpecError> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(SpecError::invalid(field, v, "a finite number"))
+// Rig bounds: what a real lab or industrial rotor on rolling, fluid-film or squeeze-film supports can have,
+// from a bench rig with a 5 mm shaft to a large turbine rotor. They are not tuned to the default rotor; they keep
+// every analysis away from values where the linear algebra turns to noise (a modulus of 1e-300 Pa gives a
+// 2e-20 Hz "mode", a damping of 1e300 N s/m a 6e252 Hz one).
+
+/// Upper bound on elements: keeps the dense analyses (state size 8 (n + 1)) well under a minute (one modal solve
+/// of 200 elements takes ~10 s); a single-span rotor converges with far fewer.
+pub const MAX_ELEMENTS: usize = 200;
+/// Upper bound on speeds accepted anywhere in the spec and the CLI (small turbomachinery; a faster rotor is not
+/// a flexible rotor on a squeeze-film damper).
+pub const MAX_RPM: f64 = 1.0e5;
+/// Fewest integration steps (or control periods) per revolution: below it the synchronous orbit is not resolved.
+pub const MIN_STEPS_PER_REVOLUTION: usize = 8;
+/// Largest damping coefficient of a support or of the film's small-motion linearisation, N s/m: ~3x the critical
+/// damping of a 10 t rotor on 1e9 N/m; above it the support is a clamp and the damped modes degenerate.
+pub const DAMPING_MAX_NS_M: f64 = 1.0e7;
+/// Thin-film limit of the short-bearing (pi-film) model: clearance over journal radius (real dampers: 1e-3..3e-2).
+pub const SFD_MAX_CLEARANCE_RATIO: f64 = 0.05;
+/// Largest mass eccentricity of the unbalance, `mass_radius / rotor mass`, m: far above any balance grade (ISO
+/// 21940 G40 at 1000 rpm is 0.4 mm), so only a typo exceeds it.
+pub const MAX_UNBALANCE_ECCENTRICITY_M: f64 = 1.0e-3;
+
+pub const SHAFT_LENGTH: Bound = Bound::new("shaft.length_m", 0.05, 50.0, "m");
+pub const SHAFT_ELEMENTS: Bound = Bound::new("shaft.n_elements", 1.0, MAX_ELEMENTS as f64, "");
+pub const SEGMENT_DIAMETER: Bound = Bound::new("shaft.segments[].diameter_mm", 1.0, 2000.0, "mm");
+/// Polymers and magnesium (~1000-1800) to tungsten alloys (~19000) with margin.
+pub const MATERIAL_DENSITY: Bound = Bound::new("material.density_kg_m3", 500.0, 25_000.0, "kg/m^3");
+/// Engineering polymers (~2 GPa) to tungsten carbide (~700 GPa) with margin.
+pub const YOUNGS_MODULUS: Bound = Bound::new("material.youngs_modulus_pa", 1.0e9, 1.0e12, "Pa");
+pub const SHEAR_MODULUS: Bound = Bound::new("material.shear_modulus_pa", 3.0e8, 5.0e11, "Pa");
+pub const POISSON_RATIO: Bound = Bound::new("material.poisson_ratio", 0.0, 0.5, "");
+pub const DISC_OUTER_DIAMETER: Bound = Bound::new("disc.outer_diameter_m", 0.005, 5.0, "m");
+pub const DISC_THICKNESS: Bound = Bound::new("disc.thickness_m", 0.001, 2.0, "m");
+pub const DISC_DENSITY: Bound = Bound::new("disc.density_kg_m3", 500.0, 25_000.0, "kg/m^3");
+pub const DISC_BORE: Bound = Bound::new("disc.bore_diameter_m", 0.0, 5.0, "m");
+/// A soft elastomer mount (~1e3 N/m) to a stiff rolling-element bearing in a rigid housing (~1e10 N/m).
+pub const BEARING_KX: Bound = Bound::new("bearings.kx_n_m", 1.0e3, 1.0e11, "N/m");
+pub const BEARING_KY: Bound = Bound::new("bearings.ky_n_m", 1.0e3, 1.0e11, "N/m");
+pub const BEARING_CX: Bound = Bound::new("bearings.cx_ns_m", 0.0, DAMPING_MAX_NS_M, "N s/m");
+pub const BEARING_CY: Bound = Bound::new("bearings.cy_ns_m", 0.0, DAMPING_MAX_NS_M, "N s/m");
+/// 1e16 N/m^3 is 1e7 N at 1 mm: a foundation that hard is linear-rigid for any orbit the damper allows.
+pub const FOUNDATION_KNB_X: Bound = Bound::new("foundation.knb_x_n_m3", 0.0, 1.0e16, "N/m^3");
+pub const FOUNDATION_KNB_Y: Bound = Bound::new("foundation.knb_y_n_m3", 0.0, 1.0e16, "N/m^3");
+pub const SFD_LENGTH: Bound = Bound::new("sfd.length_m", 0.002, 0.5, "m");
+/// Squeeze-film clearances are 50-500 um in practice.
+pub const SFD_CLEARANCE: Bound = Bound::new("sfd.clearance_m", 1.0e-5, 5.0e-3, "m");
+pub const SFD_RADIUS: Bound = Bound::new("sfd.radius_m", 0.005, 1.0, "m");
+/// Zero-field viscosity: light oils (~0.005) to MR fluids and greases (~1); 0 is the dry damper.
+pub const SFD_MU_F: Bound = Bound::new("sfd.mu_f_pa_s", 0.0, 10.0, "Pa s");
+pub const UNBALANCE: Bound = Bound::new("unbalance.mass_radius_kg_m", 0.0, 1.0, "kg m");
+/// One turn either way: a phase far outside it loses the spin angle to round-off (1e20 rad stops the unbalance).
+pub const UNBALANCE_PHASE: Bound =
+    Bound::new("unbalance.phase_rad", -2.0 * std::f64::consts::PI, 2.0 * std::f64::consts::PI, "rad");
+pub const SPEED: Bound = Bound::new("operation.speed_rpm", 0.0, MAX_RPM, "rpm");
+pub const STEPS_PER_REVOLUTION: Bound =
+    Bound::new("integration.steps_per_revolution", MIN_STEPS_PER_REVOLUTION as f64, 1.0e6, "");
+pub const STEADY_WINDOW_REVOLUTIONS: Bound = Bound::new("integration.steady_window_revolutions", 1.0, 1.0e4, "");
+
+/// Every numeric rig bound, for documentation and for the bad-input tests that sample each field at its limits.
+pub const FIELD_BOUNDS: &[Bound] = &[
+    SHAFT_LENGTH,
+    SHAFT_ELEMENTS,
+    SEGMENT_DIAMETER,
+    MATERIAL_DENSITY,
+    YOUNGS_MODULUS,
+    SHEAR_MODULUS,
+    POISSON_RATIO,
+    DISC_OUTER_DIAMETER,
+    DISC_THICKNESS,
+    DISC_DENSITY,
+    DISC_BORE,
+    BEARING_KX,
+    BEARING_KY,
+    BEARING_CX,
+    BEARING_CY,
+    FOUNDATION_KNB_X,
+    FOUNDATION_KNB_Y,
+    SFD_LENGTH,
+    SFD_CLEARANCE,
+    SFD_RADIUS,
+    SFD_MU_F,
+    UNBALANCE,
+    UNBALANCE_PHASE,
+    SPEED,
+    STEPS_PER_REVOLUTION,
+    STEADY_WINDOW_REVOLUTIONS,
+];
+
+/// Limits of the command-line runs, shared by every command that takes the flag.
+pub mod run_limits {
+    use super::{Bound, MAX_RPM};
+
+    /// Smallest time step of any integration or control loop, s: far below what the stiffest FE mode
+    /// (~1e5 Hz) needs, so only a typo reaches it.
+    pub const MIN_STEP_S: f64 = 1.0e-7;
+    /// Most plant steps (or control periods) of one run: ~4 minutes of plant at ~2 us per step.
+    pub const MAX_STEPS: f64 = 1.0e8;
+    /// Largest plant step, s (the integrator's own limit).
+    pub const MAX_STEP_S: f64 = 1.0;
+
+    /// Speed of a run (simulate, compare, robustness, faults, runup): slow roll upwards.
+    pub const RUN_RPM: Bound = Bound::new("--rpm", 1.0, MAX_RPM, "rpm");
+    /// Speed of a linear analysis (0: the rotor at rest).
+    pub const MODAL_RPM: Bound = Bound::new("--rpm", 0.0, MAX_RPM, "rpm");
+    pub const MAX_RPM_FLAG: Bound = Bound::new("--max-rpm", 1.0, MAX_RPM, "rpm");
+    pub const FROM_RPM: Bound = Bound::new("--from-rpm", 1.0, MAX_RPM, "rpm");
+    pub const TO_RPM: Bound = Bound::new("--to-rpm", 1.0, MAX_RPM, "rpm");
+    /// Run-up acceleration: a turning gear (~0.1 rpm/s) to a fast electric spindle (~1e5 rpm/s).
+    pub const RATE_RPM_S: Bound = Bound::new("--rate-rpm-s", 0.1, 1.0e5, "rpm/s");
+    pub const DURATION_S: Bound = Bound::new("--duration-s", 1.0e-3, 3600.0, "s");
+    pub const DT_US: Bound = Bound::new("--dt-us", MIN_STEP_S * 1e6, 1.0e6, "us");
+    /// Control period: a fast FPGA loop (10 us) to a slow PLC task (10 ms).
+    pub const PERIOD_US: Bound = Bound::new("--period-us", 10.0, 1.0e4, "us");
+    /// Probe noise RMS: eddy-current probes give 0.1-2 um; 20 um is a broken cable.
+    pub const NOISE_UM: Bound = Bound::new("--noise-um", 0.0, 20.0, "um");
+    pub const SETTLE_S: Bound = Bound::new("--settle-s", 0.0, 100.0, "s");
+    pub const WINDOW_REV: Bound = Bound::new("--window-rev", 1.0, 1.0e4, "rev");
+    pub const FULL_MODES: Bound = Bound::new("--full-modes", 0.0, 64.0, "");
+    pub const ALPHA: Bound = Bound::new("--alpha", 0.1, 10.0, "");
+    /// Apparent viscosity of the MR fluid with the field on (the field-off value is `sfd.mu_f_pa_s`).
+    pub const VISCOSITY_PA_S: Bound = Bound::new("--viscosity-pa-s", 0.0, 1000.0, "Pa s");
+    pub const DAMPER_VISCOSITY_PA_S: Bound = Bound::new("--damper-viscosity-pa-s", 0.0, 1000.0, "Pa s");
+    pub const MODES: Bound = Bound::new("--modes", 1.0, 1000.0, "");
+    /// Each Campbell or critical-speed grid point is a full eigen-solve; unbalance points are one banded solve.
+    pub const CAMPBELL_POINTS: Bound = Bound::new("--points", 2.0, 2000.0, "");
+    pub const GRID_POINTS: Bound = Bound::new("--grid-points", 2.0, 2000.0, "");
+    pub const UNBALANCE_POINTS: Bound = Bound::new("--points", 2.0, 100_000.0, "");
+    /// Config files are a few kB; anything larger is not a rotor override.
+    pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+    /// Every flag bound, for the bad-input tests.
+    pub const FLAG_BOUNDS: &[Bound] = &[
+        RUN_RPM,
+        MODAL_RPM,
+        MAX_RPM_FLAG,
+        FROM_RPM,
+        TO_RPM,
+        RATE_RPM_S,
+        DURATION_S,
+        DT_US,
+        PERIOD_US,
+        NOISE_UM,
+        SETTLE_S,
+        WINDOW_REV,
+        FULL_MODES,
+        ALPHA,
+        VISCOSITY_PA_S,
+        DAMPER_VISCOSITY_PA_S,
+        MODES,
+        CAMPBELL_POINTS,
+        GRID_POINTS,
+        UNBALANCE_POINTS,
+    ];
+}
+
+/// The text of a config file, read only when `path` is a regular file of at most
+/// [`run_limits::MAX_CONFIG_BYTES`]: a device (`/dev/zero`) would be read forever and a FIFO would block forever.
+pub fn read_config_file(path: &std::path::Path) -> Result<String, SpecError> {
+    use std::io::Read;
+    let cap = run_limits::MAX_CONFIG_BYTES;
+    let fail = |why: String| SpecError::Parse(format!("config file {}: {why}", path.display()));
+    let meta = std::fs::metadata(path).map_err(|e| fail(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(fail("not a regular file".into()));
     }
+    if meta.len() > cap {
+        return Err(fail(format!("{} bytes, more than the {cap}-byte limit for a rotor override", meta.len())));
+    }
+    // non-blocking open: a FIFO swapped in after the check above must not block the open itself
+    let mut opts = std::fs::OpenOptions::new();
+    opts.read(true);
+    #[cfg(unix)]
+    std::os::unix::fs::OpenOptionsExt::custom_flags(&mut opts, libc::O_NONBLOCK);
+    let file = opts.open(path).map_err(|e| fail(format!("cannot open: {e}")))?;
+    if !file.metadata().map_err(|e| fail(format!("cannot read: {e}")))?.is_file() {
+        return Err(fail("not a regular file".into()));
+    }
+    let mut bytes = Vec::new();
+    file.take(cap + 1).read_to_end(&mut bytes).map_err(|e| fail(format!("cannot read: {e}")))?;
+    if bytes.len() as u64 > cap {
+        return Err(fail(format!("more than the {cap}-byte limit for a rotor override")));
+    }
+    String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))
 }
 
 fn node_in_range(field: &str, node: usize, n_nodes: usize) -> Result<(), SpecError> {
@@ -634,7 +879,7 @@ fn derived(field: &str, given: f64, computed: f64) -> Result<(), SpecError> {
     if given.is_finite() && (given - computed).abs() <= DERIVED_RTOL * computed.abs().max(f64::MIN_POSITIVE) {
         Ok(())
     } else {
-        Err(SpecError::invalid(field, given, format!("the derived value {computed} (or omit the key)")))
+        Err(SpecError::invalid(field, Num(given), format!("the derived value {} (or omit the key)", Num(computed))))
     }
 }
 

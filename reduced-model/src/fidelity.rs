@@ -33,8 +33,17 @@ pub enum FidelityError {
     Reduce(#[from] ReduceError),
     #[error(transparent)]
     Modes(#[from] crate::modes::ModesError),
-    #[error("no reduced model with at most {0} states meets the fidelity targets")]
+    #[error("no reduced model with at most {0} states meets the fidelity targets; `--modes` designs one anyway")]
     NoCandidate(usize),
+    /// The spec is outside what the full reference can be computed for in bounded time or precision.
+    #[error("invalid `{field}` = {value}: expected {expected}")]
+    Input { field: String, value: String, expected: String },
+    /// The rig is valid but the reduction cannot follow it; `hint` names the field most likely at fault.
+    #[error("the full model has only {found} oscillatory modes at {speed_rpm} rpm, fewer than the {needed} modes \
+             retained; {hint}")]
+    TooFewModes { speed_rpm: f64, found: usize, needed: usize, hint: String },
+    #[error("fidelity metric `{metric}` is not finite ({value}); {hint}")]
+    NonFinite { metric: &'static str, value: f64, hint: String },
 }
 
 /// Where the metrics are evaluated.
@@ -220,16 +229,21 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
     let mut freq_error_reprojected_pct = Vec::new();
     let mut full_freqs_hz = Vec::new();
     let mut mode_errors_pct = vec![Vec::new(); nm];
+    // A mode missing on either side (over-damped, so not oscillatory) is an infinite error: that candidate fails.
+    let rel_err_pct = |a: Option<&f64>, b: Option<&f64>| match (a, b) {
+        (Some(a), Some(b)) => (a / b - 1.0).abs() * 100.0,
+        _ => f64::INFINITY,
+    };
     for (s, &rpm) in full.options.speeds_rpm.iter().enumerate() {
         let ff = &full.freqs_hz[s];
         let rep = d.reprojected_frequencies_hz(rotor, rpm * PI / 30.0);
         let mut emax: f64 = 0.0;
         let mut erep: f64 = 0.0;
-        for i in 0..nm {
-            let e = (reduced_freqs_hz[i] / ff[i] - 1.0).abs() * 100.0;
-            mode_errors_pct[i].push(e);
+        for (i, errors) in mode_errors_pct.iter_mut().enumerate() {
+            let e = rel_err_pct(reduced_freqs_hz.get(i), ff.get(i));
+            errors.push(e);
             emax = emax.max(e);
-            erep = erep.max((rep[i] / ff[i] - 1.0).abs() * 100.0);
+            erep = erep.max(rel_err_pct(rep.get(i), ff.get(i)));
         }
         freq_error_max_pct.push(emax);
         freq_error_reprojected_pct.push(erep);

@@ -16,7 +16,33 @@ pub mod reduce;
 pub mod rotor;
 pub mod zoh;
 
-use host_sim::spec::RotorSpec;
+use host_sim::spec::{Num, RotorSpec};
+
+/// Most shaft elements the generator accepts: its full reference solves dense eigenproblems of size 8 (n + 1) at
+/// three speeds (~15 s at 100 elements), against host-sim's 200 for one solve.
+pub const MAX_ELEMENTS: usize = 100;
+
+/// The field most likely at fault when the full model has fewer oscillatory modes than the reduction needs:
+/// the larger of the support damping and the damper's small-motion damping over-damps the rest.
+fn overdamping_hint(spec: &RotorSpec) -> String {
+    let b = &spec.bearings;
+    let c0 = spec.sfd.small_motion_damping_ns_m(spec.sfd.mu_f_pa_s);
+    if b.cx_ns_m.max(b.cy_ns_m) >= c0 {
+        format!(
+            "the bearing damping over-damps the others; most likely `bearings.cx_ns_m` = {} / `bearings.cy_ns_m` = {} \
+             N s/m",
+            Num(b.cx_ns_m),
+            Num(b.cy_ns_m)
+        )
+    } else {
+        format!(
+            "the damper over-damps the others; most likely `sfd.clearance_m` = {} m (small-motion damping {} N s/m, \
+             also set by sfd.length_m and sfd.mu_f_pa_s)",
+            Num(spec.sfd.clearance_m),
+            Num(c0)
+        )
+    }
+}
 
 /// Everything one run of the generator computes for a rotor spec.
 #[derive(Debug, Clone)]
@@ -39,6 +65,13 @@ pub fn run(
     spec: &RotorSpec,
     choice: Option<(usize, reduce::ResidualCorrection)>,
 ) -> Result<Pipeline, fidelity::FidelityError> {
+    if spec.shaft.n_elements > MAX_ELEMENTS {
+        return Err(fidelity::FidelityError::Input {
+            field: "shaft.n_elements".into(),
+            value: spec.shaft.n_elements.to_string(),
+            expected: format!("an integer in 1..={MAX_ELEMENTS} for the reduced-model generator"),
+        });
+    }
     let rotor = rotor::LinearRotor::from_spec(spec)?;
     let base = options_for(spec);
     let full =
@@ -46,10 +79,29 @@ pub fn run(
     let (design, report) = match choice {
         None => fidelity::choose(&rotor, &base, &full)?,
         Some((modes, residual)) => {
+            for (freqs, &speed_rpm) in full.freqs_hz.iter().zip(&full.options.speeds_rpm) {
+                if freqs.len() < modes {
+                    return Err(fidelity::FidelityError::TooFewModes {
+                        speed_rpm,
+                        found: freqs.len(),
+                        needed: modes,
+                        hint: overdamping_hint(spec),
+                    });
+                }
+            }
             let d = reduce::design(&rotor, &reduce::DesignOptions { modes, residual, ..base })?;
             let r = fidelity::evaluate(&rotor, &d, &full);
             (d, r)
         }
     };
+    let metrics = report.freq_error_max_pct.iter().map(|&v| ("freq_error_max_pct", v)).chain([
+        ("frf_error_max_pct", report.frf_error_max_pct),
+        ("orbit_error_pct", report.orbit_error_pct),
+    ]);
+    for (metric, value) in metrics {
+        if !value.is_finite() {
+            return Err(fidelity::FidelityError::NonFinite { metric, value, hint: overdamping_hint(spec) });
+        }
+    }
     Ok(Pipeline { rotor, full, design, report })
 }

@@ -1,7 +1,7 @@
 //! `reduced-model` command line: `export` (generated model for controller-core), `fidelity` (report against the
 //! full FE model) and `table` (what each extra mode or residual shape buys).
 
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 use host_sim::spec::RotorSpec;
 use reduced_model::fidelity::{sweep, FidelityReport, MAX_STATES};
@@ -68,10 +68,7 @@ enum Cmd {
 fn load_spec(path: &Option<PathBuf>) -> Result<RotorSpec> {
     match path {
         None => Ok(RotorSpec::default()),
-        Some(p) => {
-            let text = std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            RotorSpec::from_toml_overrides(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))
-        }
+        Some(p) => RotorSpec::from_override_file(p).map_err(|e| anyhow::anyhow!("`--spec`: {e}")),
     }
 }
 

@@ -1,7 +1,8 @@
 //! `host-sim campbell --max-rpm R --out DIR`: Campbell diagram with tracked modes (campbell.png, campbell.csv,
 //! campbell.json, critical_speeds.json); prints the critical speeds and the tracked curves.
 
-use super::{emit, speed_grid, RotorArgs};
+use super::{check_modes, emit, prepare_out_dir, speed_grid, RotorArgs};
+use host_sim::spec::run_limits::CAMPBELL_POINTS;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -26,8 +27,11 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let speeds = speed_grid(a.max_rpm, a.points, 2000)?;
-    let res = a.rotor.linear_rotor()?.campbell(&speeds, a.modes)?;
+    let speeds = speed_grid(a.max_rpm, a.points, CAMPBELL_POINTS)?;
+    prepare_out_dir("--out", &a.out)?;
+    let rotor = a.rotor.linear_rotor()?;
+    check_modes(a.modes, &rotor)?;
+    let res = rotor.campbell(&speeds, a.modes)?;
     res.write_all(&a.out)?;
     emit(
         a.json,

@@ -13,7 +13,11 @@ use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
 use host_sim::spec::RotorSpec;
 
-use super::load_spec;
+use super::{check_step, load_spec, prepare_out_dir};
+use host_sim::spec::run_limits::{
+    DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV,
+};
+use host_sim::spec::{rad_s_to_rpm, Num};
 
 /// Options shared by the SIL commands.
 #[derive(Debug, Clone, clap::Args)]
@@ -51,17 +55,56 @@ pub struct SilArgs {
 }
 
 impl SilArgs {
+    /// The rotor, after the shared flags (a bad flag is reported before a bad file is read).
     pub fn spec(&self) -> anyhow::Result<RotorSpec> {
+        self.check()?;
         load_spec(&self.config)
     }
 
-    /// A scenario on the nominal rotor with `profile`, closed loop for `duration_s` after the settle.
-    pub fn scenario(&self, spec: RotorSpec, profile: SpeedProfile, duration_s: f64) -> anyhow::Result<Scenario> {
-        if !(self.settle_s.is_finite() && self.settle_s >= 0.0 && self.settle_s <= 100.0) {
-            anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", self.settle_s);
+    /// The flags every SIL command shares, checked before any rotor is built.
+    pub fn check(&self) -> anyhow::Result<()> {
+        NOISE_UM.check(self.noise_um)?;
+        PERIOD_US.check(self.period_us)?;
+        SETTLE_S.check(self.settle_s)?;
+        WINDOW_REV.check(self.window_rev)?;
+        FULL_MODES.check_count(self.full_modes)?;
+        if let Some(dir) = &self.out {
+            prepare_out_dir("--out", dir)?;
         }
-        if !(self.window_rev.is_finite() && self.window_rev >= 1.0) {
-            anyhow::bail!("invalid `--window-rev` = {}: expected >= 1", self.window_rev);
+        Ok(())
+    }
+
+    /// A scenario on the nominal rotor with `profile`, closed loop for `duration_s` after the settle.
+    /// `duration_source` names what set the duration (`--duration-s`, or the run-up's rate) for the errors.
+    pub fn scenario(
+        &self,
+        spec: RotorSpec,
+        profile: SpeedProfile,
+        duration_s: f64,
+        duration_source: &str,
+    ) -> anyhow::Result<Scenario> {
+        if !DURATION_S.contains(duration_s) {
+            anyhow::bail!(
+                "invalid `{duration_source}`: a closed-loop run of {} s; expected {}",
+                Num(duration_s),
+                DURATION_S.expected()
+            );
+        }
+        let fastest_rad_s = profile.points().iter().map(|p| p.1).fold(0.0, f64::max);
+        let end_rad_s = profile.speed_rad_s(self.settle_s + duration_s);
+        for rad_s in [fastest_rad_s, end_rad_s] {
+            RUN_RPM.check(rad_s_to_rpm(rad_s))?;
+        }
+        check_step("--period-us", self.period_us * 1e-6, 2.0 * std::f64::consts::PI / fastest_rad_s, self.settle_s + duration_s)?;
+        let window_s = self.window_rev * 2.0 * std::f64::consts::PI / end_rad_s;
+        if window_s > duration_s {
+            anyhow::bail!(
+                "invalid `--window-rev` = {}: {} s at {} rpm, longer than the closed-loop run ({} s, `{duration_source}`)",
+                Num(self.window_rev),
+                Num(window_s),
+                Num(rad_s_to_rpm(end_rad_s)),
+                Num(duration_s)
+            );
         }
         let actuator = if self.paper { ActuatorSettings::default().paper() } else { ActuatorSettings::default() };
         let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, self.seed);
@@ -103,6 +146,15 @@ impl SilArgs {
     }
 }
 
+/// The speed of a constant-speed run: `--rpm`, or the spec's operating speed when the flag is absent.
+pub fn run_rpm(flag: Option<f64>, spec: &RotorSpec) -> anyhow::Result<f64> {
+    match flag {
+        Some(rpm) => RUN_RPM.check(rpm).map(|_| rpm),
+        None => RUN_RPM.check_as("operation.speed_rpm (the default of --rpm)", spec.operation.speed_rpm).map(|_| spec.operation.speed_rpm),
+    }
+    .map_err(Into::into)
+}
+
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm` (1000).
@@ -121,12 +173,10 @@ pub struct Args {
 
 pub fn run(a: Args) -> anyhow::Result<()> {
     let spec = a.sil.spec()?;
-    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
-    if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
-        anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
-    }
+    let rpm = run_rpm(a.rpm, &spec)?;
+    DURATION_S.check(a.duration_s)?;
     let profile = SpeedProfile::constant_rpm(rpm)?;
-    let scn = a.sil.scenario(spec, profile, a.duration_s)?;
+    let scn = a.sil.scenario(spec, profile, a.duration_s, "--duration-s")?;
     let res = experiments::compare(&scn, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
     a.sil.emit(&res, CompareResult::table, CompareResult::write_outputs)
 }

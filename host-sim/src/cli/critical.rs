@@ -1,6 +1,7 @@
 //! `host-sim critical --max-rpm R [--json]`: critical speeds (damped frequency = 1x) up to `R`.
 
 use super::{emit, RotorArgs};
+use host_sim::spec::run_limits::{GRID_POINTS, MAX_RPM_FLAG};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -18,6 +19,8 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    MAX_RPM_FLAG.check(a.max_rpm)?;
+    GRID_POINTS.check_count(a.grid_points)?;
     let res = a.rotor.linear_rotor()?.critical_speeds(a.max_rpm, a.grid_points)?;
     emit(a.json, || res.to_json(), || res.table())
 }

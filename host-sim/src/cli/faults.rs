@@ -6,6 +6,9 @@ use std::path::PathBuf;
 use anyhow::Context;
 use controller_core::law::LawKind;
 use host_sim::faults::{run_campaign, CampaignSettings, FaultClass};
+use host_sim::spec::run_limits::{DURATION_S, RUN_RPM};
+
+use super::prepare_out_dir;
 
 /// The law under test, by its CLI name.
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -58,8 +61,13 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    if !(a.rpm.is_finite() && a.rpm > 0.0 && a.rpm <= 100_000.0) {
-        anyhow::bail!("invalid `--rpm` = {}: expected 0 < rpm <= 100000", a.rpm);
+    RUN_RPM.check(a.rpm)?;
+    DURATION_S.check(a.duration_s)?;
+    if let Some(dir) = &a.out {
+        prepare_out_dir("--out", dir)?;
+    }
+    if let Some(dir) = &a.seed_corpus {
+        prepare_out_dir("--seed-corpus", dir)?;
     }
     let mut s = CampaignSettings {
         speed_rpm: a.rpm,

@@ -15,8 +15,9 @@ pub mod simulate;
 pub mod unbalance;
 
 use clap::{Parser, Subcommand};
-use host_sim::spec::RotorSpec;
-use std::path::PathBuf;
+use host_sim::spec::run_limits::{self, DAMPER_VISCOSITY_PA_S};
+use host_sim::spec::{Bound, Num, RotorSpec, MIN_STEPS_PER_REVOLUTION};
+use std::path::{Path, PathBuf};
 
 /// Full 81-node FE rotor with a magnetorheological squeeze-film damper: analyses and simulations.
 #[derive(Debug, Parser)]
@@ -78,15 +79,67 @@ pub struct RotorArgs {
 pub fn load_spec(config: &Option<PathBuf>) -> anyhow::Result<RotorSpec> {
     Ok(match config {
         None => RotorSpec::default(),
-        Some(path) => RotorSpec::from_override_file(path)?,
+        Some(path) => RotorSpec::from_override_file(path).map_err(|e| anyhow::anyhow!("`--config`: {e}"))?,
     })
 }
 
 impl RotorArgs {
     pub fn linear_rotor(&self) -> anyhow::Result<host_sim::analysis::LinearRotor> {
+        if let Some(mu) = self.damper_viscosity_pa_s {
+            DAMPER_VISCOSITY_PA_S.check(mu)?;
+        }
         let spec = load_spec(&self.config)?;
         Ok(host_sim::analysis::LinearRotor::new(&spec, self.damper_viscosity_pa_s)?)
     }
+}
+
+/// An output directory given by `flag`, checked (and created) before the run so that a path that cannot take
+/// the outputs fails in a second, not after the whole run.
+pub fn prepare_out_dir(flag: &str, dir: &Path) -> anyhow::Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!("`{flag}` {}: exists and is not a directory", dir.display());
+    }
+    std::fs::create_dir_all(dir).map_err(|e| anyhow::anyhow!("`{flag}` {}: cannot create: {e}", dir.display()))?;
+    let probe = dir.join(format!(".host-sim-write-check-{}", std::process::id()));
+    std::fs::write(&probe, b"")
+        .map_err(|e| anyhow::anyhow!("`{flag}` {}: cannot write into it: {e}", dir.display()))?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
+/// The step of a loop that advances `revolution_s` per revolution, from its source (a flag or a spec field):
+/// long enough to end in bounded time, short enough to resolve the revolution.
+pub fn check_step(source: &str, step_s: f64, revolution_s: f64, duration_s: f64) -> anyhow::Result<()> {
+    let max_s = (revolution_s / MIN_STEPS_PER_REVOLUTION as f64).min(run_limits::MAX_STEP_S);
+    if !(step_s.is_finite() && step_s >= run_limits::MIN_STEP_S && step_s <= max_s) {
+        anyhow::bail!(
+            "invalid `{source}`: a step of {} s; expected [{}, {}] s (at least {MIN_STEPS_PER_REVOLUTION} steps per \
+             revolution of {} s, at most {} s)",
+            Num(step_s),
+            Num(run_limits::MIN_STEP_S),
+            Num(max_s),
+            Num(revolution_s),
+            Num(run_limits::MAX_STEP_S)
+        );
+    }
+    if duration_s < step_s {
+        anyhow::bail!(
+            "invalid `--duration-s` = {}: shorter than one step of {} s (`{source}`)",
+            Num(duration_s),
+            Num(step_s)
+        );
+    }
+    let steps = duration_s / step_s;
+    if steps > run_limits::MAX_STEPS {
+        anyhow::bail!(
+            "`{source}` and `--duration-s`: {} steps of {} s for {} s; expected at most {} steps",
+            Num(steps.round()),
+            Num(step_s),
+            Num(duration_s),
+            Num(run_limits::MAX_STEPS)
+        );
+    }
+    Ok(())
 }
 
 /// Print a JSON value on stdout.
@@ -110,12 +163,18 @@ pub fn emit(
 }
 
 /// The validated `--max-rpm` / `--points` pair as an even speed grid from 0, rpm.
-pub fn speed_grid(max_rpm: f64, points: usize, max_points: usize) -> anyhow::Result<Vec<f64>> {
-    if !(max_rpm.is_finite() && max_rpm > 0.0) {
-        anyhow::bail!("invalid --max-rpm {max_rpm}: expected a speed > 0 rpm");
-    }
-    if !(2..=max_points).contains(&points) {
-        anyhow::bail!("invalid --points {points}: expected an integer in 2..={max_points}");
-    }
+pub fn speed_grid(max_rpm: f64, points: usize, points_bound: Bound) -> anyhow::Result<Vec<f64>> {
+    run_limits::MAX_RPM_FLAG.check(max_rpm)?;
+    points_bound.check_count(points)?;
     Ok(host_sim::analysis::campbell::speed_grid_rpm(max_rpm, points))
+}
+
+/// `--modes` for an analysis of `rotor`: at least one, at most its number of modes.
+pub fn check_modes(modes: usize, rotor: &host_sim::analysis::LinearRotor) -> anyhow::Result<()> {
+    run_limits::MODES.check_count(modes)?;
+    let n = rotor.ndof();
+    if modes > n {
+        anyhow::bail!("invalid `--modes` = {modes}: expected an integer in 1..={n} (this rotor has {n} modes)");
+    }
+    Ok(())
 }

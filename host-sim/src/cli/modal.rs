@@ -1,6 +1,7 @@
 //! `host-sim modal --rpm R [--json] [--modes N] [--out DIR]`: damped modes at one speed.
 
-use super::{emit, RotorArgs};
+use super::{check_modes, emit, prepare_out_dir, RotorArgs};
+use host_sim::spec::run_limits::MODAL_RPM;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -22,7 +23,13 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let res = a.rotor.linear_rotor()?.damped_modes_rpm(a.rpm, a.modes)?;
+    MODAL_RPM.check(a.rpm)?;
+    if let Some(dir) = &a.out {
+        prepare_out_dir("--out", dir)?;
+    }
+    let rotor = a.rotor.linear_rotor()?;
+    check_modes(a.modes, &rotor)?;
+    let res = rotor.damped_modes_rpm(a.rpm, a.modes)?;
     if let Some(dir) = &a.out {
         res.write_all(dir)?;
     }

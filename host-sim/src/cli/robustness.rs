@@ -4,7 +4,11 @@
 use host_sim::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RobustParam, RobustnessResult};
 
-use super::compare::SilArgs;
+use super::compare::{run_rpm, SilArgs};
+use host_sim::spec::run_limits::{ALPHA, DURATION_S, RUN_RPM};
+
+/// More factors than a study plots legibly; each is a full set of closed-loop runs.
+const MAX_ALPHAS: usize = 20;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -25,12 +29,19 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let spec = a.sil.spec()?;
-    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
-    if a.alpha.is_empty() {
-        anyhow::bail!("`--alpha` needs at least one factor");
+    if a.alpha.is_empty() || a.alpha.len() > MAX_ALPHAS {
+        anyhow::bail!("invalid `--alpha`: {} factors; expected 1..={MAX_ALPHAS}", a.alpha.len());
     }
-    let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s)?;
+    for &alpha in &a.alpha {
+        ALPHA.check(alpha)?;
+    }
+    if let Some(rpm) = a.rpm {
+        RUN_RPM.check(rpm)?;
+    }
+    DURATION_S.check(a.duration_s)?;
+    let spec = a.sil.spec()?;
+    let rpm = run_rpm(a.rpm, &spec)?;
+    let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s, "--duration-s")?;
     let res = experiments::robustness(&scn, a.param, &a.alpha, a.sil.window_rev, a.sil.progress())?;
     a.sil.emit(&res, RobustnessResult::table, RobustnessResult::write_outputs)
 }

@@ -4,6 +4,7 @@
 use host_sim::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RunupResult};
 use host_sim::spec::rpm_to_rad_s;
+use host_sim::spec::run_limits::{FROM_RPM, RATE_RPM_S, TO_RPM};
 
 use super::compare::SilArgs;
 
@@ -21,14 +22,9 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    for (name, v) in [("--from-rpm", a.from_rpm), ("--to-rpm", a.to_rpm)] {
-        if !(v.is_finite() && v > 0.0 && v <= 100_000.0) {
-            anyhow::bail!("invalid `{name}` = {v}: expected 0 < rpm <= 100000");
-        }
-    }
-    if !(a.rate_rpm_s.is_finite() && a.rate_rpm_s > 0.0) {
-        anyhow::bail!("invalid `--rate-rpm-s` = {}: expected > 0", a.rate_rpm_s);
-    }
+    FROM_RPM.check(a.from_rpm)?;
+    TO_RPM.check(a.to_rpm)?;
+    RATE_RPM_S.check(a.rate_rpm_s)?;
     let ramp_s = (a.to_rpm - a.from_rpm).abs() / a.rate_rpm_s;
     if ramp_s <= 0.0 {
         anyhow::bail!("`--from-rpm` and `--to-rpm` must differ");
@@ -40,7 +36,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         (settle.max(1e-6), rpm_to_rad_s(a.from_rpm)),
         (settle.max(1e-6) + ramp_s, rpm_to_rad_s(a.to_rpm)),
     ])?;
-    let scn = a.sil.scenario(spec, profile, ramp_s)?;
+    let scn = a.sil.scenario(spec, profile, ramp_s, "--rate-rpm-s")?;
     let res = experiments::runup(&scn, a.sil.progress())?;
     a.sil.emit(&res, RunupResult::table, RunupResult::write_outputs)
 }

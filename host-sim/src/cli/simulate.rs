@@ -6,7 +6,8 @@
 //! at rest instead. Statistics are over the last `integration.steady_window_revolutions` (5) revolutions; `wall_s`
 //! and `realtime_factor` time the integration loop only (not the set-up or the output files).
 
-use super::load_spec;
+use super::{check_step, load_spec, prepare_out_dir};
+use host_sim::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use host_sim::integrate::{Plant, SpeedProfile};
 use host_sim::plot::{line_chart, orbit_plot, write_csv, Chart, Series};
 use serde_json::json;
@@ -45,27 +46,35 @@ pub struct Args {
 const MAX_ROWS: usize = 200_000;
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    RUN_RPM.check(a.rpm)?;
+    DURATION_S.check(a.duration_s)?;
+    if let Some(mu) = a.viscosity_pa_s {
+        VISCOSITY_PA_S.check(mu)?;
+    }
+    if let Some(us) = a.dt_us {
+        DT_US.check(us)?;
+    }
+    if let Some(dir) = &a.out {
+        prepare_out_dir("--out", dir)?;
+    }
     let spec = load_spec(&a.config)?;
-    if !(a.rpm.is_finite() && a.rpm > 0.0 && a.rpm <= 100_000.0) {
-        anyhow::bail!("invalid --rpm {}: expected a speed in (0, 100000] rpm", a.rpm);
-    }
-    if !(a.duration_s.is_finite() && a.duration_s > 0.0 && a.duration_s <= 3600.0) {
-        anyhow::bail!("invalid --duration-s {}: expected a time in (0, 3600] s", a.duration_s);
-    }
     let mu = a.viscosity_pa_s.unwrap_or(spec.sfd.mu_f_pa_s);
-    if !(mu.is_finite() && mu >= 0.0) {
-        anyhow::bail!("invalid --viscosity-pa-s {mu}: expected a viscosity >= 0 Pa s");
-    }
     let rev_s = 60.0 / a.rpm;
     let spr = spec.integration.steps_per_revolution.max(1) as f64;
-    let dt_s = match a.dt_us {
-        Some(us) if us.is_finite() && us > 0.0 && us <= 1e5 => us * 1e-6,
-        Some(us) => anyhow::bail!("invalid --dt-us {us}: expected a step in (0, 100000] us"),
-        None => rev_s / spr,
+    let (dt_s, dt_source) = match a.dt_us {
+        Some(us) => (us * 1e-6, "--dt-us"),
+        None => (rev_s / spr, "integration.steps_per_revolution"),
     };
+    check_step(dt_source, dt_s, rev_s, a.duration_s)?;
     let steps = (a.duration_s / dt_s).round().max(1.0) as usize;
     let window_revs = spec.integration.steady_window_revolutions.max(1);
     let window_steps = ((window_revs as f64 * rev_s / dt_s).round() as usize).clamp(1, steps);
+    // a run shorter than the configured window reports the revolutions it really averaged
+    let window_label = if (window_revs as f64 * rev_s / dt_s).round() as usize <= steps {
+        window_revs.to_string()
+    } else {
+        format!("{:.2}", window_steps as f64 * dt_s / rev_s)
+    };
 
     let mut plant = Plant::new(&spec, SpeedProfile::constant_rpm(a.rpm)?)?;
     if !a.from_rest {
@@ -118,7 +127,6 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "realtime_factor": simulated_s / wall_s,
     });
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir)?;
         let header = [
             "t_s",
             "disc_x_um",
@@ -132,11 +140,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         ];
         let columns: Vec<&[f64]> = rec.iter().map(|c| c.as_slice()).collect();
         write_csv(&dir.join("simulate.csv"), &header, &columns)?;
-        std::fs::write(dir.join("simulate.json"), serde_json::to_string_pretty(&out)?)?;
+        let json_path = dir.join("simulate.json");
+        std::fs::write(&json_path, serde_json::to_string_pretty(&out)?)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", json_path.display()))?;
         // Orbit over the statistics window, radius over the whole run.
         let first = rec[0].len().saturating_sub(window_steps / every + 1);
         let title =
-            format!("Disc orbit, node {} ({} rpm, mu {mu} Pa s, last {window_revs} rev)", spec.disc.node, a.rpm);
+            format!("Disc orbit, node {} ({} rpm, mu {mu} Pa s, last {window_label} rev)", spec.disc.node, a.rpm);
         let orbit = Chart::new(title, "x (um)", "y (um)")
             .with(Series::line("disc", rec[1][first..].to_vec(), rec[2][first..].to_vec()))
             .with(Series::line("damper journal", rec[4][first..].to_vec(), rec[5][first..].to_vec()));
@@ -149,7 +159,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "{} rpm, mu {mu} Pa s, {simulated_s} s ({steps} steps of {:.1} us): disc radius over the last {window_revs} rev \
+            "{} rpm, mu {mu} Pa s, {simulated_s} s ({steps} steps of {:.1} us): disc radius over the last {window_label} rev \
              min {:.3} mean {:.3} max {:.3} um, damper eccentricity {:.4}..{:.4}; {wall_s:.3} s wall ({:.1}x real time)",
             a.rpm,
             dt_s * 1e6,

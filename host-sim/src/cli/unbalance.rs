@@ -1,6 +1,7 @@
 //! `host-sim unbalance --max-rpm R [--out DIR] [--json]`: linear unbalance response against speed.
 
-use super::{emit, speed_grid, RotorArgs};
+use super::{emit, prepare_out_dir, speed_grid, RotorArgs};
+use host_sim::spec::run_limits::UNBALANCE_POINTS;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
@@ -22,7 +23,10 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let speeds = speed_grid(a.max_rpm, a.points, 100_000)?;
+    let speeds = speed_grid(a.max_rpm, a.points, UNBALANCE_POINTS)?;
+    if let Some(dir) = &a.out {
+        prepare_out_dir("--out", dir)?;
+    }
     let res = a.rotor.linear_rotor()?.unbalance_sweep(&speeds)?;
     if let Some(dir) = &a.out {
         res.write_all(dir)?;
