@@ -416,6 +416,18 @@ impl RotorSpec {
             ));
         }
         self.validate_segments()?;
+        let thickest_m = s.segments.iter().map(|g| g.diameter_mm * 1e-3).fold(0.0, f64::max);
+        if s.length_m > MAX_SLENDERNESS * thickest_m {
+            return Err(SpecError::invalid(
+                "shaft.length_m",
+                Num(s.length_m),
+                format!(
+                    "at most {} x the thickest segment ({} m): a longer shaft is a rope, not a rotor",
+                    Num(MAX_SLENDERNESS),
+                    Num(thickest_m)
+                ),
+            ));
+        }
         if self.meta.gravity {
             return Err(SpecError::invalid("meta.gravity", true, "false (gravity is not modelled)"));
         }
@@ -431,24 +443,47 @@ impl RotorSpec {
         DISC_OUTER_DIAMETER.check(d.outer_diameter_m)?;
         DISC_THICKNESS.check(d.thickness_m)?;
         DISC_DENSITY.check(d.density_kg_m3)?;
+        // checked even when the local shaft sets the bore: a bad number in a file is a mistake either way
+        if let Some(b) = d.bore_diameter_m {
+            DISC_BORE.check(b)?;
+        }
         let bore = if d.bore_equals_local_shaft_diameter {
             self.node_shaft_diameter_m(d.node).unwrap_or(0.0)
         } else {
-            let b = d.bore_diameter_m.ok_or_else(|| {
+            d.bore_diameter_m.ok_or_else(|| {
                 SpecError::invalid(
                     "disc.bore_diameter_m",
                     "(missing)",
                     "a bore diameter in metres when bore_equals_local_shaft_diameter = false",
                 )
-            })?;
-            DISC_BORE.check(b)?;
-            b
+            })?
         };
         if d.outer_diameter_m <= bore {
             return Err(SpecError::invalid(
                 "disc.outer_diameter_m",
                 Num(d.outer_diameter_m),
                 format!("a diameter larger than the bore ({} m)", Num(bore)),
+            ));
+        }
+        // a thin or slender disc is fine, a "disc" wider than any real one is a typo in a unit
+        let local_m = self.node_shaft_diameter_m(d.node).unwrap_or(0.0);
+        if d.outer_diameter_m > DISC_MAX_DIAMETER_RATIO * local_m {
+            return Err(SpecError::invalid(
+                "disc.outer_diameter_m",
+                Num(d.outer_diameter_m),
+                format!(
+                    "at most {} x the local shaft diameter ({} m at node {})",
+                    Num(DISC_MAX_DIAMETER_RATIO),
+                    Num(local_m),
+                    d.node
+                ),
+            ));
+        }
+        if d.thickness_m > s.length_m {
+            return Err(SpecError::invalid(
+                "disc.thickness_m",
+                Num(d.thickness_m),
+                format!("a thickness no larger than the shaft, shaft.length_m = {} m", Num(s.length_m)),
             ));
         }
         if let Some((mass, id, ip)) = self.disc_properties() {
@@ -673,7 +708,8 @@ pub struct Num(pub f64);
 
 impl std::fmt::Display for Num {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let v = self.0;
+        // 12 significant digits: a unit conversion's round-off (0.1 us = 0.09999999999999999) is not shown
+        let v = format!("{:.11e}", self.0).parse::<f64>().unwrap_or(self.0);
         if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
             write!(f, "{v}")
         } else {
@@ -703,6 +739,11 @@ pub const SFD_MAX_CLEARANCE_RATIO: f64 = 0.05;
 /// Largest mass eccentricity of the unbalance, `mass_radius / rotor mass`, m: far above any balance grade (ISO
 /// 21940 G40 at 1000 rpm is 0.4 mm), so only a typo exceeds it.
 pub const MAX_UNBALANCE_ECCENTRICITY_M: f64 = 1.0e-3;
+
+/// Largest shaft length over its thickest diameter (long drive shafts reach ~100; the default rotor is 56).
+pub const MAX_SLENDERNESS: f64 = 200.0;
+/// Largest disc-to-shaft diameter ratio (real rotors: ~3 for turbine discs to ~30 for thin lab discs).
+pub const DISC_MAX_DIAMETER_RATIO: f64 = 50.0;
 
 pub const SHAFT_LENGTH: Bound = Bound::new("shaft.length_m", 0.05, 50.0, "m");
 pub const SHAFT_ELEMENTS: Bound = Bound::new("shaft.n_elements", 1.0, MAX_ELEMENTS as f64, "");
@@ -835,6 +876,41 @@ pub mod run_limits {
         GRID_POINTS,
         UNBALANCE_POINTS,
     ];
+}
+
+/// The spec field (or step) most likely at fault when a time integration of a valid rig fails, in words for the
+/// error message: the failure itself names only the solver's quantity.
+pub fn plant_failure_hint(spec: &RotorSpec, e: &crate::integrate::PlantError) -> String {
+    use crate::integrate::PlantError;
+    match e {
+        PlantError::Damper { .. } => format!(
+            "the damper journal reached its clearance: most likely `unbalance.mass_radius_kg_m` = {} kg m (too large \
+             an orbit) or `sfd.clearance_m` = {} m (too small a clearance)",
+            Num(spec.unbalance.mass_radius_kg_m),
+            Num(spec.sfd.clearance_m)
+        ),
+        PlantError::NoConvergence { .. } => format!(
+            "most likely the step (`--dt-us` or `integration.steps_per_revolution` = {}) is too long for the \
+             nonlinear supports (`foundation.knb_x_n_m3` = {}, `foundation.knb_y_n_m3` = {})",
+            spec.integration.steps_per_revolution,
+            Num(spec.foundation.knb_x_n_m3),
+            Num(spec.foundation.knb_y_n_m3)
+        ),
+        PlantError::SteadyState { .. } => format!(
+            "an undamped resonance: most likely `bearings.cx_ns_m` = {} / `bearings.cy_ns_m` = {} N s/m and \
+             `sfd.mu_f_pa_s` = {} Pa s leave a mode at the running speed without damping",
+            Num(spec.bearings.cx_ns_m),
+            Num(spec.bearings.cy_ns_m),
+            Num(spec.sfd.mu_f_pa_s)
+        ),
+        PlantError::Factor(_) | PlantError::Band(_) => format!(
+            "the effective stiffness is singular: most likely `bearings.kx_n_m` = {} / `bearings.ky_n_m` = {} N/m or \
+             the step",
+            Num(spec.bearings.kx_n_m),
+            Num(spec.bearings.ky_n_m)
+        ),
+        PlantError::Spec(_) | PlantError::Input { .. } => String::from("see the field named above"),
+    }
 }
 
 /// The text of a config file, read only when `path` is a regular file of at most

@@ -7,6 +7,7 @@
 //! and `realtime_factor` time the integration loop only (not the set-up or the output files).
 
 use super::{check_step, load_spec, prepare_out_dir};
+use host_sim::spec::plant_failure_hint;
 use host_sim::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use host_sim::integrate::{Plant, SpeedProfile};
 use host_sim::plot::{line_chart, orbit_plot, write_csv, Chart, Series};
@@ -76,9 +77,10 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         format!("{:.2}", window_steps as f64 * dt_s / rev_s)
     };
 
-    let mut plant = Plant::new(&spec, SpeedProfile::constant_rpm(a.rpm)?)?;
+    let explain = |e: host_sim::integrate::PlantError| anyhow::anyhow!("{e}; {}", plant_failure_hint(&spec, &e));
+    let mut plant = Plant::new(&spec, SpeedProfile::constant_rpm(a.rpm)?).map_err(explain)?;
     if !a.from_rest {
-        plant.start_from_linear_steady_state(mu)?;
+        plant.start_from_linear_steady_state(mu).map_err(explain)?;
     }
     let every = steps.div_ceil(MAX_ROWS).max(1);
     let cols = 9;
@@ -97,7 +99,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let (mut emin, mut emax) = (f64::INFINITY, 0.0f64);
     let t0 = Instant::now();
     for k in 1..=steps {
-        plant.advance(dt_s, mu)?;
+        plant.advance(dt_s, mu).map_err(explain)?;
         if k > steps - window_steps {
             let r = plant.disc_xy_m()[0].hypot(plant.disc_xy_m()[1]);
             let e = plant.damper_eccentricity();
