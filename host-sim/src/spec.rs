@@ -848,7 +848,7 @@ pub mod run_limits {
     pub const MODES: Bound = Bound::new("--modes", 1.0, 1000.0, "");
     /// Each Campbell or critical-speed grid point is a full eigen-solve; unbalance points are one banded solve.
     pub const CAMPBELL_POINTS: Bound = Bound::new("--points", 2.0, 2000.0, "");
-    pub const GRID_POINTS: Bound = Bound::new("--grid-points", 2.0, 2000.0, "");
+    pub const GRID_POINTS: Bound = Bound::new("--grid-points", 3.0, 2000.0, "");
     pub const UNBALANCE_POINTS: Bound = Bound::new("--points", 2.0, 100_000.0, "");
     /// Config files are a few kB; anything larger is not a rotor override.
     pub const MAX_CONFIG_BYTES: u64 = 1 << 20;

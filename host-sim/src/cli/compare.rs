@@ -172,6 +172,12 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    if let Some(laws) = &a.laws {
+        let known: Vec<String> = host_sim::sil::cases::controlled_cases().into_iter().map(|c| c.label).collect();
+        if let Some(bad) = laws.iter().find(|l| !known.contains(l)) {
+            anyhow::bail!("invalid `--laws` = {bad}: expected one of {}", known.join(", "));
+        }
+    }
     let spec = a.sil.spec()?;
     let rpm = run_rpm(a.rpm, &spec)?;
     DURATION_S.check(a.duration_s)?;
