@@ -417,17 +417,9 @@ impl RotorSpec {
         }
         self.validate_segments()?;
         let thickest_m = s.segments.iter().map(|g| g.diameter_mm * 1e-3).fold(0.0, f64::max);
-        if s.length_m > MAX_SLENDERNESS * thickest_m {
-            return Err(SpecError::invalid(
-                "shaft.length_m",
-                Num(s.length_m),
-                format!(
-                    "at most {} x the thickest segment ({} m): a longer shaft is a rope, not a rotor",
-                    Num(MAX_SLENDERNESS),
-                    Num(thickest_m)
-                ),
-            ));
-        }
+        at_most("shaft.length_m", s.length_m, MAX_SLENDERNESS * thickest_m, || {
+            format!("{} x the thickest segment ({} m): a longer shaft is a rope", Num(MAX_SLENDERNESS), Num(thickest_m))
+        })?;
         if self.meta.gravity {
             return Err(SpecError::invalid("meta.gravity", true, "false (gravity is not modelled)"));
         }
@@ -467,25 +459,10 @@ impl RotorSpec {
         }
         // a thin or slender disc is fine, a "disc" wider than any real one is a typo in a unit
         let local_m = self.node_shaft_diameter_m(d.node).unwrap_or(0.0);
-        if d.outer_diameter_m > DISC_MAX_DIAMETER_RATIO * local_m {
-            return Err(SpecError::invalid(
-                "disc.outer_diameter_m",
-                Num(d.outer_diameter_m),
-                format!(
-                    "at most {} x the local shaft diameter ({} m at node {})",
-                    Num(DISC_MAX_DIAMETER_RATIO),
-                    Num(local_m),
-                    d.node
-                ),
-            ));
-        }
-        if d.thickness_m > s.length_m {
-            return Err(SpecError::invalid(
-                "disc.thickness_m",
-                Num(d.thickness_m),
-                format!("a thickness no larger than the shaft, shaft.length_m = {} m", Num(s.length_m)),
-            ));
-        }
+        at_most("disc.outer_diameter_m", d.outer_diameter_m, DISC_MAX_DIAMETER_RATIO * local_m, || {
+            format!("{} x the local shaft diameter ({} m at node {})", Num(DISC_MAX_DIAMETER_RATIO), Num(local_m), d.node)
+        })?;
+        at_most("disc.thickness_m", d.thickness_m, s.length_m, || "the shaft length, shaft.length_m".into())?;
         if let Some((mass, id, ip)) = self.disc_properties() {
             if let Some(v) = d.mass_kg {
                 derived("disc.mass_kg", v, mass)?;
@@ -537,45 +514,27 @@ impl RotorSpec {
         SFD_RADIUS.check(sfd.radius_m)?;
         SFD_MU_F.check(sfd.mu_f_pa_s)?;
         // short-bearing (pi-film) theory needs a thin film (c << R) and a short land (L <= D)
-        if sfd.clearance_m > SFD_MAX_CLEARANCE_RATIO * sfd.radius_m {
-            return Err(SpecError::invalid(
-                "sfd.clearance_m",
-                Num(sfd.clearance_m),
-                format!(
-                    "a clearance at most {} x the journal radius sfd.radius_m = {} m (thin film)",
-                    Num(SFD_MAX_CLEARANCE_RATIO),
-                    Num(sfd.radius_m)
-                ),
-            ));
-        }
-        if sfd.length_m > 2.0 * sfd.radius_m {
-            return Err(SpecError::invalid(
-                "sfd.length_m",
-                Num(sfd.length_m),
-                format!(
-                    "a land no longer than the journal diameter 2 sfd.radius_m = {} m (short-bearing theory)",
-                    Num(2.0 * sfd.radius_m)
-                ),
-            ));
-        }
-        if sfd.length_m > s.length_m {
-            return Err(SpecError::invalid(
-                "sfd.length_m",
-                Num(sfd.length_m),
-                format!("a film length no longer than the shaft, shaft.length_m = {} m", Num(s.length_m)),
-            ));
-        }
+        at_most("sfd.clearance_m", sfd.clearance_m, SFD_MAX_CLEARANCE_RATIO * sfd.radius_m, || {
+            format!("{} x the journal radius sfd.radius_m (thin film)", Num(SFD_MAX_CLEARANCE_RATIO))
+        })?;
+        at_most("sfd.length_m", sfd.length_m, 2.0 * sfd.radius_m, || {
+            "the journal diameter 2 sfd.radius_m (short-bearing theory)".into()
+        })?;
+        at_most("sfd.length_m", sfd.length_m, s.length_m, || "the shaft length, shaft.length_m".into())?;
         // c0 grows as (L/c)^3: the ranges above alone still allow a film stiffer than any bearing damping
         let c0 = sfd.small_motion_damping_ns_m(sfd.mu_f_pa_s);
         if c0 > DAMPING_MAX_NS_M {
+            // c0 ~ c^-3: the clearance that brings it to the limit
+            let c_min = sfd.clearance_m * (c0 / DAMPING_MAX_NS_M).cbrt();
             return Err(SpecError::invalid(
                 "sfd.clearance_m",
                 Num(sfd.clearance_m),
                 format!(
-                    "a clearance giving a small-motion damping pi mu_f R L^3 / (2 c^3) <= {} N s/m (this one gives {} \
-                     N s/m; raise sfd.clearance_m or lower sfd.length_m / sfd.mu_f_pa_s)",
-                    Num(DAMPING_MAX_NS_M),
-                    Num(c0)
+                    "at least {} m here: the small-motion damping pi mu_f R L^3 / (2 c^3) is {} N s/m, above {} \
+                     (or lower sfd.length_m / sfd.mu_f_pa_s)",
+                    Num(c_min),
+                    Num(c0),
+                    Num(DAMPING_MAX_NS_M)
                 ),
             ));
         }
@@ -591,18 +550,9 @@ impl RotorSpec {
         UNBALANCE.check(u.mass_radius_kg_m)?;
         UNBALANCE_PHASE.check(u.phase_rad)?;
         let mass_kg = self.rotor_mass_kg();
-        if u.mass_radius_kg_m > MAX_UNBALANCE_ECCENTRICITY_M * mass_kg {
-            return Err(SpecError::invalid(
-                "unbalance.mass_radius_kg_m",
-                Num(u.mass_radius_kg_m),
-                format!(
-                    "at most {} kg m: a mass eccentricity of {} m on this {} kg rotor",
-                    Num(MAX_UNBALANCE_ECCENTRICITY_M * mass_kg),
-                    Num(MAX_UNBALANCE_ECCENTRICITY_M),
-                    Num(mass_kg)
-                ),
-            ));
-        }
+        at_most("unbalance.mass_radius_kg_m", u.mass_radius_kg_m, MAX_UNBALANCE_ECCENTRICITY_M * mass_kg, || {
+            format!("a mass eccentricity of {} m on this {} kg rotor", Num(MAX_UNBALANCE_ECCENTRICITY_M), Num(mass_kg))
+        })?;
 
         SPEED.check(self.operation.speed_rpm)?;
         let it = &self.integration;
@@ -941,6 +891,15 @@ pub fn read_config_file(path: &std::path::Path) -> Result<String, SpecError> {
         return Err(fail(format!("more than the {cap}-byte limit for a rotor override")));
     }
     String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))
+}
+
+/// A cross-field rule `value <= limit`, the limit set by other fields (`why` says which).
+fn at_most(field: &str, value: f64, limit: f64, why: impl FnOnce() -> String) -> Result<(), SpecError> {
+    if value <= limit {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(field, Num(value), format!("at most {} ({})", Num(limit), why())))
+    }
 }
 
 fn node_in_range(field: &str, node: usize, n_nodes: usize) -> Result<(), SpecError> {

@@ -84,7 +84,7 @@ fn bad_input_is_an_error_not_a_panic() {
         (vec!["modal", "--rpm=-5"], "rpm"),
         (vec!["modal", "--rpm", "100", "--config", cfg.to_str().unwrap()], "bearings.nodes[1]"),
         (vec!["modal", "--rpm", "100", "--config", "/nonexistent/rotor.toml"], "cannot read"),
-        (vec!["critical", "--max-rpm", "0"], "max speed"),
+        (vec!["critical", "--max-rpm", "0"], "--max-rpm"),
         (vec!["modal", "--rpm", "100", "--damper-viscosity-pa-s=-1"], "viscosity"),
     ];
     for (args, needle) in cases {

@@ -79,6 +79,8 @@ pub fn run(
     let (design, report) = match choice {
         None => fidelity::choose(&rotor, &base, &full)?,
         Some((modes, residual)) => {
+            // the design checks `modes` against the DOFs first, so a count too large is not blamed on damping
+            let d = reduce::design(&rotor, &reduce::DesignOptions { modes, residual, ..base })?;
             for (freqs, &speed_rpm) in full.freqs_hz.iter().zip(&full.options.speeds_rpm) {
                 if freqs.len() < modes {
                     return Err(fidelity::FidelityError::TooFewModes {
@@ -89,7 +91,6 @@ pub fn run(
                     });
                 }
             }
-            let d = reduce::design(&rotor, &reduce::DesignOptions { modes, residual, ..base })?;
             let r = fidelity::evaluate(&rotor, &d, &full);
             (d, r)
         }

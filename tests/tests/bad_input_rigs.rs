@@ -221,6 +221,28 @@ fn generate() -> Vec<Rig> {
         }
         rigs.push(rig(name.into(), &t, true, field));
     }
+    // combinations: three fields at once, each drawn log-uniformly inside its own range (deterministic)
+    let mut rng = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let free: Vec<&Bound> =
+        FIELD_BOUNDS.iter().filter(|b| !b.name.contains('[') && !counts.contains(&b.name)).collect();
+    for k in 0..60 {
+        let mut t = coarse();
+        let mut name = format!("combination {k}:");
+        for _ in 0..3 {
+            let b = free[(next() * free.len() as f64) as usize % free.len()];
+            let lo = if b.min > 0.0 { b.min } else { b.max * 1e-6 };
+            let v = if b.min < 0.0 { b.min + next() * (b.max - b.min) } else { lo * (b.max / lo).powf(next()) };
+            name += &format!(" {} = {v:e}", b.name);
+            t = with(t, b.name, Value::Float(v));
+        }
+        rigs.push(rig(name, &t, false, ""));
+    }
     // the examples on the 80-element default rotor (all refused by validation now)
     for (text, field) in [
         ("[sfd]\nclearance_m = 1e-9", "sfd.clearance_m"),
