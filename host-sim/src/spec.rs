@@ -460,7 +460,12 @@ impl RotorSpec {
         // a thin or slender disc is fine, a "disc" wider than any real one is a typo in a unit
         let local_m = self.node_shaft_diameter_m(d.node).unwrap_or(0.0);
         at_most("disc.outer_diameter_m", d.outer_diameter_m, DISC_MAX_DIAMETER_RATIO * local_m, || {
-            format!("{} x the local shaft diameter ({} m at node {})", Num(DISC_MAX_DIAMETER_RATIO), Num(local_m), d.node)
+            format!(
+                "{} x the local shaft diameter ({} m at node {})",
+                Num(DISC_MAX_DIAMETER_RATIO),
+                Num(local_m),
+                d.node
+            )
         })?;
         at_most("disc.thickness_m", d.thickness_m, s.length_m, || "the shaft length, shaft.length_m".into())?;
         if let Some((mass, id, ip)) = self.disc_properties() {

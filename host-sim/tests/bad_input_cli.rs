@@ -100,19 +100,25 @@ fn tmp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("host-sim-bad-input-{}-{name}", std::process::id()))
 }
 
+/// The numeric flags of one command: each bound and whether it is an integer.
+type Flags = Vec<(Bound, bool)>;
+
 fn generate() -> Vec<Line> {
     let camp_out = tmp("campbell-out");
     let camp_out = camp_out.to_str().unwrap();
     // (command line that is valid on its own, [(flag bound, integer?)])
     let sil = [(NOISE_UM, false), (PERIOD_US, false), (SETTLE_S, false), (WINDOW_REV, false), (FULL_MODES, true)];
-    let table: Vec<(Vec<&str>, Vec<(Bound, bool)>)> = vec![
+    let table: Vec<(Vec<&str>, Flags)> = vec![
         (vec!["modal", "--rpm", "1000"], vec![(MODAL_RPM, false), (MODES, true), (DAMPER_VISCOSITY_PA_S, false)]),
         (vec!["critical", "--max-rpm", "2000", "--grid-points", "3"], vec![(MAX_RPM_FLAG, false), (GRID_POINTS, true)]),
         (
             vec!["campbell", "--max-rpm", "2000", "--points", "3", "--out", camp_out],
             vec![(MAX_RPM_FLAG, false), (CAMPBELL_POINTS, true), (MODES, true)],
         ),
-        (vec!["unbalance", "--max-rpm", "2000", "--points", "5"], vec![(MAX_RPM_FLAG, false), (UNBALANCE_POINTS, true)]),
+        (
+            vec!["unbalance", "--max-rpm", "2000", "--points", "5"],
+            vec![(MAX_RPM_FLAG, false), (UNBALANCE_POINTS, true)],
+        ),
         (
             vec!["simulate", "--rpm", "1000", "--duration-s", "0.05"],
             vec![(RUN_RPM, false), (DURATION_S, false), (DT_US, false), (VISCOSITY_PA_S, false)],
@@ -134,7 +140,6 @@ fn generate() -> Vec<Line> {
             for v in bad_values(b, *integer) {
                 // `--flag=value` so that "-1" and "" are values, not options
                 let mut args = s(base);
-                args.retain_mut(|_| true);
                 let pos = args.iter().position(|a| a == b.name);
                 if let Some(p) = pos {
                     args.drain(p..p + 2);
@@ -277,7 +282,13 @@ fn bad_command_lines_are_refused_by_name_quickly_and_never_panic() {
     for f in ["big.toml", "binary.toml", "field.toml", "a-file", "fifo.toml"] {
         let _ = std::fs::remove_file(tmp(f));
     }
-    println!("{} bad lines, slowest {:?} ({}), total {:.1} s", lines.len(), slowest.0, slowest.1, t0.elapsed().as_secs_f64());
+    println!(
+        "{} bad lines, slowest {:?} ({}), total {:.1} s",
+        lines.len(),
+        slowest.0,
+        slowest.1,
+        t0.elapsed().as_secs_f64()
+    );
     assert!(failures.is_empty(), "{} failures:\n{}", failures.len(), failures.join("\n"));
 }
 

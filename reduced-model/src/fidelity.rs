@@ -39,8 +39,10 @@ pub enum FidelityError {
     #[error("invalid `{field}` = {value}: expected {expected}")]
     Input { field: String, value: String, expected: String },
     /// The rig is valid but the reduction cannot follow it; `hint` names the field most likely at fault.
-    #[error("the full model has only {found} oscillatory modes at {speed_rpm} rpm, fewer than the {needed} modes \
-             retained; {hint}")]
+    #[error(
+        "the full model has only {found} oscillatory modes at {speed_rpm} rpm, fewer than the {needed} modes \
+             retained; {hint}"
+    )]
     TooFewModes { speed_rpm: f64, found: usize, needed: usize, hint: String },
     #[error("fidelity metric `{metric}` is not finite ({value}); {hint}")]
     NonFinite { metric: &'static str, value: f64, hint: String },

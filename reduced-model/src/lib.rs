@@ -95,10 +95,11 @@ pub fn run(
             (d, r)
         }
     };
-    let metrics = report.freq_error_max_pct.iter().map(|&v| ("freq_error_max_pct", v)).chain([
-        ("frf_error_max_pct", report.frf_error_max_pct),
-        ("orbit_error_pct", report.orbit_error_pct),
-    ]);
+    let metrics = report
+        .freq_error_max_pct
+        .iter()
+        .map(|&v| ("freq_error_max_pct", v))
+        .chain([("frf_error_max_pct", report.frf_error_max_pct), ("orbit_error_pct", report.orbit_error_pct)]);
     for (metric, value) in metrics {
         if !value.is_finite() {
             return Err(fidelity::FidelityError::NonFinite { metric, value, hint: overdamping_hint(spec) });

@@ -114,13 +114,20 @@ fn generate() -> Vec<Rig> {
                     .into_iter()
                     .collect(),
                 )]);
-                rigs.push(rig(format!("{path} = {v:e}"), &with(coarse(), "shaft.segments", segs), !inside, "diameter_mm"));
+                rigs.push(rig(
+                    format!("{path} = {v:e}"),
+                    &with(coarse(), "shaft.segments", segs),
+                    !inside,
+                    "diameter_mm",
+                ));
             }
             continue;
         }
         if counts.contains(&path) {
             let (lo, hi) = (b.min as i64, b.max as i64);
-            for (v, inside) in [(lo, true), (hi, true), (lo - 1, false), (hi + 1, false), (-1, false), (i64::MAX, false)] {
+            for (v, inside) in
+                [(lo, true), (hi, true), (lo - 1, false), (hi + 1, false), (-1, false), (i64::MAX, false)]
+            {
                 rigs.push(rig(format!("{path} = {v}"), &with(coarse(), path, Value::Integer(v)), !inside, path));
             }
             rigs.push(rig(format!("{path} = 1.5"), &with(coarse(), path, Value::Float(1.5)), true, path));
@@ -148,10 +155,25 @@ fn generate() -> Vec<Rig> {
         for v in [vec![0, 19], vec![2, COARSE_NODES + 1], vec![2, 2], vec![-3, 19]] {
             rigs.push(rig(format!("{path} = {v:?}"), &with(coarse(), path, arr(&v)), true, path));
         }
-        rigs.push(rig(format!("{path} = [1, {COARSE_NODES}]"), &with(coarse(), path, arr(&[1, COARSE_NODES])), false, path));
-        rigs.push(rig(format!("{path} = [\"a\"]"), &with(coarse(), path, Value::Array(vec![Value::String("a".into())])), true, path));
+        rigs.push(rig(
+            format!("{path} = [1, {COARSE_NODES}]"),
+            &with(coarse(), path, arr(&[1, COARSE_NODES])),
+            false,
+            path,
+        ));
+        rigs.push(rig(
+            format!("{path} = [\"a\"]"),
+            &with(coarse(), path, Value::Array(vec![Value::String("a".into())])),
+            true,
+            path,
+        ));
     }
-    rigs.push(rig("bearings.nodes = []".into(), &with(coarse(), "bearings.nodes", Value::Array(vec![])), true, "bearings.nodes"));
+    rigs.push(rig(
+        "bearings.nodes = []".into(),
+        &with(coarse(), "bearings.nodes", Value::Array(vec![])),
+        true,
+        "bearings.nodes",
+    ));
     // meshes: element counts with matching segments and nodes, at and past the host-sim and reduced-model caps
     for n in [1i64, 2, reduced_model::MAX_ELEMENTS as i64 + 1, MAX_ELEMENTS as i64] {
         let last = n + 1;
@@ -178,7 +200,12 @@ fn generate() -> Vec<Rig> {
         let mut t = coarse();
         t.remove("shaft");
         let text = format!("{}\n[shaft]\nn_elements = 20\nsegments = {segs}\n", toml::to_string(&t).unwrap());
-        rigs.push(Rig { name: format!("segments {what}"), toml: text, must_refuse: true, field: "shaft.segments".into() });
+        rigs.push(Rig {
+            name: format!("segments {what}"),
+            toml: text,
+            must_refuse: true,
+            field: "shaft.segments".into(),
+        });
     }
     // switches, strings and derived values restated wrongly
     for (path, v) in [
@@ -198,9 +225,16 @@ fn generate() -> Vec<Rig> {
     let no_bore = with(coarse(), "disc.bore_equals_local_shaft_diameter", Value::Boolean(false));
     rigs.push(rig("explicit bore missing".into(), &no_bore, true, "disc.bore_diameter_m"));
     // unknown keys and sections
-    for section in ["shaft", "material", "disc", "bearings", "foundation", "sfd", "unbalance", "operation", "integration"] {
+    for section in
+        ["shaft", "material", "disc", "bearings", "foundation", "sfd", "unbalance", "operation", "integration"]
+    {
         let key = "densty_kg_m3";
-        rigs.push(rig(format!("{section}.{key}"), &with(coarse(), &format!("{section}.{key}"), Value::Float(1.0)), true, key));
+        rigs.push(rig(
+            format!("{section}.{key}"),
+            &with(coarse(), &format!("{section}.{key}"), Value::Float(1.0)),
+            true,
+            key,
+        ));
     }
     rigs.push(rig("unknown section".into(), &with(coarse(), "gearbox.ratio", Value::Float(2.0)), true, "gearbox"));
     // cross-field rules, each field inside its own range
@@ -253,7 +287,12 @@ fn generate() -> Vec<Rig> {
         ("[material]\nyoungs_modulus_pa = 1e-300", "material.youngs_modulus_pa"),
         ("[unbalance]\nphase_rad = 1e20", "unbalance.phase_rad"),
     ] {
-        rigs.push(Rig { name: format!("default + {text:?}"), toml: text.into(), must_refuse: true, field: field.into() });
+        rigs.push(Rig {
+            name: format!("default + {text:?}"),
+            toml: text.into(),
+            must_refuse: true,
+            field: field.into(),
+        });
     }
     rigs
 }
@@ -269,7 +308,9 @@ fn names(msg: &str, field: &str) -> bool {
 fn names_any(msg: &str) -> bool {
     let known = FIELD_BOUNDS.iter().map(|b| b.name.split('[').next().unwrap_or(b.name));
     msg.contains("`--")
-        || known.chain(["shaft.n_elements", "bearings.", "sfd.", "disc.", "unbalance.", "foundation."]).any(|k| msg.contains(k))
+        || known
+            .chain(["shaft.n_elements", "bearings.", "sfd.", "disc.", "unbalance.", "foundation."])
+            .any(|k| msg.contains(k))
 }
 
 #[derive(Default)]

@@ -14,9 +14,7 @@ use host_sim::sil::run::LoopSettings;
 use host_sim::spec::RotorSpec;
 
 use super::{check_step, load_spec, prepare_out_dir};
-use host_sim::spec::run_limits::{
-    DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV,
-};
+use host_sim::spec::run_limits::{DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV};
 use host_sim::spec::{rad_s_to_rpm, Num};
 
 /// Options shared by the SIL commands.
@@ -95,7 +93,12 @@ impl SilArgs {
         for rad_s in [fastest_rad_s, end_rad_s] {
             RUN_RPM.check(rad_s_to_rpm(rad_s))?;
         }
-        check_step("--period-us", self.period_us * 1e-6, 2.0 * std::f64::consts::PI / fastest_rad_s, self.settle_s + duration_s)?;
+        check_step(
+            "--period-us",
+            self.period_us * 1e-6,
+            2.0 * std::f64::consts::PI / fastest_rad_s,
+            self.settle_s + duration_s,
+        )?;
         let window_s = self.window_rev * 2.0 * std::f64::consts::PI / end_rad_s;
         if window_s > duration_s {
             anyhow::bail!(
@@ -150,7 +153,9 @@ impl SilArgs {
 pub fn run_rpm(flag: Option<f64>, spec: &RotorSpec) -> anyhow::Result<f64> {
     match flag {
         Some(rpm) => RUN_RPM.check(rpm).map(|_| rpm),
-        None => RUN_RPM.check_as("operation.speed_rpm (the default of --rpm)", spec.operation.speed_rpm).map(|_| spec.operation.speed_rpm),
+        None => RUN_RPM
+            .check_as("operation.speed_rpm (the default of --rpm)", spec.operation.speed_rpm)
+            .map(|_| spec.operation.speed_rpm),
     }
     .map_err(Into::into)
 }

@@ -7,10 +7,10 @@
 //! and `realtime_factor` time the integration loop only (not the set-up or the output files).
 
 use super::{check_step, load_spec, prepare_out_dir};
-use host_sim::spec::plant_failure_hint;
-use host_sim::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use host_sim::integrate::{Plant, SpeedProfile};
 use host_sim::plot::{line_chart, orbit_plot, write_csv, Chart, Series};
+use host_sim::spec::plant_failure_hint;
+use host_sim::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
