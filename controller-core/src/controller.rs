@@ -18,8 +18,8 @@ use crate::actuator::ViscosityMap;
 use crate::damper::SfdGeometry;
 use crate::fuzzy::TsModel;
 use crate::law::{
-    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, OnOff,
-    Passive, SlidingMode,
+    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, Limit,
+    OnOff, Passive, SlidingMode,
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
@@ -70,6 +70,7 @@ pub struct LawSet<const R: usize> {
     pub fuzzy: FuzzyLaw<R>,
     pub passive: Passive,
     pub onoff: OnOff,
+    pub limit: Limit,
 }
 
 impl<const R: usize> LawSet<R> {
@@ -80,6 +81,7 @@ impl<const R: usize> LawSet<R> {
             fuzzy: FuzzyLaw::new(g, ts),
             passive: Passive::new(g, map),
             onoff: OnOff::new(g, map),
+            limit: Limit::new(g, map),
         }
     }
 
@@ -90,6 +92,7 @@ impl<const R: usize> LawSet<R> {
             LawKind::FeedbackLinearization => &mut self.fl,
             LawKind::SlidingMode => &mut self.smc,
             LawKind::Fuzzy => &mut self.fuzzy,
+            LawKind::Limit => &mut self.limit,
         }
     }
 
@@ -105,6 +108,7 @@ impl<const R: usize> LawSet<R> {
         self.fuzzy.reset();
         self.passive.reset();
         self.onoff.reset();
+        self.limit.reset();
     }
 }
 
@@ -652,14 +656,14 @@ mod tests {
         /// Any sequence of frames with any values, ticks and garbage: every command finite and in [0, I_max].
         #[test]
         fn controller_output_always_in_range(
-            law in 0u8..5,
+            law in 0u8..6,
             events in proptest::collection::vec(
                 (0u8..10, any::<u32>(), [any_f32(), any_f32(), any_f32(), any_f32()], any_f32(), any_f32(),
                  proptest::collection::vec(any::<u8>(), 0..40)),
                 1..300),
         ) {
             let kinds = [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode,
-                         LawKind::Fuzzy];
+                         LawKind::Fuzzy, LawKind::Limit];
             let mut ctl = controller(kinds[law as usize]);
             let mut seq = 0u32;
             for (what, jump, probes, current, speed, garbage) in events {

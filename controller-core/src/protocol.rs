@@ -23,7 +23,8 @@ use crate::law::{LawGains, LawKind};
 use crate::supervisor::{Faults, Mode};
 
 /// Protocol version carried in every frame.
-pub const PROTOCOL_VERSION: u8 = 1;
+/// 2: `LawKind::Limit` and the limit law's gains in `LawGains` (the config frame grew by three f32).
+pub const PROTOCOL_VERSION: u8 = 2;
 
 /// What a frame carries (the second byte of every frame).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
@@ -419,14 +420,15 @@ mod tests {
         let mut buf = [0u8; FRAME_MAX];
         let n = encode_actuator(&actuator(), &mut buf).unwrap();
         assert_eq!(decode_sensor(&buf[..n]), Err(FrameError::Kind { found: 2 }));
-        // a version-2 frame with a valid CRC
+        // a frame of the next version with a valid CRC
+        let next = PROTOCOL_VERSION + 1;
         let mut raw = [0u8; 64];
-        let len = postcard::to_slice(&(2u8, FrameKind::Sensor as u8, sensor()), &mut raw).unwrap().len();
+        let len = postcard::to_slice(&(next, FrameKind::Sensor as u8, sensor()), &mut raw).unwrap().len();
         let crc = CRC32.checksum(&raw[..len]).to_le_bytes();
         raw[len..len + 4].copy_from_slice(&crc);
         let mut wire = [0u8; 80];
         let m = cobs::try_encode(&raw[..len + 4], &mut wire).unwrap();
-        assert_eq!(decode_sensor(&wire[..m]), Err(FrameError::Version { found: 2 }));
+        assert_eq!(decode_sensor(&wire[..m]), Err(FrameError::Version { found: next }));
         let needed = encode_sensor(&sensor(), &mut buf).unwrap();
         assert!(matches!(encode_sensor(&sensor(), &mut buf[..needed - 1]), Err(FrameError::BufferTooSmall { .. })));
         assert_eq!(decode_sensor(&[]), Err(FrameError::Empty));

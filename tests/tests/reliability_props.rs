@@ -19,8 +19,14 @@ use proptest::prelude::*;
 
 type Ctl = Controller<STATES, RULES>;
 
-const LAWS: [LawKind; 5] =
-    [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy];
+const LAWS: [LawKind; 6] = [
+    LawKind::Passive,
+    LawKind::OnOff,
+    LawKind::FeedbackLinearization,
+    LawKind::SlidingMode,
+    LawKind::Fuzzy,
+    LawKind::Limit,
+];
 
 fn encode(frame: &Frame) -> Vec<u8> {
     let mut buf = [0u8; FRAME_MAX];
@@ -92,12 +98,12 @@ fn op() -> impl Strategy<Value = Op> {
             .prop_map(|(n, probes_m, speed_rad_s, current_a)| Op::Plausible { n, probes_m, speed_rad_s, current_a }),
         2 => Just(Op::Tick),
         1 => proptest::collection::vec(any::<u8>(), 0..200).prop_map(Op::Bytes),
-        1 => (0usize..5, proptest::array::uniform14(reading(1e3)), reading(3.0))
+        1 => (0usize..LAWS.len(), proptest::array::uniform17(reading(1e3)), reading(3.0))
             .prop_map(|(law, gains, safe_current_a)| Op::Config { law, gains, safe_current_a }),
     ]
 }
 
-fn gains_of(v: &[f32; 14]) -> LawGains {
+fn gains_of(v: &[f32; 17]) -> LawGains {
     LawGains {
         fl_k1: v[0],
         fl_k2: v[1],
@@ -113,6 +119,9 @@ fn gains_of(v: &[f32; 14]) -> LawGains {
         passive_current_a: v[11],
         onoff_high_m: v[12],
         onoff_low_m: v[13],
+        limit_r_set_m: v[14],
+        limit_attack_a: v[15],
+        limit_release_a: v[16],
     }
 }
 
@@ -193,7 +202,7 @@ proptest! {
     }
 
     #[test]
-    fn the_controller_always_commands_a_finite_current_in_range(law in 0usize..5, ops in proptest::collection::vec(op(), 1..40)) {
+    fn the_controller_always_commands_a_finite_current_in_range(law in 0usize..LAWS.len(), ops in proptest::collection::vec(op(), 1..40)) {
         let mut c = default_controller(LAWS[law]);
         let (mut seq, mut time_us) = (0u32, 0u64);
         for o in ops {

@@ -25,6 +25,7 @@ pub enum PilLaw {
     Fl,
     Smc,
     Fuzzy,
+    Limit,
 }
 
 impl PilLaw {
@@ -33,6 +34,7 @@ impl PilLaw {
             PilLaw::Fl => LawKind::FeedbackLinearization,
             PilLaw::Smc => LawKind::SlidingMode,
             PilLaw::Fuzzy => LawKind::Fuzzy,
+            PilLaw::Limit => LawKind::Limit,
         }
     }
 
@@ -41,6 +43,7 @@ impl PilLaw {
             PilLaw::Fl => "fl",
             PilLaw::Smc => "smc",
             PilLaw::Fuzzy => "fuzzy",
+            PilLaw::Limit => "limit",
         }
     }
 }
@@ -59,6 +62,9 @@ pub struct PilArgs {
     /// Seed of the sensor noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Setpoint of the `limit` law: the maximum disc orbit radius to hold (um).
+    #[arg(long, value_name = "UM")]
+    pub limit_um: Option<f64>,
     /// Open-loop settling on the host before the law starts (s).
     #[arg(long, default_value_t = 0.5)]
     pub settle_s: f64,
@@ -107,7 +113,11 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
     if !(a.settle_s.is_finite() && (0.0..=100.0).contains(&a.settle_s)) {
         anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", a.settle_s);
     }
-    let scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
+    let mut scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
+    if let Some(um) = a.limit_um {
+        scn.gains.limit_r_set_m = (um * 1e-6) as f32;
+        scn.gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
+    }
     let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).context("building the QEMU firmware")?;
     eprintln!("pil: settling the plant open loop for {} s on the host", a.settle_s);
     let prep = scn.prepare()?;

@@ -21,8 +21,14 @@ use libfuzzer_sys::fuzz_target;
 
 type Ctl = Controller<STATES, RULES>;
 
-const LAWS: [LawKind; 5] =
-    [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy];
+const LAWS: [LawKind; 6] = [
+    LawKind::Passive,
+    LawKind::OnOff,
+    LawKind::FeedbackLinearization,
+    LawKind::SlidingMode,
+    LawKind::Fuzzy,
+    LawKind::Limit,
+];
 
 /// Reads the fuzzer's bytes in order, zeros once exhausted.
 struct Input<'a>(&'a [u8]);
@@ -88,6 +94,9 @@ fn gains(inp: &mut Input) -> LawGains {
         &mut g.passive_current_a,
         &mut g.onoff_high_m,
         &mut g.onoff_low_m,
+        &mut g.limit_r_set_m,
+        &mut g.limit_attack_a,
+        &mut g.limit_release_a,
     ] {
         // keep most defaults, so that accepted configurations are common
         if inp.byte() & 3 == 0 {

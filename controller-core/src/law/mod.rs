@@ -24,6 +24,8 @@ pub enum LawKind {
     SlidingMode = 3,
     /// Feedback linearisation on `y` with `Q` from the Takagi-Sugeno damper model (Eqs. 33-35).
     Fuzzy = 4,
+    /// Vibration limit: holds the per-revolution maximum disc radius at `limit_r_set_m` with the least current.
+    Limit = 5,
 }
 
 /// Gains of every law (SI). Defaults: paper Tables 3 (FL), 4 (SMC), 5 (fuzzy); baselines and guards are ours.
@@ -60,6 +62,13 @@ pub struct LawGains {
     pub onoff_high_m: f32,
     /// On-off law: no current once the disc radius falls below this, m (<= `onoff_high_m`).
     pub onoff_low_m: f32,
+    /// Limit law: the maximum disc orbit radius to hold, m.
+    pub limit_r_set_m: f32,
+    /// Limit law: current added per revolution per unit relative excess of the envelope over the setpoint, A.
+    pub limit_attack_a: f32,
+    /// Limit law: current removed per revolution per unit relative deficit below the setpoint, A
+    /// (<= `limit_attack_a`: current comes off slowly, so envelope noise cannot make it chatter).
+    pub limit_release_a: f32,
 }
 
 impl Default for LawGains {
@@ -79,9 +88,17 @@ impl Default for LawGains {
             passive_current_a: 0.0,
             onoff_high_m: 50.0e-6,
             onoff_low_m: 30.0e-6,
+            limit_r_set_m: 80.0e-6,
+            limit_attack_a: 1.0,
+            limit_release_a: 0.25,
         }
     }
 }
+
+/// Largest accepted limit setpoint, m: far beyond any squeeze-film clearance, so only a unit mistake hits it.
+pub const LIMIT_R_SET_MAX_M: f32 = 0.01;
+/// Largest accepted limit gain, A per unit relative error per revolution: beyond it one revolution jumps I_max.
+pub const LIMIT_GAIN_MAX_A: f32 = 100.0;
 
 impl LawGains {
     /// Checks signs and finiteness of every gain; names the first bad field.
@@ -103,18 +120,32 @@ impl LawGains {
         if self.onoff_low_m > self.onoff_high_m {
             return Err(ParamError { field: "onoff_low_m", expected: "<= onoff_high_m" });
         }
+        check_positive("limit_r_set_m", self.limit_r_set_m)?;
+        if self.limit_r_set_m > LIMIT_R_SET_MAX_M {
+            return Err(ParamError { field: "limit_r_set_m", expected: "<= 0.01 m" });
+        }
+        check_non_negative("limit_attack_a", self.limit_attack_a)?;
+        if self.limit_attack_a > LIMIT_GAIN_MAX_A {
+            return Err(ParamError { field: "limit_attack_a", expected: "<= 100 A" });
+        }
+        check_non_negative("limit_release_a", self.limit_release_a)?;
+        if self.limit_release_a > self.limit_attack_a {
+            return Err(ParamError { field: "limit_release_a", expected: "<= limit_attack_a" });
+        }
         Ok(())
     }
 }
 
 mod fl;
 mod fuzzy;
+mod limit;
 mod onoff;
 mod passive;
 mod smc;
 
 pub use fl::FeedbackLinearization;
 pub use fuzzy::FuzzyLaw;
+pub use limit::{Limit, MAX_WINDOW_PERIODS};
 pub use onoff::OnOff;
 pub use passive::Passive;
 pub use smc::SlidingMode;
@@ -198,7 +229,8 @@ pub trait ControlLaw {
 
 /// The semi-active clip: a demand below `mu_f` means no current, above `mu_max` full current.
 ///
-/// No law integrates, so nothing winds up against this clip; the observer is fed the viscosity actually applied
+/// The one law that integrates ([`Limit`]) clamps its own integrator to `[0, I_max]`, so nothing winds up against
+/// this clip; the observer is fed the viscosity actually applied
 /// (from the measured coil current), not the demand.
 pub fn semi_active_current_a(map: &ViscosityMap, demand: &Demand) -> f32 {
     map.current_a(demand.viscosity_pa_s)
@@ -356,6 +388,9 @@ pub(crate) mod test_support {
                 onoff_high_m: ton,
                 onoff_low_m: ton / 2.0,
                 passive_current_a: eta,
+                limit_r_set_m: rc + 1e-6,
+                limit_attack_a: eta,
+                limit_release_a: eta / 4.0,
                 ..LawGains::default()
             },
         )
@@ -368,12 +403,13 @@ pub(crate) mod test_support {
         #[test]
         fn every_law_gives_a_finite_current_in_range(inp in any_input(), g in any_gains(), steps in 1usize..4) {
             let map = ViscosityMap::default();
-            let mut laws: [&mut dyn ControlLaw; 5] = [
+            let mut laws: [&mut dyn ControlLaw; 6] = [
                 &mut FeedbackLinearization::new(&g),
                 &mut SlidingMode::new(&g),
                 &mut FuzzyLaw::new(&g, ts2()),
                 &mut Passive::new(&g, map),
                 &mut OnOff::new(&g, map),
+                &mut Limit::new(&g, map),
             ];
             for law in laws.iter_mut() {
                 for _ in 0..steps {

@@ -42,6 +42,9 @@ pub struct SilArgs {
     /// Modes kept in the full-state laws' disc-acceleration rows (0: the exact inverse mass matrix, all modes).
     #[arg(long, default_value_t = 4)]
     pub full_modes: usize,
+    /// Setpoint of the `limit` law: the maximum disc orbit radius to hold (um).
+    #[arg(long, value_name = "UM")]
+    pub limit_um: Option<f64>,
     /// JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -69,13 +72,18 @@ impl SilArgs {
         settings.sensors.probe_noise_rms_m = self.noise_um * 1e-6;
         settings.actuator = actuator;
         settings.validate()?;
+        let mut gains = LawGains::default();
+        if let Some(um) = self.limit_um {
+            gains.limit_r_set_m = (um * 1e-6) as f32;
+        }
+        gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
         Ok(Scenario {
             plant_spec: spec.clone(),
             nominal_spec: spec,
             profile,
             settle_s: self.settle_s,
             settings,
-            gains: LawGains::default(),
+            gains,
             full_modes: (self.full_modes > 0).then_some(self.full_modes),
         })
     }
@@ -111,7 +119,8 @@ pub struct Args {
     /// Closed-loop duration after the settle (s).
     #[arg(long, default_value_t = 2.0)]
     pub duration_s: f64,
-    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, fl-full, smc-full, fuzzy-full); the
+    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, fl-full, smc-full,
+    /// fuzzy-full); the
     /// baselines and the constant-current sweep always run.
     #[arg(long, value_delimiter = ',')]
     pub laws: Option<Vec<String>>,

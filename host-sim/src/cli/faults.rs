@@ -15,6 +15,7 @@ pub enum Law {
     Fuzzy,
     OnOff,
     Passive,
+    Limit,
 }
 
 impl Law {
@@ -25,6 +26,7 @@ impl Law {
             Law::Fuzzy => LawKind::Fuzzy,
             Law::OnOff => LawKind::OnOff,
             Law::Passive => LawKind::Passive,
+            Law::Limit => LawKind::Limit,
         }
     }
 }

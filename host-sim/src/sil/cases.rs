@@ -65,6 +65,7 @@ pub fn controlled_cases() -> Vec<Case> {
         Case::new("fl", LawSpec::Core(LawKind::FeedbackLinearization)),
         Case::new("smc", LawSpec::Core(LawKind::SlidingMode)),
         Case::new("fuzzy", LawSpec::Core(LawKind::Fuzzy)),
+        Case::new("limit", LawSpec::Core(LawKind::Limit)),
         Case::new("fl-full", LawSpec::Full(LawKind::FeedbackLinearization)),
         Case::new("smc-full", LawSpec::Full(LawKind::SlidingMode)),
         Case::new("fuzzy-full", LawSpec::Full(LawKind::Fuzzy)),

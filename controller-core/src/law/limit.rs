@@ -1,0 +1,239 @@
+//! Vibration-limit regulator: holds the disc's maximum orbit radius at `r_set` with the least coil current.
+//!
+//! Why a slowly moving, nearly constant current: in steady synchronous whirl the damping the film gives follows the
+//! mean viscosity, hence the mean current, while the coil power follows the mean of `I^2 >= (mean I)^2`. Any
+//! modulation at 1x or 2x buys the same mean damping for more power, so the cheapest way to hold a radius is the
+//! constant current that gives it, and the law is built to converge to one:
+//!
+//! - the measured quantity is the per-revolution envelope (maximum) of the estimated disc radius, not the
+//!   instantaneous radius, so the 1x/2x shape of the orbit never reaches the coil;
+//! - the revolution is counted on the estimated whirl angle of the disc (the signed sum of its angle increments
+//!   reaching 2 pi), which needs neither the keyphasor nor the control period, and is a whirl cycle for any whirl
+//!   direction; a window closes after at most [`MAX_WINDOW_PERIODS`] periods when the orbit does not go round the
+//!   origin (a tiny or offset orbit);
+//! - once per window the current integrates the relative envelope error, `attack` A per unit excess when the
+//!   envelope is above `r_set` (vibration grows fast, e.g. after an unbalance change) and `release` A per unit
+//!   deficit below it (current is only taken back slowly, so noise on the envelope cannot make it chatter);
+//! - anti-windup: the integrator itself is clamped to `[0, I_max]`, so a setpoint below what `I_max` reaches
+//!   parks at `I_max` and comes off it at the first window below `r_set`, and a setpoint above the uncontrolled
+//!   orbit parks at 0 A.
+
+use super::{finite_demand, ControlLaw, Demand, LawGains, LawInput};
+use crate::actuator::{clamp_current_a, ViscosityMap};
+
+/// Longest envelope window, periods (0.2 s at the default 100 us period: one revolution at 300 rpm).
+pub const MAX_WINDOW_PERIODS: u32 = 2000;
+
+const TAU: f32 = core::f32::consts::TAU;
+
+/// A sum of f32 angle increments may land just short of 2 pi on a full turn; a window closes this close to it.
+const TURN_ROUNDING_RAD: f32 = 1.0e-3;
+
+/// The limit law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Limit {
+    pub r_set_m: f32,
+    /// Current added per window per unit relative excess of the envelope over `r_set`, A.
+    pub attack_a: f32,
+    /// Current removed per window per unit relative deficit of the envelope below `r_set`, A.
+    pub release_a: f32,
+    pub map: ViscosityMap,
+    current_a: f32,
+    last_pos_m: Option<[f32; 2]>,
+    angle_rad: f32,
+    window_max_m: f32,
+    window_periods: u32,
+    /// Envelope of the last closed window minus `r_set`, m (the law's error signal).
+    last_error_m: f32,
+}
+
+impl Limit {
+    pub fn new(g: &LawGains, map: ViscosityMap) -> Self {
+        Limit {
+            r_set_m: g.limit_r_set_m,
+            attack_a: g.limit_attack_a,
+            release_a: g.limit_release_a,
+            map,
+            current_a: 0.0,
+            last_pos_m: None,
+            angle_rad: 0.0,
+            window_max_m: 0.0,
+            window_periods: 0,
+            last_error_m: 0.0,
+        }
+    }
+
+    /// The integrator's current, A (in `[0, I_max]`).
+    pub fn current_a(&self) -> f32 {
+        self.current_a
+    }
+
+    /// Closes the envelope window: one integrator update from its maximum.
+    fn close_window(&mut self) {
+        let error_m = self.window_max_m - self.r_set_m;
+        let rel = error_m / self.r_set_m.max(f32::MIN_POSITIVE);
+        let gain = if rel > 0.0 { self.attack_a } else { self.release_a };
+        let next = self.current_a + gain * rel;
+        if next.is_finite() {
+            self.current_a = clamp_current_a(next, self.map.i_max_a);
+        }
+        self.last_error_m = error_m;
+        self.angle_rad = 0.0;
+        self.window_max_m = 0.0;
+        self.window_periods = 0;
+    }
+}
+
+impl ControlLaw for Limit {
+    fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
+        let pos = input.est.disc_pos_m;
+        let r = libm::hypotf(pos[0], pos[1]);
+        if r.is_finite() {
+            if let Some([px, py]) = self.last_pos_m {
+                // the angle swept since the last period, in (-pi, pi]
+                let d = libm::atan2f(px * pos[1] - py * pos[0], px * pos[0] + py * pos[1]);
+                if d.is_finite() {
+                    self.angle_rad += d;
+                }
+            }
+            self.last_pos_m = Some(pos);
+            self.window_max_m = self.window_max_m.max(r);
+            self.window_periods = self.window_periods.saturating_add(1);
+            if libm::fabsf(self.angle_rad) >= TAU - TURN_ROUNDING_RAD {
+                // keep what was swept past the full turn, so windows stay one revolution long on average
+                let left = self.angle_rad - libm::copysignf(TAU, self.angle_rad);
+                self.close_window();
+                self.angle_rad = left;
+            } else if self.window_periods >= MAX_WINDOW_PERIODS {
+                self.close_window();
+            }
+        } else {
+            // a non-finite estimate says nothing about the orbit: drop the partial window, hold the current
+            self.last_pos_m = None;
+            self.angle_rad = 0.0;
+            self.window_max_m = 0.0;
+            self.window_periods = 0;
+        }
+        finite_demand(self.map.viscosity_pa_s(self.current_a), self.last_error_m, 0.0)
+    }
+
+    fn reset(&mut self) {
+        *self = Limit::new(
+            &LawGains {
+                limit_r_set_m: self.r_set_m,
+                limit_attack_a: self.attack_a,
+                limit_release_a: self.release_a,
+                ..LawGains::default()
+            },
+            self.map,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::test_support::orbit_input;
+    use super::super::semi_active_current_a;
+    use super::*;
+
+    const PER_REV: u32 = 600;
+
+    /// A law fed a circular orbit, one sample per call, `PER_REV` samples per revolution.
+    struct Drive {
+        law: Limit,
+        k: i64,
+    }
+
+    impl Drive {
+        fn new() -> Self {
+            let g = LawGains { limit_r_set_m: 80e-6, limit_attack_a: 1.0, limit_release_a: 0.25, ..LawGains::default() };
+            let mut law = Limit::new(&g, ViscosityMap::default());
+            // a first, negligible sample at angle 0: the next one sweeps exactly one step
+            law.viscosity_demand(&orbit_input(1e-9, 0.0, 104.7, 0.0));
+            Drive { law, k: 0 }
+        }
+
+        /// `revolutions` turns at radius `r` (`dir` = +1 forward, -1 backward); the last current.
+        fn run(&mut self, r: f32, revolutions: u32, dir: i64) -> f32 {
+            let map = self.law.map;
+            let mut i = 0.0;
+            for _ in 0..PER_REV * revolutions {
+                self.k += dir;
+                let phi = TAU * (self.k % PER_REV as i64) as f32 / PER_REV as f32;
+                i = semi_active_current_a(&map, &self.law.viscosity_demand(&orbit_input(r, phi, 104.7, 0.0)));
+            }
+            i
+        }
+    }
+
+    #[test]
+    fn one_update_per_revolution_with_fast_attack_and_slow_release() {
+        let mut d = Drive::new();
+        // 100 um against 80 um: +25 % excess, attack 1 A per unit -> 0.25 A after each revolution
+        assert!((d.run(100e-6, 1, 1) - 0.25).abs() < 1e-6);
+        assert!((d.run(100e-6, 1, 1) - 0.5).abs() < 1e-6);
+        assert!((d.law.last_error_m - 20e-6).abs() < 1e-9);
+        // 60 um: -25 %, release 0.25 A per unit -> -0.0625 A per revolution
+        let i3 = d.run(60e-6, 1, 1);
+        assert!((i3 - 0.4375).abs() < 1e-5, "{i3}");
+        // within a revolution nothing changes, whatever the radius does: the coil sees a constant current
+        let before = d.law.current_a();
+        for k in 1..PER_REV - 1 {
+            let phi = TAU * k as f32 / PER_REV as f32;
+            d.law.viscosity_demand(&orbit_input(200e-6 + 1e-4 * libm::sinf(2.0 * phi), phi, 104.7, 0.0));
+        }
+        assert_eq!(d.law.current_a(), before);
+    }
+
+    #[test]
+    fn a_thousand_revolutions_close_a_thousand_windows() {
+        let mut d = Drive::new();
+        d.law.attack_a = 1e-3;
+        d.law.release_a = 1e-3;
+        d.run(100e-6, 1000, 1);
+        // each window +0.25e-3 A: no window lost or doubled by the rounding of the angle sum
+        assert!((d.law.current_a() - 0.25).abs() < 1e-4, "{}", d.law.current_a());
+    }
+
+    #[test]
+    fn anti_windup_at_both_ends() {
+        let mut d = Drive::new();
+        assert_eq!(d.run(400e-6, 20, 1), 2.0, "unreachable setpoint parks at I_max");
+        assert!(d.run(70e-6, 1, 1) < 2.0, "the first revolution under the setpoint takes current off");
+        let mut d = Drive::new();
+        assert_eq!(d.run(10e-6, 5, 1), 0.0, "setpoint above the orbit parks at 0 A");
+        assert!(d.run(90e-6, 1, 1) > 0.0, "and leaves it at the first revolution above");
+    }
+
+    #[test]
+    fn backward_whirl_and_orbits_that_miss_the_origin_still_close_windows() {
+        let mut d = Drive::new();
+        assert!((d.run(100e-6, 2, -1) - 0.5).abs() < 1e-6, "two backward revolutions");
+        // a still disc off the origin sweeps no angle: windows close on the period cap
+        let mut l = Drive::new().law;
+        l.reset();
+        let mut inp = LawInput::default();
+        inp.est.disc_pos_m = [100e-6, 0.0];
+        for _ in 0..MAX_WINDOW_PERIODS {
+            assert_eq!(l.current_a(), 0.0);
+            l.viscosity_demand(&inp);
+        }
+        assert!((l.current_a() - 0.25).abs() < 1e-6);
+    }
+
+    #[test]
+    fn non_finite_estimates_hold_the_current() {
+        let mut d = Drive::new();
+        d.run(100e-6, 2, 1);
+        let i = d.law.current_a();
+        let mut inp = LawInput::default();
+        inp.est.disc_pos_m = [f32::NAN, 1.0];
+        for _ in 0..5000 {
+            assert!(d.law.viscosity_demand(&inp).viscosity_pa_s.is_finite());
+        }
+        assert_eq!(d.law.current_a(), i);
+        d.law.reset();
+        assert_eq!(d.law.current_a(), 0.0);
+        assert_eq!((d.law.r_set_m, d.law.attack_a, d.law.release_a), (80e-6, 1.0, 0.25));
+    }
+}
