@@ -120,8 +120,8 @@ fn gains_of(v: &[f32; 17]) -> LawGains {
         onoff_high_m: v[12],
         onoff_low_m: v[13],
         limit_r_set_m: v[14],
-        limit_attack_a: v[15],
-        limit_release_a: v[16],
+        limit_attack_gain: v[15],
+        limit_release_gain: v[16],
     }
 }
 

@@ -95,8 +95,8 @@ fn gains(inp: &mut Input) -> LawGains {
         &mut g.onoff_high_m,
         &mut g.onoff_low_m,
         &mut g.limit_r_set_m,
-        &mut g.limit_attack_a,
-        &mut g.limit_release_a,
+        &mut g.limit_attack_gain,
+        &mut g.limit_release_gain,
     ] {
         // keep most defaults, so that accepted configurations are common
         if inp.byte() & 3 == 0 {

@@ -11,20 +11,30 @@
 //!   reaching 2 pi), which needs neither the keyphasor nor the control period, and is a whirl cycle for any whirl
 //!   direction; a window closes after at most [`MAX_WINDOW_PERIODS`] periods when the orbit does not go round the
 //!   origin (a tiny or offset orbit);
-//! - once per window the current integrates the relative envelope error, `attack` A per unit excess when the
-//!   envelope is above `r_set` (vibration grows fast, e.g. after an unbalance change) and `release` A per unit
-//!   deficit below it (current is only taken back slowly, so noise on the envelope cannot make it chatter);
+//! - once per window the viscosity, not the current, is the integrator, and it moves multiplicatively:
+//!   `mu <- mu (env / r_set)^g`. Near a resonance the orbit radius goes as 1 / damping and the film damping as the
+//!   viscosity, so this is a Newton step scaled by `g` whatever the operating point; off resonance the radius is
+//!   less sensitive and the same `g` is merely slower (measured on the default rotor: `d ln r / d ln mu` is
+//!   -0.3 .. -1 between 1000 rpm and the first critical speed). `g` is `attack` when the envelope is above `r_set`
+//!   (vibration grows fast, e.g. after an unbalance change) and `release` below it (current comes off slowly, so
+//!   envelope noise cannot make it chatter);
 //! - anti-windup: the integrator itself is clamped to `[0, I_max]`, so a setpoint below what `I_max` reaches
 //!   parks at `I_max` and comes off it at the first window below `r_set`, and a setpoint above the uncontrolled
 //!   orbit parks at 0 A.
 
 use super::{finite_demand, ControlLaw, Demand, LawGains, LawInput};
-use crate::actuator::{clamp_current_a, ViscosityMap};
+use crate::actuator::ViscosityMap;
 
 /// Longest envelope window, periods (0.2 s at the default 100 us period: one revolution at 300 rpm).
 pub const MAX_WINDOW_PERIODS: u32 = 2000;
 
 const TAU: f32 = core::f32::consts::TAU;
+
+/// The viscosity update multiplies from at least this fraction of `mu_max` (only matters when `mu_f` is tiny).
+const VISCOSITY_FLOOR_FRACTION: f32 = 0.1;
+
+/// Envelope ratios below this count as this (one window can at most divide the viscosity by `1/RATIO_FLOOR^g`).
+const RATIO_FLOOR: f32 = 0.1;
 
 /// A sum of f32 angle increments may land just short of 2 pi on a full turn; a window closes this close to it.
 const TURN_ROUNDING_RAD: f32 = 1.0e-3;
@@ -33,12 +43,13 @@ const TURN_ROUNDING_RAD: f32 = 1.0e-3;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limit {
     pub r_set_m: f32,
-    /// Current added per window per unit relative excess of the envelope over `r_set`, A.
-    pub attack_a: f32,
-    /// Current removed per window per unit relative deficit of the envelope below `r_set`, A.
-    pub release_a: f32,
+    /// Exponent `g` of the viscosity update per window when the envelope is above `r_set`.
+    pub attack_gain: f32,
+    /// Exponent `g` of the viscosity update per window when the envelope is below `r_set`.
+    pub release_gain: f32,
     pub map: ViscosityMap,
-    current_a: f32,
+    /// The integrator, in `[mu_f, mu_max]`, Pa s.
+    viscosity_pa_s: f32,
     last_pos_m: Option<[f32; 2]>,
     angle_rad: f32,
     window_max_m: f32,
@@ -51,10 +62,10 @@ impl Limit {
     pub fn new(g: &LawGains, map: ViscosityMap) -> Self {
         Limit {
             r_set_m: g.limit_r_set_m,
-            attack_a: g.limit_attack_a,
-            release_a: g.limit_release_a,
+            attack_gain: g.limit_attack_gain,
+            release_gain: g.limit_release_gain,
             map,
-            current_a: 0.0,
+            viscosity_pa_s: map.mu_f_pa_s,
             last_pos_m: None,
             angle_rad: 0.0,
             window_max_m: 0.0,
@@ -65,17 +76,20 @@ impl Limit {
 
     /// The integrator's current, A (in `[0, I_max]`).
     pub fn current_a(&self) -> f32 {
-        self.current_a
+        self.map.current_a(self.viscosity_pa_s)
     }
 
     /// Closes the envelope window: one integrator update from its maximum.
     fn close_window(&mut self) {
         let error_m = self.window_max_m - self.r_set_m;
-        let rel = error_m / self.r_set_m.max(f32::MIN_POSITIVE);
-        let gain = if rel > 0.0 { self.attack_a } else { self.release_a };
-        let next = self.current_a + gain * rel;
+        let ratio = self.window_max_m / self.r_set_m;
+        let gain = if ratio > 1.0 { self.attack_gain } else { self.release_gain };
+        // a fluid with (almost) no field-off viscosity still needs a base to multiply from
+        let base = self.viscosity_pa_s.max(VISCOSITY_FLOOR_FRACTION * self.map.mu_max_pa_s());
+        // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
+        let next = base * libm::powf(ratio.max(RATIO_FLOOR), gain);
         if next.is_finite() {
-            self.current_a = clamp_current_a(next, self.map.i_max_a);
+            self.viscosity_pa_s = self.map.clip_viscosity_pa_s(next);
         }
         self.last_error_m = error_m;
         self.angle_rad = 0.0;
@@ -114,15 +128,15 @@ impl ControlLaw for Limit {
             self.window_max_m = 0.0;
             self.window_periods = 0;
         }
-        finite_demand(self.map.viscosity_pa_s(self.current_a), self.last_error_m, 0.0)
+        finite_demand(self.viscosity_pa_s, self.last_error_m, 0.0)
     }
 
     fn reset(&mut self) {
         *self = Limit::new(
             &LawGains {
                 limit_r_set_m: self.r_set_m,
-                limit_attack_a: self.attack_a,
-                limit_release_a: self.release_a,
+                limit_attack_gain: self.attack_gain,
+                limit_release_gain: self.release_gain,
                 ..LawGains::default()
             },
             self.map,
@@ -146,7 +160,12 @@ mod tests {
 
     impl Drive {
         fn new() -> Self {
-            let g = LawGains { limit_r_set_m: 80e-6, limit_attack_a: 1.0, limit_release_a: 0.25, ..LawGains::default() };
+            let g = LawGains {
+                limit_r_set_m: 80e-6,
+                limit_attack_gain: 1.0,
+                limit_release_gain: 0.25,
+                ..LawGains::default()
+            };
             let mut law = Limit::new(&g, ViscosityMap::default());
             // a first, negligible sample at angle 0: the next one sweeps exactly one step
             law.viscosity_demand(&orbit_input(1e-9, 0.0, 104.7, 0.0));
@@ -166,16 +185,25 @@ mod tests {
         }
     }
 
+    fn mu(d: &Drive) -> f32 {
+        d.law.viscosity_pa_s
+    }
+
     #[test]
-    fn one_update_per_revolution_with_fast_attack_and_slow_release() {
+    fn one_multiplicative_update_per_revolution_with_fast_attack_and_slow_release() {
         let mut d = Drive::new();
-        // 100 um against 80 um: +25 % excess, attack 1 A per unit -> 0.25 A after each revolution
-        assert!((d.run(100e-6, 1, 1) - 0.25).abs() < 1e-6);
-        assert!((d.run(100e-6, 1, 1) - 0.5).abs() < 1e-6);
+        let mu_f = d.law.map.mu_f_pa_s;
+        // 100 um against 80 um with attack 1: the viscosity grows by 100/80 per revolution
+        d.run(100e-6, 1, 1);
+        assert!((mu(&d) / (mu_f * 1.25) - 1.0).abs() < 1e-5, "{}", mu(&d));
+        d.run(100e-6, 1, 1);
+        assert!((mu(&d) / (mu_f * 1.5625) - 1.0).abs() < 1e-5);
         assert!((d.law.last_error_m - 20e-6).abs() < 1e-9);
-        // 60 um: -25 %, release 0.25 A per unit -> -0.0625 A per revolution
-        let i3 = d.run(60e-6, 1, 1);
-        assert!((i3 - 0.4375).abs() < 1e-5, "{i3}");
+        assert!((d.law.current_a() - (mu_f * 0.5625) / d.law.map.k_mu_pa_s_per_a).abs() < 1e-5);
+        // 60 um with release 0.25: x (60/80)^0.25 per revolution
+        let before = mu(&d);
+        d.run(60e-6, 1, 1);
+        assert!((mu(&d) / (before * 0.75f32.powf(0.25)) - 1.0).abs() < 1e-5);
         // within a revolution nothing changes, whatever the radius does: the coil sees a constant current
         let before = d.law.current_a();
         for k in 1..PER_REV - 1 {
@@ -188,11 +216,12 @@ mod tests {
     #[test]
     fn a_thousand_revolutions_close_a_thousand_windows() {
         let mut d = Drive::new();
-        d.law.attack_a = 1e-3;
-        d.law.release_a = 1e-3;
+        d.law.attack_gain = 1e-3;
+        d.law.release_gain = 1e-3;
         d.run(100e-6, 1000, 1);
-        // each window +0.25e-3 A: no window lost or doubled by the rounding of the angle sum
-        assert!((d.law.current_a() - 0.25).abs() < 1e-4, "{}", d.law.current_a());
+        // x 1.25^1e-3 per window: no window lost or doubled by the rounding of the angle sum
+        let want = d.law.map.mu_f_pa_s * 1.25f32.powf(1.0);
+        assert!((mu(&d) / want - 1.0).abs() < 2e-3, "{} vs {want}", mu(&d));
     }
 
     #[test]
@@ -208,7 +237,8 @@ mod tests {
     #[test]
     fn backward_whirl_and_orbits_that_miss_the_origin_still_close_windows() {
         let mut d = Drive::new();
-        assert!((d.run(100e-6, 2, -1) - 0.5).abs() < 1e-6, "two backward revolutions");
+        d.run(100e-6, 2, -1);
+        assert!((mu(&d) / (d.law.map.mu_f_pa_s * 1.5625) - 1.0).abs() < 1e-5, "two backward revolutions");
         // a still disc off the origin sweeps no angle: windows close on the period cap
         let mut l = Drive::new().law;
         l.reset();
@@ -218,7 +248,7 @@ mod tests {
             assert_eq!(l.current_a(), 0.0);
             l.viscosity_demand(&inp);
         }
-        assert!((l.current_a() - 0.25).abs() < 1e-6);
+        assert!((l.viscosity_pa_s / (l.map.mu_f_pa_s * 1.25) - 1.0).abs() < 1e-5);
     }
 
     #[test]
@@ -234,6 +264,6 @@ mod tests {
         assert_eq!(d.law.current_a(), i);
         d.law.reset();
         assert_eq!(d.law.current_a(), 0.0);
-        assert_eq!((d.law.r_set_m, d.law.attack_a, d.law.release_a), (80e-6, 1.0, 0.25));
+        assert_eq!((d.law.r_set_m, d.law.attack_gain, d.law.release_gain), (80e-6, 1.0, 0.25));
     }
 }

@@ -64,11 +64,12 @@ pub struct LawGains {
     pub onoff_low_m: f32,
     /// Limit law: the maximum disc orbit radius to hold, m.
     pub limit_r_set_m: f32,
-    /// Limit law: current added per revolution per unit relative excess of the envelope over the setpoint, A.
-    pub limit_attack_a: f32,
-    /// Limit law: current removed per revolution per unit relative deficit below the setpoint, A
-    /// (<= `limit_attack_a`: current comes off slowly, so envelope noise cannot make it chatter).
-    pub limit_release_a: f32,
+    /// Limit law: exponent `g` of the per-revolution viscosity update `mu <- mu (envelope / r_set)^g` while the
+    /// envelope is above the setpoint (dimensionless; 1 = a Newton step where the radius goes as 1 / viscosity).
+    pub limit_attack_gain: f32,
+    /// Limit law: the same exponent below the setpoint (<= `limit_attack_gain`: current comes off slowly, so
+    /// envelope noise cannot make it chatter).
+    pub limit_release_gain: f32,
 }
 
 impl Default for LawGains {
@@ -89,16 +90,16 @@ impl Default for LawGains {
             onoff_high_m: 50.0e-6,
             onoff_low_m: 30.0e-6,
             limit_r_set_m: 80.0e-6,
-            limit_attack_a: 1.0,
-            limit_release_a: 0.25,
+            limit_attack_gain: 0.5,
+            limit_release_gain: 0.25,
         }
     }
 }
 
 /// Largest accepted limit setpoint, m: far beyond any squeeze-film clearance, so only a unit mistake hits it.
 pub const LIMIT_R_SET_MAX_M: f32 = 0.01;
-/// Largest accepted limit gain, A per unit relative error per revolution: beyond it one revolution jumps I_max.
-pub const LIMIT_GAIN_MAX_A: f32 = 100.0;
+/// Largest accepted limit gain: with the one-revolution delay of the envelope the loop is unstable well before it.
+pub const LIMIT_GAIN_MAX: f32 = 4.0;
 
 impl LawGains {
     /// Checks signs and finiteness of every gain; names the first bad field.
@@ -124,13 +125,13 @@ impl LawGains {
         if self.limit_r_set_m > LIMIT_R_SET_MAX_M {
             return Err(ParamError { field: "limit_r_set_m", expected: "<= 0.01 m" });
         }
-        check_non_negative("limit_attack_a", self.limit_attack_a)?;
-        if self.limit_attack_a > LIMIT_GAIN_MAX_A {
-            return Err(ParamError { field: "limit_attack_a", expected: "<= 100 A" });
+        check_non_negative("limit_attack_gain", self.limit_attack_gain)?;
+        if self.limit_attack_gain > LIMIT_GAIN_MAX {
+            return Err(ParamError { field: "limit_attack_gain", expected: "<= 4" });
         }
-        check_non_negative("limit_release_a", self.limit_release_a)?;
-        if self.limit_release_a > self.limit_attack_a {
-            return Err(ParamError { field: "limit_release_a", expected: "<= limit_attack_a" });
+        check_non_negative("limit_release_gain", self.limit_release_gain)?;
+        if self.limit_release_gain > self.limit_attack_gain {
+            return Err(ParamError { field: "limit_release_gain", expected: "<= limit_attack_gain" });
         }
         Ok(())
     }
@@ -389,8 +390,8 @@ pub(crate) mod test_support {
                 onoff_low_m: ton / 2.0,
                 passive_current_a: eta,
                 limit_r_set_m: rc + 1e-6,
-                limit_attack_a: eta,
-                limit_release_a: eta / 4.0,
+                limit_attack_gain: eta / 4.0,
+                limit_release_gain: eta / 16.0,
                 ..LawGains::default()
             },
         )

@@ -45,6 +45,12 @@ pub struct SilArgs {
     /// Setpoint of the `limit` law: the maximum disc orbit radius to hold (um).
     #[arg(long, value_name = "UM")]
     pub limit_um: Option<f64>,
+    /// Attack exponent of the `limit` law's per-revolution viscosity update (default: the core's).
+    #[arg(long)]
+    pub limit_attack_gain: Option<f32>,
+    /// Release exponent of the `limit` law (<= the attack exponent).
+    #[arg(long)]
+    pub limit_release_gain: Option<f32>,
     /// JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -76,7 +82,9 @@ impl SilArgs {
         if let Some(um) = self.limit_um {
             gains.limit_r_set_m = (um * 1e-6) as f32;
         }
-        gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
+        gains.limit_attack_gain = self.limit_attack_gain.unwrap_or(gains.limit_attack_gain);
+        gains.limit_release_gain = self.limit_release_gain.unwrap_or(gains.limit_release_gain);
+        gains.validate().map_err(|e| anyhow::anyhow!("{e} (from the `--limit-*` options)"))?;
         Ok(Scenario {
             plant_spec: spec.clone(),
             nominal_spec: spec,
