@@ -14,3 +14,4 @@ pub mod plot;
 pub mod sfd;
 pub mod sil;
 pub mod spec;
+pub mod transmitted;

@@ -11,13 +11,130 @@ use super::cases::{compare_cases, controlled_cases, sweep_label, Case, LawSpec, 
 use super::plots::{slug, write_case, write_summary, write_trace_csv};
 use super::run::LoopRun;
 use super::stats::{reduction_pct, FrameCounters};
-use super::table::{row_of, set_reductions, CompareRow, SteadyWindow};
+use super::table::{
+    bounds_pct, fixed_current_for_radius, row_of, set_reductions, BoundsPct, CompareRow, FixedCurrentMatch, SteadyWindow,
+};
 use super::SilError;
 use crate::plot::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
 use crate::spec::RotorSpec;
 
 /// The fixed currents of the sweep (A).
 pub const SWEEP_A: [f64; 5] = [0.0, 0.5, 1.0, 1.5, 2.0];
+
+/// Step of the fine constant-current sweep behind `vs_fixed_current` (A).
+pub const FINE_SWEEP_STEP_A: f64 = 0.1;
+
+/// The fine sweep's currents: 0, 0.1, ... up to and including `i_max_a`.
+pub fn fine_sweep_a(i_max_a: f64) -> Vec<f64> {
+    let n = (i_max_a / FINE_SWEEP_STEP_A + 1e-9).floor() as usize;
+    let mut v: Vec<f64> = (0..=n).map(|k| k as f64 / (1.0 / FINE_SWEEP_STEP_A)).collect();
+    if v.last().is_some_and(|&l| l < i_max_a - 1e-9) {
+        v.push(i_max_a);
+    }
+    v
+}
+
+/// One point of the fine constant-current sweep.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FixedSweepPoint {
+    pub current_a: f64,
+    pub radius_max_um: f64,
+    pub power_w: f64,
+    pub force_n: crate::transmitted::ForceMaxima,
+}
+
+/// Runs the fine constant-current sweep from `prep` and returns its points over `window`.
+pub fn fixed_current_sweep(
+    scn: &Scenario,
+    prep: &super::cases::Prepared,
+    window: &SteadyWindow,
+    progress: bool,
+) -> Result<Vec<FixedSweepPoint>, SilError> {
+    let currents = fine_sweep_a(scn.settings.actuator.i_max_a);
+    let cases: Vec<Case> = currents.iter().map(|&i| Case::new(sweep_label(i), LawSpec::Constant(i))).collect();
+    let runs = scn.run_cases(prep, &cases, progress)?;
+    sweep_points(&currents, &runs, window, scn.settings.actuator.coil_resistance_ohm)
+}
+
+fn sweep_points(
+    currents: &[f64],
+    runs: &[LoopRun],
+    window: &SteadyWindow,
+    r_ohm: f64,
+) -> Result<Vec<FixedSweepPoint>, SilError> {
+    currents
+        .iter()
+        .zip(runs)
+        .map(|(&i, run)| {
+            let row = row_of("sweep", run, window, r_ohm)
+                .ok_or_else(|| SilError::invalid("duration_s", "too short", "a run longer than the steady window"))?;
+            Ok(FixedSweepPoint {
+                current_a: i,
+                radius_max_um: row.radius_um.max,
+                power_w: row.coil_power_w,
+                force_n: row.force_n,
+            })
+        })
+        .collect()
+}
+
+/// Fills `vs_fixed_current` and `current_at_bounds_pct` of `row` from the fine sweep.
+pub fn judge_row(row: &mut CompareRow, run: &LoopRun, window: &SteadyWindow, sweep: &[FixedSweepPoint], scn: &Scenario) {
+    let pts: Vec<(f64, f64)> = sweep.iter().map(|p| (p.current_a, p.radius_max_um)).collect();
+    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    row.vs_fixed_current = fixed_current_for_radius(&pts, row.radius_um.max)
+        .map(|i| FixedCurrentMatch { current_a: i, power_w: r_ohm * i * i });
+    row.current_at_bounds_pct = bounds_pct(run, window, scn.settings.actuator.i_max_a);
+}
+
+/// The same-radius comparison with the fixed currents, one line per controlled row, and what the limit law's
+/// setpoint could and could not get.
+pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool, limit_um: f64) -> String {
+    let mut s = format!(
+        "same max radius with a fixed current (fine sweep, {FINE_SWEEP_STEP_A} A steps, interpolated):\n{:<12} {:>8} \
+         {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9}  {}\n",
+        "law", "r_max um", "I_fix A", "P_fix W", "P W", "P/P_fix", "F_tot N", "at 0 A %", "at max %", "note"
+    );
+    for r in rows.iter().filter(|r| !is_baseline(&r.law)) {
+        let b = r.current_at_bounds_pct.unwrap_or(BoundsPct { zero: f64::NAN, max: f64::NAN });
+        let (i_fix, p_fix, ratio) = match r.vs_fixed_current {
+            Some(m) => (
+                format!("{:.3}", m.current_a),
+                format!("{:.3}", m.power_w),
+                if m.power_w > 0.0 { format!("{:.3}", r.coil_power_w / m.power_w) } else { "-".into() },
+            ),
+            None => ("-".into(), "-".into(), "-".into()),
+        };
+        let note = if r.law == "limit" {
+            limit_note(r, limit_um, &b)
+        } else if r.vs_fixed_current.is_none() {
+            "no fixed current up to I_max is this small".into()
+        } else {
+            String::new()
+        };
+        s.push_str(&format!(
+            "{:<12} {:>8.2} {:>8} {:>8} {:>8.3} {:>8} {:>9.3} {:>9.1} {:>9.1}  {}\n",
+            r.law, r.radius_um.max, i_fix, p_fix, r.coil_power_w, ratio, r.force_n.total_max, b.zero, b.max, note
+        ));
+    }
+    s
+}
+
+/// Within this of the setpoint the limit law holds it (um); the issue's tolerance.
+pub const LIMIT_TOLERANCE_UM: f64 = 3.0;
+
+fn limit_note(r: &CompareRow, limit_um: f64, b: &BoundsPct) -> String {
+    let err = r.radius_um.max - limit_um;
+    if err > LIMIT_TOLERANCE_UM && b.max > 50.0 {
+        format!("setpoint {limit_um:.1} um below what I_max reaches: saturated at I_max ({err:+.1} um)")
+    } else if err < -LIMIT_TOLERANCE_UM && b.zero > 50.0 {
+        format!("setpoint {limit_um:.1} um above the 0 A orbit: no current needed")
+    } else if err.abs() <= LIMIT_TOLERANCE_UM {
+        format!("holds {limit_um:.1} um ({err:+.2} um)")
+    } else {
+        format!("misses {limit_um:.1} um by {err:+.1} um (not settled?)")
+    }
+}
 
 /// Run `cases`, running each distinct law once (the sweep's 0 A and I_max rows are `none` and `passive-max`).
 fn run_unique(
@@ -59,6 +176,10 @@ pub struct CompareResult {
     pub paper_actuator: bool,
     pub seed: u64,
     pub rows: Vec<CompareRow>,
+    /// The `limit` law's setpoint (um).
+    pub limit_um: f64,
+    /// The fine constant-current sweep behind every row's `vs_fixed_current`.
+    pub fixed_current_sweep: Vec<FixedSweepPoint>,
     /// Per case: simulated seconds per CPU second of its thread (one core) and per wall second, for the whole
     /// closed loop (plant + sensors + frames + controller).
     pub realtime_factor: Vec<RealtimeFactor>,
@@ -100,6 +221,7 @@ impl CompareResult {
             "vs fixed current: the law's max radius against the fixed-current curve at the same coil power \
              (interpolated along the sweep); \"worse\" means a fixed current does better for the same energy.\n",
         );
+        s.push_str(&same_radius_table(&self.rows, |l| self.is_baseline(l), self.limit_um));
         let slowest = |f: fn(&RealtimeFactor) -> f64| self.realtime_factor.iter().map(f).fold(f64::INFINITY, f64::min);
         s.push_str(&format!(
             "closed-loop realtime factor, slowest case: {:.1}x per CPU core ({:.1}x wall clock on this machine)\n",
@@ -149,15 +271,23 @@ pub fn compare(
         cases.retain(|c| !known.contains(&c.label) || only.contains(&c.label));
     }
     let prep = scn.prepare()?;
-    let runs = run_unique(scn, &prep, &cases, progress)?;
+    // the fine sweep runs with the cases (shared currents run once); its runs are not rows
+    let fine = fine_sweep_a(i_max);
+    let mut all = cases.clone();
+    all.extend(fine.iter().map(|&i| Case::new(sweep_label(i), LawSpec::Constant(i))));
+    let mut runs = run_unique(scn, &prep, &all, progress)?;
+    let fine_runs = runs.split_off(cases.len());
     let start = prep.plant.time_s();
     let window = window_of(scn, start, window_revolutions);
     let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+    let fixed_current_sweep = sweep_points(&fine, &fine_runs, &window, r_ohm)?;
     let mut rows = Vec::with_capacity(cases.len());
     for (c, run) in cases.iter().zip(&runs) {
-        rows.push(row_of(&c.label, run, &window, r_ohm).ok_or_else(|| {
+        let mut row = row_of(&c.label, run, &window, r_ohm).ok_or_else(|| {
             SilError::invalid("duration_s", scn.settings.duration_s, "a run longer than the steady window")
-        })?);
+        })?;
+        judge_row(&mut row, run, &window, &fixed_current_sweep, scn);
+        rows.push(row);
     }
     let none = rows[0].radius_um;
     set_reductions(&mut rows, &none);
@@ -178,6 +308,8 @@ pub fn compare(
             })
             .collect(),
         rows,
+        limit_um: scn.gains.limit_r_set_m as f64 * 1e6,
+        fixed_current_sweep,
         runs,
         sweep_labels: sweep.iter().map(|&i| sweep_label(i)).collect(),
     })

@@ -32,6 +32,8 @@ pub trait SilPlant {
     fn velocities_m_s(&self) -> &[f64];
     /// Spin acceleration (rad/s^2); zero at constant speed.
     fn spin_accel_rad_s2(&self) -> f64;
+    /// Forces on the bearing and damper housings at the present state.
+    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce;
 }
 
 /// What a commander sees each period.
@@ -134,6 +136,10 @@ pub struct Trace {
     pub current_sq_a2: Vec<f64>,
     pub viscosity_pa_s: Vec<f64>,
     pub damper_force_n: Vec<f64>,
+    /// Largest bearing housing force over the period's plant steps (N).
+    pub bearing_force_n: Vec<f64>,
+    /// Largest magnitude of the total force to ground over the period's plant steps (N).
+    pub total_force_n: Vec<f64>,
     /// The driver's command watchdog had tripped: `command_a` is its safe current, not a controller's command.
     pub command_timed_out: Vec<bool>,
 }
@@ -206,6 +212,8 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         &mut trace.current_sq_a2,
         &mut trace.viscosity_pa_s,
         &mut trace.damper_force_n,
+        &mut trace.bearing_force_n,
+        &mut trace.total_force_n,
     ] {
         v.reserve(cap);
     }
@@ -224,11 +232,10 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
         let step = actuator.step(command, t);
-        let mut f_max = 0.0f64;
+        let mut forces = crate::transmitted::ForceMaxima::default();
         for _ in 0..settings.plant_substeps {
             plant.advance(h, step.viscosity_pa_s)?;
-            let f = plant.sfd_force_n();
-            f_max = f_max.max(f[0].hypot(f[1]));
+            forces.include(&plant.transmitted_force());
         }
         if (k as usize).is_multiple_of(settings.record_every) {
             trace.time_s.push(now);
@@ -239,7 +246,9 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             trace.coil_current_a.push(step.coil_current_a);
             trace.current_sq_a2.push(step.current_sq_mean_a2);
             trace.viscosity_pa_s.push(step.viscosity_pa_s);
-            trace.damper_force_n.push(f_max);
+            trace.damper_force_n.push(forces.damper_max);
+            trace.bearing_force_n.push(forces.bearing_max);
+            trace.total_force_n.push(forces.total_max);
             trace.command_timed_out.push(actuator.command_timed_out());
         }
     }
@@ -289,5 +298,8 @@ impl SilPlant for crate::integrate::Plant {
     }
     fn spin_accel_rad_s2(&self) -> f64 {
         self.profile().accel_rad_s2(crate::integrate::Plant::time_s(self))
+    }
+    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce {
+        crate::transmitted::transmitted_force(self)
     }
 }

@@ -5,6 +5,7 @@ use serde::Serialize;
 
 use super::run::LoopRun;
 use super::stats::{reduction_pct, CurrentStats, FrameCounters, MinMeanMax};
+use crate::transmitted::ForceMaxima;
 
 /// The steady part of a run: samples with `time >= from_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -34,6 +35,59 @@ pub struct CompareRow {
     pub coil_power_w: f64,
     pub damper_force_n_max: f64,
     pub frames: FrameCounters,
+    /// Transmitted forces, max over the window (N).
+    pub force_n: ForceMaxima,
+    /// The constant current with the same max radius and its coil power (from a fine constant-current sweep);
+    /// `None` where no sweep ran or no current up to `I_max` reaches the radius.
+    pub vs_fixed_current: Option<FixedCurrentMatch>,
+    /// Share of the window's periods commanded at 0 A and at `I_max` (%); `None` where not evaluated.
+    pub current_at_bounds_pct: Option<BoundsPct>,
+}
+
+/// The constant current that gives a row's max radius.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FixedCurrentMatch {
+    pub current_a: f64,
+    pub power_w: f64,
+}
+
+/// Share of periods at the ends of the current range (%).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BoundsPct {
+    pub zero: f64,
+    pub max: f64,
+}
+
+/// Share of the window's periods whose command was 0 A or `i_max_a` (%).
+pub fn bounds_pct(run: &LoopRun, window: &SteadyWindow, i_max_a: f64) -> Option<BoundsPct> {
+    let tr = &run.trace;
+    let idx: Vec<usize> = (0..tr.len()).filter(|&i| tr.time_s[i] >= window.from_s - 1e-12).collect();
+    if idx.is_empty() {
+        return None;
+    }
+    // f32 commands of the controller: within 1e-6 A of an end is at it
+    let share = |f: &dyn Fn(f64) -> bool| 100.0 * idx.iter().filter(|&&i| f(tr.command_a[i])).count() as f64 / idx.len() as f64;
+    Some(BoundsPct { zero: share(&|c| c <= 1e-6), max: share(&|c| c >= i_max_a - 1e-6) })
+}
+
+/// The least constant current whose steady max radius is `radius_um`, from a sweep of `(current_a, radius_max_um)`
+/// points, interpolated linearly in current between the first bracketing pair from 0 A up; `None` when no current of
+/// the sweep is small enough. A radius at or above the 0 A orbit needs no current.
+pub fn fixed_current_for_radius(sweep: &[(f64, f64)], radius_um: f64) -> Option<f64> {
+    let mut pts: Vec<(f64, f64)> = sweep.iter().copied().filter(|(i, r)| i.is_finite() && r.is_finite()).collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let first = *pts.first()?;
+    if radius_um >= first.1 {
+        return Some(first.0);
+    }
+    pts.windows(2).find(|w| w[1].1 <= radius_um).map(|w| {
+        let ((i0, r0), (i1, r1)) = (w[0], w[1]);
+        if r0 > r1 {
+            i0 + (r0 - radius_um) / (r0 - r1) * (i1 - i0)
+        } else {
+            i1
+        }
+    })
 }
 
 impl CompareRow {
@@ -81,6 +135,11 @@ pub fn row_of(law: &str, run: &LoopRun, window: &SteadyWindow, coil_resistance_o
     let sq_mean = idx.iter().map(|&i| tr.current_sq_a2[i]).sum::<f64>() / idx.len() as f64;
     let i_max = idx.iter().map(|&i| tr.coil_current_a[i]).fold(0.0, f64::max);
     let f_max = idx.iter().map(|&i| tr.damper_force_n[i]).fold(0.0, f64::max);
+    let force_n = ForceMaxima {
+        bearing_max: idx.iter().map(|&i| tr.bearing_force_n[i]).fold(0.0, f64::max),
+        damper_max: f_max,
+        total_max: idx.iter().map(|&i| tr.total_force_n[i]).fold(0.0, f64::max),
+    };
     Some(CompareRow {
         law: law.to_string(),
         radius_um: radius,
@@ -90,6 +149,9 @@ pub fn row_of(law: &str, run: &LoopRun, window: &SteadyWindow, coil_resistance_o
         coil_power_w: sq_mean * coil_resistance_ohm,
         damper_force_n_max: f_max,
         frames: run.frames,
+        force_n,
+        vs_fixed_current: None,
+        current_at_bounds_pct: None,
     })
 }
 
@@ -191,5 +253,18 @@ mod tests {
         assert_eq!(fixed_current_radius_at(&sweep, 3.125), Some(70.0));
         assert_eq!(fixed_current_radius_at(&sweep, 50.0), Some(50.0));
         assert_eq!(fixed_current_radius_at(&[], 1.0), None);
+    }
+
+    #[test]
+    fn least_fixed_current_for_a_radius() {
+        let sweep = [(0.5, 90.0), (0.0, 120.0), (1.0, 70.0), (1.5, 60.0)];
+        assert_eq!(fixed_current_for_radius(&sweep, 130.0), Some(0.0));
+        assert_eq!(fixed_current_for_radius(&sweep, 105.0), Some(0.25));
+        assert_eq!(fixed_current_for_radius(&sweep, 80.0), Some(0.75));
+        assert_eq!(fixed_current_for_radius(&sweep, 60.0), Some(1.5));
+        assert_eq!(fixed_current_for_radius(&sweep, 59.0), None, "beyond I_max");
+        // a radius the curve passes twice: the smaller current
+        let bump = [(0.0, 100.0), (1.0, 80.0), (2.0, 90.0), (3.0, 70.0)];
+        assert_eq!(fixed_current_for_radius(&bump, 85.0), Some(0.75));
     }
 }
