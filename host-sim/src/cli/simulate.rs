@@ -86,6 +86,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let (mut rmin, mut rmax, mut rsum) = (f64::INFINITY, 0.0f64, 0.0);
     let (mut emin, mut emax) = (f64::INFINITY, 0.0f64);
+    let mut forces = host_sim::transmitted::ForceMaxima::default();
     let t0 = Instant::now();
     for k in 1..=steps {
         plant.advance(dt_s, mu)?;
@@ -97,6 +98,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             rsum += r;
             emin = emin.min(e);
             emax = emax.max(e);
+            forces.include(&host_sim::transmitted::transmitted_force(&plant));
         }
         if a.out.is_some() && (k % every == 0 || k == steps) {
             record(&plant, &mut rec);
@@ -113,6 +115,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "window_revolutions": window_steps as f64 * dt_s / rev_s,
         "disc_radius_um": {"min": rmin * 1e6, "mean": rsum / window_steps as f64 * 1e6, "max": rmax * 1e6},
         "damper_eccentricity": {"min": emin, "max": emax},
+        "force_n": forces,
         "steps": steps,
         "wall_s": wall_s,
         "realtime_factor": simulated_s / wall_s,
@@ -150,7 +153,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     } else {
         println!(
             "{} rpm, mu {mu} Pa s, {simulated_s} s ({steps} steps of {:.1} us): disc radius over the last {window_revs} rev \
-             min {:.3} mean {:.3} max {:.3} um, damper eccentricity {:.4}..{:.4}; {wall_s:.3} s wall ({:.1}x real time)",
+             min {:.3} mean {:.3} max {:.3} um, damper eccentricity {:.4}..{:.4}; transmitted force max: bearing {:.3} N, damper {:.3} N, total {:.3} N; \
+             {wall_s:.3} s wall ({:.1}x real time)",
             a.rpm,
             dt_s * 1e6,
             rmin * 1e6,
@@ -158,6 +162,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             rmax * 1e6,
             emin,
             emax,
+            forces.bearing_max,
+            forces.damper_max,
+            forces.total_max,
             simulated_s / wall_s
         );
     }
