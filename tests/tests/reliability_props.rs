@@ -98,12 +98,12 @@ fn op() -> impl Strategy<Value = Op> {
             .prop_map(|(n, probes_m, speed_rad_s, current_a)| Op::Plausible { n, probes_m, speed_rad_s, current_a }),
         2 => Just(Op::Tick),
         1 => proptest::collection::vec(any::<u8>(), 0..200).prop_map(Op::Bytes),
-        1 => (0usize..LAWS.len(), proptest::array::uniform17(reading(1e3)), reading(3.0))
+        1 => (0usize..LAWS.len(), proptest::array::uniform18(reading(1e3)), reading(3.0))
             .prop_map(|(law, gains, safe_current_a)| Op::Config { law, gains, safe_current_a }),
     ]
 }
 
-fn gains_of(v: &[f32; 17]) -> LawGains {
+fn gains_of(v: &[f32; 18]) -> LawGains {
     LawGains {
         fl_k1: v[0],
         fl_k2: v[1],
@@ -122,6 +122,7 @@ fn gains_of(v: &[f32; 17]) -> LawGains {
         limit_r_set_m: v[14],
         limit_attack_gain: v[15],
         limit_release_gain: v[16],
+        limit_base_viscosity_pa_s: v[17],
     }
 }
 

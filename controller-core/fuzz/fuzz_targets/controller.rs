@@ -97,6 +97,7 @@ fn gains(inp: &mut Input) -> LawGains {
         &mut g.limit_r_set_m,
         &mut g.limit_attack_gain,
         &mut g.limit_release_gain,
+        &mut g.limit_base_viscosity_pa_s,
     ] {
         // keep most defaults, so that accepted configurations are common
         if inp.byte() & 3 == 0 {

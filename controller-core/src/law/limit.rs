@@ -11,11 +11,13 @@
 //!   reaching 2 pi), which needs neither the keyphasor nor the control period, and is a whirl cycle for any whirl
 //!   direction; a window closes after at most [`MAX_WINDOW_PERIODS`] periods when the orbit does not go round the
 //!   origin (a tiny or offset orbit);
-//! - once per window the viscosity, not the current, is the integrator, and it moves multiplicatively:
-//!   `mu <- mu (env / r_set)^g`. Near a resonance the orbit radius goes as 1 / damping and the film damping as the
-//!   viscosity, so this is a Newton step scaled by `g` whatever the operating point; off resonance the radius is
-//!   less sensitive and the same `g` is merely slower (measured on the default rotor: `d ln r / d ln mu` is
-//!   -0.3 .. -1 between 1000 rpm and the first critical speed). `g` is `attack` when the envelope is above `r_set`
+//! - once per window the viscosity, not the current, is the integrator, and the total damping moves
+//!   multiplicatively: `(mu + mu_b) <- (mu + mu_b) (env / r_set)^g`, where `mu_b` is the rest of the rotor's
+//!   damping expressed as film viscosity. Near a resonance the orbit radius goes as 1 / damping, so this is a
+//!   Newton step scaled by `g` whatever the operating point and the unbalance. Measured on the default rotor (fixed
+//!   currents, fitted as `r ~ 1 / (I + a)`): `a` = 0.4 .. 0.65 A at 1180 rpm, 0.9 .. 1.6 A at 1000 rpm, i.e.
+//!   `mu_b` = 0.05 .. 0.35 Pa s; the default 0.25 Pa s keeps the loop gain within 0.8 .. 1.5 g, and without it the
+//!   step from 0 A (a base of `mu_f` alone) was five times too slow in a run-up. `g` is `attack` when the envelope is above `r_set`
 //!   (vibration grows fast, e.g. after an unbalance change) and `release` below it (current comes off slowly, so
 //!   envelope noise cannot make it chatter);
 //! - anti-windup: the integrator itself is clamped to `[0, I_max]`, so a setpoint below what `I_max` reaches
@@ -29,9 +31,6 @@ use crate::actuator::ViscosityMap;
 pub const MAX_WINDOW_PERIODS: u32 = 2000;
 
 const TAU: f32 = core::f32::consts::TAU;
-
-/// The viscosity update multiplies from at least this fraction of `mu_max` (only matters when `mu_f` is tiny).
-const VISCOSITY_FLOOR_FRACTION: f32 = 0.1;
 
 /// Envelope ratios below this count as this (one window can at most divide the viscosity by `1/RATIO_FLOOR^g`).
 const RATIO_FLOOR: f32 = 0.1;
@@ -47,6 +46,8 @@ pub struct Limit {
     pub attack_gain: f32,
     /// Exponent `g` of the viscosity update per window when the envelope is below `r_set`.
     pub release_gain: f32,
+    /// `mu_b`: the rotor's own damping as film viscosity, Pa s (> 0).
+    pub base_viscosity_pa_s: f32,
     pub map: ViscosityMap,
     /// The integrator, in `[mu_f, mu_max]`, Pa s.
     viscosity_pa_s: f32,
@@ -64,6 +65,7 @@ impl Limit {
             r_set_m: g.limit_r_set_m,
             attack_gain: g.limit_attack_gain,
             release_gain: g.limit_release_gain,
+            base_viscosity_pa_s: g.limit_base_viscosity_pa_s,
             map,
             viscosity_pa_s: map.mu_f_pa_s,
             last_pos_m: None,
@@ -84,10 +86,9 @@ impl Limit {
         let error_m = self.window_max_m - self.r_set_m;
         let ratio = self.window_max_m / self.r_set_m;
         let gain = if ratio > 1.0 { self.attack_gain } else { self.release_gain };
-        // a fluid with (almost) no field-off viscosity still needs a base to multiply from
-        let base = self.viscosity_pa_s.max(VISCOSITY_FLOOR_FRACTION * self.map.mu_max_pa_s());
+        let total = self.viscosity_pa_s + self.base_viscosity_pa_s;
         // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
-        let next = base * libm::powf(ratio.max(RATIO_FLOOR), gain);
+        let next = total * libm::powf(ratio.max(RATIO_FLOOR), gain) - self.base_viscosity_pa_s;
         if next.is_finite() {
             self.viscosity_pa_s = self.map.clip_viscosity_pa_s(next);
         }
@@ -137,6 +138,7 @@ impl ControlLaw for Limit {
                 limit_r_set_m: self.r_set_m,
                 limit_attack_gain: self.attack_gain,
                 limit_release_gain: self.release_gain,
+                limit_base_viscosity_pa_s: self.base_viscosity_pa_s,
                 ..LawGains::default()
             },
             self.map,
@@ -189,21 +191,29 @@ mod tests {
         d.law.viscosity_pa_s
     }
 
+    /// The update by hand: the total damping `mu + mu_b` times `ratio^g`.
+    fn updated(d: &Drive, mu: f32, ratio: f32, g: f32) -> f32 {
+        let b = d.law.base_viscosity_pa_s;
+        (mu + b) * ratio.powf(g) - b
+    }
+
     #[test]
     fn one_multiplicative_update_per_revolution_with_fast_attack_and_slow_release() {
         let mut d = Drive::new();
         let mu_f = d.law.map.mu_f_pa_s;
-        // 100 um against 80 um with attack 1: the viscosity grows by 100/80 per revolution
+        // 100 um against 80 um with attack 1: the total damping grows by 100/80 per revolution
         d.run(100e-6, 1, 1);
-        assert!((mu(&d) / (mu_f * 1.25) - 1.0).abs() < 1e-5, "{}", mu(&d));
+        let want = updated(&d, mu_f, 1.25, 1.0);
+        assert!((mu(&d) / want - 1.0).abs() < 1e-5, "{} vs {want}", mu(&d));
         d.run(100e-6, 1, 1);
-        assert!((mu(&d) / (mu_f * 1.5625) - 1.0).abs() < 1e-5);
+        let want = updated(&d, want, 1.25, 1.0);
+        assert!((mu(&d) / want - 1.0).abs() < 1e-5);
         assert!((d.law.last_error_m - 20e-6).abs() < 1e-9);
-        assert!((d.law.current_a() - (mu_f * 0.5625) / d.law.map.k_mu_pa_s_per_a).abs() < 1e-5);
+        assert!((d.law.current_a() - (want - mu_f) / d.law.map.k_mu_pa_s_per_a).abs() < 1e-5);
         // 60 um with release 0.25: x (60/80)^0.25 per revolution
-        let before = mu(&d);
+        let want = updated(&d, mu(&d), 0.75, 0.25);
         d.run(60e-6, 1, 1);
-        assert!((mu(&d) / (before * 0.75f32.powf(0.25)) - 1.0).abs() < 1e-5);
+        assert!((mu(&d) / want - 1.0).abs() < 1e-5);
         // within a revolution nothing changes, whatever the radius does: the coil sees a constant current
         let before = d.law.current_a();
         for k in 1..PER_REV - 1 {
@@ -220,7 +230,7 @@ mod tests {
         d.law.release_gain = 1e-3;
         d.run(100e-6, 1000, 1);
         // x 1.25^1e-3 per window: no window lost or doubled by the rounding of the angle sum
-        let want = d.law.map.mu_f_pa_s * 1.25f32.powf(1.0);
+        let want = updated(&d, d.law.map.mu_f_pa_s, 1.25, 1.0);
         assert!((mu(&d) / want - 1.0).abs() < 2e-3, "{} vs {want}", mu(&d));
     }
 
@@ -238,7 +248,8 @@ mod tests {
     fn backward_whirl_and_orbits_that_miss_the_origin_still_close_windows() {
         let mut d = Drive::new();
         d.run(100e-6, 2, -1);
-        assert!((mu(&d) / (d.law.map.mu_f_pa_s * 1.5625) - 1.0).abs() < 1e-5, "two backward revolutions");
+        let want = updated(&d, updated(&d, d.law.map.mu_f_pa_s, 1.25, 1.0), 1.25, 1.0);
+        assert!((mu(&d) / want - 1.0).abs() < 1e-5, "two backward revolutions");
         // a still disc off the origin sweeps no angle: windows close on the period cap
         let mut l = Drive::new().law;
         l.reset();
@@ -248,7 +259,8 @@ mod tests {
             assert_eq!(l.current_a(), 0.0);
             l.viscosity_demand(&inp);
         }
-        assert!((l.viscosity_pa_s / (l.map.mu_f_pa_s * 1.25) - 1.0).abs() < 1e-5);
+        let b = l.base_viscosity_pa_s;
+        assert!((l.viscosity_pa_s / ((l.map.mu_f_pa_s + b) * 1.25 - b) - 1.0).abs() < 1e-5);
     }
 
     #[test]

@@ -70,6 +70,9 @@ pub struct LawGains {
     /// Limit law: the same exponent below the setpoint (<= `limit_attack_gain`: current comes off slowly, so
     /// envelope noise cannot make it chatter).
     pub limit_release_gain: f32,
+    /// Limit law: the rotor's own damping expressed as film viscosity, Pa s; the update multiplies the total
+    /// `mu + limit_base_viscosity_pa_s` (see `law::Limit`).
+    pub limit_base_viscosity_pa_s: f32,
 }
 
 impl Default for LawGains {
@@ -92,6 +95,7 @@ impl Default for LawGains {
             limit_r_set_m: 80.0e-6,
             limit_attack_gain: 0.5,
             limit_release_gain: 0.25,
+            limit_base_viscosity_pa_s: 0.25,
         }
     }
 }
@@ -133,6 +137,7 @@ impl LawGains {
         if self.limit_release_gain > self.limit_attack_gain {
             return Err(ParamError { field: "limit_release_gain", expected: "<= limit_attack_gain" });
         }
+        check_positive("limit_base_viscosity_pa_s", self.limit_base_viscosity_pa_s)?;
         Ok(())
     }
 }

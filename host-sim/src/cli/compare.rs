@@ -51,6 +51,9 @@ pub struct SilArgs {
     /// Release exponent of the `limit` law (<= the attack exponent).
     #[arg(long)]
     pub limit_release_gain: Option<f32>,
+    /// The `limit` law's base viscosity (the rotor's own damping as film viscosity, Pa s).
+    #[arg(long)]
+    pub limit_base_viscosity_pa_s: Option<f32>,
     /// JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -84,6 +87,7 @@ impl SilArgs {
         }
         gains.limit_attack_gain = self.limit_attack_gain.unwrap_or(gains.limit_attack_gain);
         gains.limit_release_gain = self.limit_release_gain.unwrap_or(gains.limit_release_gain);
+        gains.limit_base_viscosity_pa_s = self.limit_base_viscosity_pa_s.unwrap_or(gains.limit_base_viscosity_pa_s);
         gains.validate().map_err(|e| anyhow::anyhow!("{e} (from the `--limit-*` options)"))?;
         Ok(Scenario {
             plant_spec: spec.clone(),

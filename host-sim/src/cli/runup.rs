@@ -1,5 +1,8 @@
 //! `host-sim runup --from-rpm 600 --to-rpm 1800 --rate-rpm-s 200 [--json] [--out DIR]`: every law through the
 //! first critical speed; the peak radius and the speed where it occurs.
+//!
+//! Every law first runs closed loop at the start speed for `--law-settle-s`, then the ramp; the rows cover the ramp
+//! only, so a coast-down starts from each law's own steady state rather than from the 0 A settle.
 
 use host_sim::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RunupResult};
@@ -16,6 +19,9 @@ pub struct Args {
     /// Acceleration (rpm/s), > 0.
     #[arg(long, default_value_t = 200.0)]
     pub rate_rpm_s: f64,
+    /// Closed loop at the start speed before the ramp (s), so each law starts the ramp from its own steady state.
+    #[arg(long, default_value_t = 1.0)]
+    pub law_settle_s: f64,
     #[command(flatten)]
     pub sil: SilArgs,
 }
@@ -33,14 +39,19 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if ramp_s <= 0.0 {
         anyhow::bail!("`--from-rpm` and `--to-rpm` must differ");
     }
+    if !(a.law_settle_s.is_finite() && (0.0..=100.0).contains(&a.law_settle_s)) {
+        anyhow::bail!("invalid `--law-settle-s` = {}: expected 0 ..= 100 s", a.law_settle_s);
+    }
     let spec = a.sil.spec()?;
-    let settle = a.sil.settle_s;
+    let settle = a.sil.settle_s.max(1e-6);
+    let ramp_start = settle + a.law_settle_s.max(1e-6);
     let profile = SpeedProfile::piecewise_linear_rad_s(vec![
         (0.0, rpm_to_rad_s(a.from_rpm)),
-        (settle.max(1e-6), rpm_to_rad_s(a.from_rpm)),
-        (settle.max(1e-6) + ramp_s, rpm_to_rad_s(a.to_rpm)),
+        (settle, rpm_to_rad_s(a.from_rpm)),
+        (ramp_start, rpm_to_rad_s(a.from_rpm)),
+        (ramp_start + ramp_s, rpm_to_rad_s(a.to_rpm)),
     ])?;
-    let scn = a.sil.scenario(spec, profile, ramp_s)?;
-    let res = experiments::runup(&scn, a.sil.progress())?;
+    let scn = a.sil.scenario(spec, profile, ramp_start - settle + ramp_s)?;
+    let res = experiments::runup(&scn, ramp_start, a.sil.progress())?;
     a.sil.emit(&res, RunupResult::table, RunupResult::write_outputs)
 }

@@ -484,6 +484,8 @@ pub struct RunupResult {
     pub from_rpm: f64,
     pub to_rpm: f64,
     pub rate_rpm_s: f64,
+    /// Plant time at which the ramp starts (s); the rows cover `[ramp_start_s, end]`.
+    pub ramp_start_s: f64,
     pub rows: Vec<RunupRow>,
     #[serde(skip)]
     pub runs: Vec<LoopRun>,
@@ -510,8 +512,9 @@ pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
     (rpm, r)
 }
 
-/// Every law through the run-up.
-pub fn runup(scn: &Scenario, progress: bool) -> Result<RunupResult, SilError> {
+/// Every law through the run-up; rows over the samples from `ramp_start_s` on (each law runs closed loop at the
+/// start speed before it).
+pub fn runup(scn: &Scenario, ramp_start_s: f64, progress: bool) -> Result<RunupResult, SilError> {
     let prep = scn.prepare()?;
     let cases = robustness_cases(scn.settings.actuator.i_max_a);
     let runs = scn.run_cases(&prep, &cases, progress)?;
@@ -522,16 +525,18 @@ pub fn runup(scn: &Scenario, progress: bool) -> Result<RunupResult, SilError> {
         .zip(&runs)
         .map(|(c, run)| {
             let tr = &run.trace;
+            let ramp: Vec<usize> = (0..tr.len()).filter(|&i| tr.time_s[i] >= ramp_start_s - 1e-12).collect();
             let (k, r) =
-                (0..tr.len()).map(|i| (i, tr.disc_radius_m(i))).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
-            let sq_mean = tr.current_sq_a2.iter().sum::<f64>() / tr.len().max(1) as f64;
+                ramp.iter().map(|&i| (i, tr.disc_radius_m(i))).fold((0, 0.0), |a, b| if b.1 > a.1 { b } else { a });
+            let sq_sum: f64 = ramp.iter().map(|&i| tr.current_sq_a2[i]).sum();
+            let sq_mean = sq_sum / ramp.len().max(1) as f64;
             RunupRow {
                 law: c.label.clone(),
                 peak_radius_um: r * 1e6,
                 peak_speed_rpm: tr.speed_rad_s.get(k).copied().unwrap_or(0.0) * 60.0 / std::f64::consts::TAU,
                 peak_reduction_pct: 0.0,
                 mean_coil_power_w: sq_mean * r_ohm,
-                coil_energy_j: tr.current_sq_a2.iter().sum::<f64>() * r_ohm * t,
+                coil_energy_j: sq_sum * r_ohm * t,
                 frames: run.frames,
             }
         })
@@ -548,6 +553,7 @@ pub fn runup(scn: &Scenario, progress: bool) -> Result<RunupResult, SilError> {
         from_rpm: rpm(from),
         to_rpm: rpm(to),
         rate_rpm_s: if ramp_s > 0.0 { (rpm(to) - rpm(from)) / ramp_s } else { 0.0 },
+        ramp_start_s,
         rows,
         runs,
     })
@@ -556,10 +562,12 @@ pub fn runup(scn: &Scenario, progress: bool) -> Result<RunupResult, SilError> {
 impl RunupResult {
     pub fn table(&self) -> String {
         let mut s = format!(
-            "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s\n{:<12} {:>10} {:>10} {:>9} {:>9} {:>9} {:>17}\n",
+            "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s, each law settled closed loop at the start speed; rows over \
+             the ramp (from {:.2} s)\n{:<12} {:>10} {:>10} {:>9} {:>9} {:>9} {:>17}\n",
             self.from_rpm,
             self.to_rpm,
             self.rate_rpm_s,
+            self.ramp_start_s,
             "law",
             "peak um",
             "at rpm",
@@ -588,7 +596,7 @@ impl RunupResult {
             Chart::new("Run-up: disc radius (per-revolution max) against speed", "speed (rpm)", "radius (um)");
         for (row, run) in self.rows.iter().zip(&self.runs) {
             let (rpm, r) = envelope(run);
-            chart.push(Series::line(row.law.clone(), rpm, r));
+            chart.push(Series::line(format!("{} ({:.1} J)", row.law, row.coil_energy_j), rpm, r));
             write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &run.trace)?;
         }
         line_chart(&dir.join("runup_amplitude.png"), &chart)?;
