@@ -848,6 +848,13 @@ impl Plant {
     pub fn velocities_m_s(&self) -> &[f64] {
         &self.v
     }
+    /// Scales the unbalance magnitude from now on (a sudden unbalance change: a lost or gained mass). The force
+    /// already evaluated at the start of the next step keeps the old value; the step after has the new one.
+    pub fn scale_unbalance(&mut self, factor: f64) -> Result<(), PlantError> {
+        input("unbalance factor", factor, factor.is_finite() && factor >= 0.0, "finite and >= 0")?;
+        self.forces.unbalance.mass_radius_kg_m *= factor;
+        Ok(())
+    }
     /// Damper force on the journal at the current state (N, fixed frame).
     pub fn sfd_force_n(&self) -> [f64; 2] {
         self.sfd_force_n

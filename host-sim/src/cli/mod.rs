@@ -12,6 +12,7 @@ pub mod modal;
 pub mod robustness;
 pub mod runup;
 pub mod simulate;
+pub mod step;
 pub mod unbalance;
 
 use clap::{Parser, Subcommand};
@@ -44,6 +45,8 @@ pub enum Command {
     Robustness(robustness::Args),
     /// Software-in-the-loop run-up through the first critical speed.
     Runup(runup::Args),
+    /// Software-in-the-loop: a sudden unbalance change at one speed.
+    Step(step::Args),
     /// Fault campaign: one fault class at a time in the closed loop, next to the no-fault run.
     Faults(faults::Args),
 }
@@ -59,6 +62,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Robustness(a) => robustness::run(a),
         Command::Runup(a) => runup::run(a),
         Command::Faults(a) => faults::run(a),
+        Command::Step(a) => step::run(a),
     }
 }
 

@@ -491,10 +491,18 @@ pub struct RunupResult {
     pub runs: Vec<LoopRun>,
 }
 
-/// Per-revolution envelope of the disc radius against speed: `(rpm, max radius um)`.
-pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
-    let tr = &run.trace;
-    let (mut rpm, mut r) = (Vec::new(), Vec::new());
+/// One revolution of a trace: its sample range and the largest disc radius in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Revolution {
+    pub from: usize,
+    /// One past the last sample.
+    pub to: usize,
+    pub radius_max_m: f64,
+}
+
+/// The trace cut into consecutive revolutions (at the speed of each one's first sample).
+pub fn revolutions(tr: &super::run::Trace) -> Vec<Revolution> {
+    let mut out = Vec::new();
     let mut i = 0;
     while i < tr.len() {
         let w = tr.speed_rad_s[i].max(1e-6);
@@ -505,11 +513,20 @@ pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
             rmax = rmax.max(tr.disc_radius_m(j));
             j += 1;
         }
-        rpm.push(tr.speed_rad_s[(i + j - 1) / 2] * 60.0 / std::f64::consts::TAU);
-        r.push(rmax * 1e6);
-        i = j.max(i + 1);
+        let to = j.max(i + 1);
+        out.push(Revolution { from: i, to, radius_max_m: rmax });
+        i = to;
     }
-    (rpm, r)
+    out
+}
+
+/// Per-revolution envelope of the disc radius against speed: `(rpm, max radius um)`.
+pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
+    let tr = &run.trace;
+    revolutions(tr)
+        .iter()
+        .map(|v| (tr.speed_rad_s[(v.from + v.to - 1) / 2] * 60.0 / std::f64::consts::TAU, v.radius_max_m * 1e6))
+        .unzip()
 }
 
 /// Every law through the run-up; rows over the samples from `ramp_start_s` on (each law runs closed loop at the

@@ -16,6 +16,7 @@ pub mod reference;
 pub mod run;
 pub mod sensors;
 pub mod stats;
+pub mod step;
 pub mod table;
 pub mod transport;
 

@@ -34,6 +34,17 @@ pub trait SilPlant {
     fn spin_accel_rad_s2(&self) -> f64;
     /// Forces on the bearing and damper housings at the present state.
     fn transmitted_force(&self) -> crate::transmitted::TransmittedForce;
+    /// Scales the unbalance magnitude from now on.
+    fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError>;
+}
+
+/// A sudden change of the unbalance magnitude during a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UnbalanceStep {
+    /// Plant time of the change (s).
+    pub at_s: f64,
+    /// New magnitude over the old one.
+    pub factor: f64,
 }
 
 /// What a commander sees each period.
@@ -87,6 +98,8 @@ pub struct LoopSettings {
     pub seed: u64,
     /// Keep one trace sample every `record_every` periods (1 = every period).
     pub record_every: usize,
+    /// An unbalance change during the run, if any.
+    pub unbalance_step: Option<UnbalanceStep>,
 }
 
 impl LoopSettings {
@@ -102,6 +115,7 @@ impl LoopSettings {
             plant_mu_f_pa_s,
             seed,
             record_every: 1,
+            unbalance_step: None,
         }
     }
 
@@ -114,6 +128,14 @@ impl LoopSettings {
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
             return Err(SilError::invalid("duration_s", self.duration_s, "0 < duration <= 3600 s"));
+        }
+        if let Some(s) = self.unbalance_step {
+            if !(s.factor.is_finite() && s.factor >= 0.0 && s.factor <= 100.0) {
+                return Err(SilError::invalid("unbalance_factor", s.factor, "0 ..= 100"));
+            }
+            if !s.at_s.is_finite() {
+                return Err(SilError::invalid("at_s", s.at_s, "a finite time"));
+            }
         }
         if self.record_every == 0 {
             return Err(SilError::invalid("record_every", 0, ">= 1"));
@@ -218,8 +240,13 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         v.reserve(cap);
     }
     trace.command_timed_out.reserve(cap);
+    let mut step_pending = settings.unbalance_step;
     for k in 0..periods {
         let now = plant.time_s();
+        if let Some(s) = step_pending.filter(|s| now >= s.at_s - 1e-12) {
+            plant.scale_unbalance(s.factor)?;
+            step_pending = None;
+        }
         keyphasor.update(now, plant.spin_angle_rad());
         let m = Measurement {
             seq: k as u32,
@@ -301,5 +328,8 @@ impl SilPlant for crate::integrate::Plant {
     }
     fn transmitted_force(&self) -> crate::transmitted::TransmittedForce {
         crate::transmitted::transmitted_force(self)
+    }
+    fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError> {
+        crate::integrate::Plant::scale_unbalance(self, factor).map_err(|e| SilError::Plant(e.to_string()))
     }
 }

@@ -1,0 +1,40 @@
+//! `host-sim step --rpm S --unbalance-factor F --at-s T [--limit-um R] [--laws ...] [--json] [--out DIR]`: every
+//! law through a sudden change of the unbalance magnitude.
+
+use host_sim::integrate::SpeedProfile;
+use host_sim::sil::step::{self, StepResult};
+
+use super::compare::SilArgs;
+
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
+    #[arg(long)]
+    pub rpm: Option<f64>,
+    /// The unbalance magnitude after the step over the one before.
+    #[arg(long, default_value_t = 2.0)]
+    pub unbalance_factor: f64,
+    /// Time of the step after the closed loop starts (s).
+    #[arg(long, default_value_t = 1.5)]
+    pub at_s: f64,
+    /// Closed-loop duration (s), including the time before the step.
+    #[arg(long, default_value_t = 3.5)]
+    pub duration_s: f64,
+    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit); `none` and `passive-max`
+    /// always run.
+    #[arg(long, value_delimiter = ',')]
+    pub laws: Option<Vec<String>>,
+    #[command(flatten)]
+    pub sil: SilArgs,
+}
+
+pub fn run(a: Args) -> anyhow::Result<()> {
+    let spec = a.sil.spec()?;
+    let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
+    if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
+        anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
+    }
+    let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s)?;
+    let res = step::step(&scn, a.unbalance_factor, a.at_s, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
+    a.sil.emit(&res, StepResult::table, StepResult::write_outputs)
+}
