@@ -455,6 +455,21 @@ mod tests {
         }
     }
 
+    #[test]
+    fn closed_loop_limit_law_holds_its_setpoint_with_a_steady_current() {
+        let (passive0, _) = closed_loop(LawKind::Passive, 1.5, 0.3);
+        let r_set = LawGains::default().limit_r_set_m as f64;
+        assert!(passive0 > 1.2 * r_set, "the setpoint must need current: 0 A orbit {passive0}");
+        let (peak, frames) = closed_loop(LawKind::Limit, 4.0, 0.3);
+        std::println!("limit: peak {:.2} um, setpoint {:.2} um, 0 A {:.2} um", peak * 1e6, r_set * 1e6, passive0 * 1e6);
+        assert!((peak - r_set).abs() < 0.03 * r_set, "peak {peak} vs setpoint {r_set}");
+        // the last 0.3 s: a steady current strictly inside (0, I_max), not a switching one
+        let tail = &frames[frames.len() - 3000..];
+        let (lo, hi) =
+            tail.iter().fold((f32::MAX, 0.0f32), |(l, h), a| (l.min(a.current_cmd_a), h.max(a.current_cmd_a)));
+        assert!(lo > 0.0 && hi < 2.0 && hi - lo < 0.02, "command {lo}..{hi} A");
+    }
+
     fn frame(seq: u32, probes_m: [f32; 4]) -> SensorFrame {
         SensorFrame {
             seq,

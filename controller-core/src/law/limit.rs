@@ -20,6 +20,11 @@
 //!   step from 0 A (a base of `mu_f` alone) was five times too slow in a run-up. `g` is `attack` when the envelope is above `r_set`
 //!   (vibration grows fast, e.g. after an unbalance change) and `release` below it (current comes off slowly, so
 //!   envelope noise cannot make it chatter);
+//! - fast attack inside a revolution: a sudden rise (an unbalance change at a well-damped speed doubles the orbit
+//!   within one revolution) cannot wait for the window to close, so as soon as the running maximum passes the
+//!   level already answered in this window by [`INTRA_ATTACK_STEP`] (and is above `r_set`), the attack update for
+//!   that rise is applied at once; the close of the window then applies only what is left. In steady whirl the
+//!   running maximum stays within noise of the last envelope, so this never fires there;
 //! - anti-windup: the integrator itself is clamped to `[0, I_max]`, so a setpoint below what `I_max` reaches
 //!   parks at `I_max` and comes off it at the first window below `r_set`, and a setpoint above the uncontrolled
 //!   orbit parks at 0 A.
@@ -34,6 +39,9 @@ const TAU: f32 = core::f32::consts::TAU;
 
 /// Envelope ratios below this count as this (one window can at most divide the viscosity by `1/RATIO_FLOOR^g`).
 const RATIO_FLOOR: f32 = 0.1;
+
+/// Relative rise of the running maximum over the level already answered that triggers an attack inside a window.
+pub const INTRA_ATTACK_STEP: f32 = 0.05;
 
 /// A sum of f32 angle increments may land just short of 2 pi on a full turn; a window closes this close to it.
 const TURN_ROUNDING_RAD: f32 = 1.0e-3;
@@ -55,6 +63,8 @@ pub struct Limit {
     angle_rad: f32,
     window_max_m: f32,
     window_periods: u32,
+    /// The radius up to which the rise in this window has been answered (`r_set` at the window start), m.
+    answered_m: f32,
     /// Envelope of the last closed window minus `r_set`, m (the law's error signal).
     last_error_m: f32,
 }
@@ -72,6 +82,7 @@ impl Limit {
             angle_rad: 0.0,
             window_max_m: 0.0,
             window_periods: 0,
+            answered_m: g.limit_r_set_m,
             last_error_m: 0.0,
         }
     }
@@ -81,10 +92,8 @@ impl Limit {
         self.map.current_a(self.viscosity_pa_s)
     }
 
-    /// Closes the envelope window: one integrator update from its maximum.
-    fn close_window(&mut self) {
-        let error_m = self.window_max_m - self.r_set_m;
-        let ratio = self.window_max_m / self.r_set_m;
+    /// Multiplies the total damping by `ratio^g` (attack gain above 1, release below).
+    fn update(&mut self, ratio: f32) {
         let gain = if ratio > 1.0 { self.attack_gain } else { self.release_gain };
         let total = self.viscosity_pa_s + self.base_viscosity_pa_s;
         // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
@@ -92,6 +101,13 @@ impl Limit {
         if next.is_finite() {
             self.viscosity_pa_s = self.map.clip_viscosity_pa_s(next);
         }
+    }
+
+    /// Closes the envelope window: the update for what the window's maximum asks beyond what was answered in it.
+    fn close_window(&mut self) {
+        let error_m = self.window_max_m - self.r_set_m;
+        self.update(self.window_max_m / self.answered_m.max(self.r_set_m));
+        self.answered_m = self.r_set_m;
         self.last_error_m = error_m;
         self.angle_rad = 0.0;
         self.window_max_m = 0.0;
@@ -114,6 +130,11 @@ impl ControlLaw for Limit {
             self.last_pos_m = Some(pos);
             self.window_max_m = self.window_max_m.max(r);
             self.window_periods = self.window_periods.saturating_add(1);
+            let answered = self.answered_m.max(self.r_set_m);
+            if self.window_max_m > answered * (1.0 + INTRA_ATTACK_STEP) {
+                self.update(self.window_max_m / answered);
+                self.answered_m = self.window_max_m;
+            }
             if libm::fabsf(self.angle_rad) >= TAU - TURN_ROUNDING_RAD {
                 // keep what was swept past the full turn, so windows stay one revolution long on average
                 let left = self.angle_rad - libm::copysignf(TAU, self.angle_rad);
@@ -128,6 +149,7 @@ impl ControlLaw for Limit {
             self.angle_rad = 0.0;
             self.window_max_m = 0.0;
             self.window_periods = 0;
+            self.answered_m = self.r_set_m;
         }
         finite_demand(self.viscosity_pa_s, self.last_error_m, 0.0)
     }
@@ -148,8 +170,8 @@ impl ControlLaw for Limit {
 
 #[cfg(test)]
 mod tests {
-    use super::super::test_support::orbit_input;
     use super::super::semi_active_current_a;
+    use super::super::test_support::orbit_input;
     use super::*;
 
     const PER_REV: u32 = 600;
@@ -214,13 +236,32 @@ mod tests {
         let want = updated(&d, mu(&d), 0.75, 0.25);
         d.run(60e-6, 1, 1);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5);
-        // within a revolution nothing changes, whatever the radius does: the coil sees a constant current
+        // within a revolution an elliptic orbit below the setpoint changes nothing: the coil sees a constant current
         let before = d.law.current_a();
         for k in 1..PER_REV - 1 {
             let phi = TAU * k as f32 / PER_REV as f32;
-            d.law.viscosity_demand(&orbit_input(200e-6 + 1e-4 * libm::sinf(2.0 * phi), phi, 104.7, 0.0));
+            d.law.viscosity_demand(&orbit_input(60e-6 + 20e-6 * libm::sinf(2.0 * phi), phi, 104.7, 0.0));
         }
         assert_eq!(d.law.current_a(), before);
+    }
+
+    #[test]
+    fn a_sudden_rise_is_answered_inside_the_revolution_and_only_once() {
+        let mut d = Drive::new();
+        let mu0 = mu(&d);
+        // a quarter revolution at 160 um against 80: the attack for x2 comes at the first sample, not at the close
+        for k in 1..PER_REV as i64 / 4 {
+            let phi = TAU * k as f32 / PER_REV as f32;
+            d.law.viscosity_demand(&orbit_input(160e-6, phi, 104.7, 0.0));
+        }
+        d.k = PER_REV as i64 / 4 - 1;
+        let want = updated(&d, mu0, 2.0, 1.0);
+        assert!((mu(&d) / want - 1.0).abs() < 1e-5, "{} vs {want}", mu(&d));
+        // the rest of the revolution at the same radius: the close adds nothing
+        d.run(160e-6, 1, 1);
+        let after_close = updated(&d, want, 2.0, 1.0);
+        assert!(mu(&d) <= after_close * 1.0001, "one more window at 160 um: at most one more x2");
+        assert!(mu(&d) > want, "the next window, still at 160 um, attacks again");
     }
 
     #[test]
@@ -250,17 +291,20 @@ mod tests {
         d.run(100e-6, 2, -1);
         let want = updated(&d, updated(&d, d.law.map.mu_f_pa_s, 1.25, 1.0), 1.25, 1.0);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5, "two backward revolutions");
-        // a still disc off the origin sweeps no angle: windows close on the period cap
+        // a still disc off the origin sweeps no angle: windows close on the period cap. 100 um against 80: the
+        // first sample attacks x1.25, the window asks nothing more, and the next window attacks again
         let mut l = Drive::new().law;
         l.reset();
         let mut inp = LawInput::default();
         inp.est.disc_pos_m = [100e-6, 0.0];
-        for _ in 0..MAX_WINDOW_PERIODS {
-            assert_eq!(l.current_a(), 0.0);
-            l.viscosity_demand(&inp);
-        }
         let b = l.base_viscosity_pa_s;
-        assert!((l.viscosity_pa_s / ((l.map.mu_f_pa_s + b) * 1.25 - b) - 1.0).abs() < 1e-5);
+        let once = (l.map.mu_f_pa_s + b) * 1.25 - b;
+        for _ in 0..MAX_WINDOW_PERIODS {
+            l.viscosity_demand(&inp);
+            assert!((l.viscosity_pa_s / once - 1.0).abs() < 1e-5);
+        }
+        l.viscosity_demand(&inp);
+        assert!((l.viscosity_pa_s / ((once + b) * 1.25 - b) - 1.0).abs() < 1e-5);
     }
 
     #[test]

@@ -12,7 +12,8 @@ use super::plots::{slug, write_case, write_summary, write_trace_csv};
 use super::run::LoopRun;
 use super::stats::{reduction_pct, FrameCounters};
 use super::table::{
-    bounds_pct, fixed_current_for_radius, row_of, set_reductions, BoundsPct, CompareRow, FixedCurrentMatch, SteadyWindow,
+    bounds_pct, fixed_current_for_radius, row_of, set_reductions, BoundsPct, CompareRow, FixedCurrentMatch,
+    SteadyWindow,
 };
 use super::SilError;
 use crate::plot::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
@@ -79,7 +80,13 @@ fn sweep_points(
 }
 
 /// Fills `vs_fixed_current` and `current_at_bounds_pct` of `row` from the fine sweep.
-pub fn judge_row(row: &mut CompareRow, run: &LoopRun, window: &SteadyWindow, sweep: &[FixedSweepPoint], scn: &Scenario) {
+pub fn judge_row(
+    row: &mut CompareRow,
+    run: &LoopRun,
+    window: &SteadyWindow,
+    sweep: &[FixedSweepPoint],
+    scn: &Scenario,
+) {
     let pts: Vec<(f64, f64)> = sweep.iter().map(|p| (p.current_a, p.radius_max_um)).collect();
     let r_ohm = scn.settings.actuator.coil_resistance_ohm;
     row.vs_fixed_current = fixed_current_for_radius(&pts, row.radius_um.max)

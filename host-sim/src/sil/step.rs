@@ -228,9 +228,10 @@ impl StepResult {
             cur.push(Series::line(row.law.clone(), tr.time_s.clone(), tr.coil_current_a.clone()));
             write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), tr)?;
         }
-        if let (Some(first), Some(last)) =
-            (self.runs.first().and_then(|r| r.trace.time_s.first()), self.runs.first().and_then(|r| r.trace.time_s.last()))
-        {
+        if let (Some(first), Some(last)) = (
+            self.runs.first().and_then(|r| r.trace.time_s.first()),
+            self.runs.first().and_then(|r| r.trace.time_s.last()),
+        ) {
             env.push(Series::line("setpoint", vec![*first, *last], vec![self.limit_um, self.limit_um]));
         }
         line_chart(&dir.join("step_envelope.png"), &env)?;

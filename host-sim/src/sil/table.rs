@@ -66,7 +66,8 @@ pub fn bounds_pct(run: &LoopRun, window: &SteadyWindow, i_max_a: f64) -> Option<
         return None;
     }
     // f32 commands of the controller: within 1e-6 A of an end is at it
-    let share = |f: &dyn Fn(f64) -> bool| 100.0 * idx.iter().filter(|&&i| f(tr.command_a[i])).count() as f64 / idx.len() as f64;
+    let share =
+        |f: &dyn Fn(f64) -> bool| 100.0 * idx.iter().filter(|&&i| f(tr.command_a[i])).count() as f64 / idx.len() as f64;
     Some(BoundsPct { zero: share(&|c| c <= 1e-6), max: share(&|c| c >= i_max_a - 1e-6) })
 }
 
