@@ -86,7 +86,7 @@ enum Op {
     /// A configuration with arbitrary gains.
     Config {
         law: usize,
-        gains: [f32; 14],
+        gains: [f32; 18],
         safe_current_a: f32,
     },
 }
