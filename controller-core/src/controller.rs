@@ -18,8 +18,8 @@ use crate::actuator::ViscosityMap;
 use crate::damper::SfdGeometry;
 use crate::fuzzy::TsModel;
 use crate::law::{
-    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, OnOff,
-    Passive, SlidingMode,
+    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, Limit,
+    OnOff, Passive, SlidingMode,
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
@@ -73,6 +73,7 @@ pub struct LawSet<const R: usize> {
     pub fuzzy: FuzzyLaw<R>,
     pub passive: Passive,
     pub onoff: OnOff,
+    pub limit: Limit,
 }
 
 impl<const R: usize> LawSet<R> {
@@ -83,6 +84,7 @@ impl<const R: usize> LawSet<R> {
             fuzzy: FuzzyLaw::new(g, ts),
             passive: Passive::new(g, map),
             onoff: OnOff::new(g, map),
+            limit: Limit::new(g, map),
         }
     }
 
@@ -93,6 +95,7 @@ impl<const R: usize> LawSet<R> {
             LawKind::FeedbackLinearization => &mut self.fl,
             LawKind::SlidingMode => &mut self.smc,
             LawKind::Fuzzy => &mut self.fuzzy,
+            LawKind::Limit => &mut self.limit,
         }
     }
 
@@ -108,6 +111,7 @@ impl<const R: usize> LawSet<R> {
         self.fuzzy.reset();
         self.passive.reset();
         self.onoff.reset();
+        self.limit.reset();
     }
 }
 
@@ -509,6 +513,21 @@ mod tests {
         }
     }
 
+    #[test]
+    fn closed_loop_limit_law_holds_its_setpoint_with_a_steady_current() {
+        let (passive0, _) = closed_loop(LawKind::Passive, 1.5, 0.3);
+        let r_set = LawGains::default().limit_r_set_m as f64;
+        assert!(passive0 > 1.2 * r_set, "the setpoint must need current: 0 A orbit {passive0}");
+        let (peak, frames) = closed_loop(LawKind::Limit, 4.0, 0.3);
+        std::println!("limit: peak {:.2} um, setpoint {:.2} um, 0 A {:.2} um", peak * 1e6, r_set * 1e6, passive0 * 1e6);
+        assert!((peak - r_set).abs() < 0.03 * r_set, "peak {peak} vs setpoint {r_set}");
+        // the last 0.3 s: a steady current strictly inside (0, I_max), not a switching one
+        let tail = &frames[frames.len() - 3000..];
+        let (lo, hi) =
+            tail.iter().fold((f32::MAX, 0.0f32), |(l, h), a| (l.min(a.current_cmd_a), h.max(a.current_cmd_a)));
+        assert!(lo > 0.0 && hi < 2.0 && hi - lo < 0.02, "command {lo}..{hi} A");
+    }
+
     fn frame(seq: u32, probes_m: [f32; 4]) -> SensorFrame {
         SensorFrame {
             seq,
@@ -776,14 +795,14 @@ mod tests {
         /// Any sequence of frames with any values, ticks and garbage: every command finite and in [0, I_max].
         #[test]
         fn controller_output_always_in_range(
-            law in 0u8..5,
+            law in 0u8..6,
             events in proptest::collection::vec(
                 (0u8..10, any::<u32>(), [any_f32(), any_f32(), any_f32(), any_f32()], any_f32(), any_f32(),
                  proptest::collection::vec(any::<u8>(), 0..40)),
                 1..300),
         ) {
             let kinds = [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode,
-                         LawKind::Fuzzy];
+                         LawKind::Fuzzy, LawKind::Limit];
             let mut ctl = controller(kinds[law as usize]);
             let mut seq = 0u32;
             for (what, jump, probes, current, speed, garbage) in events {

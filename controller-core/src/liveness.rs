@@ -395,10 +395,9 @@ mod tests {
         /// Any script, any law: the per-period oracle holds, and the live sender brings `Running` back within the
         /// rule.
         #[test]
-        fn liveness_after_any_script(law in 0usize..5, script in proptest::collection::vec(any::<u8>(), 0..600)) {
-            let kinds = [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode,
-                         LawKind::Fuzzy];
-            let mut ctl = controller(kinds[law]);
+        fn liveness_after_any_script(law in 0usize..LawKind::ALL.len(),
+                                     script in proptest::collection::vec(any::<u8>(), 0..600)) {
+            let mut ctl = controller(LawKind::ALL[law]);
             let r = check(&mut ctl, &script);
             prop_assert!(r.is_ok(), "{:?}", r);
         }

@@ -15,14 +15,11 @@ use controller_core::model::ReducedModel;
 use controller_core::{liveness, Controller, ControllerConfig};
 use libfuzzer_sys::fuzz_target;
 
-const LAWS: [LawKind; 5] =
-    [LawKind::Passive, LawKind::OnOff, LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy];
-
 fuzz_target!(|data: &[u8]| {
     let Some((&law, script)) = data.split_first() else { return };
     let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).expect("default model");
     let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).expect("default TS model");
-    let cfg = ControllerConfig { law: LAWS[usize::from(law) % LAWS.len()], ..ControllerConfig::default() };
+    let cfg = ControllerConfig { law: LawKind::ALL[usize::from(law) % LawKind::ALL.len()], ..ControllerConfig::default() };
     let mut ctl = Controller::new(model, ts, cfg).expect("default configuration");
     if let Err(v) = liveness::check(&mut ctl, script) {
         panic!("liveness violated: {v:?}");

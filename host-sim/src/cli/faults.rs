@@ -18,6 +18,7 @@ pub enum Law {
     Fuzzy,
     OnOff,
     Passive,
+    Limit,
 }
 
 impl Law {
@@ -28,6 +29,7 @@ impl Law {
             Law::Fuzzy => LawKind::Fuzzy,
             Law::OnOff => LawKind::OnOff,
             Law::Passive => LawKind::Passive,
+            Law::Limit => LawKind::Limit,
         }
     }
 }

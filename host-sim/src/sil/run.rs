@@ -32,6 +32,19 @@ pub trait SilPlant {
     fn velocities_m_s(&self) -> &[f64];
     /// Spin acceleration (rad/s^2); zero at constant speed.
     fn spin_accel_rad_s2(&self) -> f64;
+    /// Forces on the bearing and damper housings at the present state.
+    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce;
+    /// Scales the unbalance magnitude from now on.
+    fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError>;
+}
+
+/// A sudden change of the unbalance magnitude during a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct UnbalanceStep {
+    /// Plant time of the change (s).
+    pub at_s: f64,
+    /// New magnitude over the old one.
+    pub factor: f64,
 }
 
 /// What a commander sees each period.
@@ -85,6 +98,8 @@ pub struct LoopSettings {
     pub seed: u64,
     /// Keep one trace sample every `record_every` periods (1 = every period).
     pub record_every: usize,
+    /// An unbalance change during the run, if any.
+    pub unbalance_step: Option<UnbalanceStep>,
 }
 
 impl LoopSettings {
@@ -100,6 +115,7 @@ impl LoopSettings {
             plant_mu_f_pa_s,
             seed,
             record_every: 1,
+            unbalance_step: None,
         }
     }
 
@@ -112,6 +128,14 @@ impl LoopSettings {
         }
         if !(self.duration_s.is_finite() && self.duration_s > 0.0 && self.duration_s <= 3600.0) {
             return Err(SilError::invalid("duration_s", self.duration_s, "0 < duration <= 3600 s"));
+        }
+        if let Some(s) = self.unbalance_step {
+            if !(s.factor.is_finite() && s.factor >= 0.0 && s.factor <= 100.0) {
+                return Err(SilError::invalid("unbalance_factor", s.factor, "0 ..= 100"));
+            }
+            if !s.at_s.is_finite() {
+                return Err(SilError::invalid("at_s", s.at_s, "a finite time"));
+            }
         }
         if self.record_every == 0 {
             return Err(SilError::invalid("record_every", 0, ">= 1"));
@@ -134,6 +158,10 @@ pub struct Trace {
     pub current_sq_a2: Vec<f64>,
     pub viscosity_pa_s: Vec<f64>,
     pub damper_force_n: Vec<f64>,
+    /// Largest bearing housing force over the period's plant steps (N).
+    pub bearing_force_n: Vec<f64>,
+    /// Largest magnitude of the total force to ground over the period's plant steps (N).
+    pub total_force_n: Vec<f64>,
     /// The driver's command watchdog had tripped: `command_a` is its safe current, not a controller's command.
     pub command_timed_out: Vec<bool>,
 }
@@ -206,12 +234,19 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         &mut trace.current_sq_a2,
         &mut trace.viscosity_pa_s,
         &mut trace.damper_force_n,
+        &mut trace.bearing_force_n,
+        &mut trace.total_force_n,
     ] {
         v.reserve(cap);
     }
     trace.command_timed_out.reserve(cap);
+    let mut step_pending = settings.unbalance_step;
     for k in 0..periods {
         let now = plant.time_s();
+        if let Some(s) = step_pending.filter(|s| now >= s.at_s - 1e-12) {
+            plant.scale_unbalance(s.factor)?;
+            step_pending = None;
+        }
         keyphasor.update(now, plant.spin_angle_rad());
         let m = Measurement {
             seq: k as u32,
@@ -224,11 +259,10 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
         let step = actuator.step(command, t);
-        let mut f_max = 0.0f64;
+        let mut forces = crate::transmitted::ForceMaxima::default();
         for _ in 0..settings.plant_substeps {
             plant.advance(h, step.viscosity_pa_s)?;
-            let f = plant.sfd_force_n();
-            f_max = f_max.max(f[0].hypot(f[1]));
+            forces.include(&plant.transmitted_force());
         }
         if (k as usize).is_multiple_of(settings.record_every) {
             trace.time_s.push(now);
@@ -239,7 +273,9 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             trace.coil_current_a.push(step.coil_current_a);
             trace.current_sq_a2.push(step.current_sq_mean_a2);
             trace.viscosity_pa_s.push(step.viscosity_pa_s);
-            trace.damper_force_n.push(f_max);
+            trace.damper_force_n.push(forces.damper_max);
+            trace.bearing_force_n.push(forces.bearing_max);
+            trace.total_force_n.push(forces.total_max);
             trace.command_timed_out.push(actuator.command_timed_out());
         }
     }
@@ -289,5 +325,11 @@ impl SilPlant for crate::integrate::Plant {
     }
     fn spin_accel_rad_s2(&self) -> f64 {
         self.profile().accel_rad_s2(crate::integrate::Plant::time_s(self))
+    }
+    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce {
+        crate::transmitted::transmitted_force(self)
+    }
+    fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError> {
+        crate::integrate::Plant::scale_unbalance(self, factor).map_err(|e| SilError::Plant(e.to_string()))
     }
 }
