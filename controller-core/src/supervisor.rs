@@ -554,11 +554,8 @@ impl Supervisor {
                     self.fault(faults);
                     return Verdict { accept: false, faults };
                 }
-                self.reference = Some((f.seq, f.time_us));
                 self.newest_seq = f.seq;
-                self.since_ref = 0;
-                self.chain = None;
-                self.chain_len = 0;
+                self.set_reference(f);
                 self.plaus.restart();
                 self.plaus.remember(f, true);
                 self.fault(Faults::RESYNC);
@@ -575,10 +572,7 @@ impl Supervisor {
             self.fault(faults);
             return Verdict { accept: false, faults };
         }
-        self.reference = Some((f.seq, f.time_us));
-        self.since_ref = 0;
-        self.chain = None;
-        self.chain_len = 0;
+        self.set_reference(f);
         self.idle_ticks = 0;
         self.good_run = self.good_run.saturating_add(1);
         self.mode = match self.mode {
@@ -591,6 +585,14 @@ impl Supervisor {
             self.plaus.speed_confirmed = true;
         }
         Verdict { accept: true, faults }
+    }
+
+    /// `f` becomes the freshness reference; the chain of stale frames is over.
+    fn set_reference(&mut self, f: &SensorFrame) {
+        self.reference = Some((f.seq, f.time_us));
+        self.since_ref = 0;
+        self.chain = None;
+        self.chain_len = 0;
     }
 
     /// Where `f`'s counters stand against the reference (the freshness rule of the module doc); a stale frame

@@ -19,15 +19,6 @@ use proptest::prelude::*;
 
 type Ctl = Controller<STATES, RULES>;
 
-const LAWS: [LawKind; 6] = [
-    LawKind::Passive,
-    LawKind::OnOff,
-    LawKind::FeedbackLinearization,
-    LawKind::SlidingMode,
-    LawKind::Fuzzy,
-    LawKind::Limit,
-];
-
 fn encode(frame: &Frame) -> Vec<u8> {
     let mut buf = [0u8; FRAME_MAX];
     let n = match frame {
@@ -98,7 +89,7 @@ fn op() -> impl Strategy<Value = Op> {
             .prop_map(|(n, probes_m, speed_rad_s, current_a)| Op::Plausible { n, probes_m, speed_rad_s, current_a }),
         2 => Just(Op::Tick),
         1 => proptest::collection::vec(any::<u8>(), 0..200).prop_map(Op::Bytes),
-        1 => (0usize..LAWS.len(), proptest::array::uniform18(reading(1e3)), reading(3.0))
+        1 => (0usize..LawKind::ALL.len(), proptest::array::uniform18(reading(1e3)), reading(3.0))
             .prop_map(|(law, gains, safe_current_a)| Op::Config { law, gains, safe_current_a }),
     ]
 }
@@ -203,8 +194,8 @@ proptest! {
     }
 
     #[test]
-    fn the_controller_always_commands_a_finite_current_in_range(law in 0usize..LAWS.len(), ops in proptest::collection::vec(op(), 1..40)) {
-        let mut c = default_controller(LAWS[law]);
+    fn the_controller_always_commands_a_finite_current_in_range(law in 0usize..LawKind::ALL.len(), ops in proptest::collection::vec(op(), 1..40)) {
+        let mut c = default_controller(LawKind::ALL[law]);
         let (mut seq, mut time_us) = (0u32, 0u64);
         for o in ops {
             match o {
@@ -236,7 +227,7 @@ proptest! {
                     }
                 }
                 Op::Config { law, gains, safe_current_a } => {
-                    let cf = ConfigFrame { seq: 1, op: ConfigOp::Apply, law: LAWS[law], gains: gains_of(&gains), safe_current_a };
+                    let cf = ConfigFrame { seq: 1, op: ConfigOp::Apply, law: LawKind::ALL[law], gains: gains_of(&gains), safe_current_a };
                     let answer = c.configure(&cf);
                     let now = ControllerConfig { law: answer.law, gains: answer.gains, ..*c.config() };
                     prop_assert!(now.validate().is_ok(), "an invalid configuration was taken: {:?}", answer);

@@ -21,15 +21,6 @@ use libfuzzer_sys::fuzz_target;
 
 type Ctl = Controller<STATES, RULES>;
 
-const LAWS: [LawKind; 6] = [
-    LawKind::Passive,
-    LawKind::OnOff,
-    LawKind::FeedbackLinearization,
-    LawKind::SlidingMode,
-    LawKind::Fuzzy,
-    LawKind::Limit,
-];
-
 /// Reads the fuzzer's bytes in order, zeros once exhausted.
 struct Input<'a>(&'a [u8]);
 
@@ -111,7 +102,7 @@ fuzz_target!(|data: &[u8]| {
     let mut inp = Input(data);
     let model = ReducedModel::from_data(&DEFAULT_MODEL).expect("default model is valid");
     let ts = TsModel::from_data(&DEFAULT_TS).expect("default TS model is valid");
-    let law = LAWS[usize::from(inp.byte()) % LAWS.len()];
+    let law = LawKind::ALL[usize::from(inp.byte()) % LawKind::ALL.len()];
     let cfg = ControllerConfig { law, ..ControllerConfig::default() };
     let mut c = Ctl::new(model, ts, cfg).expect("default configuration is valid");
     let mut seq = 0u32;
@@ -151,7 +142,7 @@ fuzz_target!(|data: &[u8]| {
                 let cf = ConfigFrame {
                     seq: inp.u32(),
                     op: if inp.byte() & 1 == 0 { ConfigOp::Hello } else { ConfigOp::Apply },
-                    law: LAWS[usize::from(inp.byte()) % LAWS.len()],
+                    law: LawKind::ALL[usize::from(inp.byte()) % LawKind::ALL.len()],
                     gains: gains(&mut inp),
                     safe_current_a: if inp.byte() & 1 == 0 { inp.f32() } else { 1.0 },
                 };

@@ -19,7 +19,8 @@ fuzz_target!(|data: &[u8]| {
     let Some((&law, script)) = data.split_first() else { return };
     let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).expect("default model");
     let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).expect("default TS model");
-    let cfg = ControllerConfig { law: LawKind::ALL[usize::from(law) % LawKind::ALL.len()], ..ControllerConfig::default() };
+    let cfg =
+        ControllerConfig { law: LawKind::ALL[usize::from(law) % LawKind::ALL.len()], ..ControllerConfig::default() };
     let mut ctl = Controller::new(model, ts, cfg).expect("default configuration");
     if let Err(v) = liveness::check(&mut ctl, script) {
         panic!("liveness violated: {v:?}");

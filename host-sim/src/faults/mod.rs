@@ -624,6 +624,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                 let clear = clear_delay_periods(class, &sup, scn.settings.actuator.coil_lag_s, period);
                 judge(class, &cmd.log, &run.trace, &episodes, &sup, clear)
             };
+            let frozen = frozen_command_periods(&cmd.log, sup.watchdog_periods);
             let row = FaultRow {
                 fault: class.name(),
                 injected: episodes.len() as u64,
@@ -632,10 +633,10 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                 failsafe_latency_periods_max: judged.iter().filter_map(|e| e.failsafe_latency_periods).max(),
                 out_of_range_commands: cmd.out_of_range,
                 panics: cmd.panics,
-                frozen_command_periods: frozen_command_periods(&cmd.log, sup.watchdog_periods),
+                frozen_command_periods: frozen,
                 recovery_periods_max: judged.iter().filter(|e| e.left_running).filter_map(|e| e.recovery_periods).max(),
                 recovered: judged.iter().all(|e| recovery_follows_rule(e, sup.recovery_frames))
-                    && frozen_command_periods(&cmd.log, sup.watchdog_periods) == 0
+                    && frozen == 0
                     && cmd.log.last().and_then(|p| p.mode) == Some(Mode::Running),
                 radius_um_max: cmd.log.iter().skip(start as usize).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
             };
