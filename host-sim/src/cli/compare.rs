@@ -124,6 +124,7 @@ impl SilArgs {
         let actuator = if self.paper { ActuatorSettings::default().paper() } else { ActuatorSettings::default() };
         let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, self.seed);
         settings.control_period_s = self.period_us * 1e-6;
+        host_sim::sil::link::check_design_period(settings.control_period_s)?;
         settings.sensors.probe_noise_rms_m = self.noise_um * 1e-6;
         settings.actuator = actuator;
         settings.validate()?;

@@ -47,6 +47,7 @@ pub fn default_ts() -> Result<TsModel<TS_RULES>, SilError> {
 pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError> {
     let model =
         ReducedModel::from_data(&DEFAULT_MODEL).map_err(|e| SilError::Plant(format!("default model: {e:?}")))?;
+    check_design_period(scn.settings.control_period_s)?;
     let s = &scn.nominal_spec.sfd;
     let a = &scn.settings.actuator;
     let cfg = ControllerConfig {
@@ -65,6 +66,24 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
         supervisor: supervisor_config(scn),
     };
     Controller::new(model, default_ts()?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+}
+
+/// Refuses a control period other than the built-in design's: its observer is discretised for that period and
+/// the supervisor bounds the frames' time advance by it, so at another period every frame would be refused (or,
+/// within the bound, run on the wrong model).
+pub fn check_design_period(period_s: f64) -> Result<(), SilError> {
+    let design_s = f64::from(DEFAULT_MODEL.period_s);
+    if (period_s - design_s).abs() > 1e-3 * design_s {
+        return Err(SilError::invalid(
+            "--period-us (control_period_s)",
+            format!("{:.1} us", period_s * 1e6),
+            &format!(
+                "the built-in design's period, {:.1} us (no design for another period is built in)",
+                design_s * 1e6
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The supervisor limits that fit the scenario's measurement chain, actuator and speed profile (the defaults where
