@@ -8,8 +8,8 @@
 //! refactorises every ~50 steps).
 
 use criterion::{criterion_group, Criterion};
-use host_sim::integrate::{Plant, PlantOptions, SpeedProfile};
-use host_sim::spec::RotorSpec;
+use rotor::integrate::{Plant, PlantOptions, SpeedProfile};
+use rotor::spec::RotorSpec;
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 

@@ -11,8 +11,8 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use host_sim::spec::run_limits::*;
-use host_sim::spec::Bound;
+use rotor::spec::run_limits::*;
+use rotor::spec::Bound;
 
 const DEADLINE: Duration = Duration::from_secs(60);
 

@@ -1,11 +1,11 @@
 //! Time-integration checks against independent truth: exact discrete energy conservation and balance of Newmark
 //! average acceleration, the frequency-domain linear steady state, the nonlinear steady orbit, run-up bookkeeping.
 
-use host_sim::analysis::LinearRotor;
-use host_sim::fe::FeModel;
-use host_sim::forces::RotorForces;
-use host_sim::integrate::{DamperMode, Plant, PlantError, PlantOptions, SpeedProfile};
-use host_sim::spec::{rpm_to_rad_s, RotorSpec};
+use rotor::analysis::LinearRotor;
+use rotor::fe::FeModel;
+use rotor::forces::RotorForces;
+use rotor::integrate::{DamperMode, Plant, PlantError, PlantOptions, SpeedProfile};
+use rotor::spec::{rpm_to_rad_s, RotorSpec};
 
 const DT: f64 = 1e-4;
 

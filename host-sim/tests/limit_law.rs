@@ -2,12 +2,12 @@
 //! setpoints it cannot or need not reach it parks at a current bound and says so.
 
 use controller_core::law::LawGains;
-use host_sim::integrate::SpeedProfile;
+use rotor::integrate::SpeedProfile;
 use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
 use host_sim::sil::table::CompareRow;
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 
 fn compare(rpm: f64, limit_um: f64) -> CompareResult {
     let spec = RotorSpec::default();
@@ -17,9 +17,10 @@ fn compare(rpm: f64, limit_um: f64) -> CompareResult {
         nominal_spec: spec.clone(),
         profile: SpeedProfile::constant_rpm(rpm).unwrap(),
         settle_s: 0.5,
-        settings: LoopSettings::new(spec.sfd.mu_f_pa_s, 2.0, 3),
+        settings: LoopSettings::new(&spec, 2.0, 3),
         gains,
         full_modes: Some(4),
+        design: host_sim::sil::design_for(&spec).unwrap(),
     };
     experiments::compare(&scn, 10.0, Some(&["limit".to_string()]), false).unwrap()
 }

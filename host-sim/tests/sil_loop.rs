@@ -5,13 +5,13 @@ use controller_core::law::{LawGains, LawKind};
 use controller_core::protocol::{decode_actuator, encode_sensor, ActuatorFrame, FRAME_MAX};
 use controller_core::protocol::{ConfigFrame, ConfigOp};
 use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
-use host_sim::integrate::{Plant, SpeedProfile};
+use rotor::integrate::{Plant, SpeedProfile};
 use host_sim::sil::cases::{Case, LawSpec, Scenario};
 use host_sim::sil::experiments;
 use host_sim::sil::link::{default_controller, sensor_frame, DirectCommander, InProcess, LinkCommander};
 use host_sim::sil::run::{run_loop, LoopSettings, Measurement};
 use host_sim::sil::transport::{LinkFaults, Transport};
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 
 fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {
     let spec = RotorSpec::default();
@@ -20,9 +20,10 @@ fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {
         nominal_spec: spec.clone(),
         profile: SpeedProfile::constant_rpm(rpm).unwrap(),
         settle_s,
-        settings: LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, 7),
+        settings: LoopSettings::new(&spec, duration_s, 7),
         gains: LawGains::default(),
         full_modes: Some(4),
+        design: host_sim::sil::design_for(&spec).unwrap(),
     }
 }
 

@@ -110,7 +110,7 @@ fn pairs() -> Vec<FrfPair> {
 
 fn dof_of(rotor: &LinearRotor, pair: FrfPair) -> (usize, usize) {
     let out = if pair.output == 0 { rotor.disc[pair.plane] } else { rotor.damper[pair.plane] };
-    let inp = if pair.input == 0 { rotor.damper[pair.plane] } else { rotor.disc[pair.plane] };
+    let inp = if pair.input == 0 { rotor.damper[pair.plane] } else { rotor.unbalance[pair.plane] };
     (out, inp)
 }
 
@@ -127,7 +127,7 @@ impl FullReference {
         let n = ((options.band_hz[1] - options.band_hz[0]) / options.step_hz).round() as usize;
         let f_hz: Vec<f64> = (0..=n).map(|k| options.band_hz[0] + k as f64 * options.step_hz).collect();
         let pairs = pairs();
-        let inputs = [rotor.damper[0], rotor.disc[0], rotor.damper[1], rotor.disc[1]];
+        let inputs = [rotor.damper[0], rotor.unbalance[0], rotor.damper[1], rotor.unbalance[1]];
         let outputs = rotor.probe_dofs();
         let mut frf = vec![Vec::with_capacity(f_hz.len()); pairs.len()];
         for &f in &f_hz {
@@ -253,7 +253,7 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
     }
 
     let mut frf_reduced = vec![Vec::with_capacity(full.f_hz.len()); full.pairs.len()];
-    let inputs = [rotor.damper[0], rotor.disc[0], rotor.damper[1], rotor.disc[1]];
+    let inputs = [rotor.damper[0], rotor.unbalance[0], rotor.damper[1], rotor.unbalance[1]];
     let outputs = rotor.probe_dofs();
     let mut frf_err: f64 = 0.0;
     let mut worst = (String::new(), 0.0);

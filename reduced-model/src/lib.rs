@@ -6,7 +6,9 @@
 //! -> steady-state Kalman gain -> export as generated Rust for `controller-core` and as a postcard blob,
 //! plus a fidelity report against the full model.
 
+pub mod builtin;
 pub mod dense;
+pub mod design;
 pub mod export;
 pub mod fidelity;
 pub mod kalman;
@@ -16,7 +18,7 @@ pub mod reduce;
 pub mod rotor;
 pub mod zoh;
 
-use host_sim::spec::{Num, RotorSpec};
+use ::rotor::spec::{Num, RotorSpec};
 
 /// Most shaft elements the generator accepts: its full reference solves dense eigenproblems of size 8 (n + 1) at
 /// three speeds (~15 s at 100 elements), against host-sim's 200 for one solve.
@@ -53,10 +55,15 @@ pub struct Pipeline {
     pub report: fidelity::FidelityReport,
 }
 
-/// Design options for a spec: the design speed is the spec's operating speed; the period and the noise model are
-/// the defaults of `rotor-default.md` (100 us, 0.5 um probes, 16-bit +-10 V ADC at 7.87 V/mm).
+/// Design options for a rig: the design speed is its operating speed, the period its `controller.period_us`, the
+/// measurement noise that of its `[sensors]` chain.
 pub fn options_for(spec: &RotorSpec) -> reduce::DesignOptions {
-    reduce::DesignOptions { design_speed_rad_s: spec.operation.speed_rad_s(), ..Default::default() }
+    reduce::DesignOptions {
+        design_speed_rad_s: spec.operation.speed_rad_s(),
+        period_s: spec.controller.period_s(),
+        noise: reduce::NoiseModel::for_sensors(&spec.sensors),
+        ..Default::default()
+    }
 }
 
 /// Linearises `spec`, computes the full reference and either designs the given reduction (`choice`) or chooses the

@@ -1,18 +1,21 @@
-//! `reduced-model` command line: `export` (generated model for controller-core), `fidelity` (report against the
-//! full FE model) and `table` (what each extra mode or residual shape buys).
+//! `reduced-model` command line: `design` (one rig -> its fingerprinted design), `regen` (the built-in design in
+//! controller-core), `export` (the reduced model alone), `fidelity` (report against the full FE model) and `table`
+//! (what each extra mode or residual shape buys).
 
 use anyhow::{bail, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 use reduced_model::fidelity::{sweep, FidelityReport, MAX_STATES};
+use reduced_model::builtin::REGEN_COMMAND;
+use reduced_model::design::{design, DesignSettings};
 use reduced_model::reduce::ResidualCorrection;
 use std::path::PathBuf;
 
 #[derive(Parser)]
 #[command(name = "reduced-model", about = "Modal reduction of the MRSFD rotor, observer design and export")]
 struct Cli {
-    /// TOML file overriding the default rotor (any subset of rotor-default.toml).
-    #[arg(long, global = true)]
+    /// Rig file overriding the built-in rig (any subset of rotor/rotor-default.toml).
+    #[arg(long = "config", visible_alias = "spec", global = true, value_name = "FILE")]
     spec: Option<PathBuf>,
     #[command(subcommand)]
     cmd: Cmd,
@@ -37,14 +40,33 @@ impl From<Residual> for ResidualCorrection {
 
 #[derive(Subcommand)]
 enum Cmd {
-    /// Choose the reduction by the fidelity targets and write controller-core/src/generated/rotor_default.{rs,postcard}.
-    Export {
-        /// Write into this directory instead of controller-core/src/generated (mod.rs there must exist).
+    /// Design the rig: reduced model + observer, TS damper model, controller configuration, fingerprinted.
+    /// Writes model.postcard, ts.postcard, design.json and rig.toml into `--out`.
+    Design {
+        /// Directory for the design files (created).
         #[arg(long)]
-        dir: Option<PathBuf>,
-        /// Only compare with the files on disk; exit 1 when they are stale.
+        out: PathBuf,
+        /// Real modes retained (both planes); default: the cheapest reduction that meets the fidelity targets.
+        #[arg(long)]
+        modes: Option<usize>,
+        /// Residual static correction with `--modes`.
+        #[arg(long, value_enum, default_value = "damper")]
+        residual: Residual,
+        /// Print design.json on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Regenerate the built-in design in controller-core/src/generated from the built-in rig (the only command
+    /// that writes there); `--check` only compares and fails when the committed files are stale.
+    Regen {
         #[arg(long)]
         check: bool,
+    },
+    /// Choose the reduction by the fidelity targets and write rotor_default.{rs,postcard} into `--out`.
+    Export {
+        /// Directory for the generated files (created; a `mod.rs` there gets the module line).
+        #[arg(long)]
+        out: PathBuf,
     },
     /// Fidelity of the exported model (or of `--modes R`) against the full FE model.
     Fidelity {
@@ -118,27 +140,79 @@ fn main() -> std::process::ExitCode {
 fn run(cli: Cli) -> Result<()> {
     let spec = load_spec(&cli.spec)?;
     match cli.cmd {
-        Cmd::Export { dir, check } => {
+        Cmd::Design { out, modes, residual, json } => {
+            let settings = match modes {
+                None => DesignSettings::default(),
+                Some(m) => DesignSettings::with_reduction(m, residual.into()),
+            };
+            // the output directory is checked before the design work starts
+            std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
+            let t0 = std::time::Instant::now();
+            let d = design(&spec, &settings)?;
+            let files = d.design.write(&spec, &out)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&d.design.summary)?);
+            } else {
+                let s = &d.design.summary;
+                println!(
+                    "design {} ({} states, {} TS rules, design speed {:.1} rpm, period {} us) in {:.1} s",
+                    s.fingerprint,
+                    s.states,
+                    s.rules,
+                    s.design_speed_rpm,
+                    s.period_s * 1e6,
+                    t0.elapsed().as_secs_f64()
+                );
+                print!("{}", summary(&d.report));
+                for f in files {
+                    println!("wrote {}", f.display());
+                }
+            }
+        }
+        Cmd::Regen { check } => {
+            if cli.spec.is_some() {
+                bail!("`regen` designs the built-in rig only; `--config` is for `design`");
+            }
+            let dir = reduced_model::builtin::generated_dir();
+            if check {
+                let tmp = std::env::temp_dir().join(format!("mrsfd-regen-check-{}", std::process::id()));
+                std::fs::create_dir_all(&tmp)?;
+                std::fs::write(tmp.join("mod.rs"), std::fs::read(dir.join("mod.rs"))?)?;
+                let files = reduced_model::builtin::regenerate(&tmp)?;
+                let mut stale = Vec::new();
+                for f in &files {
+                    let name = f.file_name().unwrap_or_default();
+                    if std::fs::read(f)? != std::fs::read(dir.join(name)).unwrap_or_default() {
+                        stale.push(name.to_string_lossy().into_owned());
+                    }
+                }
+                let _ = std::fs::remove_dir_all(&tmp);
+                if !stale.is_empty() {
+                    bail!("stale in {}: {}; run `{REGEN_COMMAND}`", dir.display(), stale.join(", "));
+                }
+                println!("the built-in design in {} is up to date", dir.display());
+            } else {
+                for f in reduced_model::builtin::regenerate(&dir)? {
+                    println!("wrote {}", f.display());
+                }
+            }
+        }
+        Cmd::Export { out } => {
             let p = reduced_model::run(&spec, None)?;
             let e = reduced_model::export::export(&p.design, &p.report)?;
-            let dir = dir.unwrap_or_else(reduced_model::export::generated_dir);
-            if check {
-                let rs = std::fs::read_to_string(dir.join("rotor_default.rs")).unwrap_or_default();
-                let pc = std::fs::read(dir.join("rotor_default.postcard")).unwrap_or_default();
-                if rs != e.rust || pc != e.blob {
-                    bail!("{} is stale: run `cargo run --release -p reduced-model -- export`", dir.display());
-                }
-                println!("generated model is up to date ({} states)", e.states);
-            } else {
-                reduced_model::export::write_default(&e, &dir)?;
-                println!(
-                    "wrote {}/rotor_default.{{rs,postcard}} ({} states, {} blob bytes)",
-                    dir.display(),
-                    e.states,
-                    e.blob.len()
-                );
-                print!("{}", summary(&p.report));
+            std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
+            let m = out.join("mod.rs");
+            if !m.exists() {
+                std::fs::write(&m, "")?;
             }
+            reduced_model::export::write_default(&e, &out)?;
+            println!(
+                "wrote {}/rotor_default.{{rs,postcard}} ({} states, {} blob bytes)",
+                out.display(),
+                e.states,
+                e.blob.len()
+            );
+            print!("{}", summary(&p.report));
         }
         Cmd::Fidelity { json, modes, residual, out } => {
             let p = reduced_model::run(&spec, modes.map(|m| (m, residual.into())))?;

@@ -9,7 +9,7 @@ use crate::dense::BandLu;
 use crate::fidelity::{f32_rounded, FidelityReport, FullReference};
 use crate::reduce::ReducedDesign;
 use crate::rotor::LinearRotor;
-use host_sim::plot::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
+use plots::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
 use nalgebra::{DMatrix, DVector};
 use std::path::Path;
 
@@ -28,8 +28,8 @@ pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps
         let mut f = DVector::zeros(n);
         let fu = rotor.unbalance_kg_m * spin_rad_s * spin_rad_s;
         let th = spin_rad_s * t + rotor.unbalance_phase_rad;
-        f[rotor.disc[0]] = fu * th.cos();
-        f[rotor.disc[1]] = fu * th.sin();
+        f[rotor.unbalance[0]] = fu * th.cos();
+        f[rotor.unbalance[1]] = fu * th.sin();
         f
     };
     let mut q = DVector::zeros(n);

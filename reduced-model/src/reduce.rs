@@ -81,19 +81,26 @@ pub struct NoiseModel {
 }
 
 impl Default for NoiseModel {
+    /// The default rig's measurement chain with the default process noise.
     fn default() -> Self {
-        NoiseModel {
-            probe_noise_m_rms: 0.5e-6,
-            adc_bits: 16,
-            adc_span_v: 20.0,
-            probe_sensitivity_v_m: 7.87e3,
-            damper_force_n_rms: 0.05,
-            unbalance_walk_n_rms: 2e-3,
-        }
+        NoiseModel::for_sensors(&::rotor::rig::SensorSettings::default())
     }
 }
 
 impl NoiseModel {
+    /// The measurement noise of a rig's chain, with the default process noise (unmodelled damper force 0.05 N,
+    /// unbalance random walk 2 mN per period, both RMS).
+    pub fn for_sensors(s: &::rotor::rig::SensorSettings) -> Self {
+        NoiseModel {
+            probe_noise_m_rms: s.probe_noise_rms_m,
+            adc_bits: s.adc_bits,
+            adc_span_v: 2.0 * s.adc_range_v,
+            probe_sensitivity_v_m: s.probe_sensitivity_v_per_m,
+            damper_force_n_rms: 0.05,
+            unbalance_walk_n_rms: 2e-3,
+        }
+    }
+
     /// ADC quantisation as displacement, m RMS (`LSB / sqrt(12)`).
     pub fn quantisation_m_rms(&self) -> f64 {
         self.adc_span_v / 2f64.powi(self.adc_bits as i32) / self.probe_sensitivity_v_m / 12f64.sqrt()
@@ -234,7 +241,7 @@ pub fn design(rotor: &LinearRotor, opts: &DesignOptions) -> Result<ReducedDesign
         b
     };
     let bf = basis.transpose() * col(rotor.damper);
-    let bu = basis.transpose() * col(rotor.disc);
+    let bu = basis.transpose() * col(rotor.unbalance);
 
     let mut a_c = DMatrix::zeros(nst, nst);
     a_c.view_mut((iz, iv), (r, r)).copy_from(&w);

@@ -7,8 +7,8 @@
 //! first-order state matrix.
 
 use crate::dense::{half_bandwidth, BandLu, BandLuError};
-use host_sim::fe::{dof, Dof, FeModel};
-use host_sim::spec::RotorSpec;
+use ::rotor::fe::{dof, Dof, FeModel};
+use ::rotor::spec::RotorSpec;
 use nalgebra::{Complex, DMatrix, DVector};
 
 /// Error of building or analysing a linear rotor.
@@ -33,8 +33,10 @@ pub struct LinearRotor {
     pub c: DMatrix<f64>,
     /// Gyroscopic matrix per unit spin (rad/s), skew-symmetric.
     pub g: DMatrix<f64>,
-    /// `[u_x, u_y]` DOF indices of the disc (probe and unbalance node).
+    /// `[u_x, u_y]` DOF indices of the disc probes (what the laws call the disc).
     pub disc: [usize; 2],
+    /// `[u_x, u_y]` DOF indices where the unbalance force acts.
+    pub unbalance: [usize; 2],
     /// `[u_x, u_y]` DOF indices of the damper journal (probe and control-force node).
     pub damper: [usize; 2],
     /// DOFs of the two bending planes, `[x-plane (u_x, theta_y), y-plane (u_y, theta_x)]`.
@@ -57,6 +59,7 @@ impl LinearRotor {
         c: DMatrix<f64>,
         g: DMatrix<f64>,
         disc: [usize; 2],
+        unbalance: [usize; 2],
         damper: [usize; 2],
         planes: [Vec<usize>; 2],
         unbalance_kg_m: f64,
@@ -69,7 +72,7 @@ impl LinearRotor {
                 return Err(RotorError::Shape(name, n));
             }
         }
-        for &d in disc.iter().chain(damper.iter()).chain(planes.iter().flatten()) {
+        for &d in disc.iter().chain(unbalance.iter()).chain(damper.iter()).chain(planes.iter().flatten()) {
             if d >= n {
                 return Err(RotorError::Dof(d, n));
             }
@@ -81,6 +84,7 @@ impl LinearRotor {
             c,
             g,
             disc,
+            unbalance,
             damper,
             planes,
             unbalance_kg_m,
@@ -96,8 +100,9 @@ impl LinearRotor {
     pub fn from_spec(spec: &RotorSpec) -> Result<Self, RotorError> {
         let fe = FeModel::assemble(spec).map_err(|e| RotorError::Spec(e.to_string()))?;
         let d = fe.dense();
-        let disc = [dof(spec.unbalance.node, Dof::Ux), dof(spec.unbalance.node, Dof::Uy)];
-        let damper = [dof(spec.sfd.node, Dof::Ux), dof(spec.sfd.node, Dof::Uy)];
+        let pair = |node| [dof(node, Dof::Ux), dof(node, Dof::Uy)];
+        let (disc, unbalance) = (pair(spec.disc_probe_node()), pair(spec.unbalance.node));
+        let damper = pair(spec.sfd.node);
         let c0 = spec.sfd.small_motion_damping_ns_m(spec.sfd.mu_f_pa_s);
         let mut c = d.c;
         c[(damper[0], damper[0])] += c0;
@@ -111,6 +116,7 @@ impl LinearRotor {
             c,
             d.g,
             disc,
+            unbalance,
             damper,
             [x_plane, y_plane],
             spec.unbalance.mass_radius_kg_m,
@@ -175,8 +181,8 @@ impl LinearRotor {
         let lu = self.dynamic_stiffness(spin_rad_s, spin_rad_s)?;
         let mut x = DVector::zeros(self.ndof());
         let f = self.unbalance_force(spin_rad_s);
-        x[self.disc[0]] = f[0];
-        x[self.disc[1]] = f[1];
+        x[self.unbalance[0]] = f[0];
+        x[self.unbalance[1]] = f[1];
         lu.solve_mut(&mut x);
         Ok(outputs.iter().map(|&o| x[o]).collect())
     }
@@ -255,6 +261,7 @@ pub(crate) mod tests {
             c,
             g,
             [disc, n + disc],
+            [disc, n + disc],
             [damper, n + damper],
             [(0..n).collect(), (n..nd).collect()],
             1e-4,
@@ -274,6 +281,7 @@ pub(crate) mod tests {
             &id * kk,
             &id * cc,
             DMatrix::zeros(2, 2),
+            [0, 1],
             [0, 1],
             [0, 1],
             [vec![0], vec![1]],

@@ -2,7 +2,7 @@
 //! signals of the *full* 324-DOF linear FE model started from rest: the disc estimate converges below the probe
 //! noise and the unbalance states converge to the true rotating force `m_u r_u Omega^2`.
 
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 use nalgebra::DVector;
 use reduced_model::fidelity::f32_rounded;
 use reduced_model::plots::full_time_response;
@@ -23,9 +23,24 @@ impl Normal {
     }
 }
 
+/// The built-in rig and the two other rigs of the end-to-end tests (tests/rigs/).
+fn rigs() -> Vec<(&'static str, RotorSpec)> {
+    vec![
+        ("built-in", RotorSpec::default()),
+        ("span12-disc44", RotorSpec::from_toml_overrides(include_str!("../../tests/rigs/span12-disc44.toml")).unwrap()),
+        ("soft-bearings", RotorSpec::from_toml_overrides(include_str!("../../tests/rigs/soft-bearings.toml")).unwrap()),
+    ]
+}
+
 #[test]
-fn observer_converges_on_the_full_model() {
-    let p = reduced_model::run(&RotorSpec::default(), None).unwrap();
+fn observer_converges_on_the_full_model_of_every_rig() {
+    for (name, spec) in rigs() {
+        observer_converges(name, &spec);
+    }
+}
+
+fn observer_converges(name: &str, spec: &RotorSpec) {
+    let p = reduced_model::run(spec, None).unwrap();
     let d = &p.design;
     let t = d.options.period_s;
     let w = d.options.design_speed_rad_s;
@@ -57,7 +72,8 @@ fn observer_converges_on_the_full_model() {
         }
     }
     let rms = (err2 / count as f64).sqrt();
-    assert!(rms < 0.5 * nz.probe_noise_m_rms, "disc estimate error {rms:e} m RMS");
-    assert!(unb_err < 0.05, "unbalance estimate error {:.2} %", unb_err * 100.0);
-    println!("disc estimate error {:.4} um RMS, unbalance estimate error {:.3} %", rms * 1e6, unb_err * 100.0);
+    // below half the probe noise, and below 1 um whatever the rig's noise
+    assert!(rms < (0.5 * nz.probe_noise_m_rms).min(1e-6), "{name}: disc estimate error {rms:e} m RMS");
+    assert!(unb_err < 0.05, "{name}: unbalance estimate error {:.2} %", unb_err * 100.0);
+    println!("{name}: disc estimate error {:.4} um RMS, unbalance estimate error {:.3} %", rms * 1e6, unb_err * 100.0);
 }

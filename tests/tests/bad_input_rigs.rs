@@ -10,9 +10,9 @@
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::{Duration, Instant};
 
-use host_sim::analysis::LinearRotor;
-use host_sim::integrate::{Plant, SpeedProfile};
-use host_sim::spec::{run_limits, Bound, RotorSpec, FIELD_BOUNDS, MAX_ELEMENTS};
+use rotor::analysis::LinearRotor;
+use rotor::integrate::{Plant, SpeedProfile};
+use rotor::spec::{run_limits, Bound, RotorSpec, FIELD_BOUNDS, MAX_ELEMENTS};
 use toml::{Table, Value};
 
 /// The default rotor's geometry on 20 elements (nodes at the nearest coarse positions).
@@ -375,7 +375,7 @@ fn simulate_ok(spec: &RotorSpec) -> Result<(), String> {
         // what the CLI refuses, naming integration.steps_per_revolution
         return Err("`integration.steps_per_revolution`: step below the minimum".into());
     }
-    let explain = |e: host_sim::integrate::PlantError| format!("{e}; {}", host_sim::spec::plant_failure_hint(spec, &e));
+    let explain = |e: rotor::integrate::PlantError| format!("{e}; {}", rotor::spec::plant_failure_hint(spec, &e));
     let mu = spec.sfd.mu_f_pa_s;
     let mut plant = Plant::new(spec, SpeedProfile::constant_rpm(rpm).map_err(explain)?).map_err(explain)?;
     plant.start_from_linear_steady_state(mu).map_err(explain)?;

@@ -1,7 +1,7 @@
 //! Config hardening: a table of bad rotor, actuator, sensor, loop and controller configurations. Each must be
 //! refused with an error whose message names the offending field, and none may panic.
 //!
-//! Rotor configs go through `host_sim::spec` (partial TOML merged over the default, or a complete file for the
+//! Rotor configs go through `rotor::spec` (partial TOML merged over the default, or a complete file for the
 //! missing-section cases); the plant-side actuator and sensor settings through their serde types and `validate`;
 //! the controller-side parameters through the core's own checked constructors.
 
@@ -13,9 +13,7 @@ use controller_core::fuzzy::{TsModel, TsModelData};
 use controller_core::model::{ReducedModel, ReducedModelData};
 use controller_core::supervisor::SupervisorConfig;
 use controller_core::ControllerConfig;
-use host_sim::sil::actuator::ActuatorSettings;
-use host_sim::sil::sensors::SensorSettings;
-use host_sim::spec::{RotorSpec, SpecError, DEFAULT_TOML};
+use rotor::spec::{RotorSpec, SpecError, DEFAULT_TOML};
 
 /// Where a bad config enters.
 enum Source {
@@ -23,9 +21,9 @@ enum Source {
     RotorOverride(&'static str),
     /// The default rotor file with one whole `[section]` removed.
     RotorWithout(&'static str),
-    /// TOML for the plant-side actuator settings (`host_sim::sil::actuator::ActuatorSettings`).
+    /// The rig's `[actuator]` section (`rotor::rig::ActuatorSettings`), merged over the built-in rig.
     Actuator(&'static str),
-    /// TOML for the plant-side sensor settings.
+    /// The rig's `[sensors]` section, merged over the built-in rig.
     Sensors(&'static str),
     /// A controller-side parameter set built in code (the firmware receives these as data).
     Core(fn() -> Result<(), String>),
@@ -68,12 +66,9 @@ fn run(source: &Source) -> Result<(), String> {
     match source {
         Source::RotorOverride(t) => spec_message(RotorSpec::from_toml_overrides(t)),
         Source::RotorWithout(s) => spec_message(RotorSpec::from_toml_full(&without_section(s))),
-        Source::Actuator(t) => toml::from_str::<ActuatorSettings>(t)
-            .map_err(|e| e.to_string())
-            .and_then(|a| a.validate().map_err(|e| e.to_string())),
-        Source::Sensors(t) => toml::from_str::<SensorSettings>(t)
-            .map_err(|e| e.to_string())
-            .and_then(|s| s.validate().map_err(|e| e.to_string())),
+        // the plant-side settings are sections of the rig file
+        Source::Actuator(t) => spec_message(RotorSpec::from_toml_overrides(&format!("[actuator]\n{t}"))),
+        Source::Sensors(t) => spec_message(RotorSpec::from_toml_overrides(&format!("[sensors]\n{t}"))),
         Source::Core(f) => f(),
     }
 }

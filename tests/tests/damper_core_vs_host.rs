@@ -1,8 +1,8 @@
 //! Cross-check: the controller core's f32 circular-orbit film force (`controller_core::damper`) against the host's
-//! general f64 short-bearing pi-film force (`host_sim::sfd`), which must agree for circular centred whirl.
+//! general f64 short-bearing pi-film force (`rotor::sfd`), which must agree for circular centred whirl.
 
 use controller_core::damper::{self as core_sfd, SfdGeometry as CoreGeom};
-use host_sim::sfd::{self as host_sfd, SfdGeometry as HostGeom};
+use rotor::sfd::{self as host_sfd, SfdGeometry as HostGeom};
 
 const R: f64 = 0.0455;
 const L: f64 = 0.016;

@@ -13,9 +13,7 @@
 //! Needs `qemu-system-arm` (Debian package qemu-system-arm; `cargo xtask test` installs it) and the
 //! `thumbv7em-none-eabihf` rustup target.
 
-#[allow(dead_code)]
-#[path = "../../tools/src/pil/qemu.rs"]
-mod qemu;
+use pil::qemu;
 
 use controller_core::fuzzy::TsModel;
 use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};

@@ -9,18 +9,14 @@
 //!
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` rustup target (as pil_link.rs).
 
-#[allow(dead_code)]
-#[path = "../../tools/src/pil/qemu.rs"]
-mod qemu;
-#[allow(dead_code)]
-#[path = "../../tools/src/pil/transport.rs"]
-mod transport;
+use pil::qemu;
+use pil::transport;
 
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Case, LawSpec};
 use host_sim::sil::stats::MinMeanMax;
 use host_sim::sil::table::{row_of, SteadyWindow};
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 use std::path::Path;
 use std::time::Duration;
 

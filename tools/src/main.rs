@@ -4,7 +4,6 @@
 //! prints first, so a user can rerun any step by hand.
 
 mod fuzz;
-mod pil;
 mod size;
 mod xtask;
 
@@ -25,8 +24,10 @@ enum Cmd {
     Size(size::SizeArgs),
     /// Run every cargo-fuzz target of controller-core for N seconds each and print the execution counts.
     Fuzz(fuzz::FuzzArgs),
-    /// Fuzzy identification of the damper (FCM + ANFIS); rewrites controller-core/src/generated/ts_default.*.
+    /// Fuzzy identification of the damper (FCM + ANFIS); files only under `--out`.
     Ident(ident::cli::IdentArgs),
+    /// Regenerate the built-in design (controller-core/src/generated) from the built-in rig; `--check` compares.
+    Regen(xtask::RegenArgs),
     /// Processor-in-the-loop: one law of the compare study with the controller in the QEMU firmware.
     Pil(pil::PilArgs),
 }
@@ -38,5 +39,6 @@ fn main() -> anyhow::Result<()> {
         Cmd::Fuzz(a) => fuzz::fuzz(&a),
         Cmd::Ident(a) => ident::cli::run(&a),
         Cmd::Pil(a) => pil::pil(&a),
+        Cmd::Regen(a) => xtask::regen(&a),
     }
 }

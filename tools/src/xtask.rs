@@ -94,6 +94,24 @@ fn cargo() -> Command {
     c
 }
 
+#[derive(clap::Args)]
+pub struct RegenArgs {
+    /// Only check that the committed files equal a fresh design; fail naming the stale ones.
+    #[arg(long)]
+    pub check: bool,
+}
+
+/// `cargo xtask regen`: the one command that rewrites controller-core/src/generated (through reduced-model, which
+/// designs the built-in rig: reduced model, TS damper model, fingerprint and summary).
+pub fn regen(a: &RegenArgs) -> Result<()> {
+    let mut c = cargo();
+    c.args(["run", "--release", "-q", "-p", "reduced-model", "--", "regen"]);
+    if a.check {
+        c.arg("--check");
+    }
+    run(&mut c)
+}
+
 /// Every step of the suite, in dependency order; the first failure stops the run.
 pub fn test(args: &TestArgs) -> Result<()> {
     let t0 = std::time::Instant::now();
@@ -111,7 +129,7 @@ pub fn test(args: &TestArgs) -> Result<()> {
         // `size --panic-sites` disassembles the images to prove no panic is reachable from the control interrupt.
         ensure_apt("llvm-objdump", "llvm")?;
         step("firmware: the panic-never link check (QEMU board) and host tests of the drivers");
-        let fw = || crate::pil::qemu::firmware_cargo(&repo_root());
+        let fw = || pil::qemu::firmware_cargo(&repo_root());
         run(fw().args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
         run(fw().args(["test", "-p", "mrsfd-drivers", "--target", "x86_64-unknown-linux-gnu"]))?;
         step("firmware: both boards as shipped, size against the budgets, panic reachability from the control entry");

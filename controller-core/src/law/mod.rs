@@ -38,11 +38,40 @@ impl LawKind {
         LawKind::Fuzzy,
         LawKind::Limit,
     ];
+
+    /// The law's name in rig files, CLI flags and reports (the one map between names and kinds).
+    pub const fn name(self) -> &'static str {
+        match self {
+            LawKind::Passive => "passive",
+            LawKind::OnOff => "on-off",
+            LawKind::FeedbackLinearization => "fl",
+            LawKind::SlidingMode => "smc",
+            LawKind::Fuzzy => "fuzzy",
+            LawKind::Limit => "limit",
+        }
+    }
+
+    /// Every name, in wire order.
+    pub const NAMES: [&'static str; LawKind::ALL.len()] = {
+        let mut n = [""; LawKind::ALL.len()];
+        let mut i = 0;
+        while i < n.len() {
+            n[i] = LawKind::ALL[i].name();
+            i += 1;
+        }
+        n
+    };
+
+    /// The law of a name (exact match), `None` for any other string.
+    pub fn from_name(name: &str) -> Option<LawKind> {
+        LawKind::ALL.into_iter().find(|k| k.name() == name)
+    }
 }
 
 /// Gains of every law (SI). Defaults: paper Tables 3 (FL), 4 (SMC), 5 (fuzzy); baselines and guards are ours.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[serde(deny_unknown_fields)]
 pub struct LawGains {
     /// FL proportional gain on `e = r_c^2 - rho`, 1/s^2 (Table 3: 500).
     pub fl_k1: f32,

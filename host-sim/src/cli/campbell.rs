@@ -2,7 +2,7 @@
 //! campbell.json, critical_speeds.json); prints the critical speeds and the tracked curves.
 
 use super::{check_modes, emit, prepare_out_dir, speed_grid, RotorArgs};
-use host_sim::spec::run_limits::CAMPBELL_POINTS;
+use rotor::spec::run_limits::CAMPBELL_POINTS;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]

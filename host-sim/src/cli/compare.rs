@@ -4,18 +4,18 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use controller_core::law::LawGains;
-use host_sim::integrate::SpeedProfile;
-use host_sim::plot::PlotError;
-use host_sim::sil::actuator::ActuatorSettings;
+use rotor::integrate::SpeedProfile;
+use plots::PlotError;
 use host_sim::sil::cases::Scenario;
+use reduced_model::design::{Design, DesignSettings};
+use std::sync::Arc;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 
 use super::{check_step, load_spec, prepare_out_dir};
-use host_sim::spec::run_limits::{DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV};
-use host_sim::spec::{rad_s_to_rpm, Num};
+use rotor::spec::run_limits::{DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV};
+use rotor::spec::{rad_s_to_rpm, Num};
 
 /// Options shared by the SIL commands.
 #[derive(Debug, Clone, clap::Args)]
@@ -29,12 +29,13 @@ pub struct SilArgs {
     /// Seed of the sensor noise (runs are deterministic for a seed).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Probe noise, RMS (um).
-    #[arg(long, default_value_t = 0.5)]
-    pub noise_um: f64,
-    /// Control period (us).
-    #[arg(long, default_value_t = 100.0)]
-    pub period_us: f64,
+    /// Probe noise, RMS (um); default: the rig's `sensors.probe_noise_rms_m` (0.5 um in the built-in rig).
+    #[arg(long)]
+    pub noise_um: Option<f64>,
+    /// Control period (us); default: the rig's `controller.period_us` (100 us in the built-in rig). The design
+    /// follows the period: another period is another design.
+    #[arg(long)]
+    pub period_us: Option<f64>,
     /// Open-loop settling before the laws start, from the linear steady state (s).
     #[arg(long, default_value_t = 0.5)]
     pub settle_s: f64,
@@ -56,6 +57,10 @@ pub struct SilArgs {
     /// The `limit` law's base viscosity (the rotor's own damping as film viscosity, Pa s).
     #[arg(long)]
     pub limit_base_viscosity_pa_s: Option<f32>,
+    /// Run this design (a directory written by `reduced-model design`) instead of deriving the rig's own; refused
+    /// unless its fingerprint is the rig's.
+    #[arg(long, value_name = "DIR")]
+    pub design: Option<PathBuf>,
     /// JSON on stdout instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -65,16 +70,33 @@ pub struct SilArgs {
 }
 
 impl SilArgs {
-    /// The rotor, after the shared flags (a bad flag is reported before a bad file is read).
+    /// The rig, after the shared flags (a bad flag is reported before a bad file is read), with the flags that
+    /// change the rig (`--noise-um`, `--period-us`, `--paper`) applied to it, so that its design is the one that
+    /// runs.
     pub fn spec(&self) -> anyhow::Result<RotorSpec> {
         self.check()?;
-        load_spec(&self.config)
+        let mut spec = load_spec(&self.config)?;
+        if let Some(um) = self.noise_um {
+            spec.sensors.probe_noise_rms_m = um * 1e-6;
+        }
+        if let Some(us) = self.period_us {
+            spec.controller.period_us = us;
+        }
+        if self.paper {
+            spec.actuator = spec.actuator.paper();
+        }
+        spec.validate().map_err(|e| anyhow::anyhow!("the rig with the command's flags: {e}"))?;
+        Ok(spec)
     }
 
     /// The flags every SIL command shares, checked before any rotor is built.
     pub fn check(&self) -> anyhow::Result<()> {
-        NOISE_UM.check(self.noise_um)?;
-        PERIOD_US.check(self.period_us)?;
+        if let Some(um) = self.noise_um {
+            NOISE_UM.check(um)?;
+        }
+        if let Some(us) = self.period_us {
+            PERIOD_US.check(us)?;
+        }
         SETTLE_S.check(self.settle_s)?;
         WINDOW_REV.check(self.window_rev)?;
         FULL_MODES.check_count(self.full_modes)?;
@@ -106,8 +128,8 @@ impl SilArgs {
             RUN_RPM.check(rad_s_to_rpm(rad_s))?;
         }
         check_step(
-            "--period-us",
-            self.period_us * 1e-6,
+            if self.period_us.is_some() { "--period-us" } else { "controller.period_us" },
+            spec.controller.period_s(),
             2.0 * std::f64::consts::PI / fastest_rad_s,
             self.settle_s + duration_s,
         )?;
@@ -121,14 +143,16 @@ impl SilArgs {
                 Num(duration_s)
             );
         }
-        let actuator = if self.paper { ActuatorSettings::default().paper() } else { ActuatorSettings::default() };
-        let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, self.seed);
-        settings.control_period_s = self.period_us * 1e-6;
-        host_sim::sil::link::check_design_period(settings.control_period_s)?;
-        settings.sensors.probe_noise_rms_m = self.noise_um * 1e-6;
-        settings.actuator = actuator;
+        let settings = LoopSettings::new(&spec, duration_s, self.seed);
         settings.validate()?;
-        let mut gains = LawGains::default();
+        let design = match &self.design {
+            Some(dir) => Arc::new(
+                Design::load_for(dir, &spec, &DesignSettings::default()).map_err(|e| anyhow::anyhow!("`--design`: {e}"))?,
+            ),
+            None => host_sim::sil::design_for(&spec)?,
+        };
+        host_sim::sil::link::check_design_period(settings.control_period_s, design.summary.period_s)?;
+        let mut gains = spec.controller.gains;
         if let Some(um) = self.limit_um {
             gains.limit_r_set_m = (um * 1e-6) as f32;
         }
@@ -144,6 +168,7 @@ impl SilArgs {
             settings,
             gains,
             full_modes: (self.full_modes > 0).then_some(self.full_modes),
+            design,
         })
     }
 
@@ -151,19 +176,44 @@ impl SilArgs {
         true
     }
 
-    /// Write the outputs (with `--out`) and print JSON (with `--json`) or the table.
+    /// Write the outputs (with `--out`, plus the design's `design.json`) and print JSON (with `--json`, with the
+    /// design that ran as `"design"`) or the table (with a line naming the design).
     pub fn emit<T: serde::Serialize>(
         &self,
+        scn: &Scenario,
         res: &T,
         table: impl FnOnce(&T) -> String,
         write: impl FnOnce(&T, &Path) -> Result<(), PlotError>,
     ) -> anyhow::Result<()> {
+        let d = &scn.design.summary;
+        let design = serde_json::json!({
+            "fingerprint": d.fingerprint,
+            "states": d.states,
+            "retained_freq_hz": d.retained_freq_hz,
+            "design_speed_rpm": d.design_speed_rpm,
+            "period_s": d.period_s,
+            "built_in": d.built_in,
+        });
         if let Some(dir) = &self.out {
             write(res, dir).with_context(|| format!("writing outputs to {}", dir.display()))?;
+            let p = dir.join(reduced_model::design::JSON_FILE);
+            std::fs::write(&p, serde_json::to_string_pretty(d)?).with_context(|| format!("writing {}", p.display()))?;
         }
         if self.json {
-            println!("{}", serde_json::to_string_pretty(res)?);
+            let mut v = serde_json::to_value(res)?;
+            if let Some(m) = v.as_object_mut() {
+                m.insert("design".into(), design);
+            }
+            println!("{}", serde_json::to_string_pretty(&v)?);
         } else {
+            println!(
+                "design {} ({}{} states, period {} us, designed at {:.0} rpm)",
+                d.fingerprint,
+                if d.built_in { "built-in, " } else { "" },
+                d.states,
+                d.period_s * 1e6,
+                d.design_speed_rpm
+            );
             print!("{}", table(res));
         }
         Ok(())
@@ -211,5 +261,5 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let profile = SpeedProfile::constant_rpm(rpm)?;
     let scn = a.sil.scenario(spec, profile, a.duration_s, "--duration-s")?;
     let res = experiments::compare(&scn, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
-    a.sil.emit(&res, CompareResult::table, CompareResult::write_outputs)
+    a.sil.emit(&scn, &res, CompareResult::table, CompareResult::write_outputs)
 }

@@ -1,7 +1,7 @@
 //! `host-sim critical --max-rpm R [--json]`: critical speeds (damped frequency = 1x) up to `R`.
 
 use super::{emit, RotorArgs};
-use host_sim::spec::run_limits::{GRID_POINTS, MAX_RPM_FLAG};
+use rotor::spec::run_limits::{GRID_POINTS, MAX_RPM_FLAG};
 
 #[derive(Debug, clap::Args)]
 pub struct Args {

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use controller_core::law::LawKind;
 use host_sim::faults::{run_campaign, CampaignSettings, FaultClass};
-use host_sim::spec::run_limits::{DURATION_S, RUN_RPM};
+use rotor::spec::run_limits::{DURATION_S, RUN_RPM};
 
 use super::prepare_out_dir;
 

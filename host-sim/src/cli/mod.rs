@@ -6,6 +6,7 @@
 
 pub mod campbell;
 pub mod compare;
+pub mod config;
 pub mod critical;
 pub mod faults;
 pub mod modal;
@@ -16,8 +17,8 @@ pub mod step;
 pub mod unbalance;
 
 use clap::{Parser, Subcommand};
-use host_sim::spec::run_limits::{self, DAMPER_VISCOSITY_PA_S};
-use host_sim::spec::{Bound, Num, RotorSpec, MIN_STEPS_PER_REVOLUTION};
+use rotor::spec::run_limits::{self, DAMPER_VISCOSITY_PA_S};
+use rotor::spec::{Bound, Num, RotorSpec, MIN_STEPS_PER_REVOLUTION};
 use std::path::{Path, PathBuf};
 
 /// Full 81-node FE rotor with a magnetorheological squeeze-film damper: analyses and simulations.
@@ -50,6 +51,8 @@ pub enum Command {
     Step(step::Args),
     /// Fault campaign: one fault class at a time in the closed loop, next to the no-fault run.
     Faults(faults::Args),
+    /// The merged rig file (built-in rig plus `--config` overrides).
+    Config(config::Args),
 }
 
 pub fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -64,6 +67,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Runup(a) => runup::run(a),
         Command::Faults(a) => faults::run(a),
         Command::Step(a) => step::run(a),
+        Command::Config(a) => config::run(a),
     }
 }
 
@@ -88,12 +92,12 @@ pub fn load_spec(config: &Option<PathBuf>) -> anyhow::Result<RotorSpec> {
 }
 
 impl RotorArgs {
-    pub fn linear_rotor(&self) -> anyhow::Result<host_sim::analysis::LinearRotor> {
+    pub fn linear_rotor(&self) -> anyhow::Result<rotor::analysis::LinearRotor> {
         if let Some(mu) = self.damper_viscosity_pa_s {
             DAMPER_VISCOSITY_PA_S.check(mu)?;
         }
         let spec = load_spec(&self.config)?;
-        Ok(host_sim::analysis::LinearRotor::new(&spec, self.damper_viscosity_pa_s)?)
+        Ok(rotor::analysis::LinearRotor::new(&spec, self.damper_viscosity_pa_s)?)
     }
 }
 
@@ -170,11 +174,11 @@ pub fn emit(
 pub fn speed_grid(max_rpm: f64, points: usize, points_bound: Bound) -> anyhow::Result<Vec<f64>> {
     run_limits::MAX_RPM_FLAG.check(max_rpm)?;
     points_bound.check_count(points)?;
-    Ok(host_sim::analysis::campbell::speed_grid_rpm(max_rpm, points))
+    Ok(rotor::analysis::campbell::speed_grid_rpm(max_rpm, points))
 }
 
 /// `--modes` for an analysis of `rotor`: at least one, at most its number of modes.
-pub fn check_modes(modes: usize, rotor: &host_sim::analysis::LinearRotor) -> anyhow::Result<()> {
+pub fn check_modes(modes: usize, rotor: &rotor::analysis::LinearRotor) -> anyhow::Result<()> {
     run_limits::MODES.check_count(modes)?;
     let n = rotor.ndof();
     if modes > n {

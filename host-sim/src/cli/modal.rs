@@ -1,7 +1,7 @@
 //! `host-sim modal --rpm R [--json] [--modes N] [--out DIR]`: damped modes at one speed.
 
 use super::{check_modes, emit, prepare_out_dir, RotorArgs};
-use host_sim::spec::run_limits::MODAL_RPM;
+use rotor::spec::run_limits::MODAL_RPM;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]

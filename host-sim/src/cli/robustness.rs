@@ -1,11 +1,11 @@
 //! `host-sim robustness --param unbalance|length|viscosity --alpha 0.95,1.0,1.05 [--json] [--out DIR]`: the paper's
 //! Figs. 16-18. The plant is perturbed by `alpha`; every controller keeps the nominal model.
 
-use host_sim::integrate::SpeedProfile;
+use rotor::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RobustParam, RobustnessResult};
 
 use super::compare::{run_rpm, SilArgs};
-use host_sim::spec::run_limits::{ALPHA, DURATION_S, RUN_RPM};
+use rotor::spec::run_limits::{ALPHA, DURATION_S, RUN_RPM};
 
 /// More factors than a study plots legibly; each is a full set of closed-loop runs.
 const MAX_ALPHAS: usize = 20;
@@ -43,5 +43,5 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let rpm = run_rpm(a.rpm, &spec)?;
     let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s, "--duration-s")?;
     let res = experiments::robustness(&scn, a.param, &a.alpha, a.sil.window_rev, a.sil.progress())?;
-    a.sil.emit(&res, RobustnessResult::table, RobustnessResult::write_outputs)
+    a.sil.emit(&scn, &res, RobustnessResult::table, RobustnessResult::write_outputs)
 }

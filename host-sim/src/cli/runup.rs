@@ -4,10 +4,10 @@
 //! Every law first runs closed loop at the start speed for `--law-settle-s`, then the ramp; the rows cover the ramp
 //! only, so a coast-down starts from each law's own steady state rather than from the 0 A settle.
 
-use host_sim::integrate::SpeedProfile;
+use rotor::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RunupResult};
-use host_sim::spec::rpm_to_rad_s;
-use host_sim::spec::run_limits::{FROM_RPM, RATE_RPM_S, TO_RPM};
+use rotor::spec::rpm_to_rad_s;
+use rotor::spec::run_limits::{FROM_RPM, RATE_RPM_S, TO_RPM};
 
 use super::compare::SilArgs;
 
@@ -49,5 +49,5 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     ])?;
     let scn = a.sil.scenario(spec, profile, ramp_start - settle + ramp_s, "--rate-rpm-s")?;
     let res = experiments::runup(&scn, ramp_start, a.sil.progress())?;
-    a.sil.emit(&res, RunupResult::table, RunupResult::write_outputs)
+    a.sil.emit(&scn, &res, RunupResult::table, RunupResult::write_outputs)
 }

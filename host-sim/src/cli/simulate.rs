@@ -7,10 +7,10 @@
 //! and `realtime_factor` time the integration loop only (not the set-up or the output files).
 
 use super::{check_step, load_spec, prepare_out_dir};
-use host_sim::integrate::{Plant, SpeedProfile};
-use host_sim::plot::{line_chart, orbit_plot, write_csv, Chart, Series};
-use host_sim::spec::plant_failure_hint;
-use host_sim::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
+use rotor::integrate::{Plant, SpeedProfile};
+use plots::{line_chart, orbit_plot, write_csv, Chart, Series};
+use rotor::spec::plant_failure_hint;
+use rotor::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use serde_json::json;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -77,7 +77,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         format!("{:.2}", window_steps as f64 * dt_s / rev_s)
     };
 
-    let explain = |e: host_sim::integrate::PlantError| anyhow::anyhow!("{e}; {}", plant_failure_hint(&spec, &e));
+    let explain = |e: rotor::integrate::PlantError| anyhow::anyhow!("{e}; {}", plant_failure_hint(&spec, &e));
     let mut plant = Plant::new(&spec, SpeedProfile::constant_rpm(a.rpm)?).map_err(explain)?;
     if !a.from_rest {
         plant.start_from_linear_steady_state(mu).map_err(explain)?;
@@ -97,7 +97,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let (mut rmin, mut rmax, mut rsum) = (f64::INFINITY, 0.0f64, 0.0);
     let (mut emin, mut emax) = (f64::INFINITY, 0.0f64);
-    let mut forces = host_sim::transmitted::ForceMaxima::default();
+    let mut forces = rotor::transmitted::ForceMaxima::default();
     let t0 = Instant::now();
     for k in 1..=steps {
         plant.advance(dt_s, mu).map_err(explain)?;
@@ -109,7 +109,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             rsum += r;
             emin = emin.min(e);
             emax = emax.max(e);
-            forces.include(&host_sim::transmitted::transmitted_force(&plant));
+            forces.include(&rotor::transmitted::transmitted_force(&plant));
         }
         if a.out.is_some() && (k % every == 0 || k == steps) {
             record(&plant, &mut rec);

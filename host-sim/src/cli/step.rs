@@ -1,7 +1,7 @@
 //! `host-sim step --rpm S --unbalance-factor F --at-s T [--limit-um R] [--laws ...] [--json] [--out DIR]`: every
 //! law through a sudden change of the unbalance magnitude.
 
-use host_sim::integrate::SpeedProfile;
+use rotor::integrate::SpeedProfile;
 use host_sim::sil::step::{self, StepResult};
 
 use super::compare::SilArgs;
@@ -33,5 +33,5 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let rpm = super::compare::run_rpm(a.rpm, &spec)?;
     let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s, "--duration-s")?;
     let res = step::step(&scn, a.unbalance_factor, a.at_s, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
-    a.sil.emit(&res, StepResult::table, StepResult::write_outputs)
+    a.sil.emit(&scn, &res, StepResult::table, StepResult::write_outputs)
 }

@@ -1,7 +1,7 @@
 //! `host-sim unbalance --max-rpm R [--out DIR] [--json]`: linear unbalance response against speed.
 
 use super::{emit, prepare_out_dir, speed_grid, RotorArgs};
-use host_sim::spec::run_limits::UNBALANCE_POINTS;
+use rotor::spec::run_limits::UNBALANCE_POINTS;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]

@@ -62,14 +62,14 @@ pub mod inject;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
-use controller_core::law::{LawGains, LawKind};
+use controller_core::law::LawKind;
 use controller_core::protocol::{decode_actuator, encode_sensor, ActuatorFrame, FRAME_MAX};
 use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
 use controller_core::Reply;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::integrate::{Plant, SpeedProfile};
+use rotor::integrate::{Plant, SpeedProfile};
 use crate::sil::cases::Scenario;
 use crate::sil::link::{
     config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess, TS_RULES,
@@ -77,7 +77,7 @@ use crate::sil::link::{
 use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
-use crate::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 use controller_core::generated::rotor_default::STATES;
 pub use inject::FaultClass;
 use inject::{LinkInjector, SenderCounters, SensorFaults};
@@ -392,15 +392,17 @@ pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
     let spec = RotorSpec::default();
     let profile = SpeedProfile::constant_rpm(s.speed_rpm).map_err(|e| SilError::Plant(e.to_string()))?;
     // every period recorded (`LoopSettings::new`): the judges index the trace by period
-    let settings = LoopSettings::new(spec.sfd.mu_f_pa_s, s.duration_s, s.seed);
+    let settings = LoopSettings::new(&spec, s.duration_s, s.seed);
     settings.validate()?;
     Ok(Scenario {
         plant_spec: spec.clone(),
+        gains: spec.controller.gains,
+        design: crate::sil::design_for(&spec)?,
         nominal_spec: spec,
         profile,
         settle_s: s.settle_s,
         settings,
-        gains: LawGains::default(),
+
         // the full-state laws are not run here
         full_modes: None,
     })

@@ -13,93 +13,9 @@
 //! the driver follows that command in the period it arrives. So a broken reply path (controller -> driver) has a
 //! defined safe state, as a broken sensor path has one in the controller. See [`CommandWatchdog`].
 
-use controller_core::supervisor::SupervisorConfig;
-use serde::{Deserialize, Serialize};
-
 use super::SilError;
 
-/// Actuator settings (the project's assumptions; the paper gives none of these).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ActuatorSettings {
-    /// Viscosity gain of the fluid, `mu = mu_f + k_mu I` (Pa s per A).
-    pub k_mu_pa_s_per_a: f64,
-    /// Current limit of the driver (A).
-    pub i_max_a: f64,
-    /// Coil resistance (ohm): the energy cost of a law is `I^2 R`.
-    pub coil_resistance_ohm: f64,
-    /// Coil inductance (H); the current-controlled driver hides it behind `coil_lag_s`.
-    pub coil_inductance_h: f64,
-    /// Closed-loop current-driver time constant (s).
-    pub coil_lag_s: f64,
-    /// MR fluid response time constant (s).
-    pub fluid_lag_s: f64,
-    /// Consecutive control periods without a valid actuator frame after which the driver applies
-    /// `safe_current_a` (its command watchdog; see the module doc). 1 ..= 1000.
-    pub command_timeout_periods: u32,
-    /// Current the driver applies once its command watchdog has tripped (A), within `[0, i_max_a]`.
-    pub safe_current_a: f64,
-}
-
-impl Default for ActuatorSettings {
-    fn default() -> Self {
-        ActuatorSettings {
-            k_mu_pa_s_per_a: 0.25,
-            i_max_a: 2.0,
-            coil_resistance_ohm: 5.0,
-            coil_inductance_h: 0.025,
-            coil_lag_s: 1e-3,
-            fluid_lag_s: 2e-3,
-            // The controller's watchdog allowance (10 periods, 1 ms at 10 kHz): both ends of the link then give up
-            // after the same silence. It is beyond the supervisor's 3-frame gap tolerance, so the bursts the
-            // controller rides through are ridden through here too, and short against the coil's 1 ms and the
-            // fluid's 2 ms lags, so a held stale command has moved the damper little before the safe current applies.
-            command_timeout_periods: SupervisorConfig::default().watchdog_periods,
-            // The supervisor's safe current (what the host also sends in the config frame): a dead reply path and a
-            // controller fault leave the damper in the same state.
-            safe_current_a: f64::from(SupervisorConfig::default().safe_current_a),
-        }
-    }
-}
-
-impl ActuatorSettings {
-    /// The paper's instant actuator: same map, no lags.
-    pub fn paper(self) -> Self {
-        ActuatorSettings { coil_lag_s: 0.0, fluid_lag_s: 0.0, ..self }
-    }
-
-    pub fn validate(&self) -> Result<(), SilError> {
-        let check = |name: &str, v: f64, strict: bool| {
-            let ok = v.is_finite() && if strict { v > 0.0 } else { v >= 0.0 };
-            if ok {
-                Ok(())
-            } else {
-                Err(SilError::invalid(name, v, if strict { "a finite value > 0" } else { "a finite value >= 0" }))
-            }
-        };
-        check("actuator.k_mu_pa_s_per_a", self.k_mu_pa_s_per_a, true)?;
-        check("actuator.i_max_a", self.i_max_a, true)?;
-        check("actuator.coil_resistance_ohm", self.coil_resistance_ohm, false)?;
-        check("actuator.coil_inductance_h", self.coil_inductance_h, false)?;
-        check("actuator.coil_lag_s", self.coil_lag_s, false)?;
-        check("actuator.fluid_lag_s", self.fluid_lag_s, false)?;
-        if !(1..=1000).contains(&self.command_timeout_periods) {
-            return Err(SilError::invalid(
-                "actuator.command_timeout_periods",
-                self.command_timeout_periods,
-                "1 ..= 1000",
-            ));
-        }
-        if !(self.safe_current_a.is_finite() && (0.0..=self.i_max_a).contains(&self.safe_current_a)) {
-            return Err(SilError::invalid(
-                "actuator.safe_current_a",
-                self.safe_current_a,
-                "a finite value in [0, actuator.i_max_a]",
-            ));
-        }
-        Ok(())
-    }
-}
+pub use rotor::rig::ActuatorSettings;
 
 /// The coil driver's command watchdog: which command the driver holds each period, given whether a valid one
 /// arrived (see the module doc for the rule).
@@ -277,6 +193,7 @@ fn cascade(u: f64, a0: f64, z0: f64, t1: f64, t2: f64, dt: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use controller_core::supervisor::SupervisorConfig;
 
     /// Fine explicit substepping of the two ODEs: the independent reference for the closed forms.
     fn brute(u: f64, a0: f64, z0: f64, t1: f64, t2: f64, dt: f64) -> (f64, f64, f64, f64) {

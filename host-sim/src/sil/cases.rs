@@ -6,6 +6,8 @@
 //! law acts; the settled plant is cloned for each case. The controller side always uses the nominal model; in a
 //! robustness run only the plant is perturbed.
 
+use reduced_model::design::Design;
+use std::sync::Arc;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -13,10 +15,10 @@ use serde::Serialize;
 use super::reference::{DiscRows, FuzzyDamper, NominalActuator, ReferenceCommander, ReferenceLaw};
 use super::run::{run_loop, Commander, ConstantCurrent, LoopRun, LoopSettings};
 use super::SilError;
-use crate::forces::RotorForces;
-use crate::integrate::{Plant, SpeedProfile};
-use crate::sfd::SfdGeometry;
-use crate::spec::RotorSpec;
+use rotor::forces::RotorForces;
+use rotor::integrate::{Plant, SpeedProfile};
+use rotor::sfd::SfdGeometry;
+use rotor::spec::RotorSpec;
 use controller_core::damper::SfdGeometry as CoreGeometry;
 use controller_core::law::{LawGains, LawKind};
 
@@ -87,6 +89,8 @@ pub struct Scenario {
     /// Modes kept in the full-state laws' disc-acceleration rows (`None`: the exact `M^-1`); see
     /// [`DiscRows::from_dense`].
     pub full_modes: Option<usize>,
+    /// The controller's design: that of `nominal_spec` (checked where the controller is built).
+    pub design: Arc<Design>,
 }
 
 /// A scenario made ready: the settled plant and the nominal model's pieces the host-side laws need.
@@ -100,8 +104,8 @@ pub struct Prepared {
 
 impl Scenario {
     pub fn prepare(&self) -> Result<Prepared, SilError> {
-        let plant_err = |e: crate::integrate::PlantError| SilError::Plant(e.to_string());
-        let spec_err = |e: crate::spec::SpecError| SilError::Plant(e.to_string());
+        let plant_err = |e: rotor::integrate::PlantError| SilError::Plant(e.to_string());
+        let spec_err = |e: rotor::spec::SpecError| SilError::Plant(e.to_string());
         self.settings.validate()?;
         let mut plant = Plant::new(&self.plant_spec, self.profile.clone()).map_err(plant_err)?;
         let mu_f = self.settings.plant_mu_f_pa_s;
@@ -111,8 +115,8 @@ impl Scenario {
         for _ in 0..steps {
             plant.advance(h, mu_f).map_err(plant_err)?;
         }
-        let fe = crate::fe::FeModel::assemble(&self.nominal_spec).map_err(spec_err)?;
-        let rows = DiscRows::from_fe(&fe, self.nominal_spec.disc.node, self.nominal_spec.sfd.node, self.full_modes)?;
+        let fe = rotor::fe::FeModel::assemble(&self.nominal_spec).map_err(spec_err)?;
+        let rows = DiscRows::from_fe(&fe, self.nominal_spec.disc_probe_node(), self.nominal_spec.sfd.node, self.full_modes)?;
         let nominal_forces = RotorForces::from_spec(&self.nominal_spec).map_err(spec_err)?;
         let a = &self.settings.actuator;
         let nominal_actuator = NominalActuator {
@@ -138,7 +142,7 @@ impl Scenario {
     /// Run one case from the prepared (settled) plant.
     pub fn run_case(&self, prep: &Prepared, case: &Case) -> Result<LoopRun, SilError> {
         let mut plant = prep.plant.clone();
-        let (disc, damper) = (self.nominal_spec.disc.node, self.nominal_spec.sfd.node);
+        let (disc, damper) = (self.nominal_spec.disc_probe_node(), self.nominal_spec.sfd.node);
         let mut commander: Box<dyn Commander<Plant>> = match case.law {
             LawSpec::Constant(i) => Box::new(ConstantCurrent(i)),
             LawSpec::Full(kind) => {
@@ -147,7 +151,7 @@ impl Scenario {
                 let (geom, core_geom) = self.nominal_geometry();
                 let (rows, forces, act) = (prep.rows.clone(), prep.nominal_forces.clone(), prep.nominal_actuator);
                 if kind == LawKind::Fuzzy {
-                    let ts = super::link::default_ts()?;
+                    let ts = super::link::design_ts(self)?;
                     let model = FuzzyDamper { ts, geometry: core_geom };
                     let mut c = ReferenceCommander::new(law, rows, forces, model, disc, damper, act);
                     c.q_min = q_min;

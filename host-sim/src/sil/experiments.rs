@@ -16,8 +16,8 @@ use super::table::{
     SteadyWindow,
 };
 use super::SilError;
-use crate::plot::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
-use crate::spec::RotorSpec;
+use plots::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
+use rotor::spec::RotorSpec;
 
 /// The fixed currents of the sweep (A).
 pub const SWEEP_A: [f64; 5] = [0.0, 0.5, 1.0, 1.5, 2.0];
@@ -41,7 +41,7 @@ pub struct FixedSweepPoint {
     pub current_a: f64,
     pub radius_max_um: f64,
     pub power_w: f64,
-    pub force_n: crate::transmitted::ForceMaxima,
+    pub force_n: rotor::transmitted::ForceMaxima,
 }
 
 /// Runs the fine constant-current sweep from `prep` and returns its points over `window`.

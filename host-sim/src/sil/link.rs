@@ -16,12 +16,8 @@ use super::run::{Commander, Measurement, SilPlant};
 use super::stats::FrameCounters;
 use super::transport::{LinkFaults, Transport};
 use super::SilError;
-use crate::integrate::Plant;
-use controller_core::actuator::ViscosityMap;
-use controller_core::damper::SfdGeometry;
+use rotor::integrate::Plant;
 use controller_core::fuzzy::TsModel;
-use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
-use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
 use controller_core::law::LawKind;
 use controller_core::model::ReducedModel;
 use controller_core::protocol::{
@@ -31,56 +27,55 @@ use controller_core::protocol::{
 use controller_core::supervisor::{Faults, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig, Reply};
 
-/// Number of TS rules of the generated default model.
-pub const TS_RULES: usize = RULES;
+/// Largest design the SIL controller runs: the core's capacity.
+pub const STATES: usize = controller_core::generated::rotor_default::STATES;
+/// Rules of the largest TS model the SIL controller runs.
+pub const TS_RULES: usize = controller_core::generated::ts_default::RULES;
 
-/// The controller type of the default (generated) model.
-pub type DefaultController = Controller<STATES, RULES>;
+/// The controller type of the SIL (the core at its capacity: any design up to it runs without recompiling).
+pub type DefaultController = Controller<STATES, TS_RULES>;
 
-/// The generated default Takagi-Sugeno damper model.
-pub fn default_ts() -> Result<TsModel<TS_RULES>, SilError> {
-    TsModel::from_data(&DEFAULT_TS).map_err(|e| SilError::Plant(format!("default TS model: {e:?}")))
+/// The Takagi-Sugeno damper model of the scenario's design.
+pub fn design_ts(scn: &Scenario) -> Result<TsModel<TS_RULES>, SilError> {
+    TsModel::from_blob(&scn.design.ts_blob)
+        .map_err(|e| SilError::Plant(format!("design {}: TS model: {e:?}", scn.design.fingerprint)))
 }
 
-/// A controller on the generated default model, configured from the nominal rotor and actuator. It starts with the
-/// passive law; the law is selected through a config frame over the link.
+/// A controller on the scenario's design, configured from the design (damper geometry, actuator map) and the
+/// scenario's supervisor limits. It starts with the passive law; the law is selected through a config frame over
+/// the link. Refused when the design is not the nominal rig's or its period is not the loop's.
 pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError> {
-    let model =
-        ReducedModel::from_data(&DEFAULT_MODEL).map_err(|e| SilError::Plant(format!("default model: {e:?}")))?;
-    check_design_period(scn.settings.control_period_s)?;
-    let s = &scn.nominal_spec.sfd;
-    let a = &scn.settings.actuator;
+    let d = &scn.design;
+    let fp = reduced_model::design::fingerprint(&scn.nominal_spec, &reduced_model::design::DesignSettings::default());
+    if fp != d.fingerprint {
+        return Err(SilError::invalid(
+            "design",
+            d.fingerprint,
+            &format!("the design of the rig being run, fingerprint {fp}"),
+        ));
+    }
+    let model = ReducedModel::from_blob(&d.model_blob)
+        .map_err(|e| SilError::Plant(format!("design {}: reduced model: {e:?}", d.fingerprint)))?;
+    check_design_period(scn.settings.control_period_s, f64::from(model.period_s))?;
     let cfg = ControllerConfig {
-        geom: SfdGeometry {
-            radius_m: s.radius_m as f32,
-            length_m: s.length_m as f32,
-            clearance_m: s.clearance_m as f32,
-        },
-        map: ViscosityMap {
-            mu_f_pa_s: s.mu_f_pa_s as f32,
-            k_mu_pa_s_per_a: a.k_mu_pa_s_per_a as f32,
-            i_max_a: a.i_max_a as f32,
-        },
+        geom: d.config.geom,
+        map: d.config.map,
         law: LawKind::Passive,
         gains: scn.gains,
         supervisor: supervisor_config(scn),
     };
-    Controller::new(model, default_ts()?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+    Controller::new(model, design_ts(scn)?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
 }
 
-/// Refuses a control period other than the built-in design's: its observer is discretised for that period and
-/// the supervisor bounds the frames' time advance by it, so at another period every frame would be refused (or,
+/// Refuses a loop period other than the design's: its observer is discretised for that period and the
+/// supervisor bounds the frames' time advance by it, so at another period every frame would be refused (or,
 /// within the bound, run on the wrong model).
-pub fn check_design_period(period_s: f64) -> Result<(), SilError> {
-    let design_s = f64::from(DEFAULT_MODEL.period_s);
+pub fn check_design_period(period_s: f64, design_s: f64) -> Result<(), SilError> {
     if (period_s - design_s).abs() > 1e-3 * design_s {
         return Err(SilError::invalid(
             "--period-us (control_period_s)",
             format!("{:.1} us", period_s * 1e6),
-            &format!(
-                "the built-in design's period, {:.1} us (no design for another period is built in)",
-                design_s * 1e6
-            ),
+            &format!("the design's period, {:.1} us (design the rig for this period: set controller.period_us)", design_s * 1e6),
         ));
     }
     Ok(())
@@ -89,7 +84,7 @@ pub fn check_design_period(period_s: f64) -> Result<(), SilError> {
 /// The supervisor limits that fit the scenario's measurement chain, actuator and speed profile (the defaults where
 /// they already do).
 pub fn supervisor_config(scn: &Scenario) -> SupervisorConfig {
-    let d = SupervisorConfig::default();
+    let d = scn.design.config.supervisor;
     let sens = &scn.settings.sensors;
     // 8 sigma of the second difference of white measurement error (sqrt(6) sigma), never below the default
     let jump_m = (8.0 * 6f64.sqrt() * sens.probe_error_rms_m()) as f32;

@@ -31,6 +31,22 @@ pub enum SilError {
     Transport(String),
 }
 
+/// The design of `spec`: the built-in one for the built-in rig, else cached or made now (progress on stderr).
+pub fn design_for(spec: &rotor::spec::RotorSpec) -> Result<std::sync::Arc<reduced_model::design::Design>, SilError> {
+    reduced_model::design::for_rig(spec, &mut |m| eprintln!("{m}"))
+        .map(std::sync::Arc::new)
+        .map_err(|e| SilError::Plant(format!("designing the rig: {e}")))
+}
+
+impl From<rotor::spec::SpecError> for SilError {
+    fn from(e: rotor::spec::SpecError) -> Self {
+        match e {
+            rotor::spec::SpecError::Invalid { field, value, expected } => SilError::Invalid { field, value, expected },
+            other => SilError::Plant(other.to_string()),
+        }
+    }
+}
+
 impl SilError {
     pub(crate) fn invalid(field: &str, value: impl std::fmt::Display, expected: &str) -> Self {
         SilError::Invalid { field: field.to_string(), value: value.to_string(), expected: expected.to_string() }

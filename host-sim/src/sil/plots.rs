@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::run::{LoopRun, Trace};
 use super::table::{CompareRow, SteadyWindow};
-use crate::plot::{bar_chart, line_chart, orbit_plot, write_csv, write_text, BarChart, Chart, PlotError, Series};
+use plots::{bar_chart, line_chart, orbit_plot, write_csv, write_text, BarChart, Chart, PlotError, Series};
 
 /// File-name-safe form of a label.
 pub fn slug(label: &str) -> String {

@@ -18,9 +18,9 @@ use serde::Serialize;
 
 use super::run::{Commander, Measurement, SilPlant};
 use super::SilError;
-use crate::fe::{dof, Dof, FeModel};
-use crate::forces::{xy_dofs, RotorForces};
-use crate::sfd::{pi_film_force_n, SfdGeometry};
+use rotor::fe::{dof, Dof, FeModel};
+use rotor::forces::{xy_dofs, RotorForces};
+use rotor::sfd::{pi_film_force_n, SfdGeometry};
 use controller_core::damper::{Kinematics, SfdGeometry as CoreGeometry};
 use controller_core::fuzzy::TsModel;
 use controller_core::law::{LawGains, LawKind};

@@ -1,7 +1,7 @@
 //! The SIL loop: one control period at a time, plant -> sensors -> controller -> actuator -> plant.
 //!
 //! The loop is written against two small traits so that the same code runs every case: [`SilPlant`] (what the loop
-//! needs from the FE plant, implemented by [`crate::integrate::Plant`]) and [`Commander`] (who decides the coil
+//! needs from the FE plant, implemented by [`rotor::integrate::Plant`]) and [`Commander`] (who decides the coil
 //! current: a constant current, a full-state reference law, or the controller behind a [`super::Transport`]).
 //!
 //! Timing: the probes are sampled at the start of period k; the command computed from them is held over period k
@@ -10,6 +10,7 @@
 //! (`actuator.command_timeout_periods`, see [`super::actuator`]) applies the safe current.
 
 use serde::Serialize;
+use rotor::spec::RotorSpec;
 
 use super::actuator::{Actuator, ActuatorSettings};
 use super::sensors::{Keyphasor, SensorChain, SensorSettings};
@@ -33,7 +34,7 @@ pub trait SilPlant {
     /// Spin acceleration (rad/s^2); zero at constant speed.
     fn spin_accel_rad_s2(&self) -> f64;
     /// Forces on the bearing and damper housings at the present state.
-    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce;
+    fn transmitted_force(&self) -> rotor::transmitted::TransmittedForce;
     /// Scales the unbalance magnitude from now on.
     fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError>;
 }
@@ -103,16 +104,16 @@ pub struct LoopSettings {
 }
 
 impl LoopSettings {
-    /// The default loop (100 us period, one plant step per period, default sensors and actuator, every period
-    /// recorded) for a plant whose field-off viscosity is `plant_mu_f_pa_s`.
-    pub fn new(plant_mu_f_pa_s: f64, duration_s: f64, seed: u64) -> Self {
+    /// The loop of a rig: its control period, sensor chain and actuator, one plant step per period, every period
+    /// recorded, the plant's field-off viscosity that of the rig's fluid.
+    pub fn new(spec: &RotorSpec, duration_s: f64, seed: u64) -> Self {
         LoopSettings {
-            control_period_s: 1e-4,
+            control_period_s: spec.controller.period_s(),
             plant_substeps: 1,
             duration_s,
-            sensors: SensorSettings::default(),
-            actuator: ActuatorSettings::default(),
-            plant_mu_f_pa_s,
+            sensors: spec.sensors,
+            actuator: spec.actuator,
+            plant_mu_f_pa_s: spec.sfd.mu_f_pa_s,
             seed,
             record_every: 1,
             unbalance_step: None,
@@ -141,7 +142,7 @@ impl LoopSettings {
             return Err(SilError::invalid("record_every", 0, ">= 1"));
         }
         self.sensors.validate()?;
-        self.actuator.validate()
+        Ok(self.actuator.validate()?)
     }
 }
 
@@ -259,7 +260,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
         let step = actuator.step(command, t);
-        let mut forces = crate::transmitted::ForceMaxima::default();
+        let mut forces = rotor::transmitted::ForceMaxima::default();
         for _ in 0..settings.plant_substeps {
             plant.advance(h, step.viscosity_pa_s)?;
             forces.include(&plant.transmitted_force());
@@ -295,41 +296,41 @@ pub fn thread_cpu_s() -> f64 {
     }
 }
 
-impl SilPlant for crate::integrate::Plant {
+impl SilPlant for rotor::integrate::Plant {
     fn advance(&mut self, dt_s: f64, viscosity_pa_s: f64) -> Result<(), SilError> {
-        crate::integrate::Plant::advance(self, dt_s, viscosity_pa_s).map_err(|e| SilError::Plant(e.to_string()))
+        rotor::integrate::Plant::advance(self, dt_s, viscosity_pa_s).map_err(|e| SilError::Plant(e.to_string()))
     }
     fn time_s(&self) -> f64 {
-        crate::integrate::Plant::time_s(self)
+        rotor::integrate::Plant::time_s(self)
     }
     fn spin_angle_rad(&self) -> f64 {
-        crate::integrate::Plant::spin_angle_rad(self)
+        rotor::integrate::Plant::spin_angle_rad(self)
     }
     fn speed_rad_s(&self) -> f64 {
-        crate::integrate::Plant::speed_rad_s(self)
+        rotor::integrate::Plant::speed_rad_s(self)
     }
     fn disc_xy_m(&self) -> [f64; 2] {
-        crate::integrate::Plant::disc_xy_m(self)
+        rotor::integrate::Plant::disc_xy_m(self)
     }
     fn damper_xy_m(&self) -> [f64; 2] {
-        crate::integrate::Plant::damper_xy_m(self)
+        rotor::integrate::Plant::damper_xy_m(self)
     }
     fn sfd_force_n(&self) -> [f64; 2] {
-        crate::integrate::Plant::sfd_force_n(self)
+        rotor::integrate::Plant::sfd_force_n(self)
     }
     fn displacements_m(&self) -> &[f64] {
-        crate::integrate::Plant::displacements_m(self)
+        rotor::integrate::Plant::displacements_m(self)
     }
     fn velocities_m_s(&self) -> &[f64] {
-        crate::integrate::Plant::velocities_m_s(self)
+        rotor::integrate::Plant::velocities_m_s(self)
     }
     fn spin_accel_rad_s2(&self) -> f64 {
-        self.profile().accel_rad_s2(crate::integrate::Plant::time_s(self))
+        self.profile().accel_rad_s2(rotor::integrate::Plant::time_s(self))
     }
-    fn transmitted_force(&self) -> crate::transmitted::TransmittedForce {
-        crate::transmitted::transmitted_force(self)
+    fn transmitted_force(&self) -> rotor::transmitted::TransmittedForce {
+        rotor::transmitted::transmitted_force(self)
     }
     fn scale_unbalance(&mut self, factor: f64) -> Result<(), SilError> {
-        crate::integrate::Plant::scale_unbalance(self, factor).map_err(|e| SilError::Plant(e.to_string()))
+        rotor::integrate::Plant::scale_unbalance(self, factor).map_err(|e| SilError::Plant(e.to_string()))
     }
 }

@@ -8,93 +8,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use serde::{Deserialize, Serialize};
-
 use super::SilError;
 
-/// Probe, ADC and shunt settings. Defaults follow the project's sensor assumptions (API 670 probes, AD7606 class ADC).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SensorSettings {
-    /// Probe sensitivity (V per m); 7.87 V/mm.
-    pub probe_sensitivity_v_per_m: f64,
-    /// Linear probe range, +- (m).
-    pub probe_range_m: f64,
-    /// White probe noise, RMS (m).
-    pub probe_noise_rms_m: f64,
-    /// ADC resolution in bits.
-    pub adc_bits: u32,
-    /// ADC input range, +- (V).
-    pub adc_range_v: f64,
-    /// Coil-current sense gain (V per A) into the same ADC.
-    pub current_sense_v_per_a: f64,
-    /// White current-sense noise, RMS (A).
-    pub current_noise_rms_a: f64,
-}
-
-impl Default for SensorSettings {
-    fn default() -> Self {
-        SensorSettings {
-            probe_sensitivity_v_per_m: 7.87e3,
-            probe_range_m: 1.5e-3,
-            probe_noise_rms_m: 0.5e-6,
-            adc_bits: 16,
-            adc_range_v: 10.0,
-            current_sense_v_per_a: 4.0,
-            current_noise_rms_a: 0.0,
-        }
-    }
-}
-
-impl SensorSettings {
-    pub fn validate(&self) -> Result<(), SilError> {
-        let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(SilError::invalid(name, v, "a finite value > 0"))
-            }
-        };
-        let nonneg = |name: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(SilError::invalid(name, v, "a finite value >= 0"))
-            }
-        };
-        pos("sensors.probe_sensitivity_v_per_m", self.probe_sensitivity_v_per_m)?;
-        pos("sensors.probe_range_m", self.probe_range_m)?;
-        nonneg("sensors.probe_noise_rms_m", self.probe_noise_rms_m)?;
-        if !(2..=24).contains(&self.adc_bits) {
-            return Err(SilError::invalid("sensors.adc_bits", self.adc_bits, "2 ..= 24"));
-        }
-        pos("sensors.adc_range_v", self.adc_range_v)?;
-        pos("sensors.current_sense_v_per_a", self.current_sense_v_per_a)?;
-        nonneg("sensors.current_noise_rms_a", self.current_noise_rms_a)
-    }
-
-    /// One ADC LSB in volts (bipolar converter spanning `2 * adc_range_v`).
-    pub fn adc_lsb_v(&self) -> f64 {
-        2.0 * self.adc_range_v / (1u64 << self.adc_bits) as f64
-    }
-
-    /// The probe range the supervisor should enforce behind this chain, m (the core's
-    /// [`controller_core::supervisor::usable_probe_range_m`]: below the ADC rail, so a saturated channel is out of
-    /// range).
-    pub fn supervisor_probe_range_m(&self) -> f64 {
-        f64::from(controller_core::supervisor::usable_probe_range_m(
-            self.probe_range_m as f32,
-            self.adc_range_v as f32,
-            self.probe_sensitivity_v_per_m as f32,
-        ))
-    }
-
-    /// RMS of a probe reading's measurement error, m: the probe noise and the ADC's quantisation (LSB / sqrt(12)).
-    pub fn probe_error_rms_m(&self) -> f64 {
-        let q_m = self.adc_lsb_v() / self.probe_sensitivity_v_per_m / 12f64.sqrt();
-        self.probe_noise_rms_m.hypot(q_m)
-    }
-}
+pub use rotor::rig::SensorSettings;
 
 /// A bipolar ADC: clip to the input range, round to the nearest code, return the code's voltage.
 #[derive(Debug, Clone, Copy)]

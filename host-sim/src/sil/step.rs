@@ -14,7 +14,7 @@ use super::plots::{slug, write_trace_csv};
 use super::run::{LoopRun, UnbalanceStep};
 use super::table::{row_of, CompareRow, SteadyWindow};
 use super::SilError;
-use crate::plot::{line_chart, write_text, Chart, PlotError, Series};
+use plots::{line_chart, write_text, Chart, PlotError, Series};
 
 /// The band of the settling time, relative to the final envelope.
 pub const SETTLING_BAND: f64 = 0.05;

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 use super::run::LoopRun;
 use super::stats::{reduction_pct, CurrentStats, FrameCounters, MinMeanMax};
-use crate::transmitted::ForceMaxima;
+use rotor::transmitted::ForceMaxima;
 
 /// The steady part of a run: samples with `time >= from_s`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

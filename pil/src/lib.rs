@@ -16,7 +16,7 @@ use anyhow::Context;
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Case, LawSpec};
 use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 use serde::Serialize;
 
 /// The laws the firmware can run in a PIL comparison.
@@ -104,7 +104,7 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
     if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
         anyhow::bail!("invalid `--timeout-s` = {}: expected > 0", a.timeout_s);
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().context("repo root")?.to_path_buf();
+    let root = repo_root();
     let spec = RotorSpec::default();
     let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
     if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
@@ -172,4 +172,9 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         println!("  instructions per step: mean {:.0} max {} over {} steps", cost.mean, cost.max, cost.steps);
     }
     Ok(())
+}
+
+/// The repository root (the workspace holding `pil/` and `firmware/`).
+pub fn repo_root() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
 }

@@ -9,7 +9,7 @@ use super::cband::{ComplexBandLu, C64};
 use super::{arg_err, check_rpm, orbit_radii, LinearError, LinearRotor};
 use crate::band::BandMatrix;
 use crate::fe::{dof, Dof, FeModel};
-use crate::plot::{self, Chart, Series};
+use plots::{self as plot, Chart, Series};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s, RotorSpec};
 use nalgebra::DVector;
 use std::path::Path;

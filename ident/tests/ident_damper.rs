@@ -108,7 +108,7 @@ fn json_report_has_exactly_the_issue_shape() {
 fn generated_files_are_up_to_date() {
     let id = default_identification();
     let dir = codegen::generated_dir();
-    let hint = "stale: regenerate with `cargo run --release -p tools -- ident`";
+    let hint = format!("stale: regenerate with `{}`", codegen::COMMAND);
     let committed = std::fs::read_to_string(dir.join(RUST_FILE)).expect("ts_default.rs exists");
     assert!(committed == codegen::rust_text(id), "{RUST_FILE} is {hint}");
     let blob = std::fs::read(dir.join(BLOB_FILE)).expect("ts_default.postcard exists");

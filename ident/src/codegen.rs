@@ -10,15 +10,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 /// The command that writes the generated files (first line of the Rust file).
-pub const COMMAND: &str = "cargo run --release -p tools -- ident";
+pub const COMMAND: &str = "cargo xtask regen";
 pub const RUST_FILE: &str = "ts_default.rs";
 pub const BLOB_FILE: &str = "ts_default.postcard";
 pub const MOD_LINE: &str = "pub mod ts_default;";
 
-/// `controller-core/src/generated/` of this workspace.
+/// `controller-core/src/generated/` of this workspace (the committed built-in design).
 pub fn generated_dir() -> PathBuf {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../controller-core/src/generated");
-    dir.canonicalize().unwrap_or(dir)
+    PathBuf::from(controller_core::generated::DIR)
 }
 
 /// Shortest round-trip form of an f32, always with a decimal point or exponent so it reads as a float literal.

@@ -2,20 +2,20 @@
 //! core law through it from a prepared (settled) scenario.
 //!
 //! Shared by `cargo xtask pil` and `tests/tests/pil_vs_sil.rs` (included there with `#[path]` next to `qemu.rs`,
-//! hence `super::qemu`). The firmware's per-step cost record is consumed by [`QemuLink::exchange`], so the loop
+//! hence `crate::qemu`). The firmware's per-step cost record is consumed by [`QemuLink::exchange`], so the loop
 //! only ever sees the reply frames; the instruction counts are collected here.
 
 use std::time::Duration;
 
-use super::qemu::{QemuLink, StepCost};
-use controller_core::law::{LawGains, LawKind};
-use host_sim::integrate::SpeedProfile;
+use crate::qemu::{QemuLink, StepCost};
+use controller_core::law::LawKind;
+use rotor::integrate::SpeedProfile;
 use host_sim::sil::cases::{Prepared, Scenario};
 use host_sim::sil::link::LinkCommander;
 use host_sim::sil::run::{run_loop, LoopRun, LoopSettings};
 use host_sim::sil::transport::{LinkFaults, Transport};
 use host_sim::sil::SilError;
-use host_sim::spec::RotorSpec;
+use rotor::spec::RotorSpec;
 
 /// The firmware in QEMU behind host-sim's byte transport.
 pub struct QemuTransport {
@@ -77,8 +77,8 @@ pub fn run_pil_from(
     Ok((run, StepCost::of(&commander.transport.instructions)))
 }
 
-/// The scenario of `host-sim compare` with its defaults (default actuator, 100 us period, 0.5 um probe noise,
-/// 4 modes in the full-state rows) on `spec` at `rpm`.
+/// The scenario of `host-sim compare` with its defaults (the rig's own sensors, actuator, period and gains, 4 modes
+/// in the full-state rows) on `spec` at `rpm`.
 pub fn compare_scenario(
     spec: RotorSpec,
     rpm: f64,
@@ -86,18 +86,18 @@ pub fn compare_scenario(
     seed: u64,
     settle_s: f64,
 ) -> Result<Scenario, SilError> {
-    let mut settings = LoopSettings::new(spec.sfd.mu_f_pa_s, duration_s, seed);
-    settings.control_period_s = 100e-6;
-    settings.sensors.probe_noise_rms_m = 0.5e-6;
+    let settings = LoopSettings::new(&spec, duration_s, seed);
     settings.validate()?;
     let profile = SpeedProfile::constant_rpm(rpm).map_err(|e| SilError::Plant(e.to_string()))?;
     Ok(Scenario {
         plant_spec: spec.clone(),
+        gains: spec.controller.gains,
+        design: host_sim::sil::design_for(&spec)?,
         nominal_spec: spec,
         profile,
         settle_s,
         settings,
-        gains: LawGains::default(),
+
         full_modes: Some(4),
     })
 }

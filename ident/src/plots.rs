@@ -1,4 +1,4 @@
-//! The paper's Figs. 3-6 for each output, drawn with the project's chart helpers (`host_sim::plot`):
+//! The paper's Figs. 3-6 for each output, drawn with the project's chart helpers (`plots`):
 //! fit (target and TS output against eps), error against eps, error histogram, regression of output on target, and
 //! the membership functions (FCM start dashed, after ANFIS solid).
 
@@ -6,7 +6,7 @@ use crate::data::pick;
 use crate::identify::{Identification, OutputFit};
 use crate::metrics::min_max;
 use crate::ts::TsSystem;
-use host_sim::plot::{bar_chart, line_chart, BarChart, Chart, Series};
+use plots::{bar_chart, line_chart, BarChart, Chart, Series};
 use std::path::{Path, PathBuf};
 
 /// Bins of the error histograms.

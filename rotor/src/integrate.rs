@@ -353,7 +353,7 @@ impl Plant {
     pub fn with_options(spec: &RotorSpec, profile: SpeedProfile, opts: PlantOptions) -> Result<Self, PlantError> {
         let model = FeModel::assemble(spec)?;
         let forces = RotorForces::from_spec(spec)?;
-        Self::from_model(model, forces, spec.disc.node, profile, opts)
+        Self::from_model(model, forces, spec.disc_probe_node(), profile, opts)
     }
 
     /// Plant of an assembled model and force set (for modified models, e.g. with the bearing damping removed).

@@ -30,7 +30,7 @@ pub use unbalance::{unbalance_response, UnbalanceSweep};
 
 use crate::band::BandMatrix;
 use crate::fe::{dof, Dof, FeModel};
-use crate::plot::PlotError;
+use plots::PlotError;
 use crate::spec::{RotorSpec, SpecError};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
 

@@ -14,6 +14,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::rig::{ActuatorSettings, ControllerSpec, SensorSettings, SupervisorLimits};
+
 /// The compiled-in default rotor, a verbatim copy of the project's `rotor-default.toml`.
 pub const DEFAULT_TOML: &str = include_str!("../rotor-default.toml");
 
@@ -234,6 +236,9 @@ pub struct RotorSpec {
     pub unbalance: Unbalance,
     pub operation: Operation,
     pub integration: Integration,
+    pub sensors: SensorSettings,
+    pub actuator: ActuatorSettings,
+    pub controller: ControllerSpec,
 }
 
 /// Revolutions per minute to rad/s.
@@ -563,7 +568,18 @@ impl RotorSpec {
         let it = &self.integration;
         STEPS_PER_REVOLUTION.check_count(it.steps_per_revolution)?;
         STEADY_WINDOW_REVOLUTIONS.check_count(it.steady_window_revolutions)?;
-        Ok(())
+
+        self.sensors.validate()?;
+        if let Some(n) = self.sensors.disc_probe_node {
+            node_in_range("sensors.disc_probe_node", n, n_nodes)?;
+        }
+        self.actuator.validate()?;
+        self.controller.validate(self)
+    }
+
+    /// Node (1-based) of the disc probe pair: `sensors.disc_probe_node`, else the disc's node.
+    pub fn disc_probe_node(&self) -> usize {
+        self.sensors.disc_probe_node.unwrap_or(self.disc.node)
     }
 
     /// Segments must cover elements `1..=n_elements` exactly once, in order, with positive diameters.

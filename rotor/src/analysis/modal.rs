@@ -10,7 +10,7 @@
 use super::cband::{combination_mul, ComplexBandLu, C64};
 use super::{arg_err, orbit_radii, LinearError, LinearRotor};
 use crate::fe::{dof, Dof};
-use crate::plot::{self, Chart, Series};
+use plots::{self as plot, Chart, Series};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s};
 use nalgebra::DVector;
 use serde::Serialize;

@@ -1,0 +1,294 @@
+//! The rig beside the rotor: the measurement chain (`[sensors]`), the damper's coil and driver (`[actuator]`) and
+//! the controller (`[controller]`, with `[controller.gains]` and `[controller.supervisor]`).
+//!
+//! The compiled-in default rig (`rotor-default.toml`) holds every value, so each constant of the sensor chain and
+//! the actuator has exactly one source; the `Default` impls here read it. The design step turns these sections
+//! into the controller's configuration ([`ControllerSpec::controller_config`]), the SIL plant uses the sensor and
+//! actuator sections for its models of the probes, ADC, driver and fluid.
+
+use controller_core::actuator::ViscosityMap;
+use controller_core::damper::SfdGeometry;
+use controller_core::law::{LawGains, LawKind};
+use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
+use controller_core::ControllerConfig;
+use serde::{Deserialize, Serialize};
+
+use crate::spec::{RotorSpec, SpecError};
+
+/// Probe, ADC and shunt settings (API 670 class eddy-current probes, an AD7606 class ADC in the default rig).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSettings {
+    /// Probe sensitivity, V per m (the default rig: 7.87 V/mm).
+    pub probe_sensitivity_v_per_m: f64,
+    /// Linear probe range, +- m.
+    pub probe_range_m: f64,
+    /// White probe noise, RMS, m.
+    pub probe_noise_rms_m: f64,
+    /// ADC resolution in bits.
+    pub adc_bits: u32,
+    /// ADC input range, +- V.
+    pub adc_range_v: f64,
+    /// Coil-current sense gain into the same ADC, V per A.
+    pub current_sense_v_per_a: f64,
+    /// White current-sense noise, RMS, A.
+    pub current_noise_rms_a: f64,
+    /// Node (1-based) of the disc probe pair; absent: `disc.node`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disc_probe_node: Option<usize>,
+}
+
+impl Default for SensorSettings {
+    /// The default rig's chain.
+    fn default() -> Self {
+        RotorSpec::default().sensors
+    }
+}
+
+fn positive(name: &str, v: f64) -> Result<(), SpecError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(name, v, "a finite value > 0"))
+    }
+}
+
+fn non_negative(name: &str, v: f64) -> Result<(), SpecError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(SpecError::invalid(name, v, "a finite value >= 0"))
+    }
+}
+
+impl SensorSettings {
+    pub fn validate(&self) -> Result<(), SpecError> {
+        positive("sensors.probe_sensitivity_v_per_m", self.probe_sensitivity_v_per_m)?;
+        positive("sensors.probe_range_m", self.probe_range_m)?;
+        non_negative("sensors.probe_noise_rms_m", self.probe_noise_rms_m)?;
+        if !(2..=24).contains(&self.adc_bits) {
+            return Err(SpecError::invalid("sensors.adc_bits", self.adc_bits, "2 ..= 24"));
+        }
+        positive("sensors.adc_range_v", self.adc_range_v)?;
+        positive("sensors.current_sense_v_per_a", self.current_sense_v_per_a)?;
+        non_negative("sensors.current_noise_rms_a", self.current_noise_rms_a)
+    }
+
+    /// One ADC LSB in volts (bipolar converter spanning `2 * adc_range_v`).
+    pub fn adc_lsb_v(&self) -> f64 {
+        2.0 * self.adc_range_v / (1u64 << self.adc_bits) as f64
+    }
+
+    /// The probe range the supervisor should enforce behind this chain, m (the core's [`usable_probe_range_m`]:
+    /// below the ADC rail, so a saturated channel is out of range).
+    pub fn supervisor_probe_range_m(&self) -> f64 {
+        f64::from(usable_probe_range_m(
+            self.probe_range_m as f32,
+            self.adc_range_v as f32,
+            self.probe_sensitivity_v_per_m as f32,
+        ))
+    }
+
+    /// RMS of a probe reading's measurement error, m: the probe noise and the ADC's quantisation (LSB / sqrt(12)).
+    pub fn probe_error_rms_m(&self) -> f64 {
+        let q_m = self.adc_lsb_v() / self.probe_sensitivity_v_per_m / 12f64.sqrt();
+        self.probe_noise_rms_m.hypot(q_m)
+    }
+}
+
+/// The damper's coil, its current driver and the fluid's response.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActuatorSettings {
+    /// Viscosity gain of the fluid, `mu = mu_f + k_mu I`, Pa s per A.
+    pub k_mu_pa_s_per_a: f64,
+    /// Current limit of the driver, A.
+    pub i_max_a: f64,
+    /// Coil resistance, ohm: the energy cost of a law is `I^2 R`.
+    pub coil_resistance_ohm: f64,
+    /// Coil inductance, H; the current-controlled driver hides it behind `coil_lag_s`.
+    pub coil_inductance_h: f64,
+    /// Closed-loop current-driver time constant, s.
+    pub coil_lag_s: f64,
+    /// MR fluid response time constant, s.
+    pub fluid_lag_s: f64,
+    /// Consecutive control periods without a valid actuator frame after which the driver applies
+    /// `safe_current_a` (its command watchdog). 1 ..= 1000.
+    pub command_timeout_periods: u32,
+    /// Current of the safe state, A, within `[0, i_max_a]`: the driver's after its watchdog trips and the
+    /// controller's supervisor's on a fault, so a dead reply path and a controller fault leave the damper alike.
+    pub safe_current_a: f64,
+}
+
+impl Default for ActuatorSettings {
+    /// The default rig's actuator.
+    fn default() -> Self {
+        RotorSpec::default().actuator
+    }
+}
+
+impl ActuatorSettings {
+    /// The paper's instant actuator: same map, no lags.
+    pub fn paper(self) -> Self {
+        ActuatorSettings { coil_lag_s: 0.0, fluid_lag_s: 0.0, ..self }
+    }
+
+    pub fn validate(&self) -> Result<(), SpecError> {
+        positive("actuator.k_mu_pa_s_per_a", self.k_mu_pa_s_per_a)?;
+        positive("actuator.i_max_a", self.i_max_a)?;
+        non_negative("actuator.coil_resistance_ohm", self.coil_resistance_ohm)?;
+        non_negative("actuator.coil_inductance_h", self.coil_inductance_h)?;
+        non_negative("actuator.coil_lag_s", self.coil_lag_s)?;
+        non_negative("actuator.fluid_lag_s", self.fluid_lag_s)?;
+        if !(1..=1000).contains(&self.command_timeout_periods) {
+            return Err(SpecError::invalid(
+                "actuator.command_timeout_periods",
+                self.command_timeout_periods,
+                "1 ..= 1000",
+            ));
+        }
+        if !(self.safe_current_a.is_finite() && (0.0..=self.i_max_a).contains(&self.safe_current_a)) {
+            return Err(SpecError::invalid(
+                "actuator.safe_current_a",
+                self.safe_current_a,
+                "a finite value in [0, actuator.i_max_a]",
+            ));
+        }
+        Ok(())
+    }
+
+    /// The current-to-viscosity map of this actuator on a fluid of field-off viscosity `mu_f_pa_s`.
+    pub fn viscosity_map(&self, mu_f_pa_s: f64) -> ViscosityMap {
+        ViscosityMap {
+            mu_f_pa_s: mu_f_pa_s as f32,
+            k_mu_pa_s_per_a: self.k_mu_pa_s_per_a as f32,
+            i_max_a: self.i_max_a as f32,
+        }
+    }
+}
+
+/// The supervisor's limits a rig sets. The rest of [`SupervisorConfig`] follows from other sections: the probe
+/// range from `[sensors]`, the current limit and safe current from `[actuator]`, the frame period from
+/// `[controller].period_us`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorLimits {
+    pub speed_max_rad_s: f32,
+    pub current_margin_a: f32,
+    /// The build's floor for the safe current: a config frame may not set the safe current below it.
+    pub safe_current_min_a: f32,
+    pub watchdog_periods: u32,
+    pub max_missing_frames: u32,
+    pub recovery_frames: u32,
+    pub speed_rate_max_rad_s2: f32,
+    pub speed_tolerance_rad_s: f32,
+    pub probe_jump_max_m: f32,
+    pub probe_stuck_frames: u32,
+    pub probe_stuck_min_speed_rad_s: f32,
+    pub current_window_periods: u32,
+    pub current_tracking_a: f32,
+    pub resync_frames: u32,
+}
+
+/// `[controller]`: which law runs, its gains, the control period and the supervisor's limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSpec {
+    /// The law the controller starts with: one of [`LawKind::NAMES`].
+    pub law: String,
+    /// Control period, us (the design's observer is discretised for it).
+    pub period_us: f64,
+    /// Gains of every law (SI; field names carry the units).
+    pub gains: LawGains,
+    pub supervisor: SupervisorLimits,
+}
+
+/// Shortest and longest control period accepted, us.
+pub const PERIOD_US_RANGE: (f64, f64) = (10.0, 100_000.0);
+
+impl ControllerSpec {
+    /// The start law.
+    pub fn law_kind(&self) -> Result<LawKind, SpecError> {
+        LawKind::from_name(&self.law)
+            .ok_or_else(|| SpecError::invalid("controller.law", &self.law, format!("one of {}", LawKind::NAMES.join(", "))))
+    }
+
+    pub fn period_s(&self) -> f64 {
+        self.period_us / 1e6
+    }
+
+    /// The controller configuration of this rig: damper geometry from `[sfd]`, the actuator map from `[actuator]`
+    /// and `sfd.mu_f_pa_s`, the supervisor from `[controller.supervisor]` completed by the sensor chain, actuator
+    /// and period. Checked as the controller checks it, with the failing field named in rig-file terms.
+    pub fn controller_config(&self, spec: &RotorSpec) -> Result<ControllerConfig, SpecError> {
+        let s = &spec.sfd;
+        let l = &self.supervisor;
+        let cfg = ControllerConfig {
+            geom: SfdGeometry {
+                radius_m: s.radius_m as f32,
+                length_m: s.length_m as f32,
+                clearance_m: s.clearance_m as f32,
+            },
+            map: spec.actuator.viscosity_map(s.mu_f_pa_s),
+            law: self.law_kind()?,
+            gains: self.gains,
+            supervisor: SupervisorConfig {
+                probe_range_m: spec.sensors.supervisor_probe_range_m() as f32,
+                speed_max_rad_s: l.speed_max_rad_s,
+                i_max_a: spec.actuator.i_max_a as f32,
+                current_margin_a: l.current_margin_a,
+                safe_current_a: spec.actuator.safe_current_a as f32,
+                safe_current_min_a: l.safe_current_min_a,
+                watchdog_periods: l.watchdog_periods,
+                max_missing_frames: l.max_missing_frames,
+                recovery_frames: l.recovery_frames,
+                speed_rate_max_rad_s2: l.speed_rate_max_rad_s2,
+                speed_tolerance_rad_s: l.speed_tolerance_rad_s,
+                probe_jump_max_m: l.probe_jump_max_m,
+                probe_stuck_frames: l.probe_stuck_frames,
+                probe_stuck_min_speed_rad_s: l.probe_stuck_min_speed_rad_s,
+                current_window_periods: l.current_window_periods,
+                current_tracking_a: l.current_tracking_a,
+                frame_period_us: self.period_us.round() as u32,
+                resync_frames: l.resync_frames,
+            },
+        };
+        cfg.validate().map_err(|e| {
+            let section = match e.field {
+                f if f.starts_with("passive") || f.starts_with("fl_") || f.starts_with("smc_") => "controller.gains",
+                f if f.starts_with("fuzzy") || f.starts_with("onoff") || f.starts_with("limit") => "controller.gains",
+                f if f.starts_with("y_q") => "controller.gains",
+                "mu_f_pa_s" => "sfd",
+                "k_mu_pa_s_per_a" | "i_max_a" | "safe_current_a" => "actuator",
+                "radius_m" | "length_m" | "clearance_m" => "sfd",
+                "probe_range_m" => "sensors",
+                _ => "controller.supervisor",
+            };
+            let value = toml::Value::try_from(spec)
+                .ok()
+                .and_then(|v| section.split('.').try_fold(v, |v, k| v.get(k).cloned()))
+                .and_then(|v| v.get(e.field).map(ToString::to_string))
+                .unwrap_or_else(|| "(derived)".into());
+            SpecError::invalid(format!("{section}.{}", e.field), value, e.expected)
+        })?;
+        Ok(cfg)
+    }
+
+    pub fn validate(&self, spec: &RotorSpec) -> Result<(), SpecError> {
+        let (lo, hi) = PERIOD_US_RANGE;
+        if !(self.period_us.is_finite() && (lo..=hi).contains(&self.period_us)) {
+            return Err(SpecError::invalid("controller.period_us", self.period_us, format!("{lo} ..= {hi} us")));
+        }
+        if (self.period_us - self.period_us.round()).abs() > 1e-9 {
+            return Err(SpecError::invalid("controller.period_us", self.period_us, "a whole number of us"));
+        }
+        self.controller_config(spec).map(|_| ())
+    }
+}
+
+impl Default for ControllerSpec {
+    /// The default rig's controller.
+    fn default() -> Self {
+        RotorSpec::default().controller
+    }
+}

@@ -1,0 +1,68 @@
+//! One rig file, one design: two rigs that differ from the built-in one (tests/rigs/) each get their own design,
+//! and the SIL runs that design, never the built-in one.
+//!
+//! Independent truths: the retained frequencies against the full FE model's damped modes of the same rig (damper
+//! linearised at mu_f, as the design linearises it, at the design speed); the observer's disc estimate against the
+//! full linear FE model's response (reduced-model's own test does it for every rig here); the closed loop against
+//! the uncontrolled plant of the same rig.
+
+use reduced_model::design::{design, fingerprint, DesignSettings};
+use rotor::analysis::LinearRotor as FullRotor;
+use rotor::spec::RotorSpec;
+
+pub const RIGS: [(&str, &str); 2] = [
+    ("span12-disc44", include_str!("../rigs/span12-disc44.toml")),
+    ("soft-bearings", include_str!("../rigs/soft-bearings.toml")),
+];
+
+fn rig(text: &str) -> RotorSpec {
+    RotorSpec::from_toml_overrides(text).unwrap()
+}
+
+#[test]
+fn each_rig_gets_its_own_design_with_the_rigs_frequencies() {
+    let builtin = reduced_model::builtin::fingerprint();
+    let mut seen = vec![builtin];
+    for (name, text) in RIGS {
+        let spec = rig(text);
+        let d = design(&spec, &DesignSettings::default()).unwrap().design;
+        assert_eq!(d.fingerprint, fingerprint(&spec, &DesignSettings::default()), "{name}");
+        assert!(!seen.contains(&d.fingerprint), "{name}: fingerprint {} not its own", d.fingerprint);
+        seen.push(d.fingerprint);
+        assert!(d.summary.fidelity.meets_targets, "{name}: fidelity targets {:?}", d.summary.fidelity);
+
+        let full = FullRotor::new(&spec, Some(spec.sfd.mu_f_pa_s)).unwrap();
+        let speed = d.summary.design_speed_rpm * std::f64::consts::PI / 30.0;
+        let modes = full.damped_modes(speed, 2 * d.summary.retained_freq_hz.len()).unwrap();
+        let mut full_hz: Vec<f64> = modes.modes.iter().map(|m| m.freq_hz).collect();
+        full_hz.sort_by(f64::total_cmp);
+        let mut reduced_hz = d.summary.retained_freq_hz.clone();
+        reduced_hz.sort_by(f64::total_cmp);
+        for (k, r) in reduced_hz.iter().enumerate() {
+            let f = full_hz[k];
+            assert!((r - f).abs() <= 0.005 * f, "{name}: retained {r:.4} Hz vs full {f:.4} Hz (mode {})", k + 1);
+        }
+        println!("{name}: design {} ({} states), retained {reduced_hz:.3?} Hz, full {full_hz:.3?} Hz", d.fingerprint, d.summary.states);
+    }
+}
+
+#[test]
+fn a_design_is_refused_for_any_other_rig_naming_both_fingerprints() {
+    let dir = std::env::temp_dir().join(format!("own-rig-design-{}", std::process::id()));
+    let spec = rig(RIGS[1].1);
+    let d = design(&spec, &DesignSettings::default()).unwrap().design;
+    d.write(&spec, &dir).unwrap();
+    let loaded = reduced_model::design::Design::load_for(&dir, &spec, &DesignSettings::default()).unwrap();
+    assert_eq!(loaded.model_blob, d.model_blob);
+    for other in [RotorSpec::default(), rig(RIGS[0].1), {
+        let mut s = spec.clone();
+        s.controller.period_us = 200.0;
+        s
+    }] {
+        let e = reduced_model::design::Design::load_for(&dir, &other, &DesignSettings::default()).unwrap_err();
+        let msg = e.to_string();
+        let want = fingerprint(&other, &DesignSettings::default()).hex();
+        assert!(msg.contains(&d.fingerprint.hex()) && msg.contains(&want), "{msg}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
