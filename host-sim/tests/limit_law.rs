@@ -2,11 +2,11 @@
 //! setpoints it cannot or need not reach it parks at a current bound and says so.
 
 use controller_core::law::LawGains;
-use rotor::integrate::SpeedProfile;
 use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
 use host_sim::sil::table::CompareRow;
+use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 fn compare(rpm: f64, limit_um: f64) -> CompareResult {

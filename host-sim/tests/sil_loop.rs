@@ -5,12 +5,12 @@ use controller_core::law::{LawGains, LawKind};
 use controller_core::protocol::{decode_actuator, encode_sensor, ActuatorFrame, FRAME_MAX};
 use controller_core::protocol::{ConfigFrame, ConfigOp};
 use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
-use rotor::integrate::{Plant, SpeedProfile};
 use host_sim::sil::cases::{Case, LawSpec, Scenario};
 use host_sim::sil::experiments;
 use host_sim::sil::link::{default_controller, sensor_frame, DirectCommander, InProcess, LinkCommander};
 use host_sim::sil::run::{run_loop, LoopSettings, Measurement};
 use host_sim::sil::transport::{LinkFaults, Transport};
+use rotor::integrate::{Plant, SpeedProfile};
 use rotor::spec::RotorSpec;
 
 fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {

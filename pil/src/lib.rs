@@ -19,40 +19,20 @@ use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
 use rotor::spec::RotorSpec;
 use serde::Serialize;
 
-/// The laws the firmware can run in a PIL comparison.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum PilLaw {
-    Fl,
-    Smc,
-    Fuzzy,
-    Limit,
-}
-
-impl PilLaw {
-    pub fn kind(self) -> LawKind {
-        match self {
-            PilLaw::Fl => LawKind::FeedbackLinearization,
-            PilLaw::Smc => LawKind::SlidingMode,
-            PilLaw::Fuzzy => LawKind::Fuzzy,
-            PilLaw::Limit => LawKind::Limit,
-        }
-    }
-
-    pub fn label(self) -> &'static str {
-        match self {
-            PilLaw::Fl => "fl",
-            PilLaw::Smc => "smc",
-            PilLaw::Fuzzy => "fuzzy",
-            PilLaw::Limit => "limit",
-        }
-    }
+/// A law by its name (the core's one map, [`LawKind::from_name`]); the error lists every name.
+pub fn parse_law(name: &str) -> Result<LawKind, String> {
+    LawKind::from_name(name)
+        .ok_or_else(|| format!("unknown law `{name}`; expected one of {}", LawKind::NAMES.join(", ")))
 }
 
 #[derive(Debug, clap::Args)]
 pub struct PilArgs {
-    /// The law the firmware runs.
-    #[arg(long, value_enum)]
-    pub law: PilLaw,
+    /// The law the firmware runs (fl, smc, fuzzy, limit, on-off, passive).
+    #[arg(long, value_parser = parse_law)]
+    pub law: LawKind,
+    /// Rig file overriding the built-in rig; its design is uploaded to the firmware before the run.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<std::path::PathBuf>,
     /// Closed-loop duration after the settle (s); QEMU takes ~1-6 ms of wall time per 100 us period.
     #[arg(long, default_value_t = 0.05)]
     pub duration_s: f64,
@@ -105,7 +85,10 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         anyhow::bail!("invalid `--timeout-s` = {}: expected > 0", a.timeout_s);
     }
     let root = repo_root();
-    let spec = RotorSpec::default();
+    let spec = match &a.config {
+        None => RotorSpec::default(),
+        Some(p) => RotorSpec::from_override_file(p).map_err(|e| anyhow::anyhow!("`--config`: {e}"))?,
+    };
     let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
     if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
         anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
@@ -132,8 +115,8 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
     eprintln!("pil: $ {:?}", qemu::qemu_command(&elf, Path::new("<socket>")));
     let link = qemu::QemuLink::spawn(&elf, &log)?;
     let timeout = Duration::from_secs_f64(a.timeout_s);
-    let (run, cost) = transport::run_pil(&scn, &prep, a.law.kind(), link, timeout)?;
-    let row = row_of(a.law.label(), &run, &window, r_ohm).context("PIL run shorter than a sample")?;
+    let (run, cost) = transport::run_pil(&scn, &prep, a.law, link, timeout)?;
+    let row = row_of(a.law.name(), &run, &window, r_ohm).context("PIL run shorter than a sample")?;
     let reference = none_row.radius_um;
     let mut rows = [none_row, row];
     set_reductions(&mut rows, &reference);

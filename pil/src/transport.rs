@@ -9,12 +9,12 @@ use std::time::Duration;
 
 use crate::qemu::{QemuLink, StepCost};
 use controller_core::law::LawKind;
-use rotor::integrate::SpeedProfile;
 use host_sim::sil::cases::{Prepared, Scenario};
 use host_sim::sil::link::LinkCommander;
 use host_sim::sil::run::{run_loop, LoopRun, LoopSettings};
 use host_sim::sil::transport::{LinkFaults, Transport};
 use host_sim::sil::SilError;
+use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 /// The firmware in QEMU behind host-sim's byte transport.

@@ -285,10 +285,11 @@ impl Design {
             std::fs::read(&p).map_err(|e| io(&p, e))
         };
         let corrupt = |msg: String| DesignError::Corrupt { dir: dir.display().to_string(), msg };
-        let summary: DesignSummary = serde_json::from_slice(&read(JSON_FILE)?)
-            .map_err(|e| corrupt(format!("{JSON_FILE}: {e}")))?;
-        let found = Fingerprint::from_hex(&summary.fingerprint)
-            .ok_or_else(|| corrupt(format!("{JSON_FILE}: fingerprint `{}` is not 32 hex digits", summary.fingerprint)))?;
+        let summary: DesignSummary =
+            serde_json::from_slice(&read(JSON_FILE)?).map_err(|e| corrupt(format!("{JSON_FILE}: {e}")))?;
+        let found = Fingerprint::from_hex(&summary.fingerprint).ok_or_else(|| {
+            corrupt(format!("{JSON_FILE}: fingerprint `{}` is not 32 hex digits", summary.fingerprint))
+        })?;
         let expected = fingerprint(spec, settings);
         if found != expected {
             return Err(DesignError::Mismatch { dir: dir.display().to_string(), expected, found });

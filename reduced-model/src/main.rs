@@ -4,11 +4,11 @@
 
 use anyhow::{bail, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use rotor::spec::RotorSpec;
-use reduced_model::fidelity::{sweep, FidelityReport, MAX_STATES};
 use reduced_model::builtin::REGEN_COMMAND;
 use reduced_model::design::{design, DesignSettings};
+use reduced_model::fidelity::{sweep, FidelityReport, MAX_STATES};
 use reduced_model::reduce::ResidualCorrection;
+use rotor::spec::RotorSpec;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -146,7 +146,8 @@ fn run(cli: Cli) -> Result<()> {
                 Some(m) => DesignSettings::with_reduction(m, residual.into()),
             };
             // the output directory is checked before the design work starts
-            std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
+            std::fs::create_dir_all(&out)
+                .map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
             let t0 = std::time::Instant::now();
             let d = design(&spec, &settings)?;
             let files = d.design.write(&spec, &out)?;
@@ -200,7 +201,8 @@ fn run(cli: Cli) -> Result<()> {
         Cmd::Export { out } => {
             let p = reduced_model::run(&spec, None)?;
             let e = reduced_model::export::export(&p.design, &p.report)?;
-            std::fs::create_dir_all(&out).map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
+            std::fs::create_dir_all(&out)
+                .map_err(|e| anyhow::anyhow!("`--out` {}: cannot create: {e}", out.display()))?;
             let m = out.join("mod.rs");
             if !m.exists() {
                 std::fs::write(&m, "")?;

@@ -9,8 +9,8 @@ use crate::dense::BandLu;
 use crate::fidelity::{f32_rounded, FidelityReport, FullReference};
 use crate::reduce::ReducedDesign;
 use crate::rotor::LinearRotor;
-use plots::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
 use nalgebra::{DMatrix, DVector};
+use plots::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
 use std::path::Path;
 
 /// Probe displacements `[disc x, disc y, damper x, damper y]` from rest under the unbalance, full linear model:

@@ -4,9 +4,9 @@
 
 use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
 use controller_core::model::{ReducedModel, ReducedModelData};
-use rotor::spec::RotorSpec;
 use reduced_model::builtin::{generated_dir, REGEN_COMMAND};
 use reduced_model::export::{export, to_data, HEADER};
+use rotor::spec::RotorSpec;
 
 #[test]
 fn committed_model_matches_a_fresh_export() {

@@ -1,10 +1,10 @@
 //! Fidelity targets of the exported reduced model on the default rotor (issue targets: retained-frequency error
 //! <= 0.5 %, FRF error <= 5 % over 0-50 Hz, unbalance-orbit error <= 2 %, <= 16 states, stable observer).
 
-use rotor::spec::RotorSpec;
 use reduced_model::fidelity::{candidates, evaluate, MAX_STATES};
 use reduced_model::reduce::{design, DesignOptions};
 use reduced_model::Pipeline;
+use rotor::spec::RotorSpec;
 use std::sync::OnceLock;
 
 fn pipeline() -> &'static Pipeline {

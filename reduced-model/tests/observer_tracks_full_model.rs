@@ -2,10 +2,10 @@
 //! signals of the *full* 324-DOF linear FE model started from rest: the disc estimate converges below the probe
 //! noise and the unbalance states converge to the true rotating force `m_u r_u Omega^2`.
 
-use rotor::spec::RotorSpec;
 use nalgebra::DVector;
 use reduced_model::fidelity::f32_rounded;
 use reduced_model::plots::full_time_response;
+use rotor::spec::RotorSpec;
 
 /// Deterministic standard normal samples (SplitMix64 + Box-Muller), no RNG dependency.
 struct Normal(u64);

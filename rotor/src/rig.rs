@@ -209,8 +209,9 @@ pub const PERIOD_US_RANGE: (f64, f64) = (10.0, 100_000.0);
 impl ControllerSpec {
     /// The start law.
     pub fn law_kind(&self) -> Result<LawKind, SpecError> {
-        LawKind::from_name(&self.law)
-            .ok_or_else(|| SpecError::invalid("controller.law", &self.law, format!("one of {}", LawKind::NAMES.join(", "))))
+        LawKind::from_name(&self.law).ok_or_else(|| {
+            SpecError::invalid("controller.law", &self.law, format!("one of {}", LawKind::NAMES.join(", ")))
+        })
     }
 
     pub fn period_s(&self) -> f64 {

@@ -42,7 +42,10 @@ fn each_rig_gets_its_own_design_with_the_rigs_frequencies() {
             let f = full_hz[k];
             assert!((r - f).abs() <= 0.005 * f, "{name}: retained {r:.4} Hz vs full {f:.4} Hz (mode {})", k + 1);
         }
-        println!("{name}: design {} ({} states), retained {reduced_hz:.3?} Hz, full {full_hz:.3?} Hz", d.fingerprint, d.summary.states);
+        println!(
+            "{name}: design {} ({} states), retained {reduced_hz:.3?} Hz, full {full_hz:.3?} Hz",
+            d.fingerprint, d.summary.states
+        );
     }
 }
 

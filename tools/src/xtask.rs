@@ -136,6 +136,10 @@ pub fn test(args: &TestArgs) -> Result<()> {
         crate::size::size(&crate::size::SizeArgs { json: false, no_build: false, panic_sites: true })?;
     }
 
+    step("lints: rustfmt and clippy on every host crate, warnings are errors");
+    run(cargo().args(["fmt", "--all", "--check"]))?;
+    run(cargo().args(["clippy", "--workspace", "--all-targets", "--release", "--", "-D", "warnings"]))?;
+
     step("host test suite (release: the simulation tests integrate seconds of rotor motion)");
     run(cargo().args(["test", "--workspace", "--release"]))?;
 

@@ -4,14 +4,14 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use rotor::integrate::SpeedProfile;
-use plots::PlotError;
 use host_sim::sil::cases::Scenario;
-use reduced_model::design::{Design, DesignSettings};
-use std::sync::Arc;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
+use plots::PlotError;
+use reduced_model::design::{Design, DesignSettings};
+use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
+use std::sync::Arc;
 
 use super::{check_step, load_spec, prepare_out_dir};
 use rotor::spec::run_limits::{DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV};
@@ -147,7 +147,8 @@ impl SilArgs {
         settings.validate()?;
         let design = match &self.design {
             Some(dir) => Arc::new(
-                Design::load_for(dir, &spec, &DesignSettings::default()).map_err(|e| anyhow::anyhow!("`--design`: {e}"))?,
+                Design::load_for(dir, &spec, &DesignSettings::default())
+                    .map_err(|e| anyhow::anyhow!("`--design`: {e}"))?,
             ),
             None => host_sim::sil::design_for(&spec)?,
         };

@@ -1,8 +1,8 @@
 //! `host-sim robustness --param unbalance|length|viscosity --alpha 0.95,1.0,1.05 [--json] [--out DIR]`: the paper's
 //! Figs. 16-18. The plant is perturbed by `alpha`; every controller keeps the nominal model.
 
-use rotor::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RobustParam, RobustnessResult};
+use rotor::integrate::SpeedProfile;
 
 use super::compare::{run_rpm, SilArgs};
 use rotor::spec::run_limits::{ALPHA, DURATION_S, RUN_RPM};

@@ -4,8 +4,8 @@
 //! Every law first runs closed loop at the start speed for `--law-settle-s`, then the ramp; the rows cover the ramp
 //! only, so a coast-down starts from each law's own steady state rather than from the 0 A settle.
 
-use rotor::integrate::SpeedProfile;
 use host_sim::sil::experiments::{self, RunupResult};
+use rotor::integrate::SpeedProfile;
 use rotor::spec::rpm_to_rad_s;
 use rotor::spec::run_limits::{FROM_RPM, RATE_RPM_S, TO_RPM};
 

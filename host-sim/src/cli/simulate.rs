@@ -7,8 +7,8 @@
 //! and `realtime_factor` time the integration loop only (not the set-up or the output files).
 
 use super::{check_step, load_spec, prepare_out_dir};
-use rotor::integrate::{Plant, SpeedProfile};
 use plots::{line_chart, orbit_plot, write_csv, Chart, Series};
+use rotor::integrate::{Plant, SpeedProfile};
 use rotor::spec::plant_failure_hint;
 use rotor::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use serde_json::json;

@@ -1,8 +1,8 @@
 //! `host-sim step --rpm S --unbalance-factor F --at-s T [--limit-um R] [--laws ...] [--json] [--out DIR]`: every
 //! law through a sudden change of the unbalance magnitude.
 
-use rotor::integrate::SpeedProfile;
 use host_sim::sil::step::{self, StepResult};
+use rotor::integrate::SpeedProfile;
 
 use super::compare::SilArgs;
 

@@ -69,7 +69,6 @@ use controller_core::Reply;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use rotor::integrate::{Plant, SpeedProfile};
 use crate::sil::cases::Scenario;
 use crate::sil::link::{
     config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess, TS_RULES,
@@ -77,10 +76,11 @@ use crate::sil::link::{
 use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
-use rotor::spec::RotorSpec;
 use controller_core::generated::rotor_default::STATES;
 pub use inject::FaultClass;
 use inject::{LinkInjector, SenderCounters, SensorFaults};
+use rotor::integrate::{Plant, SpeedProfile};
+use rotor::spec::RotorSpec;
 
 /// Campaign settings.
 #[derive(Debug, Clone, PartialEq, Serialize)]

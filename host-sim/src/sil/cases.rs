@@ -6,21 +6,21 @@
 //! law acts; the settled plant is cloned for each case. The controller side always uses the nominal model; in a
 //! robustness run only the plant is perturbed.
 
-use reduced_model::design::Design;
-use std::sync::Arc;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use reduced_model::design::Design;
 use serde::Serialize;
+use std::sync::Arc;
 
 use super::reference::{DiscRows, FuzzyDamper, NominalActuator, ReferenceCommander, ReferenceLaw};
 use super::run::{run_loop, Commander, ConstantCurrent, LoopRun, LoopSettings};
 use super::SilError;
+use controller_core::damper::SfdGeometry as CoreGeometry;
+use controller_core::law::{LawGains, LawKind};
 use rotor::forces::RotorForces;
 use rotor::integrate::{Plant, SpeedProfile};
 use rotor::sfd::SfdGeometry;
 use rotor::spec::RotorSpec;
-use controller_core::damper::SfdGeometry as CoreGeometry;
-use controller_core::law::{LawGains, LawKind};
 
 /// Who commands the coil in a case.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -62,16 +62,12 @@ pub fn compare_cases(i_max_a: f64, sweep_a: &[f64]) -> Vec<Case> {
 
 /// The controlled laws (core and full-state), in table order.
 pub fn controlled_cases() -> Vec<Case> {
-    vec![
-        Case::new("on-off", LawSpec::Core(LawKind::OnOff)),
-        Case::new("fl", LawSpec::Core(LawKind::FeedbackLinearization)),
-        Case::new("smc", LawSpec::Core(LawKind::SlidingMode)),
-        Case::new("fuzzy", LawSpec::Core(LawKind::Fuzzy)),
-        Case::new("limit", LawSpec::Core(LawKind::Limit)),
-        Case::new("fl-full", LawSpec::Full(LawKind::FeedbackLinearization)),
-        Case::new("smc-full", LawSpec::Full(LawKind::SlidingMode)),
-        Case::new("fuzzy-full", LawSpec::Full(LawKind::Fuzzy)),
-    ]
+    // every core law but the constant-current one (the sweep covers it), then the laws with a full-state twin
+    let core = LawKind::ALL.into_iter().filter(|&k| k != LawKind::Passive);
+    let full = [LawKind::FeedbackLinearization, LawKind::SlidingMode, LawKind::Fuzzy];
+    core.map(|k| Case::new(k.name(), LawSpec::Core(k)))
+        .chain(full.into_iter().map(|k| Case::new(format!("{}-full", k.name()), LawSpec::Full(k))))
+        .collect()
 }
 
 /// Everything a set of cases shares.
@@ -116,7 +112,8 @@ impl Scenario {
             plant.advance(h, mu_f).map_err(plant_err)?;
         }
         let fe = rotor::fe::FeModel::assemble(&self.nominal_spec).map_err(spec_err)?;
-        let rows = DiscRows::from_fe(&fe, self.nominal_spec.disc_probe_node(), self.nominal_spec.sfd.node, self.full_modes)?;
+        let rows =
+            DiscRows::from_fe(&fe, self.nominal_spec.disc_probe_node(), self.nominal_spec.sfd.node, self.full_modes)?;
         let nominal_forces = RotorForces::from_spec(&self.nominal_spec).map_err(spec_err)?;
         let a = &self.settings.actuator;
         let nominal_actuator = NominalActuator {

@@ -16,7 +16,6 @@ use super::run::{Commander, Measurement, SilPlant};
 use super::stats::FrameCounters;
 use super::transport::{LinkFaults, Transport};
 use super::SilError;
-use rotor::integrate::Plant;
 use controller_core::fuzzy::TsModel;
 use controller_core::law::LawKind;
 use controller_core::model::ReducedModel;
@@ -26,6 +25,7 @@ use controller_core::protocol::{
 };
 use controller_core::supervisor::{Faults, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig, Reply};
+use rotor::integrate::Plant;
 
 /// Largest design the SIL controller runs: the core's capacity.
 pub const STATES: usize = controller_core::generated::rotor_default::STATES;
@@ -64,7 +64,8 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
         gains: scn.gains,
         supervisor: supervisor_config(scn),
     };
-    Controller::new(model, design_ts(scn)?, cfg).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+    Controller::new(model, design_ts(scn)?, cfg)
+        .map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
 }
 
 /// Refuses a loop period other than the design's: its observer is discretised for that period and the
@@ -75,7 +76,10 @@ pub fn check_design_period(period_s: f64, design_s: f64) -> Result<(), SilError>
         return Err(SilError::invalid(
             "--period-us (control_period_s)",
             format!("{:.1} us", period_s * 1e6),
-            &format!("the design's period, {:.1} us (design the rig for this period: set controller.period_us)", design_s * 1e6),
+            &format!(
+                "the design's period, {:.1} us (design the rig for this period: set controller.period_us)",
+                design_s * 1e6
+            ),
         ));
     }
     Ok(())

@@ -18,12 +18,12 @@ use serde::Serialize;
 
 use super::run::{Commander, Measurement, SilPlant};
 use super::SilError;
-use rotor::fe::{dof, Dof, FeModel};
-use rotor::forces::{xy_dofs, RotorForces};
-use rotor::sfd::{pi_film_force_n, SfdGeometry};
 use controller_core::damper::{Kinematics, SfdGeometry as CoreGeometry};
 use controller_core::fuzzy::TsModel;
 use controller_core::law::{LawGains, LawKind};
+use rotor::fe::{dof, Dof, FeModel};
+use rotor::forces::{xy_dofs, RotorForces};
+use rotor::sfd::{pi_film_force_n, SfdGeometry};
 
 /// Precomputed disc-acceleration rows of the full model.
 #[derive(Debug, Clone)]

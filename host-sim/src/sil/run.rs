@@ -9,8 +9,8 @@
 //! valid reply keeps the last command, as the driver's input stage would, until the driver's command watchdog
 //! (`actuator.command_timeout_periods`, see [`super::actuator`]) applies the safe current.
 
-use serde::Serialize;
 use rotor::spec::RotorSpec;
+use serde::Serialize;
 
 use super::actuator::{Actuator, ActuatorSettings};
 use super::sensors::{Keyphasor, SensorChain, SensorSettings};

@@ -5,10 +5,10 @@
 //! noise (white, seeded for reproducibility), probe-range clipping and ADC quantisation. Readings are converted back
 //! to SI on the host side exactly as the firmware's driver would (code x LSB / sensitivity).
 
+use super::SilError;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use super::SilError;
 
 pub use rotor::rig::SensorSettings;
 

@@ -31,9 +31,9 @@
 use super::cband::C64;
 use super::modal::{mac, ModalResult, Mode, Whirl};
 use super::{arg_err, check_rpm, LinearError, LinearRotor};
-use plots::{self as plot, Chart, Series};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s};
 use nalgebra::DVector;
+use plots::{self as plot, Chart, Series};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;

@@ -30,9 +30,9 @@ pub use unbalance::{unbalance_response, UnbalanceSweep};
 
 use crate::band::BandMatrix;
 use crate::fe::{dof, Dof, FeModel};
-use plots::PlotError;
 use crate::spec::{RotorSpec, SpecError};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
+use plots::PlotError;
 
 /// Why a linear analysis failed.
 #[derive(Debug, thiserror::Error)]

@@ -10,9 +10,9 @@
 use super::cband::{combination_mul, ComplexBandLu, C64};
 use super::{arg_err, orbit_radii, LinearError, LinearRotor};
 use crate::fe::{dof, Dof};
-use plots::{self as plot, Chart, Series};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s};
 use nalgebra::DVector;
+use plots::{self as plot, Chart, Series};
 use serde::Serialize;
 use std::path::Path;
 

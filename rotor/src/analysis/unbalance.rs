@@ -9,9 +9,9 @@ use super::cband::{ComplexBandLu, C64};
 use super::{arg_err, check_rpm, orbit_radii, LinearError, LinearRotor};
 use crate::band::BandMatrix;
 use crate::fe::{dof, Dof, FeModel};
-use plots::{self as plot, Chart, Series};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s, RotorSpec};
 use nalgebra::DVector;
+use plots::{self as plot, Chart, Series};
 use std::path::Path;
 
 /// Complex unbalance force vector `F` (all DOFs) at spin `speed_rad_s`.
