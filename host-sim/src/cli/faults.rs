@@ -10,38 +10,17 @@ use rotor::spec::run_limits::{DURATION_S, RUN_RPM};
 
 use super::prepare_out_dir;
 
-/// The law under test, by its CLI name.
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-pub enum Law {
-    Fl,
-    Smc,
-    Fuzzy,
-    OnOff,
-    Passive,
-    Limit,
-}
-
-impl Law {
-    fn kind(self) -> LawKind {
-        match self {
-            Law::Fl => LawKind::FeedbackLinearization,
-            Law::Smc => LawKind::SlidingMode,
-            Law::Fuzzy => LawKind::Fuzzy,
-            Law::OnOff => LawKind::OnOff,
-            Law::Passive => LawKind::Passive,
-            Law::Limit => LawKind::Limit,
-        }
-    }
-}
-
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed (rpm).
     #[arg(long, default_value_t = 1000.0)]
     pub rpm: f64,
     /// The law under test.
-    #[arg(long, value_enum, default_value_t = Law::Fl)]
-    pub law: Law,
+    #[arg(long, value_parser = super::parse_law, default_value = "fl")]
+    pub law: LawKind,
+    /// Rig file overriding the built-in rig; the campaign runs that rig's design.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
     /// Closed-loop time per class (s).
     #[arg(long, default_value_t = 0.5)]
     pub duration_s: f64,
@@ -73,7 +52,8 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     }
     let mut s = CampaignSettings {
         speed_rpm: a.rpm,
-        law: a.law.kind(),
+        law: a.law,
+        rig: super::load_spec(&a.config)?,
         duration_s: a.duration_s,
         seed: a.seed,
         ..Default::default()
@@ -108,6 +88,14 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 "recovery_frames": res.recovery_frames,
                 "command_timeout_periods": res.command_timeout_periods,
                 "rows": res.rows,
+                "design": {
+                    "fingerprint": res.design.fingerprint,
+                    "states": res.design.states,
+                    "retained_freq_hz": res.design.retained_freq_hz,
+                    "design_speed_rpm": res.design.design_speed_rpm,
+                    "period_s": res.design.period_s,
+                    "built_in": res.design.built_in,
+                },
             }))?
         );
     } else {

@@ -99,6 +99,9 @@ pub struct CampaignSettings {
     pub seed: u64,
     /// The classes to run (default: all).
     pub classes: Vec<FaultClass>,
+    /// The rig (default: the built-in one); the campaign runs its design.
+    #[serde(skip)]
+    pub rig: RotorSpec,
 }
 
 impl Default for CampaignSettings {
@@ -112,6 +115,7 @@ impl Default for CampaignSettings {
             episode_gap_s: 0.04,
             seed: 1,
             classes: FaultClass::ALL.to_vec(),
+            rig: RotorSpec::default(),
         }
     }
 }
@@ -180,6 +184,8 @@ pub struct Campaign {
     pub command_timeout_periods: u32,
     pub rows: Vec<FaultRow>,
     pub episodes: Vec<Episode>,
+    /// The design the controller ran.
+    pub design: reduced_model::design::DesignSummary,
     /// Sampled link traffic `(request, reply)` of every class (not reported; seeds the fuzz corpora).
     #[serde(skip)]
     pub traffic: Vec<(Vec<u8>, Vec<u8>)>,
@@ -387,9 +393,9 @@ impl Commander<Plant> for FaultCommander {
     }
 }
 
-/// The campaign's scenario: default rotor at `speed_rpm`, default sensors and actuator, 100 us period.
+/// The campaign's scenario: the rig at `speed_rpm` with its sensors, actuator, period and design.
 pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
-    let spec = RotorSpec::default();
+    let spec = s.rig.clone();
     let profile = SpeedProfile::constant_rpm(s.speed_rpm).map_err(|e| SilError::Plant(e.to_string()))?;
     // every period recorded (`LoopSettings::new`): the judges index the trace by period
     let settings = LoopSettings::new(&spec, s.duration_s, s.seed);
@@ -664,6 +670,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         command_timeout_periods: scn.settings.actuator.command_timeout_periods,
         rows,
         episodes,
+        design: scn.design.summary.clone(),
         traffic,
     })
 }
