@@ -437,6 +437,7 @@ impl Plausibility {
 }
 
 /// How a frame's counters stand against the freshness reference.
+#[allow(clippy::enum_variant_names)] // "in sequence" is the rule's own term (module doc), not a stutter
 enum Sequence {
     /// A new frame: `lost` frames are missing since the newest in-sequence one; `consecutive`: it directly follows
     /// the reference.

@@ -97,6 +97,16 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", a.settle_s);
     }
     let mut scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
+    if !scn.design.summary.built_in {
+        // the firmware image carries the built-in design; until designs upload over the link, another rig's
+        // design cannot run on it, and running the rig against the built-in design would be a mismatch
+        anyhow::bail!(
+            "`--config`: the rig's design {} is not the firmware's built-in design {}; uploading a design to the \
+             QEMU firmware is not available in this build, so PIL runs the built-in rig only",
+            scn.design.fingerprint,
+            reduced_model::builtin::fingerprint()
+        );
+    }
     if let Some(um) = a.limit_um {
         scn.gains.limit_r_set_m = (um * 1e-6) as f32;
         scn.gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;

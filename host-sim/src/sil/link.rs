@@ -54,6 +54,13 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
             &format!("the design of the rig being run, fingerprint {fp}"),
         ));
     }
+    if d.summary.states != STATES || d.summary.rules != TS_RULES {
+        return Err(SilError::invalid(
+            "design",
+            format!("{} ({} states, {} TS rules)", d.fingerprint, d.summary.states, d.summary.rules),
+            &format!("a design of {STATES} states and {TS_RULES} rules: this build's controller is sized for those"),
+        ));
+    }
     let model = ReducedModel::from_blob(&d.model_blob)
         .map_err(|e| SilError::Plant(format!("design {}: reduced model: {e:?}", d.fingerprint)))?;
     check_design_period(scn.settings.control_period_s, f64::from(model.period_s))?;
