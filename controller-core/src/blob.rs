@@ -30,6 +30,8 @@ pub enum BlobError {
     Format { expected: u8, found: u8 },
     /// The blob was written for another dimension (states or rules).
     Dimension { expected: usize, found: usize },
+    /// The blob's dimension is outside what this build can hold (`min..=max` states or rules).
+    Capacity { min: usize, max: usize, found: usize },
 }
 
 impl core::fmt::Display for BlobError {
@@ -41,6 +43,9 @@ impl core::fmt::Display for BlobError {
             BlobError::Magic => write!(f, "not a blob of this kind"),
             BlobError::Format { expected, found } => write!(f, "blob format {found}, expected {expected}"),
             BlobError::Dimension { expected, found } => write!(f, "blob dimension {found}, expected {expected}"),
+            BlobError::Capacity { min, max, found } => {
+                write!(f, "blob dimension {found}, this build holds {min} ..= {max}")
+            }
         }
     }
 }
@@ -122,33 +127,63 @@ pub(crate) fn check_crc(bytes: &[u8]) -> Result<&[u8], BlobError> {
     }
 }
 
-/// Reads a blob into `data` (whose previous contents are overwritten). Finiteness is the caller's check.
-pub(crate) fn decode_into<T: FloatFields>(bytes: &[u8], data: &mut T) -> Result<(), BlobError> {
-    // The header first, so that a blob of another kind or dimension gets the precise error, not "length".
+/// The floats of a checked blob, in field order.
+pub(crate) struct Floats<'a>(core::slice::ChunksExact<'a, u8>);
+
+impl Iterator for Floats<'_> {
+    type Item = f32;
+    fn next(&mut self) -> Option<f32> {
+        let c = self.0.next()?;
+        let mut b = [0u8; 4];
+        b.copy_from_slice(c);
+        Some(f32::from_le_bytes(b))
+    }
+}
+
+impl Floats<'_> {
+    /// The next float; 0 past the end (cannot happen once the length was checked).
+    pub(crate) fn take_f32(&mut self) -> f32 {
+        self.next().unwrap_or(0.0)
+    }
+}
+
+/// Reads the header of a blob of kind `magic` whose dimension must lie in `dims`, checks its exact length for
+/// `count(dim)` floats and its CRC; returns the dimension and the floats. The header is read first, so that a blob
+/// of another kind or dimension gets the precise error, not "length".
+pub(crate) fn decode_dyn(
+    bytes: &[u8],
+    magic: [u8; 4],
+    dims: core::ops::RangeInclusive<usize>,
+    count: fn(usize) -> usize,
+) -> Result<(usize, Floats<'_>), BlobError> {
     let (header, _) = postcard::take_from_bytes::<BlobHeader>(bytes.get(..HEADER_MAX.min(bytes.len())).unwrap_or(&[]))
         .map_err(|_| BlobError::Magic)?;
-    if header.magic != T::MAGIC {
+    if header.magic != magic {
         return Err(BlobError::Magic);
     }
     if header.format != FORMAT {
         return Err(BlobError::Format { expected: FORMAT, found: header.format });
     }
-    if usize::from(header.dim) != T::DIM {
-        return Err(BlobError::Dimension { expected: T::DIM, found: usize::from(header.dim) });
+    let dim = usize::from(header.dim);
+    if !dims.contains(&dim) {
+        return Err(if dims.start() == dims.end() {
+            BlobError::Dimension { expected: *dims.start(), found: dim }
+        } else {
+            BlobError::Capacity { min: *dims.start(), max: *dims.end(), found: dim }
+        });
     }
-    let expected = blob_len::<T>();
+    let expected = header_len(dim) + 4 * count(dim) + CRC_LEN;
     if bytes.len() != expected {
         return Err(BlobError::Length { expected, found: bytes.len() });
     }
     let body = check_crc(bytes)?;
-    let mut chunks = body.get(header_len(T::DIM)..).unwrap_or_default().chunks_exact(4);
-    data.visit_mut(&mut |v| {
-        if let Some(c) = chunks.next() {
-            let mut b = [0u8; 4];
-            b.copy_from_slice(c);
-            *v = f32::from_le_bytes(b);
-        }
-    });
+    Ok((dim, Floats(body.get(header_len(dim)..).unwrap_or_default().chunks_exact(4))))
+}
+
+/// Reads a blob into `data` (whose previous contents are overwritten). Finiteness is the caller's check.
+pub(crate) fn decode_into<T: FloatFields>(bytes: &[u8], data: &mut T) -> Result<(), BlobError> {
+    let (_, mut floats) = decode_dyn(bytes, T::MAGIC, T::DIM..=T::DIM, |_| T::COUNT)?;
+    data.visit_mut(&mut |v| *v = floats.take_f32());
     Ok(())
 }
 

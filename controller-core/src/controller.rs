@@ -16,6 +16,7 @@
 
 use crate::actuator::ViscosityMap;
 use crate::damper::SfdGeometry;
+use crate::design::{DecodedDesign, DesignError, Fingerprint, ProbeChain};
 use crate::fuzzy::TsModel;
 use crate::law::{
     semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, Limit,
@@ -23,14 +24,16 @@ use crate::law::{
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
-    decode_any, encode_actuator, encode_config, ActuatorFrame, ConfigFrame, ConfigOp, Diagnostics, Frame, FrameError,
-    FrameReceiver, SensorFrame,
+    decode_any, encode_actuator, encode_config, encode_design_reply, ActuatorFrame, ConfigFrame, ConfigOp, DesignFrame,
+    DesignReply, Diagnostics, Frame, FrameError, FrameReceiver, SensorFrame, UploadStatus,
 };
 use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig, Verdict};
+use crate::upload::{Step, Upload};
 use crate::ParamError;
 
 /// Everything configurable about the controller besides the model data.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ControllerConfig {
     pub geom: SfdGeometry,
     pub map: ViscosityMap,
@@ -137,6 +140,8 @@ pub enum Reply {
     Actuator(ActuatorFrame),
     /// Answer to a config / hello frame: the configuration now in force.
     Config(ConfigFrame),
+    /// Answer to a design frame.
+    Design(DesignReply),
 }
 
 /// The controller: model, observer, laws and supervisor (`N` states, `R` TS rules).
@@ -159,18 +164,37 @@ pub struct Controller<const N: usize, const R: usize> {
     /// `seq` of the last applied config frame (replays and older frames are refused).
     config_seq: Option<u32>,
     rx: FrameReceiver,
+    /// The design in force (all zero: built by [`Self::new`] without one).
+    fingerprint: Fingerprint,
+    probes: Option<ProbeChain>,
+    upload: Upload,
+}
+
+/// The upload status of a design that was complete but could not be switched to.
+fn refusal_of(e: &DesignError) -> UploadStatus {
+    match e {
+        DesignError::Crc => UploadStatus::Crc,
+        e if e.is_capacity() => UploadStatus::Capacity,
+        _ => UploadStatus::Invalid,
+    }
+}
+
+/// `cfg` with the supervisor's current limit and frame period set from the actuator map and the model.
+fn prepared<const N: usize>(model: &ReducedModel<N>, cfg: ControllerConfig) -> Result<ControllerConfig, ParamError> {
+    // The frames come at the period the model was discretised for: it bounds their time stamps' advance.
+    let frame_period_us = model_period_us(model.period_s)?;
+    let cfg = ControllerConfig {
+        supervisor: SupervisorConfig { i_max_a: cfg.map.i_max_a, frame_period_us, ..cfg.supervisor },
+        ..cfg
+    };
+    cfg.validate()?;
+    Ok(cfg)
 }
 
 impl<const N: usize, const R: usize> Controller<N, R> {
     /// A controller in `Startup` (safe current until `recovery_frames` good frames have arrived).
     pub fn new(model: ReducedModel<N>, ts: TsModel<R>, cfg: ControllerConfig) -> Result<Self, ParamError> {
-        // The frames come at the period the model was discretised for: it bounds their time stamps' advance.
-        let frame_period_us = model_period_us(model.period_s)?;
-        let cfg = ControllerConfig {
-            supervisor: SupervisorConfig { i_max_a: cfg.map.i_max_a, frame_period_us, ..cfg.supervisor },
-            ..cfg
-        };
-        cfg.validate()?;
+        let cfg = prepared(&model, cfg)?;
         let sup = Supervisor::new(cfg.supervisor);
         Ok(Controller {
             model,
@@ -187,7 +211,103 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             last_reply: None,
             config_seq: None,
             rx: FrameReceiver::new(),
+            fingerprint: [0; crate::protocol::FINGERPRINT_LEN],
+            probes: None,
+            upload: Upload::default(),
         })
+    }
+
+    /// The controller of the built-in design (the generated default model and TS model, fingerprint
+    /// [`crate::generated::design_default::FINGERPRINT`]) with the configuration `cfg`.
+    pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
+        use crate::generated::{design_default, rotor_default, ts_default};
+        let model = ReducedModel::from_data_of(&rotor_default::DEFAULT_MODEL).map_err(DesignError::Model)?;
+        let ts = TsModel::from_data_of(&ts_default::DEFAULT_TS).map_err(DesignError::Ts)?;
+        let mut c = Self::new(model, ts, cfg).map_err(DesignError::Param)?;
+        c.fingerprint = design_default::FINGERPRINT;
+        Ok(c)
+    }
+
+    /// The controller of a checked design.
+    pub fn from_design(d: DecodedDesign<N, R>) -> Result<Self, ParamError> {
+        let mut c = Self::new(d.model, d.ts, d.config.controller)?;
+        c.fingerprint = d.fingerprint;
+        c.probes = Some(d.config.probes);
+        Ok(c)
+    }
+
+    /// The controller of a design blob ([`crate::design`]).
+    pub fn from_design_blob(bytes: &[u8]) -> Result<Self, DesignError> {
+        Self::from_design(DecodedDesign::from_blob(bytes)?).map_err(DesignError::Param)
+    }
+
+    /// Fingerprint of the design in force (all zero when built by [`Self::new`]).
+    pub fn fingerprint(&self) -> Fingerprint {
+        self.fingerprint
+    }
+
+    /// The probe chain of the design in force, when it came with one.
+    pub fn probe_chain(&self) -> Option<ProbeChain> {
+        self.probes
+    }
+
+    /// Handles one design-upload frame (see [`crate::upload`] for the rules) and answers it.
+    pub fn on_design(&mut self, f: &DesignFrame) -> DesignReply {
+        let status = match self.upload.on_op(&f.op, self.sup.law_may_drive()) {
+            Step::Reply(s) => s,
+            Step::Hold => {
+                self.sup.hold(true);
+                UploadStatus::Ok
+            }
+            Step::Release(s) => {
+                self.sup.hold(false);
+                s
+            }
+            Step::Commit => {
+                let (blob, announced) = self.upload.blob();
+                let built = match crate::design::decode(blob) {
+                    Ok(parts) if parts.fingerprint != announced => Err(UploadStatus::Fingerprint),
+                    Ok(parts) => DecodedDesign::<N, R>::build(&parts).map_err(|e| refusal_of(&e)),
+                    Err(e) => Err(refusal_of(&e)),
+                };
+                self.upload.close();
+                let status = match built {
+                    Ok(d) => match self.switch_to(d) {
+                        Ok(()) => UploadStatus::Ok,
+                        Err(_) => UploadStatus::Invalid,
+                    },
+                    Err(s) => s,
+                };
+                self.sup.hold(false);
+                status
+            }
+        };
+        DesignReply {
+            seq: self.next_seq(),
+            ack_seq: f.seq,
+            status,
+            next_index: self.upload.next_index(),
+            active: self.fingerprint,
+            mode: self.sup.mode(),
+        }
+    }
+
+    /// Switches to a checked design in one step: model, observer, TS model, laws, configuration, and a new
+    /// supervisor in `Startup` (the new law drives after `recovery_frames` good frames). Counters carry on.
+    fn switch_to(&mut self, d: DecodedDesign<N, R>) -> Result<(), ParamError> {
+        let cfg = prepared(&d.model, d.config.controller)?;
+        self.model = d.model;
+        self.obs = ObserverState::default();
+        self.laws = LawSet::new(&cfg.gains, cfg.map, d.ts);
+        self.cfg = cfg;
+        self.sup = Supervisor::new(cfg.supervisor);
+        self.last_cmd_a = self.sup.command_a(0.0);
+        self.b_last = [0.0; 2];
+        self.last_input = LawInput::default();
+        self.last_reply = None;
+        self.fingerprint = d.fingerprint;
+        self.probes = Some(d.config.probes);
+        Ok(())
     }
 
     /// One control period with a received sensor frame.
@@ -280,6 +400,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         match reply {
             Reply::Actuator(a) => encode_actuator(a, out),
             Reply::Config(c) => encode_config(c, out),
+            Reply::Design(d) => encode_design_reply(d, out),
         }
     }
 
@@ -356,9 +477,14 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             Ok(Frame::Sensor(f)) if per_period => Ok(Reply::Actuator(self.step_period(&f))),
             Ok(Frame::Sensor(f)) => Ok(Reply::Actuator(self.step(&f))),
             Ok(Frame::Config(c)) => Ok(Reply::Config(self.configure(&c))),
+            Ok(Frame::Design(d)) => Ok(Reply::Design(self.on_design(&d))),
             Ok(Frame::Actuator(_)) => {
                 self.sup.note(Faults::DECODE);
                 Err(FrameError::Kind { found: crate::protocol::FrameKind::Actuator as u8 })
+            }
+            Ok(Frame::DesignReply(_)) => {
+                self.sup.note(Faults::DECODE);
+                Err(FrameError::Kind { found: crate::protocol::FrameKind::DesignReply as u8 })
             }
             Err(e) => {
                 self.sup.note(Faults::DECODE);
@@ -765,6 +891,47 @@ mod tests {
         }
         assert_eq!(ctl.mode(), Mode::Running);
         peak
+    }
+
+    /// The built-in 10-state design in a controller of capacity `MAX_STATES` / `MAX_RULES` (zero-padded, products
+    /// over the active block) answers every frame exactly as one sized for it.
+    #[test]
+    fn a_design_smaller_than_the_capacity_runs_exactly_as_at_its_own_size() {
+        use crate::generated::rotor_default::{DEFAULT_MODEL, STATES};
+        use crate::generated::ts_default::{DEFAULT_TS, RULES};
+        for law in LawKind::ALL {
+            let cfg = ControllerConfig { law, ..ControllerConfig::default() };
+            let exact = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).unwrap();
+            let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).unwrap();
+            let mut small = Controller::new(exact.clone(), ts, cfg).unwrap();
+            let mut big = crate::MaxController::builtin(cfg).unwrap();
+            assert_eq!(big.model().states(), STATES);
+            let mut plant = ObserverState::<STATES>::default();
+            plant.x[STATES - 2] = 1e-4 * exact.design_speed_rad_s * exact.design_speed_rad_s;
+            let mut open = exact.clone();
+            open.l_gain = nalgebra::SMatrix::zeros();
+            let mut current_a = 0.0f32;
+            for k in 0..3000u32 {
+                let f = SensorFrame {
+                    seq: k,
+                    time_us: 100 * k as u64,
+                    probes_m: exact.probes_m(&plant.x),
+                    coil_current_a: current_a,
+                    speed_rad_s: exact.design_speed_rad_s,
+                    keyphasor_phase_rad: 0.0,
+                };
+                let (a, b) = (small.step(&f), big.step(&f));
+                assert_eq!(a, b, "{law:?} frame {k}");
+                current_a = a.current_cmd_a;
+                let e = exact.estimate(&plant.x);
+                let mu = cfg.map.viscosity_pa_s(current_a);
+                let b = crate::damper::force_per_viscosity_xy(&cfg.geom, e.damper_pos_m, e.damper_vel_m_s);
+                let c0 = cfg.map.mu_f_pa_s * cfg.geom.c0_per_viscosity_m();
+                let u = [mu * b[0] + c0 * e.damper_vel_m_s[0], mu * b[1] + c0 * e.damper_vel_m_s[1]];
+                open.predict(&mut plant, u, exact.design_speed_rad_s).unwrap();
+            }
+            assert_eq!(big.mode(), Mode::Running, "{law:?}");
+        }
     }
 
     #[test]

@@ -105,6 +105,8 @@ impl core::fmt::Display for TsError {
 /// One TS system ready to evaluate (widths stored as `-1 / (2 sigma^2)`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TsSystem<const R: usize> {
+    /// Active rules (the first `rules` entries; at most `R`).
+    rules: usize,
     center: [f32; R],
     neg_inv_two_sigma2: [f32; R],
     slope: [f32; R],
@@ -112,7 +114,7 @@ pub struct TsSystem<const R: usize> {
 }
 
 impl<const R: usize> TsSystem<R> {
-    fn from_data(d: &TsSystemData<R>, names: [&'static str; 4]) -> Result<Self, ParamError> {
+    fn from_data(d: &TsSystemData<R>, rules: usize, names: [&'static str; 4]) -> Result<Self, ParamError> {
         let finite = |field, a: &[f32; R]| {
             if a.iter().all(|v| v.is_finite()) {
                 Ok(())
@@ -124,14 +126,14 @@ impl<const R: usize> TsSystem<R> {
         finite(names[2], &d.slope)?;
         finite(names[3], &d.offset)?;
         let mut neg_inv_two_sigma2 = [0.0f32; R];
-        for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(d.sigma.iter()) {
+        for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(d.sigma.iter()).take(rules) {
             let v = -1.0 / (2.0 * s * s);
             if !(s.is_finite() && s > 0.0 && v.is_finite()) {
                 return Err(ParamError { field: names[1], expected: "all entries finite and > 0 (>= 1e-19)" });
             }
             *n = v;
         }
-        Ok(TsSystem { center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
+        Ok(TsSystem { rules, center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
     }
 
     /// The TS output at `eps`; 0 for non-finite `eps`.
@@ -143,12 +145,12 @@ impl<const R: usize> TsSystem<R> {
             let d = eps - self.center.get(i).copied().unwrap_or(0.0);
             d * d * self.neg_inv_two_sigma2.get(i).copied().unwrap_or(0.0)
         };
-        let top = (0..R).map(exponent).fold(f32::NEG_INFINITY, f32::max);
+        let top = (0..self.rules).map(exponent).fold(f32::NEG_INFINITY, f32::max);
         if !top.is_finite() {
             return 0.0;
         }
         let (mut num, mut den) = (0.0f32, 0.0f32);
-        for (i, (&a, &b)) in self.slope.iter().zip(self.offset.iter()).enumerate() {
+        for (i, (&a, &b)) in self.slope.iter().zip(self.offset.iter()).enumerate().take(self.rules) {
             let w = libm::expf(exponent(i) - top);
             num += w * (a * eps + b);
             den += w;
@@ -171,20 +173,47 @@ pub struct TsModel<const R: usize> {
 }
 
 impl<const R: usize> TsModel<R> {
-    const RULES_OK: () = assert!(R >= 1, "a TS model needs at least one rule");
-
-    /// Checks that every entry is finite and every width positive.
+    /// Checks that every entry is finite and every width positive (data of exactly `R` rules).
     pub fn from_data(d: &TsModelData<R>) -> Result<Self, TsError> {
-        #[allow(clippy::let_unit_value)]
-        let () = Self::RULES_OK;
-        let br = TsSystem::from_data(&d.br, ["br.center", "br.sigma", "br.slope", "br.offset"]);
-        let bt = TsSystem::from_data(&d.bt, ["bt.center", "bt.sigma", "bt.slope", "bt.offset"]);
+        Self::from_data_of(d)
+    }
+
+    /// As [`Self::from_data`] for data of `M` rules, `1 <= M <= R`, held in this capacity.
+    pub fn from_data_of<const M: usize>(d: &TsModelData<M>) -> Result<Self, TsError> {
+        if !(1..=R).contains(&M) {
+            return Err(TsError::Blob(BlobError::Capacity { min: 1, max: R, found: M }));
+        }
+        let widen = |s: &TsSystemData<M>| {
+            let w = |a: &[f32; M]| core::array::from_fn(|i| a.get(i).copied().unwrap_or(1.0));
+            TsSystemData::<R> { center: w(&s.center), sigma: w(&s.sigma), slope: w(&s.slope), offset: w(&s.offset) }
+        };
+        Self::checked(&widen(&d.br), &widen(&d.bt), M)
+    }
+
+    fn checked(br: &TsSystemData<R>, bt: &TsSystemData<R>, rules: usize) -> Result<Self, TsError> {
+        let br = TsSystem::from_data(br, rules, ["br.center", "br.sigma", "br.slope", "br.offset"]);
+        let bt = TsSystem::from_data(bt, rules, ["bt.center", "bt.sigma", "bt.slope", "bt.offset"]);
         Ok(TsModel { br: br.map_err(TsError::Param)?, bt: bt.map_err(TsError::Param)? })
     }
 
-    /// Loads and checks a blob.
+    /// Loads and checks a blob of any rule count from 1 to `R`.
     pub fn from_blob(bytes: &[u8]) -> Result<Self, TsError> {
-        Self::from_data(&TsModelData::<R>::from_blob(bytes)?)
+        let (m, mut f) = blob::decode_dyn(bytes, TsModelData::<R>::MAGIC, 1..=R, |m| 8 * m)?;
+        let mut read = || {
+            let mut s = TsSystemData::<R> { center: [0.0; R], sigma: [1.0; R], slope: [0.0; R], offset: [0.0; R] };
+            for row in [&mut s.center, &mut s.sigma, &mut s.slope, &mut s.offset] {
+                row.iter_mut().take(m).for_each(|v| *v = f.take_f32());
+            }
+            s
+        };
+        let br = read();
+        let bt = read();
+        Self::checked(&br, &bt, m)
+    }
+
+    /// Active rules.
+    pub fn rules(&self) -> usize {
+        self.br.rules
     }
 
     /// `(B_r, B_t)` per unit viscosity and unit whirl rate at `eps` (signed; see the module doc).
@@ -256,6 +285,18 @@ mod tests {
         assert_eq!(TsModelData::<5>::from_blob(&buf[..n]).unwrap(), d);
         assert!(TsModel::<5>::from_blob(&buf[..n]).is_ok());
         assert_eq!(TsModelData::<4>::from_blob(&buf[..n]).unwrap_err(), BlobError::Dimension { expected: 4, found: 5 });
+        // fewer rules than the capacity: the same outputs
+        let big = TsModel::<8>::from_blob(&buf[..n]).unwrap();
+        let exact = TsModel::<5>::from_data(&d).unwrap();
+        assert_eq!((big.rules(), TsModel::<8>::from_data_of(&d).unwrap().rules()), (5, 5));
+        for i in 0..40 {
+            let eps = -0.2 + 0.04 * i as f32;
+            assert_eq!(big.per_whirl(eps), exact.per_whirl(eps), "eps {eps}");
+        }
+        assert_eq!(
+            TsModel::<4>::from_blob(&buf[..n]).unwrap_err(),
+            TsError::Blob(BlobError::Capacity { min: 1, max: 4, found: 5 })
+        );
         buf[n / 2] ^= 0x10;
         assert_eq!(TsModelData::<5>::from_blob(&buf[..n]).unwrap_err(), BlobError::Crc);
         // a reduced-model blob is not a TS blob

@@ -13,6 +13,7 @@
 //! - [`supervisor`]: measurement checks, link watchdog, safe current and recovery.
 //! - [`protocol`]: sensor / actuator / config frames (postcard + CRC-32 + COBS).
 //! - [`Controller`]: the per-period pipeline (decode, supervise, observe, law, clip, encode).
+//! - [`design`] and [`upload`]: a whole design as one blob, and its upload over the link.
 //!
 //! Parameters that come from outside are checked and rejected with a [`ParamError`] that names the field and the
 //! accepted range; nothing in the per-period path panics.
@@ -26,6 +27,7 @@ pub mod actuator;
 mod blob;
 mod controller;
 pub mod damper;
+pub mod design;
 pub mod fuzzy;
 pub mod generated;
 pub mod law;
@@ -38,9 +40,19 @@ pub mod protocol;
 pub mod supervisor;
 #[cfg(test)]
 mod testkit;
+pub mod upload;
 
 pub use blob::BlobError;
 pub use controller::{Controller, ControllerConfig, LawSet, Reply};
+
+/// Most reduced-model states a controller of this build runs ([`Controller`] at [`MAX_STATES`], [`MAX_RULES`]
+/// runs any design up to these sizes without recompiling).
+pub const MAX_STATES: usize = 16;
+/// Most Takagi-Sugeno rules a controller of this build runs.
+pub const MAX_RULES: usize = 8;
+
+/// The controller at this build's capacity: what the boards and the host run.
+pub type MaxController = Controller<MAX_STATES, MAX_RULES>;
 
 /// A parameter outside its accepted range: names the field and what is accepted.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

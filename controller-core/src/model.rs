@@ -27,7 +27,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use crate::blob::{self, BlobError, FloatFields};
+use crate::blob::{self, BlobError, FloatFields, Floats};
 use crate::ParamError;
 
 /// Everything needed to build a [`ReducedModel`], as plain row-major arrays (what the generator writes).
@@ -86,7 +86,7 @@ impl<const N: usize> ReducedModelData<N> {
 
 impl<const N: usize> FloatFields for ReducedModelData<N> {
     const MAGIC: [u8; 4] = *b"MRRM";
-    const COUNT: usize = 2 + N * N + 2 * N + 4 * N + 4 * N + 2 * N * 5 + 4;
+    const COUNT: usize = 2 + N * N + 2 * N + 4 * N + 4 * N + 2 * N * 5 + 4; // = blob_count(N)
     const DIM: usize = N;
 
     fn visit(&self, f: &mut dyn FnMut(f32)) {
@@ -161,7 +161,11 @@ impl core::fmt::Display for ModelError {
     }
 }
 
-/// The model in the form the observer and the laws use (nalgebra fixed-size matrices, SI outputs).
+/// The model in the form the observer and the laws use (nalgebra fixed-size matrices of capacity `N`, SI outputs).
+///
+/// A model of `states() <= N` states fills the top-left of every matrix; the rest is zero, so the unused states stay
+/// exactly zero and a product over the whole capacity equals the product over the active block. The per-period
+/// products run over the active block only, so a small design costs what its size costs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ReducedModel<const N: usize> {
     pub period_s: f32,
@@ -177,20 +181,60 @@ pub struct ReducedModel<const N: usize> {
     pub disc_acc_per_force: SMatrix<f32, 2, 2>,
     pub damper_pos: SMatrix<f32, 2, N>,
     pub damper_vel: SMatrix<f32, 2, N>,
+    /// Active states; the last two are the unbalance force.
+    states: usize,
     /// `a_d` with its unbalance block zeroed; the rotation at the measured speed is added per step.
     a_plant: SMatrix<f32, N, N>,
 }
 
-fn matrix<const R: usize, const C: usize>(rows: &[[f32; C]; R]) -> SMatrix<f32, R, C> {
+/// The `R x C` top-left of a capacity matrix filled from row-major rows (the rest zero).
+fn embed<const R: usize, const C: usize, const RR: usize, const CC: usize>(
+    rows: &[[f32; CC]; RR],
+) -> SMatrix<f32, R, C> {
     SMatrix::from_fn(|i, j| rows.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0))
 }
 
-fn check_finite<const C: usize>(field: &'static str, rows: &[[f32; C]]) -> Result<(), ParamError> {
-    if rows.iter().flatten().all(|v| v.is_finite()) {
+/// A capacity matrix whose top-left `rows x cols` block is read row-major from `floats` (the rest zero).
+fn read_rows<const R: usize, const C: usize>(floats: &mut Floats<'_>, rows: usize, cols: usize) -> SMatrix<f32, R, C> {
+    let mut m = SMatrix::<f32, R, C>::zeros();
+    for i in 0..rows {
+        for j in 0..cols {
+            let v = floats.take_f32();
+            if let Some(e) = m.get_mut((i, j)) {
+                *e = v;
+            }
+        }
+    }
+    m
+}
+
+/// `y[..rows] += M[..rows, ..x.len()] x` for a column-major capacity matrix: the active block only.
+fn gemv_add<const R: usize, const C: usize>(m: &SMatrix<f32, R, C>, x: &[f32], rows: usize, y: &mut [f32]) {
+    for (col, &xj) in m.as_slice().chunks_exact(R).zip(x) {
+        for (yi, &a) in y.iter_mut().take(rows).zip(col) {
+            *yi += a * xj;
+        }
+    }
+}
+
+/// `M[..2, ..x.len()] x` of a two-row capacity matrix.
+fn rows2<const C: usize>(m: &SMatrix<f32, 2, C>, x: &[f32]) -> [f32; 2] {
+    let mut y = [0.0f32; 2];
+    gemv_add(m, x, 2, &mut y);
+    y
+}
+
+fn check_finite<const R: usize, const C: usize>(field: &'static str, m: &SMatrix<f32, R, C>) -> Result<(), ParamError> {
+    if m.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
         Err(ParamError { field, expected: "all entries finite" })
     }
+}
+
+/// Floats in a reduced-model blob of `m` states.
+fn blob_count(m: usize) -> usize {
+    2 + m * m + 2 * m + 4 * m + 4 * m + 2 * m * 5 + 4
 }
 
 /// Rotation `[[cos, -sin], [sin, cos]]` of the unbalance force over one period at `speed_rad_s`, as `[c, s]`.
@@ -244,61 +288,105 @@ pub struct Estimate {
     pub damper_vel_m_s: [f32; 2],
 }
 
-fn pair(v: SVector<f32, 2>) -> [f32; 2] {
-    [v.x, v.y]
-}
-
 impl<const N: usize> ReducedModel<N> {
-    /// `N >= 3`: at least one plant state plus the two unbalance states (checked when the type is used).
-    const STATES_OK: () = assert!(N >= 3, "a reduced model needs N >= 3 states (plant + 2 unbalance)");
+    /// The smallest model: one plant mode pair is not required, but one plant state and the two unbalance states are.
+    pub const MIN_STATES: usize = 3;
 
-    /// Builds the model, checking that the period is positive, the design speed finite and every entry finite.
+    /// Builds the model from data of exactly the capacity `N` (see [`Self::from_data_of`]).
     pub fn from_data(d: &ReducedModelData<N>) -> Result<Self, ModelError> {
-        #[allow(clippy::let_unit_value)]
-        let () = Self::STATES_OK;
-        crate::check_positive("period_s", d.period_s)?;
-        if !d.design_speed_rad_s.is_finite() {
+        Self::from_data_of(d)
+    }
+
+    /// Builds the model from data of `M <= N` states, checking that the period is positive, the design speed
+    /// finite and every entry finite.
+    pub fn from_data_of<const M: usize>(d: &ReducedModelData<M>) -> Result<Self, ModelError> {
+        check_states::<N>(M)?;
+        Self::checked(Self {
+            period_s: d.period_s,
+            design_speed_rad_s: d.design_speed_rad_s,
+            a_d: embed(&d.a_d),
+            b_d: embed(&d.b_d),
+            c_meas: embed(&d.c_meas),
+            l_gain: embed(&d.l_gain),
+            disc_pos: embed(&d.disc_pos),
+            disc_vel: embed(&d.disc_vel),
+            disc_acc: embed(&d.disc_acc),
+            disc_acc_per_force: embed(&d.disc_acc_per_force),
+            damper_pos: embed(&d.damper_pos),
+            damper_vel: embed(&d.damper_vel),
+            states: M,
+            a_plant: SMatrix::zeros(),
+        })
+    }
+
+    /// Loads a model of any state count from 3 to `N` from a blob (see [`ReducedModelData::to_blob`]) and checks it.
+    pub fn from_blob(bytes: &[u8]) -> Result<Self, ModelError> {
+        let (m, mut f) = blob::decode_dyn(bytes, ReducedModelData::<N>::MAGIC, Self::MIN_STATES..=N, blob_count)?;
+        let period_s = f.take_f32();
+        let design_speed_rad_s = f.take_f32();
+        let a_d = read_rows(&mut f, m, m);
+        let b_d = read_rows(&mut f, m, 2);
+        let c_meas = read_rows(&mut f, 4, m);
+        let l_gain = read_rows(&mut f, m, 4);
+        let disc_pos = read_rows(&mut f, 2, m);
+        let disc_vel = read_rows(&mut f, 2, m);
+        let disc_acc = read_rows(&mut f, 2, m);
+        let disc_acc_per_force = read_rows(&mut f, 2, 2);
+        let damper_pos = read_rows(&mut f, 2, m);
+        let damper_vel = read_rows(&mut f, 2, m);
+        Self::checked(Self {
+            period_s,
+            design_speed_rad_s,
+            a_d,
+            b_d,
+            c_meas,
+            l_gain,
+            disc_pos,
+            disc_vel,
+            disc_acc,
+            disc_acc_per_force,
+            damper_pos,
+            damper_vel,
+            states: m,
+            a_plant: SMatrix::zeros(),
+        })
+    }
+
+    fn checked(mut m: Self) -> Result<Self, ModelError> {
+        crate::check_positive("period_s", m.period_s)?;
+        if !m.design_speed_rad_s.is_finite() {
             return Err(ParamError { field: "design_speed_rad_s", expected: "finite" }.into());
         }
-        check_finite("a_d", &d.a_d)?;
-        check_finite("b_d", &d.b_d)?;
-        check_finite("c_meas", &d.c_meas)?;
-        check_finite("l_gain", &d.l_gain)?;
-        check_finite("disc_pos", &d.disc_pos)?;
-        check_finite("disc_vel", &d.disc_vel)?;
-        check_finite("disc_acc", &d.disc_acc)?;
-        check_finite("disc_acc_per_force", &d.disc_acc_per_force)?;
-        check_finite("damper_pos", &d.damper_pos)?;
-        check_finite("damper_vel", &d.damper_vel)?;
-        let a_d = matrix(&d.a_d);
-        let mut a_plant = a_d;
-        for i in N - 2..N {
-            for j in N - 2..N {
-                if let Some(v) = a_plant.get_mut((i, j)) {
+        check_finite("a_d", &m.a_d)?;
+        check_finite("b_d", &m.b_d)?;
+        check_finite("c_meas", &m.c_meas)?;
+        check_finite("l_gain", &m.l_gain)?;
+        check_finite("disc_pos", &m.disc_pos)?;
+        check_finite("disc_vel", &m.disc_vel)?;
+        check_finite("disc_acc", &m.disc_acc)?;
+        check_finite("disc_acc_per_force", &m.disc_acc_per_force)?;
+        check_finite("damper_pos", &m.damper_pos)?;
+        check_finite("damper_vel", &m.damper_vel)?;
+        m.a_plant = m.a_d;
+        let u = m.unbalance_index();
+        for i in u..u + 2 {
+            for j in u..u + 2 {
+                if let Some(v) = m.a_plant.get_mut((i, j)) {
                     *v = 0.0;
                 }
             }
         }
-        Ok(ReducedModel {
-            period_s: d.period_s,
-            design_speed_rad_s: d.design_speed_rad_s,
-            a_d,
-            b_d: matrix(&d.b_d),
-            c_meas: matrix(&d.c_meas),
-            l_gain: matrix(&d.l_gain),
-            disc_pos: matrix(&d.disc_pos),
-            disc_vel: matrix(&d.disc_vel),
-            disc_acc: matrix(&d.disc_acc),
-            disc_acc_per_force: matrix(&d.disc_acc_per_force),
-            damper_pos: matrix(&d.damper_pos),
-            damper_vel: matrix(&d.damper_vel),
-            a_plant,
-        })
+        Ok(m)
     }
 
-    /// Loads a model from a blob (see [`ReducedModelData::to_blob`]) and checks it.
-    pub fn from_blob(bytes: &[u8]) -> Result<Self, ModelError> {
-        Self::from_data(&ReducedModelData::<N>::from_blob(bytes)?)
+    /// Active states (at most `N`).
+    pub fn states(&self) -> usize {
+        self.states
+    }
+
+    /// Index of the unbalance force's x state (`y` follows).
+    pub fn unbalance_index(&self) -> usize {
+        self.states.saturating_sub(2)
     }
 
     /// Prediction only (no measurement this period): `x = A_d x + B_d f` with the unbalance block rotated at the
@@ -322,25 +410,37 @@ impl<const N: usize> ReducedModel<N> {
         force_n: [f32; 2],
         speed_rad_s: f32,
     ) -> Result<(), ObserverDiverged> {
-        let x_pred = self.predicted(st, force_n, speed_rad_s);
-        let y = nalgebra::SVector::<f32, 4>::from(y_m);
-        let innovation = y - self.c_meas * x_pred;
-        Self::accept(st, x_pred + self.l_gain * innovation)
+        let mut x = self.predicted(st, force_n, speed_rad_s);
+        let n = self.states;
+        let mut y_pred = [0.0f32; 4];
+        gemv_add(&self.c_meas, x.as_slice().get(..n).unwrap_or_default(), 4, &mut y_pred);
+        let mut innovation = y_m;
+        for (v, p) in innovation.iter_mut().zip(y_pred) {
+            *v -= p;
+        }
+        gemv_add(&self.l_gain, &innovation, n, x.as_mut_slice());
+        Self::accept(st, x)
     }
 
     fn predicted(&self, st: &mut ObserverState<N>, force_n: [f32; 2], speed_rad_s: f32) -> SVector<f32, N> {
-        #[allow(clippy::let_unit_value)]
-        let () = Self::STATES_OK;
         if speed_rad_s != st.rot_speed_rad_s {
             st.rot = unbalance_rotation(speed_rad_s, self.period_s);
             st.rot_speed_rad_s = speed_rad_s;
         }
-        let f = SVector::<f32, 2>::new(force_n[0], force_n[1]);
-        let mut x_pred = self.a_plant * st.x + self.b_d * f;
+        let n = self.states;
+        let mut x_pred = SVector::<f32, N>::zeros();
+        gemv_add(&self.a_plant, st.x.as_slice().get(..n).unwrap_or_default(), n, x_pred.as_mut_slice());
+        gemv_add(&self.b_d, &force_n, n, x_pred.as_mut_slice());
         let [c, s] = st.rot;
-        let (fu_x, fu_y) = (st.x[N - 2], st.x[N - 1]);
-        x_pred[N - 2] += c * fu_x - s * fu_y;
-        x_pred[N - 1] += s * fu_x + c * fu_y;
+        let u = self.unbalance_index();
+        let fu = |i: usize| st.x.get(i).copied().unwrap_or(0.0);
+        let (fu_x, fu_y) = (fu(u), fu(u + 1));
+        if let Some(v) = x_pred.get_mut(u) {
+            *v += c * fu_x - s * fu_y;
+        }
+        if let Some(v) = x_pred.get_mut(u + 1) {
+            *v += s * fu_x + c * fu_y;
+        }
         x_pred
     }
 
@@ -357,20 +457,31 @@ impl<const N: usize> ReducedModel<N> {
     /// The SI quantities of the state `x` the laws use.
     pub fn estimate(&self, x: &SVector<f32, N>) -> Estimate {
         let g = self.disc_acc_per_force;
+        let x = x.as_slice().get(..self.states).unwrap_or_default();
         Estimate {
-            disc_pos_m: pair(self.disc_pos * x),
-            disc_vel_m_s: pair(self.disc_vel * x),
-            disc_acc_m_s2: pair(self.disc_acc * x),
+            disc_pos_m: rows2(&self.disc_pos, x),
+            disc_vel_m_s: rows2(&self.disc_vel, x),
+            disc_acc_m_s2: rows2(&self.disc_acc, x),
             disc_acc_per_force: [[g.m11, g.m12], [g.m21, g.m22]],
-            damper_pos_m: pair(self.damper_pos * x),
-            damper_vel_m_s: pair(self.damper_vel * x),
+            damper_pos_m: rows2(&self.damper_pos, x),
+            damper_vel_m_s: rows2(&self.damper_vel, x),
         }
     }
 
     /// Predicted probe readings for the state `x`, m.
     pub fn probes_m(&self, x: &SVector<f32, N>) -> [f32; 4] {
-        let y = self.c_meas * x;
-        [y[0], y[1], y[2], y[3]]
+        let mut y = [0.0f32; 4];
+        gemv_add(&self.c_meas, x.as_slice().get(..self.states).unwrap_or_default(), 4, &mut y);
+        y
+    }
+}
+
+/// `Ok` when a model of `m` states fits a capacity of `N`.
+fn check_states<const N: usize>(m: usize) -> Result<(), ModelError> {
+    if (ReducedModel::<N>::MIN_STATES..=N).contains(&m) {
+        Ok(())
+    } else {
+        Err(BlobError::Capacity { min: ReducedModel::<N>::MIN_STATES, max: N, found: m }.into())
     }
 }
 
@@ -476,6 +587,31 @@ mod tests {
         // relative to orbit scale (1e-4 m, 1e-2 m/s, 1 N): under 0.1 %, and far better than at the start
         assert!(err_late < 1e-3, "late estimate error {err_late}");
         assert!(err_early > 0.1, "the test must start from a wrong estimate ({err_early})");
+    }
+
+    #[test]
+    fn a_blob_of_fewer_states_loads_into_a_larger_capacity() {
+        let d = Jeffcott::default().model_data();
+        let mut buf = [0u8; 1024];
+        let n = d.to_blob(&mut buf).unwrap();
+        let exact = ReducedModel::<{ testkit::N }>::from_blob(&buf[..n]).unwrap();
+        let big = ReducedModel::<16>::from_blob(&buf[..n]).unwrap();
+        assert_eq!((exact.states(), big.states()), (testkit::N, testkit::N));
+        assert_eq!(big.unbalance_index(), testkit::N - 2);
+        assert_eq!(ReducedModel::<16>::from_data_of(&d).unwrap(), big);
+        let (mut a, mut b) = (ObserverState::default(), ObserverState::<16>::default());
+        for k in 0..200 {
+            let y = [1e-5 * (k as f32 * 0.1).sin(), 2e-6, -3e-6, 1e-6];
+            exact.observer_step(&mut a, y, [0.1, -0.2], 100.0).unwrap();
+            big.observer_step(&mut b, y, [0.1, -0.2], 100.0).unwrap();
+            assert_eq!(a.x.as_slice(), &b.x.as_slice()[..testkit::N]);
+            assert!(b.x.as_slice()[testkit::N..].iter().all(|v| *v == 0.0), "padding stays zero");
+            assert_eq!(exact.estimate(&a.x), big.estimate(&b.x));
+        }
+        assert_eq!(
+            ReducedModel::<4>::from_blob(&buf[..n]).unwrap_err(),
+            ModelError::Blob(BlobError::Capacity { min: 3, max: 4, found: testkit::N })
+        );
     }
 
     #[test]

@@ -24,7 +24,8 @@ use crate::supervisor::{Faults, Mode};
 
 /// Protocol version carried in every frame.
 /// 2: `LawKind::Limit` and the limit law's gains in `LawGains` (the config frame grew by three f32).
-pub const PROTOCOL_VERSION: u8 = 2;
+/// 3: design upload frames ([`DesignFrame`], [`DesignReply`]).
+pub const PROTOCOL_VERSION: u8 = 3;
 
 /// What a frame carries (the second byte of every frame).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
@@ -34,6 +35,10 @@ pub enum FrameKind {
     Sensor = 1,
     Actuator = 2,
     Config = 3,
+    /// Host -> controller: one step of a design upload.
+    Design = 4,
+    /// Controller -> host: the answer to a design frame.
+    DesignReply = 5,
 }
 
 /// One sampling instant of the measurements (SI).
@@ -112,6 +117,84 @@ pub struct ConfigFrame {
     pub safe_current_a: f32,
 }
 
+/// Payload bytes of one design chunk.
+pub const DESIGN_CHUNK: usize = 32;
+
+/// Length of a design fingerprint, bytes.
+pub const FINGERPRINT_LEN: usize = 16;
+
+/// One step of a design upload (see [`crate::upload`] for the rules).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum DesignOp {
+    /// Report the active design (no change).
+    Query,
+    /// Hold the coil at the safe current (the law stops driving) until a commit or an abort.
+    Hold,
+    /// Start an upload of `total_len` bytes whose CRC-32 is `crc` and whose fingerprint is `fingerprint`.
+    Begin { total_len: u32, crc: u32, fingerprint: [u8; FINGERPRINT_LEN] },
+    /// Chunk number `index` (0, 1, ...), `len` bytes of `data` used.
+    Chunk { index: u16, len: u8, data: [u8; DESIGN_CHUNK] },
+    /// Check the whole blob and switch to it.
+    Commit,
+    /// Drop the upload and release the hold; the active design stays.
+    Abort,
+}
+
+/// Host -> controller design frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct DesignFrame {
+    /// Sender's frame counter (wrapping).
+    pub seq: u32,
+    pub op: DesignOp,
+}
+
+/// What became of a design frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum UploadStatus {
+    /// Done (for `Commit`: the new design is active).
+    #[default]
+    Ok = 0,
+    /// Refused: the law is driving; send `Hold` first.
+    Running = 1,
+    /// Refused: a chunk or commit without a `Begin`.
+    NotStarted = 2,
+    /// Refused: not the next chunk.
+    OutOfOrder = 3,
+    /// Refused: larger than the controller's buffer, or a chunk past the announced length.
+    Oversize = 4,
+    /// Refused: commit before every announced byte arrived.
+    Missing = 5,
+    /// Refused: the blob's CRC-32 is not the announced one, or the blob's own CRC fails.
+    Crc = 6,
+    /// Refused: the fingerprint inside the blob is not the announced one.
+    Fingerprint = 7,
+    /// Refused: the design does not parse or a value is out of range.
+    Invalid = 8,
+    /// Refused: more states or rules than this build holds.
+    Capacity = 9,
+}
+
+/// Controller -> host answer to a design frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct DesignReply {
+    /// Controller's frame counter (wrapping).
+    pub seq: u32,
+    /// `seq` of the design frame answered.
+    pub ack_seq: u32,
+    pub status: UploadStatus,
+    /// The chunk index expected next (0 when no upload is open).
+    pub next_index: u16,
+    /// Fingerprint of the design in force (after this frame).
+    pub active: [u8; FINGERPRINT_LEN],
+    /// Operating mode after this frame.
+    pub mode: Mode,
+}
+
 /// Why bytes were not a frame, or a frame did not fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -176,11 +259,19 @@ pub const SENSOR_FRAME_MAX: usize = wire_max(SensorFrame::POSTCARD_MAX_SIZE);
 pub const ACTUATOR_FRAME_MAX: usize = wire_max(ActuatorFrame::POSTCARD_MAX_SIZE);
 /// Largest encoded config frame on the wire, bytes.
 pub const CONFIG_FRAME_MAX: usize = wire_max(ConfigFrame::POSTCARD_MAX_SIZE);
+/// Largest encoded design frame on the wire, bytes.
+pub const DESIGN_FRAME_MAX: usize = wire_max(DesignFrame::POSTCARD_MAX_SIZE);
+/// Largest encoded design reply on the wire, bytes.
+pub const DESIGN_REPLY_MAX: usize = wire_max(DesignReply::POSTCARD_MAX_SIZE);
 /// Largest frame of any kind on the wire, bytes (size of a receive buffer).
-pub const FRAME_MAX: usize = max(SENSOR_FRAME_MAX, max(ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX));
+pub const FRAME_MAX: usize =
+    max(max(SENSOR_FRAME_MAX, max(ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX)), max(DESIGN_FRAME_MAX, DESIGN_REPLY_MAX));
 
-const RAW_CAP: usize =
-    raw_max(max(SensorFrame::POSTCARD_MAX_SIZE, max(ActuatorFrame::POSTCARD_MAX_SIZE, ConfigFrame::POSTCARD_MAX_SIZE)));
+const PAYLOAD_MAX: usize = max(
+    max(SensorFrame::POSTCARD_MAX_SIZE, max(ActuatorFrame::POSTCARD_MAX_SIZE, ConfigFrame::POSTCARD_MAX_SIZE)),
+    max(DesignFrame::POSTCARD_MAX_SIZE, DesignReply::POSTCARD_MAX_SIZE),
+);
+const RAW_CAP: usize = raw_max(PAYLOAD_MAX);
 
 fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u8]) -> Result<usize, FrameError> {
     let mut raw = [0u8; RAW_CAP];
@@ -234,6 +325,8 @@ fn split_header(body: &[u8]) -> Result<(FrameKind, &[u8]), FrameError> {
         1 => FrameKind::Sensor,
         2 => FrameKind::Actuator,
         3 => FrameKind::Config,
+        4 => FrameKind::Design,
+        5 => FrameKind::DesignReply,
         found => return Err(FrameError::Kind { found }),
     };
     Ok((kind, payload))
@@ -272,6 +365,26 @@ pub fn encode_config(frame: &ConfigFrame, out: &mut [u8]) -> Result<usize, Frame
     encode_frame(FrameKind::Config, frame, out)
 }
 
+/// Encodes a design frame into `out` (at least [`DESIGN_FRAME_MAX`] bytes); returns the bytes written.
+pub fn encode_design(frame: &DesignFrame, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::Design, frame, out)
+}
+
+/// Encodes a design reply into `out` (at least [`DESIGN_REPLY_MAX`] bytes); returns the bytes written.
+pub fn encode_design_reply(frame: &DesignReply, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::DesignReply, frame, out)
+}
+
+/// Decodes one design frame.
+pub fn decode_design(bytes: &[u8]) -> Result<DesignFrame, FrameError> {
+    decode_frame(FrameKind::Design, bytes)
+}
+
+/// Decodes one design reply.
+pub fn decode_design_reply(bytes: &[u8]) -> Result<DesignReply, FrameError> {
+    decode_frame(FrameKind::DesignReply, bytes)
+}
+
 /// Decodes one sensor frame (COBS bytes, terminator optional).
 pub fn decode_sensor(bytes: &[u8]) -> Result<SensorFrame, FrameError> {
     decode_frame(FrameKind::Sensor, bytes)
@@ -294,6 +407,8 @@ pub enum Frame {
     Sensor(SensorFrame),
     Actuator(ActuatorFrame),
     Config(ConfigFrame),
+    Design(DesignFrame),
+    DesignReply(DesignReply),
 }
 
 /// Decodes one frame of whatever kind its header says.
@@ -304,6 +419,8 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
         FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
         FrameKind::Actuator => Frame::Actuator(parse_payload(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
+        FrameKind::Design => Frame::Design(parse_payload(payload)?),
+        FrameKind::DesignReply => Frame::DesignReply(parse_payload(payload)?),
     })
 }
 
@@ -386,6 +503,7 @@ mod tests {
     fn sizes_come_from_max_size() {
         assert_eq!(SensorFrame::POSTCARD_MAX_SIZE, 5 + 10 + 16 + 12);
         const { assert!(FRAME_MAX >= SENSOR_FRAME_MAX && FRAME_MAX >= CONFIG_FRAME_MAX && FRAME_MAX < 128) };
+        const { assert!(FRAME_MAX >= DESIGN_FRAME_MAX && FRAME_MAX >= DESIGN_REPLY_MAX) };
         let mut buf = [0u8; FRAME_MAX];
         // worst-case varints fill the buffers exactly to the bound, never past it
         let s = SensorFrame { seq: u32::MAX, time_us: u64::MAX, ..sensor() };

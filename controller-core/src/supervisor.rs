@@ -296,6 +296,8 @@ pub struct Supervisor {
     chain_len: u32,
     /// Set when a fault was entered and the owner has not yet reset the observer and laws.
     reset_request: bool,
+    /// Held in the safe current by the owner (a design upload): good frames count, but the law does not drive.
+    held: bool,
     plaus: Plausibility,
 }
 
@@ -484,6 +486,7 @@ impl Supervisor {
             chain: None,
             chain_len: 0,
             reset_request: false,
+            held: false,
             plaus: Plausibility::default(),
         }
     }
@@ -578,7 +581,7 @@ impl Supervisor {
         self.good_run = self.good_run.saturating_add(1);
         self.mode = match self.mode {
             Mode::Running => Mode::Running,
-            _ if self.good_run >= self.cfg.recovery_frames => Mode::Running,
+            _ if self.good_run >= self.cfg.recovery_frames && !self.held => Mode::Running,
             _ => Mode::Recovering,
         };
         if self.mode == Mode::Running {
@@ -633,6 +636,21 @@ impl Supervisor {
             self.good_run = 0;
             self.reset_request = true;
         }
+    }
+
+    /// Holds the coil at the safe current (`on`) until released: a law that was driving hands back as after a new
+    /// configuration; on release the law takes over once `recovery_frames` good frames have come since the hold.
+    pub fn hold(&mut self, on: bool) {
+        if on {
+            self.restart_recovery();
+            self.good_run = 0;
+        }
+        self.held = on;
+    }
+
+    /// True while [`Self::hold`] keeps the safe current.
+    pub fn is_held(&self) -> bool {
+        self.held
     }
 
     /// A period passed without an accepted frame.

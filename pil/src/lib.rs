@@ -30,7 +30,8 @@ pub struct PilArgs {
     /// The law the firmware runs (fl, smc, fuzzy, limit, on-off, passive).
     #[arg(long, value_parser = parse_law)]
     pub law: LawKind,
-    /// Rig file overriding the built-in rig; its design is uploaded to the firmware before the run.
+    /// Rig file overriding the built-in rig; its design (derived or cached as in SIL) is uploaded to the firmware
+    /// before the run.
     #[arg(long, value_name = "FILE")]
     pub config: Option<std::path::PathBuf>,
     /// Closed-loop duration after the settle (s); QEMU takes ~1-6 ms of wall time per 100 us period.
@@ -78,6 +79,10 @@ pub struct PilRow {
     pub settle_s: f64,
     pub seed: u64,
     pub instructions_per_step: InstructionsPerStep,
+    /// The design the firmware ran, as it reported it (uploaded unless it is the built-in one).
+    pub firmware_design: transport::ActiveDesign,
+    /// The rig's design (fingerprint, states, retained frequencies, design speed, period).
+    pub design: serde_json::Value,
 }
 
 pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
@@ -97,16 +102,6 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", a.settle_s);
     }
     let mut scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
-    if !scn.design.summary.built_in {
-        // the firmware image carries the built-in design; until designs upload over the link, another rig's
-        // design cannot run on it, and running the rig against the built-in design would be a mismatch
-        anyhow::bail!(
-            "`--config`: the rig's design {} is not the firmware's built-in design {}; uploading a design to the \
-             QEMU firmware is not available in this build, so PIL runs the built-in rig only",
-            scn.design.fingerprint,
-            reduced_model::builtin::fingerprint()
-        );
-    }
     if let Some(um) = a.limit_um {
         scn.gains.limit_r_set_m = (um * 1e-6) as f32;
         scn.gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
@@ -125,7 +120,7 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
     eprintln!("pil: $ {:?}", qemu::qemu_command(&elf, Path::new("<socket>")));
     let link = qemu::QemuLink::spawn(&elf, &log)?;
     let timeout = Duration::from_secs_f64(a.timeout_s);
-    let (run, cost) = transport::run_pil(&scn, &prep, a.law, link, timeout)?;
+    let transport::PilRun { run, cost, design } = transport::run_pil(&scn, &prep, a.law, link, timeout)?;
     let row = row_of(a.law.name(), &run, &window, r_ohm).context("PIL run shorter than a sample")?;
     let reference = none_row.radius_um;
     let mut rows = [none_row, row];
@@ -139,6 +134,8 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         settle_s: scn.settle_s,
         seed: scn.settings.seed,
         instructions_per_step: InstructionsPerStep { mean: cost.mean, max: cost.max, steps: cost.steps },
+        firmware_design: design,
+        design: scn.design.summary.design_object(),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
@@ -163,6 +160,8 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         );
         println!("  frames: sent {} received {} rejected {}", r.frames.sent, r.frames.received, r.frames.rejected);
         println!("  instructions per step: mean {:.0} max {} over {} steps", cost.mean, cost.max, cost.steps);
+        let d = &out.firmware_design;
+        println!("  firmware design {} ({})", d.fingerprint, if d.uploaded { "uploaded" } else { "built in" });
     }
     Ok(())
 }

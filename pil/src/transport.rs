@@ -1,8 +1,7 @@
 //! The PIL side of host-sim's SIL loop: a [`Transport`] over the firmware in QEMU, and one closed-loop run of a
 //! core law through it from a prepared (settled) scenario.
 //!
-//! Shared by `cargo xtask pil` and `tests/tests/pil_vs_sil.rs` (included there with `#[path]` next to `qemu.rs`,
-//! hence `crate::qemu`). The firmware's per-step cost record is consumed by [`QemuLink::exchange`], so the loop
+//! Shared by `cargo xtask pil` and `tests/tests/pil_vs_sil.rs`. The firmware's per-step cost record is consumed by [`QemuLink::exchange`], so the loop
 //! only ever sees the reply frames; the instruction counts are collected here.
 
 use std::time::Duration;
@@ -10,7 +9,7 @@ use std::time::Duration;
 use crate::qemu::{QemuLink, StepCost};
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Prepared, Scenario};
-use host_sim::sil::link::LinkCommander;
+use host_sim::sil::link::{design_blob, upload_design, LinkCommander};
 use host_sim::sil::run::{run_loop, LoopRun, LoopSettings};
 use host_sim::sil::transport::{LinkFaults, Transport};
 use host_sim::sil::SilError;
@@ -47,15 +46,16 @@ impl Transport for QemuTransport {
 }
 
 /// Run `law` closed loop for the scenario's duration from the settled plant of `prep`, with the controller in the
-/// firmware behind `link` (a freshly started emulator, so the controller starts from reset as in SIL). Returns the
-/// run and the instructions per control step (the config exchange excluded).
+/// firmware behind `link` (a freshly started emulator, so the controller starts from reset as in SIL), after
+/// uploading the scenario's design when it is not the firmware's built-in one. Returns the run, the instructions
+/// per control step (the design and config exchanges excluded) and the design the firmware reported.
 pub fn run_pil(
     scn: &Scenario,
     prep: &Prepared,
     law: LawKind,
     link: QemuLink,
     timeout: Duration,
-) -> Result<(LoopRun, StepCost), SilError> {
+) -> Result<PilRun, SilError> {
     run_pil_from(scn, prep, law, link, timeout, (0, 0))
 }
 
@@ -67,14 +67,52 @@ pub fn run_pil_from(
     link: QemuLink,
     timeout: Duration,
     counters: (u32, u64),
-) -> Result<(LoopRun, StepCost), SilError> {
+) -> Result<PilRun, SilError> {
     let mut plant = prep.plant.clone();
-    let transport = QemuTransport::new(link, timeout);
+    let mut transport = QemuTransport::new(link, timeout);
+    let active = ensure_design(&mut transport, scn)?;
     let mut commander = LinkCommander::connect(transport, law, scn, LinkFaults::none())?;
     (commander.seq_offset, commander.time_offset_us) = counters;
     commander.transport.instructions.clear();
     let run = run_loop(&mut plant, &mut commander, &scn.settings, 0.0)?;
-    Ok((run, StepCost::of(&commander.transport.instructions)))
+    Ok(PilRun { run, cost: StepCost::of(&commander.transport.instructions), design: active })
+}
+
+/// One PIL run: the loop, the firmware's step cost, and the design it ran.
+pub struct PilRun {
+    pub run: LoopRun,
+    pub cost: StepCost,
+    pub design: ActiveDesign,
+}
+
+/// The design the firmware ran: its fingerprint as the firmware reported it, and whether it was uploaded.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct ActiveDesign {
+    pub fingerprint: String,
+    pub uploaded: bool,
+}
+
+/// Makes the firmware run the scenario's design: the built-in design is already there; any other is uploaded
+/// (the same blob the SIL controller runs). Returns the fingerprint the firmware reports and whether it uploaded.
+pub fn ensure_design(transport: &mut QemuTransport, scn: &Scenario) -> Result<ActiveDesign, SilError> {
+    let (blob, fp) = design_blob(scn)?;
+    if scn.design.summary.built_in {
+        return Ok(ActiveDesign { fingerprint: hex(&fp), uploaded: false });
+    }
+    let active = upload_design(transport, &blob, fp)?;
+    if active != fp {
+        return Err(SilError::Transport(format!(
+            "after the upload the firmware runs design {}, not {}",
+            hex(&active),
+            hex(&fp)
+        )));
+    }
+    transport.instructions.clear();
+    Ok(ActiveDesign { fingerprint: hex(&active), uploaded: true })
+}
+
+fn hex(fp: &[u8]) -> String {
+    fp.iter().map(|b| format!("{b:02x}")).collect()
 }
 
 /// The scenario of `host-sim compare` with its defaults (the rig's own sensors, actuator, period and gains, 4 modes

@@ -25,8 +25,8 @@ use sha2::{Digest, Sha256};
 use crate::fidelity::FidelityReport;
 use crate::reduce::{ReducedDesign, ResidualCorrection};
 
-/// Bytes of a fingerprint.
-pub const FINGERPRINT_LEN: usize = 16;
+/// Bytes of a fingerprint (the protocol's).
+pub use controller_core::protocol::FINGERPRINT_LEN;
 
 /// A design's identity (see the module doc).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -130,6 +130,8 @@ pub enum DesignError {
     Mismatch { dir: String, expected: Fingerprint, found: Fingerprint },
     #[error("design {dir}: {msg}")]
     Corrupt { dir: String, msg: String },
+    #[error("design blob: {0}")]
+    Blob(controller_core::design::DesignError),
 }
 
 fn io(path: &Path, e: impl std::fmt::Display) -> DesignError {
@@ -178,6 +180,20 @@ impl FidelitySummary {
             observer_spectral_radius: r.observer_spectral_radius,
             meets_targets: r.meets_targets(),
         }
+    }
+}
+
+impl DesignSummary {
+    /// The `"design"` object of every SIL and PIL command's JSON.
+    pub fn design_object(&self) -> serde_json::Value {
+        serde_json::json!({
+            "fingerprint": self.fingerprint,
+            "states": self.states,
+            "retained_freq_hz": self.retained_freq_hz,
+            "design_speed_rpm": self.design_speed_rpm,
+            "period_s": self.period_s,
+            "built_in": self.built_in,
+        })
     }
 }
 
@@ -248,18 +264,53 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
     })
 }
 
-/// File names inside a design directory.
+/// File names inside a design directory: the design blob (what a board loads or the link uploads), the two model
+/// blobs it contains, the summary and the rig.
+pub const BLOB_FILE: &str = "design.postcard";
 pub const MODEL_FILE: &str = "model.postcard";
 pub const TS_FILE: &str = "ts.postcard";
 pub const JSON_FILE: &str = "design.json";
 pub const RIG_FILE: &str = "rig.toml";
 
 impl Design {
-    /// Writes the design into `dir` (created): the blobs, `design.json` and the rig it was made for.
+    /// The design blob (controller-core's [`controller_core::design`] format) with the controller configuration
+    /// `cfg` and the probe chain of `sensors`, checked as the controller will check it.
+    pub fn blob_with(
+        &self,
+        cfg: ControllerConfig,
+        sensors: &::rotor::rig::SensorSettings,
+    ) -> Result<Vec<u8>, DesignError> {
+        use controller_core::design::{self, DecodedDesign, DesignConfig, DesignParts, ProbeChain};
+        let probes = ProbeChain {
+            probe_sensitivity_v_per_m: sensors.probe_sensitivity_v_per_m as f32,
+            current_sense_v_per_a: sensors.current_sense_v_per_a as f32,
+        };
+        let parts = DesignParts {
+            fingerprint: self.fingerprint.0,
+            config: DesignConfig { controller: cfg, probes },
+            model_blob: &self.model_blob,
+            ts_blob: &self.ts_blob,
+        };
+        let mut out = vec![0u8; design::DESIGN_MAX];
+        let n = design::encode(&parts, &mut out).map_err(DesignError::Blob)?;
+        out.truncate(n);
+        DecodedDesign::<{ controller_core::MAX_STATES }, { controller_core::MAX_RULES }>::from_blob(&out)
+            .map_err(DesignError::Blob)?;
+        Ok(out)
+    }
+
+    /// The design blob with the design's own configuration and the rig's probe chain.
+    pub fn blob(&self, spec: &RotorSpec) -> Result<Vec<u8>, DesignError> {
+        self.blob_with(self.config, &spec.sensors)
+    }
+
+    /// Writes the design into `dir` (created): the design blob, the model blobs, `design.json` and the rig it was
+    /// made for.
     pub fn write(&self, spec: &RotorSpec, dir: &Path) -> Result<Vec<PathBuf>, DesignError> {
         std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         let json = serde_json::to_string_pretty(&self.summary).map_err(|e| io(dir, e))?;
         let files = [
+            (BLOB_FILE, self.blob(spec)?),
             (MODEL_FILE, self.model_blob.clone()),
             (TS_FILE, self.ts_blob.clone()),
             (JSON_FILE, json.into_bytes()),

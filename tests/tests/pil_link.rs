@@ -15,25 +15,20 @@
 
 use pil::qemu;
 
-use controller_core::fuzzy::TsModel;
-use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
-use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
 use controller_core::law::{LawGains, LawKind};
-use controller_core::model::ReducedModel;
 use controller_core::protocol::{
     decode_actuator, encode_config, encode_sensor, ConfigFrame, ConfigOp, SensorFrame, FRAME_MAX,
 };
 use controller_core::supervisor::SupervisorConfig;
-use controller_core::{Controller, ControllerConfig, Reply};
+use controller_core::{ControllerConfig, MaxController, Reply};
 use std::path::Path;
 use std::time::Duration;
 
-type Ctl = Controller<STATES, RULES>;
+/// The firmware's controller: the core at its capacity, on the built-in design.
+type Ctl = MaxController;
 
 fn host_controller() -> Ctl {
-    let model = ReducedModel::from_data(&DEFAULT_MODEL).expect("generated model");
-    let ts = TsModel::from_data(&DEFAULT_TS).expect("generated TS model");
-    Controller::new(model, ts, ControllerConfig::default()).expect("default configuration")
+    Ctl::builtin(ControllerConfig::default()).expect("built-in design")
 }
 
 /// What the firmware does with one received frame (see firmware/boards/qemu-an386/src/main.rs).

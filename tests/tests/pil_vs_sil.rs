@@ -47,7 +47,9 @@ fn pil_orbit_matches_sil_for_every_law() {
         let sil = scn.run_case(&prep, &Case::new(label, LawSpec::Core(kind))).expect("SIL run");
         let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-{label}.defmt", std::process::id()));
         let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
-        let (pil, cost) = transport::run_pil(&scn, &prep, kind, link, Duration::from_secs(5)).expect("PIL run");
+        let transport::PilRun { run: pil, cost, design } =
+            transport::run_pil(&scn, &prep, kind, link, Duration::from_secs(5)).expect("PIL run");
+        assert!(!design.uploaded, "the built-in rig runs the firmware's built-in design");
         let s = row_of(label, &sil, &window, r_ohm).expect("SIL row");
         let p = row_of(label, &pil, &window, r_ohm).expect("PIL row");
         eprintln!(
@@ -71,11 +73,40 @@ fn pil_orbit_matches_sil_for_every_law() {
             let counters = (u32::MAX - 99, 0u64.wrapping_sub(start_us + 150 * 100));
             let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-wrap.defmt", std::process::id()));
             let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
-            let (wrap, _) = transport::run_pil_from(&scn, &prep, kind, link, Duration::from_secs(5), counters)
-                .expect("PIL run across the wraps");
+            let wrap = transport::run_pil_from(&scn, &prep, kind, link, Duration::from_secs(5), counters)
+                .expect("PIL run across the wraps")
+                .run;
             assert!(wrap.periods > 200, "the run crosses both wraps");
             assert_eq!(wrap.trace.command_a, sil.trace.command_a, "commands across the seq and time wraps");
             assert_eq!(row_of(label, &wrap, &window, r_ohm).expect("row").frames, s.frames, "frames across the wraps");
         }
     }
+}
+
+/// A rig that is not the built-in one (12 mm span, disc at node 44: a 6-state design): its design is uploaded to the
+/// firmware over the link, the firmware reports the rig's fingerprint, and the PIL commands equal SIL's.
+#[test]
+fn pil_with_an_uploaded_design_matches_sil_on_another_rig() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf();
+    let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).expect("firmware build");
+    let spec = RotorSpec::from_override_file(&root.join("tests/rigs/span12-disc44.toml")).expect("test rig");
+    let rpm = spec.operation.speed_rpm;
+    let scn = transport::compare_scenario(spec, rpm, 0.02, 5, 0.2).expect("scenario");
+    assert!(!scn.design.summary.built_in);
+    let prep = scn.prepare().expect("settled plant");
+    let kind = LawKind::FeedbackLinearization;
+    let sil = scn.run_case(&prep, &Case::new("fl", LawSpec::Core(kind))).expect("SIL run");
+    let log = std::env::temp_dir().join(format!("pil-upload-{}.defmt", std::process::id()));
+    let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
+    let transport::PilRun { run: pil, cost, design } =
+        transport::run_pil(&scn, &prep, kind, link, Duration::from_secs(5)).expect("PIL run");
+    assert!(design.uploaded);
+    assert_eq!(design.fingerprint, scn.design.fingerprint.hex(), "the firmware reports the rig's design");
+    assert_ne!(design.fingerprint, reduced_model::builtin::fingerprint().hex());
+    eprintln!(
+        "uploaded design {} ({} states): {:.0} (max {}) instructions/step",
+        design.fingerprint, scn.design.summary.states, cost.mean, cost.max
+    );
+    assert_eq!(pil.trace.command_a, sil.trace.command_a, "commanded currents with the uploaded design");
+    assert_eq!(pil.periods, cost.steps);
 }

@@ -25,6 +25,8 @@ fn encode(frame: &Frame) -> Vec<u8> {
         Frame::Sensor(f) => encode_sensor(f, &mut buf),
         Frame::Actuator(f) => encode_actuator(f, &mut buf),
         Frame::Config(f) => encode_config(f, &mut buf),
+        Frame::Design(f) => controller_core::protocol::encode_design(f, &mut buf),
+        Frame::DesignReply(f) => controller_core::protocol::encode_design_reply(f, &mut buf),
     }
     .expect("a decoded frame encodes");
     buf[..n].to_vec()

@@ -14,6 +14,8 @@ fn reencode(frame: &Frame) -> Vec<u8> {
         Frame::Sensor(f) => encoded(FRAME_MAX, |b| protocol::encode_sensor(f, b)),
         Frame::Actuator(f) => encoded(FRAME_MAX, |b| protocol::encode_actuator(f, b)),
         Frame::Config(f) => encoded(FRAME_MAX, |b| protocol::encode_config(f, b)),
+        Frame::Design(f) => encoded(FRAME_MAX, |b| protocol::encode_design(f, b)),
+        Frame::DesignReply(f) => encoded(FRAME_MAX, |b| protocol::encode_design_reply(f, b)),
     }
 }
 

@@ -65,6 +65,7 @@ fn check_reply(c: &Ctl, r: &Reply) {
             let full = ControllerConfig { law: cfg.law, gains: cfg.gains, ..*c.config() };
             assert!(full.validate().is_ok(), "controller reports an invalid configuration: {cfg:?}");
         }
+        Reply::Design(d) => assert_eq!(d.active, c.fingerprint(), "design reply names another design"),
     }
 }
 
@@ -180,7 +181,7 @@ fuzz_target!(|data: &[u8]| {
             }
             // a CRC-valid frame of any kind byte with an arbitrary payload
             _ => {
-                let kind = inp.byte() % 4;
+                let kind = inp.byte() % 6;
                 let n = usize::from(inp.byte() % 64);
                 let bytes = framed(controller_core::protocol::PROTOCOL_VERSION, kind, inp.bytes(n));
                 if let Ok(r) = c.handle_bytes(&bytes) {

@@ -1,4 +1,4 @@
-//! Reduced-model blob loader: `ReducedModel::<N>::from_blob` on arbitrary bytes and on blobs with a valid CRC but
+//! Reduced-model blob loader: `ReducedModel::<N>::from_blob` (any state count up to the capacity `N`) on arbitrary bytes and on blobs with a valid CRC but
 //! arbitrary floats. Invariants: never panics; an accepted blob re-encodes to the identical bytes, holds only finite
 //! entries, and one observer step on it either yields a finite estimate or reports divergence with the estimate
 //! reset to zero.
@@ -22,9 +22,12 @@ fn template<const N: usize>() -> Vec<u8> {
 
 fn check<const N: usize>(bytes: &[u8], inputs: &[f32]) {
     let Ok(model) = ReducedModel::<N>::from_blob(bytes) else { return };
-    let data = ReducedModelData::<N>::from_blob(bytes).expect("accepted by the model, so by the data loader");
-    let again = encoded(ReducedModelData::<N>::blob_len(), |b| data.to_blob(b));
-    assert_eq!(again, bytes, "accepted blob does not re-encode to itself");
+    assert!((3..=N).contains(&model.states()), "capacity {N} accepted {} states", model.states());
+    if model.states() == N {
+        let data = ReducedModelData::<N>::from_blob(bytes).expect("accepted by the model, so by the data loader");
+        let again = encoded(ReducedModelData::<N>::blob_len(), |b| data.to_blob(b));
+        assert_eq!(again, bytes, "accepted blob does not re-encode to itself");
+    }
     assert!(model.a_d.iter().chain(model.l_gain.iter()).all(|v| v.is_finite()));
     let mut st = ObserverState::<N>::default();
     let y = [0, 1, 2, 3].map(|i| tame(inputs[i], 1e-3));
@@ -45,4 +48,7 @@ fuzz_target!(|data: &[u8]| {
     check::<STATES>(data, &inputs);
     check::<3>(&repaired_blob(&template::<3>(), data), &inputs);
     check::<STATES>(&repaired_blob(&template::<STATES>(), data), &inputs);
+    // the capacity the boards run: any smaller model loads into it
+    check::<{ controller_core::MAX_STATES }>(data, &inputs);
+    check::<{ controller_core::MAX_STATES }>(&repaired_blob(&template::<3>(), data), &inputs);
 });

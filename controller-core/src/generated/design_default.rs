@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol version, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0x43, 0x9f, 0x4d, 0x25, 0x37, 0x39, 0x95, 0x35, 0xc8, 0x72, 0xaa, 0x27, 0x43, 0xc9, 0x1b, 0xfc];
+pub const FINGERPRINT: [u8; 16] = [0xfb, 0x4f, 0xcd, 0x70, 0x70, 0xa3, 0xe7, 0x1b, 0x25, 0xe4, 0xe6, 0x86, 0x79, 0x48, 0xff, 0x94];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "439f4d2537399535c872aa2743c91bfc",
+  "fingerprint": "fb4fcd7070a3e71b25e4e6867948ff94",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,

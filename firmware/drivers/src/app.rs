@@ -12,7 +12,7 @@ use crate::ad7606::Ad7606Config;
 use crate::control::{Command, Measurement, StepController};
 use controller_core::protocol::{encode_actuator, SensorFrame};
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
-use controller_core::{Controller, ControllerConfig};
+use controller_core::{Controller, ControllerConfig, Reply};
 
 /// Telemetry decimation: one actuator frame out of this many is sent (about 45 bytes per millisecond at 10 kHz,
 /// half of a 921 600 baud link).
@@ -21,11 +21,13 @@ pub const TELEMETRY_EVERY: u32 = 10;
 /// The controller behind a board's control task.
 pub struct CoreController<const N: usize, const R: usize> {
     pub ctl: Controller<N, R>,
+    /// The answer to the last design frame, sent in the next period's telemetry slot.
+    pending: Option<Reply>,
 }
 
 impl<const N: usize, const R: usize> CoreController<N, R> {
     pub fn new(ctl: Controller<N, R>) -> Self {
-        CoreController { ctl }
+        CoreController { ctl, pending: None }
     }
 }
 
@@ -54,15 +56,24 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
 impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
     fn step(&mut self, m: &Measurement, tx: &mut [u8]) -> (Command, usize) {
         let a = self.ctl.step_period(&sensor_frame(m));
-        let n = if m.seq % TELEMETRY_EVERY == 0 { encode_actuator(&a, tx).unwrap_or(0) } else { 0 };
+        let n = if let Some(reply) = self.pending.take() {
+            // a design upload waits for each answer, so it goes out first, in place of this period's telemetry
+            Controller::<N, R>::encode_reply(&reply, tx).unwrap_or(0)
+        } else if m.seq % TELEMETRY_EVERY == 0 {
+            encode_actuator(&a, tx).unwrap_or(0)
+        } else {
+            0
+        };
         (Command { current_a: a.current_cmd_a, enable: true }, n)
     }
 
     fn receive(&mut self, bytes: &[u8]) {
         for &b in bytes {
-            // The answer to a config frame (the configuration in force) is not sent back here: the next
-            // telemetry frame shows the law in force and any CONFIG fault.
-            let _ = self.ctl.push_byte(b);
+            // The answer to a config frame (the configuration in force) is not sent back: the next telemetry
+            // frame shows the law in force and any CONFIG fault. A design frame's answer is (the uploader paces on it).
+            if let Some(Ok(reply @ Reply::Design(_))) = self.ctl.push_byte(b) {
+                self.pending = Some(reply);
+            }
         }
     }
 }

@@ -599,13 +599,9 @@ mod tests {
     #[test]
     fn the_real_controller_runs_across_the_counter_wraps_and_fails_safe_on_a_dead_adc() {
         use crate::app::CoreController;
-        use controller_core::fuzzy::TsModel;
-        use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
-        use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
         use controller_core::law::{LawGains, LawKind};
-        use controller_core::model::ReducedModel;
         use controller_core::supervisor::Mode;
-        use controller_core::{Controller, ControllerConfig};
+        use controller_core::{ControllerConfig, MaxController};
 
         // an ADC seeing the orbit and 1 A on the current sense, BUSY high for `busy` polls
         let orbiting_adc = |busy: u32| {
@@ -619,9 +615,7 @@ mod tests {
             gains: LawGains { passive_current_a: 1.0, ..LawGains::default() },
             ..crate::app::controller_config(&Ad7606Config::default(), ControllerConfig::default())
         };
-        let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).unwrap();
-        let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).unwrap();
-        let mut c = CoreController::new(Controller::new(model, ts, cfg).unwrap());
+        let mut c = CoreController::new(MaxController::builtin(cfg).unwrap());
         let sup = c.ctl.config().supervisor;
         // 100 us per step: 2 clock reads of 50 cycles at 1 MHz
         let mut b = board([0, 0, 0, 0, 6554], 0, 50);

@@ -187,14 +187,7 @@ impl SilArgs {
         write: impl FnOnce(&T, &Path) -> Result<(), PlotError>,
     ) -> anyhow::Result<()> {
         let d = &scn.design.summary;
-        let design = serde_json::json!({
-            "fingerprint": d.fingerprint,
-            "states": d.states,
-            "retained_freq_hz": d.retained_freq_hz,
-            "design_speed_rpm": d.design_speed_rpm,
-            "period_s": d.period_s,
-            "built_in": d.built_in,
-        });
+        let design = d.design_object();
         if let Some(dir) = &self.out {
             write(res, dir).with_context(|| format!("writing outputs to {}", dir.display()))?;
             let p = dir.join(reduced_model::design::JSON_FILE);

@@ -88,14 +88,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
                 "recovery_frames": res.recovery_frames,
                 "command_timeout_periods": res.command_timeout_periods,
                 "rows": res.rows,
-                "design": {
-                    "fingerprint": res.design.fingerprint,
-                    "states": res.design.states,
-                    "retained_freq_hz": res.design.retained_freq_hz,
-                    "design_speed_rpm": res.design.design_speed_rpm,
-                    "period_s": res.design.period_s,
-                    "built_in": res.design.built_in,
-                },
+                "design": res.design.design_object(),
             }))?
         );
     } else {

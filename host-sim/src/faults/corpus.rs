@@ -34,6 +34,7 @@ pub fn seed_inputs(c: &Campaign) -> Vec<(&'static str, Vec<u8>)> {
                 Ok(Frame::Actuator(_)) => "actuator_frame",
                 Ok(Frame::Config(_)) => "config_frame",
                 Ok(Frame::Sensor(_)) => "sensor_frame",
+                Ok(Frame::Design(_)) | Ok(Frame::DesignReply(_)) => "design",
                 Err(_) => damaged_to,
             };
             out.push((target, f.to_vec()));

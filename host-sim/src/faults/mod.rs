@@ -71,12 +71,11 @@ use serde::Serialize;
 
 use crate::sil::cases::Scenario;
 use crate::sil::link::{
-    config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess, TS_RULES,
+    config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess,
 };
 use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
-use controller_core::generated::rotor_default::STATES;
 pub use inject::FaultClass;
 use inject::{LinkInjector, SenderCounters, SensorFaults};
 use rotor::integrate::{Plant, SpeedProfile};
@@ -233,7 +232,7 @@ struct FaultCommander {
 }
 
 /// The default controller behind the in-process transport.
-type Link = InProcess<STATES, TS_RULES>;
+type Link = InProcess<{ controller_core::MAX_STATES }, { controller_core::MAX_RULES }>;
 
 /// A default controller configured over the link with `config_bytes` (an encoded config frame).
 /// Also returns the controller's answer.

@@ -16,35 +16,33 @@ use super::run::{Commander, Measurement, SilPlant};
 use super::stats::FrameCounters;
 use super::transport::{LinkFaults, Transport};
 use super::SilError;
+use controller_core::design::Fingerprint;
 use controller_core::fuzzy::TsModel;
 use controller_core::law::LawKind;
-use controller_core::model::ReducedModel;
 use controller_core::protocol::{
-    decode_actuator, decode_config, encode_config, encode_sensor, ActuatorFrame, ConfigFrame, ConfigOp, SensorFrame,
-    FRAME_MAX,
+    decode_actuator, decode_config, decode_design, decode_design_reply, encode_config, encode_design, encode_sensor,
+    ActuatorFrame, ConfigFrame, ConfigOp, DesignOp, SensorFrame, UploadStatus, FRAME_MAX,
 };
 use controller_core::supervisor::{Faults, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig, Reply};
+use controller_core::{MAX_RULES, MAX_STATES};
 use rotor::integrate::Plant;
 
-/// Largest design the SIL controller runs: the core's capacity.
-pub const STATES: usize = controller_core::generated::rotor_default::STATES;
-/// Rules of the largest TS model the SIL controller runs.
-pub const TS_RULES: usize = controller_core::generated::ts_default::RULES;
-
-/// The controller type of the SIL (the core at its capacity: any design up to it runs without recompiling).
-pub type DefaultController = Controller<STATES, TS_RULES>;
+/// The controller type of the SIL: the core at its capacity, as on the boards (any design up to
+/// `MAX_STATES` / `MAX_RULES` runs without recompiling).
+pub type DefaultController = controller_core::MaxController;
 
 /// The Takagi-Sugeno damper model of the scenario's design.
-pub fn design_ts(scn: &Scenario) -> Result<TsModel<TS_RULES>, SilError> {
+pub fn design_ts(scn: &Scenario) -> Result<TsModel<MAX_RULES>, SilError> {
     TsModel::from_blob(&scn.design.ts_blob)
-        .map_err(|e| SilError::Plant(format!("design {}: TS model: {e:?}", scn.design.fingerprint)))
+        .map_err(|e| SilError::Plant(format!("design {}: TS model: {e}", scn.design.fingerprint)))
 }
 
-/// A controller on the scenario's design, configured from the design (damper geometry, actuator map) and the
-/// scenario's supervisor limits. It starts with the passive law; the law is selected through a config frame over
-/// the link. Refused when the design is not the nominal rig's or its period is not the loop's.
-pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError> {
+/// The design blob the scenario's controller runs (in SIL, and uploaded in PIL): the design's model and TS model,
+/// its damper geometry and actuator map, the scenario's gains and supervisor limits, the passive law (the law is
+/// selected through a config frame over the link), and the rig's probe chain. Refused when the design is not the
+/// nominal rig's or its period is not the loop's.
+pub fn design_blob(scn: &Scenario) -> Result<(Vec<u8>, Fingerprint), SilError> {
     let d = &scn.design;
     let fp = reduced_model::design::fingerprint(&scn.nominal_spec, &reduced_model::design::DesignSettings::default());
     if fp != d.fingerprint {
@@ -54,16 +52,6 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
             &format!("the design of the rig being run, fingerprint {fp}"),
         ));
     }
-    if d.summary.states != STATES || d.summary.rules != TS_RULES {
-        return Err(SilError::invalid(
-            "design",
-            format!("{} ({} states, {} TS rules)", d.fingerprint, d.summary.states, d.summary.rules),
-            &format!("a design of {STATES} states and {TS_RULES} rules: this build's controller is sized for those"),
-        ));
-    }
-    let model = ReducedModel::from_blob(&d.model_blob)
-        .map_err(|e| SilError::Plant(format!("design {}: reduced model: {e:?}", d.fingerprint)))?;
-    check_design_period(scn.settings.control_period_s, f64::from(model.period_s))?;
     let cfg = ControllerConfig {
         geom: d.config.geom,
         map: d.config.map,
@@ -71,8 +59,51 @@ pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError>
         gains: scn.gains,
         supervisor: supervisor_config(scn),
     };
-    Controller::new(model, design_ts(scn)?, cfg)
-        .map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+    let blob = d.blob_with(cfg, &scn.settings.sensors).map_err(|e| SilError::Plant(e.to_string()))?;
+    let model = controller_core::design::DecodedDesign::<MAX_STATES, MAX_RULES>::from_blob(&blob)
+        .map_err(|e| SilError::invalid("design", format!("{} ({e})", d.fingerprint), "a design this build runs"))?;
+    check_design_period(scn.settings.control_period_s, f64::from(model.model.period_s))?;
+    Ok((blob, d.fingerprint.0))
+}
+
+/// A controller on the scenario's design blob ([`design_blob`]).
+pub fn default_controller(scn: &Scenario) -> Result<DefaultController, SilError> {
+    let (blob, _) = design_blob(scn)?;
+    DefaultController::from_design_blob(&blob).map_err(|e| SilError::invalid("controller", e, "a valid configuration"))
+}
+
+/// Uploads a design blob to the controller behind `transport` (`Hold`, `Begin`, chunks, `Commit`) and checks every
+/// answer; returns the fingerprint the controller reports at the end. A refusal names its reason and the step.
+pub fn upload_design<T: Transport>(transport: &mut T, blob: &[u8], fp: Fingerprint) -> Result<Fingerprint, SilError> {
+    let mut buf = [0u8; FRAME_MAX];
+    let mut reply = Vec::new();
+    let mut active = None;
+    for f in controller_core::upload::frames(blob, fp, 0) {
+        let n = encode_design(&f, &mut buf).map_err(|e| SilError::Transport(format!("design frame: {e:?}")))?;
+        reply.clear();
+        transport.exchange(&buf[..n], &mut reply)?;
+        let r = reply.split_inclusive(|&b| b == 0).find_map(|b| decode_design_reply(b).ok()).ok_or_else(|| {
+            SilError::Transport(format!("{} did not answer design frame {} ({:?})", transport.name(), f.seq, f.op))
+        })?;
+        if r.status != UploadStatus::Ok {
+            return Err(SilError::Transport(format!(
+                "{} refused the design upload at frame {} ({}): {:?}",
+                transport.name(),
+                f.seq,
+                op_name(&f.op),
+                r.status
+            )));
+        }
+        active = Some(r.active);
+    }
+    active.ok_or_else(|| SilError::Transport("empty design upload".into()))
+}
+
+fn op_name(op: &DesignOp) -> String {
+    match op {
+        DesignOp::Chunk { index, .. } => format!("chunk {index}"),
+        other => format!("{other:?}").split_whitespace().next().unwrap_or_default().to_string(),
+    }
 }
 
 /// Refuses a loop period other than the design's: its observer is discretised for that period and the
@@ -150,7 +181,7 @@ impl<const N: usize, const R: usize> Transport for InProcess<N, R> {
                 .map_err(|e| SilError::Transport(format!("encoding the reply: {e:?}")))?;
             reply.extend_from_slice(&self.out[..n]);
         }
-        if !answered_sensor && !is_config_only(request) {
+        if !answered_sensor && !is_link_only(request) {
             // No good sensor frame this period (lost, damaged, stale, or a silent link: an empty request): the
             // firmware's periodic tick answers instead, so the watchdog runs in SIL as on the MCU.
             let a = self.controller.tick();
@@ -166,10 +197,11 @@ impl<const N: usize, const R: usize> Transport for InProcess<N, R> {
     }
 }
 
-/// A request that decodes as config frames only is a configuration exchange, not a control period. An empty
+/// A request that decodes as config or design frames only is a link exchange, not a control period. An empty
 /// request is a control period in which nothing arrived.
-fn is_config_only(request: &[u8]) -> bool {
-    !request.is_empty() && request.split_inclusive(|&b| b == 0).all(|f| decode_config(f).is_ok())
+fn is_link_only(request: &[u8]) -> bool {
+    !request.is_empty()
+        && request.split_inclusive(|&b| b == 0).all(|f| decode_config(f).is_ok() || decode_design(f).is_ok())
 }
 
 /// Speaks frames to a controller behind any transport.

@@ -16,12 +16,8 @@ mod step_cost;
 mod vectors;
 
 use cmsdk_uart::{CmsdkUart, UART0_BASE};
-use controller_core::fuzzy::TsModel;
-use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
-use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
-use controller_core::model::ReducedModel;
 use controller_core::protocol::FRAME_MAX;
-use controller_core::{Controller, ControllerConfig, Reply};
+use controller_core::{ControllerConfig, MaxController, Reply, MAX_RULES, MAX_STATES};
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use cortex_m_rt::entry;
@@ -31,7 +27,8 @@ use step_cost::{CostStats, StepTimer};
 /// System clock of mps2-an386 (UART baud divider and SysTick source).
 const SYSCLK_HZ: u32 = 25_000_000;
 
-type DefaultController = Controller<STATES, RULES>;
+/// Sized for the largest design the core accepts: the built-in one runs at start-up, any other arrives by upload.
+type DefaultController = MaxController;
 
 /// The controller lives in static RAM (counted by `cargo xtask size`), not on the stack.
 static mut CONTROLLER: MaybeUninit<DefaultController> = MaybeUninit::uninit();
@@ -42,19 +39,20 @@ fn main() -> ! {
     let timer = StepTimer::new(cp.SYST);
     // SAFETY: UART0 is used by nothing else in this program.
     let mut uart = unsafe { CmsdkUart::new(UART0_BASE, SYSCLK_HZ, 115_200) };
-    let (Ok(model), Ok(ts)) = (ReducedModel::from_data(&DEFAULT_MODEL), TsModel::from_data(&DEFAULT_TS)) else {
-        defmt::error!("generated model data rejected");
-        fail()
-    };
-    let Ok(controller) = Controller::new(model, ts, ControllerConfig::default()) else {
-        defmt::error!("default controller configuration rejected");
+    let Ok(controller) = DefaultController::builtin(ControllerConfig::default()) else {
+        defmt::error!("built-in design rejected");
         fail()
     };
     // SAFETY: written once here, before the only other use below; single-threaded, no interrupt handlers.
     let ctl = unsafe { (*addr_of_mut!(CONTROLLER)).write(controller) };
     let mut cost = CostStats::default();
     let mut out = [0u8; FRAME_MAX];
-    defmt::info!("qemu-an386: {} observer states, {} TS rules; waiting for frames on UART0", STATES, RULES);
+    defmt::info!(
+        "qemu-an386: built-in design of {} states (capacity {} states, {} rules); waiting for frames on UART0",
+        ctl.model().states(),
+        MAX_STATES,
+        MAX_RULES
+    );
     loop {
         let byte = uart.read_byte_blocking();
         let t0 = timer.now();
