@@ -133,9 +133,7 @@ pub(crate) struct Floats<'a>(core::slice::ChunksExact<'a, u8>);
 impl Iterator for Floats<'_> {
     type Item = f32;
     fn next(&mut self) -> Option<f32> {
-        let c = self.0.next()?;
-        let mut b = [0u8; 4];
-        b.copy_from_slice(c);
+        let b: [u8; 4] = self.0.next()?.try_into().ok()?;
         Some(f32::from_le_bytes(b))
     }
 }

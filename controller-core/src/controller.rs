@@ -24,8 +24,8 @@ use crate::law::{
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
-    decode_any, encode_actuator, encode_config, encode_design_reply, ActuatorFrame, ConfigFrame, ConfigOp, DesignFrame,
-    DesignReply, Diagnostics, Frame, FrameError, FrameReceiver, SensorFrame, UploadStatus,
+    decode_to_controller, encode_actuator, encode_config, encode_design_reply, ActuatorFrame, ConfigFrame, ConfigOp,
+    DesignFrame, DesignReply, Diagnostics, Frame, FrameError, FrameReceiver, SensorFrame, UploadStatus,
 };
 use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig, Verdict};
 use crate::upload::{Step, Upload};
@@ -219,10 +219,12 @@ impl<const N: usize, const R: usize> Controller<N, R> {
 
     /// The controller of the built-in design (the generated default model and TS model, fingerprint
     /// [`crate::generated::design_default::FINGERPRINT`]) with the configuration `cfg`.
+    #[inline(never)]
     pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
-        use crate::generated::{design_default, rotor_default, ts_default};
-        let model = ReducedModel::from_data_of(&rotor_default::DEFAULT_MODEL).map_err(DesignError::Model)?;
-        let ts = TsModel::from_data_of(&ts_default::DEFAULT_TS).map_err(DesignError::Ts)?;
+        use crate::generated::{design_default, BUILTIN_MODEL_BLOB, BUILTIN_TS_BLOB};
+        // from the committed blobs (the same loader as an upload), not the typed data: one loader in the image
+        let model = ReducedModel::from_blob(BUILTIN_MODEL_BLOB).map_err(DesignError::Model)?;
+        let ts = TsModel::from_blob(BUILTIN_TS_BLOB).map_err(DesignError::Ts)?;
         let mut c = Self::new(model, ts, cfg).map_err(DesignError::Param)?;
         c.fingerprint = design_default::FINGERPRINT;
         Ok(c)
@@ -252,6 +254,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     }
 
     /// Handles one design-upload frame (see [`crate::upload`] for the rules) and answers it.
+    #[inline(never)]
     pub fn on_design(&mut self, f: &DesignFrame) -> DesignReply {
         let status = match self.upload.on_op(&f.op, self.sup.law_may_drive()) {
             Step::Reply(s) => s,
@@ -294,19 +297,13 @@ impl<const N: usize, const R: usize> Controller<N, R> {
 
     /// Switches to a checked design in one step: model, observer, TS model, laws, configuration, and a new
     /// supervisor in `Startup` (the new law drives after `recovery_frames` good frames). Counters carry on.
+    #[inline(never)]
     fn switch_to(&mut self, d: DecodedDesign<N, R>) -> Result<(), ParamError> {
-        let cfg = prepared(&d.model, d.config.controller)?;
-        self.model = d.model;
-        self.obs = ObserverState::default();
-        self.laws = LawSet::new(&cfg.gains, cfg.map, d.ts);
-        self.cfg = cfg;
-        self.sup = Supervisor::new(cfg.supervisor);
-        self.last_cmd_a = self.sup.command_a(0.0);
-        self.b_last = [0.0; 2];
-        self.last_input = LawInput::default();
-        self.last_reply = None;
-        self.fingerprint = d.fingerprint;
-        self.probes = Some(d.config.probes);
+        let mut fresh = Self::from_design(d)?;
+        // the frame counters carry on (the host matches replies by them); a replayed config stays refused
+        fresh.seq = self.seq;
+        fresh.config_seq = self.config_seq;
+        *self = fresh;
         Ok(())
     }
 
@@ -379,19 +376,19 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     /// give the error and are reported as [`Faults::DECODE`] in the next actuator frame; they do not count as a
     /// period (call [`Self::tick`] if no good frame arrives in time).
     pub fn handle_bytes(&mut self, bytes: &[u8]) -> Result<Reply, FrameError> {
-        self.dispatch(decode_any(bytes), false)
+        self.dispatch(decode_to_controller(bytes), false)
     }
 
     /// Feeds one received byte of a stream; returns the reply when the byte completes a frame.
     pub fn push_byte(&mut self, byte: u8) -> Option<Result<Reply, FrameError>> {
-        let decoded = self.rx.push(byte)?;
+        let decoded = self.rx.push_to_controller(byte)?;
         Some(self.dispatch(decoded, false))
     }
 
     /// As [`Self::push_byte`] for a stream that carries one sensor frame per period: a sensor frame goes through
     /// [`Self::step_period`].
     pub fn push_byte_period(&mut self, byte: u8) -> Option<Result<Reply, FrameError>> {
-        let decoded = self.rx.push(byte)?;
+        let decoded = self.rx.push_to_controller(byte)?;
         Some(self.dispatch(decoded, true))
     }
 

@@ -156,13 +156,17 @@ impl Writer<'_> {
     fn put(&mut self, bytes: &[u8]) -> Result<(), DesignError> {
         let end = self.at + bytes.len();
         let dst = self.out.get_mut(self.at..end).ok_or(DesignError::BufferTooSmall { needed: end })?;
-        dst.copy_from_slice(bytes);
+        for (d, s) in dst.iter_mut().zip(bytes) {
+            *d = *s;
+        }
         self.at = end;
         Ok(())
     }
 }
 
 /// Reads the parts of a design blob, checking its layout and outer CRC (the parts' values: [`DecodedDesign::build`]).
+#[inline(never)]
+#[cold]
 pub fn decode(bytes: &[u8]) -> Result<DesignParts<'_>, DesignError> {
     let layout = |e| DesignError::Layout(e);
     let body =
@@ -174,8 +178,7 @@ pub fn decode(bytes: &[u8]) -> Result<DesignParts<'_>, DesignError> {
         return Err(layout(BlobError::Format { expected: FORMAT, found: format }));
     }
     let (fp, rest) = rest.split_at_checked(FINGERPRINT_LEN).ok_or(layout(BlobError::Magic))?;
-    let mut fingerprint = [0u8; FINGERPRINT_LEN];
-    fingerprint.copy_from_slice(fp);
+    let fingerprint: Fingerprint = fp.try_into().map_err(|_| layout(BlobError::Magic))?;
     let (config, rest) = postcard::take_from_bytes::<DesignConfig>(rest).map_err(|_| DesignError::Config)?;
     let (model_blob, rest) = take_sized(rest)?;
     let (ts_blob, rest) = take_sized(rest)?;
@@ -202,6 +205,8 @@ pub struct DecodedDesign<const N: usize, const R: usize> {
 
 impl<const N: usize, const R: usize> DecodedDesign<N, R> {
     /// Builds and checks every part of `parts` (model, TS model, configuration and probe chain).
+    #[inline(never)]
+    #[cold]
     pub fn build(parts: &DesignParts<'_>) -> Result<Self, DesignError> {
         let model = ReducedModel::<N>::from_blob(parts.model_blob).map_err(DesignError::Model)?;
         let ts = TsModel::<R>::from_blob(parts.ts_blob).map_err(DesignError::Ts)?;
@@ -217,33 +222,28 @@ impl<const N: usize, const R: usize> DecodedDesign<N, R> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
-    use crate::generated::rotor_default::DEFAULT_MODEL;
-    use crate::generated::ts_default::DEFAULT_TS;
     use std::vec;
     use std::vec::Vec;
 
-    pub(crate) fn default_blob() -> Vec<u8> {
-        let mut m = vec![0u8; 4096];
-        let n = DEFAULT_MODEL.to_blob(&mut m).unwrap();
-        m.truncate(n);
-        let mut t = vec![0u8; 512];
-        let n = DEFAULT_TS.to_blob(&mut t).unwrap();
-        t.truncate(n);
+    /// A design blob of the built-in TS model with `model_blob`, `controller` and fingerprint `fp`.
+    pub(crate) fn blob_of(fp: Fingerprint, controller: ControllerConfig, model_blob: &[u8]) -> Vec<u8> {
+        let probes = ProbeChain { probe_sensitivity_v_per_m: 7870.0, current_sense_v_per_a: 4.0 };
         let parts = DesignParts {
-            fingerprint: [7; FINGERPRINT_LEN],
-            config: DesignConfig {
-                controller: ControllerConfig::default(),
-                probes: ProbeChain { probe_sensitivity_v_per_m: 7870.0, current_sense_v_per_a: 4.0 },
-            },
-            model_blob: &m,
-            ts_blob: &t,
+            fingerprint: fp,
+            config: DesignConfig { controller, probes },
+            model_blob,
+            ts_blob: crate::generated::BUILTIN_TS_BLOB,
         };
         let mut out = vec![0u8; DESIGN_MAX];
         let n = encode(&parts, &mut out).unwrap();
         out.truncate(n);
         out
+    }
+
+    fn default_blob() -> Vec<u8> {
+        blob_of([7; FINGERPRINT_LEN], ControllerConfig::default(), crate::generated::BUILTIN_MODEL_BLOB)
     }
 
     #[test]

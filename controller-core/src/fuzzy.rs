@@ -115,24 +115,8 @@ pub struct TsSystem<const R: usize> {
 
 impl<const R: usize> TsSystem<R> {
     fn from_data(d: &TsSystemData<R>, rules: usize, names: [&'static str; 4]) -> Result<Self, ParamError> {
-        let finite = |field, a: &[f32; R]| {
-            if a.iter().all(|v| v.is_finite()) {
-                Ok(())
-            } else {
-                Err(ParamError { field, expected: "all entries finite" })
-            }
-        };
-        finite(names[0], &d.center)?;
-        finite(names[2], &d.slope)?;
-        finite(names[3], &d.offset)?;
         let mut neg_inv_two_sigma2 = [0.0f32; R];
-        for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(d.sigma.iter()).take(rules) {
-            let v = -1.0 / (2.0 * s * s);
-            if !(s.is_finite() && s > 0.0 && v.is_finite()) {
-                return Err(ParamError { field: names[1], expected: "all entries finite and > 0 (>= 1e-19)" });
-            }
-            *n = v;
-        }
+        check_system([&d.center, &d.sigma, &d.slope, &d.offset], rules, names, &mut neg_inv_two_sigma2)?;
         Ok(TsSystem { rules, center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
     }
 
@@ -165,6 +149,37 @@ impl<const R: usize> TsSystem<R> {
     }
 }
 
+/// Checks one system's arrays (`[center, sigma, slope, offset]`, the first `rules` entries of `sigma`) and writes
+/// `-1 / (2 sigma^2)`. Not generic: one copy of the code whatever the capacity.
+#[inline(never)]
+fn check_system(
+    arrays: [&[f32]; 4],
+    rules: usize,
+    names: [&'static str; 4],
+    neg_inv_two_sigma2: &mut [f32],
+) -> Result<(), ParamError> {
+    let [center, sigma, slope, offset] = arrays;
+    for (a, field) in [(center, names[0]), (slope, names[2]), (offset, names[3])] {
+        if !a.iter().all(|v| v.is_finite()) {
+            return Err(ParamError { field, expected: "all entries finite" });
+        }
+    }
+    for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(sigma).take(rules) {
+        let v = -1.0 / (2.0 * s * s);
+        if !(s.is_finite() && s > 0.0 && v.is_finite()) {
+            return Err(ParamError { field: names[1], expected: "all entries finite and > 0 (>= 1e-19)" });
+        }
+        *n = v;
+    }
+    Ok(())
+}
+
+/// Reads `n` floats into the start of `dst`.
+#[inline(never)]
+fn read_floats(f: &mut blob::Floats<'_>, dst: &mut [f32], n: usize) {
+    dst.iter_mut().take(n).for_each(|v| *v = f.take_f32());
+}
+
 /// `B_r / omega` and `B_t / omega` per unit viscosity as TS systems.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TsModel<const R: usize> {
@@ -179,6 +194,8 @@ impl<const R: usize> TsModel<R> {
     }
 
     /// As [`Self::from_data`] for data of `M` rules, `1 <= M <= R`, held in this capacity.
+    #[inline(never)]
+    #[cold]
     pub fn from_data_of<const M: usize>(d: &TsModelData<M>) -> Result<Self, TsError> {
         if !(1..=R).contains(&M) {
             return Err(TsError::Blob(BlobError::Capacity { min: 1, max: R, found: M }));
@@ -190,6 +207,8 @@ impl<const R: usize> TsModel<R> {
         Self::checked(&widen(&d.br), &widen(&d.bt), M)
     }
 
+    #[inline(never)]
+    #[cold]
     fn checked(br: &TsSystemData<R>, bt: &TsSystemData<R>, rules: usize) -> Result<Self, TsError> {
         let br = TsSystem::from_data(br, rules, ["br.center", "br.sigma", "br.slope", "br.offset"]);
         let bt = TsSystem::from_data(bt, rules, ["bt.center", "bt.sigma", "bt.slope", "bt.offset"]);
@@ -197,12 +216,14 @@ impl<const R: usize> TsModel<R> {
     }
 
     /// Loads and checks a blob of any rule count from 1 to `R`.
+    #[inline(never)]
+    #[cold]
     pub fn from_blob(bytes: &[u8]) -> Result<Self, TsError> {
         let (m, mut f) = blob::decode_dyn(bytes, TsModelData::<R>::MAGIC, 1..=R, |m| 8 * m)?;
         let mut read = || {
             let mut s = TsSystemData::<R> { center: [0.0; R], sigma: [1.0; R], slope: [0.0; R], offset: [0.0; R] };
             for row in [&mut s.center, &mut s.sigma, &mut s.slope, &mut s.offset] {
-                row.iter_mut().take(m).for_each(|v| *v = f.take_f32());
+                read_floats(&mut f, row, m);
             }
             s
         };

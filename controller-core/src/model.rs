@@ -197,20 +197,38 @@ fn embed<const R: usize, const C: usize, const RR: usize, const CC: usize>(
 /// A capacity matrix whose top-left `rows x cols` block is read row-major from `floats` (the rest zero).
 fn read_rows<const R: usize, const C: usize>(floats: &mut Floats<'_>, rows: usize, cols: usize) -> SMatrix<f32, R, C> {
     let mut m = SMatrix::<f32, R, C>::zeros();
+    read_block(floats, m.as_mut_slice(), R, rows, cols);
+    m
+}
+
+/// Row-major `rows x cols` floats into the column-major `dst` (columns `stride` apart). Not generic: one copy of
+/// the code for every matrix shape.
+#[inline(never)]
+fn read_block(floats: &mut Floats<'_>, dst: &mut [f32], stride: usize, rows: usize, cols: usize) {
     for i in 0..rows {
         for j in 0..cols {
             let v = floats.take_f32();
-            if let Some(e) = m.get_mut((i, j)) {
+            if let Some(e) = dst.get_mut(j * stride + i) {
                 *e = v;
             }
         }
     }
-    m
 }
 
 /// `y[..rows] += M[..rows, ..x.len()] x` for a column-major capacity matrix: the active block only.
 fn gemv_add<const R: usize, const C: usize>(m: &SMatrix<f32, R, C>, x: &[f32], rows: usize, y: &mut [f32]) {
-    for (col, &xj) in m.as_slice().chunks_exact(R).zip(x) {
+    axpy_columns(m.as_slice(), R, x, rows, y);
+}
+
+/// The one kernel behind every per-period product: column `j` of the column-major `m` (columns `stride` apart)
+/// times `x[j]`, added to `y[..rows]`. Not generic and not inlined, so the capacity does not multiply the code
+/// (fully unrolled per matrix shape, the observer alone took 9 KB of flash).
+#[inline(never)]
+fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32]) {
+    if stride == 0 {
+        return;
+    }
+    for (col, &xj) in m.chunks_exact(stride).zip(x) {
         for (yi, &a) in y.iter_mut().take(rows).zip(col) {
             *yi += a * xj;
         }
@@ -225,7 +243,12 @@ fn rows2<const C: usize>(m: &SMatrix<f32, 2, C>, x: &[f32]) -> [f32; 2] {
 }
 
 fn check_finite<const R: usize, const C: usize>(field: &'static str, m: &SMatrix<f32, R, C>) -> Result<(), ParamError> {
-    if m.iter().all(|v| v.is_finite()) {
+    all_finite(field, m.as_slice())
+}
+
+#[inline(never)]
+fn all_finite(field: &'static str, v: &[f32]) -> Result<(), ParamError> {
+    if v.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
         Err(ParamError { field, expected: "all entries finite" })
@@ -299,6 +322,8 @@ impl<const N: usize> ReducedModel<N> {
 
     /// Builds the model from data of `M <= N` states, checking that the period is positive, the design speed
     /// finite and every entry finite.
+    #[inline(never)]
+    #[cold]
     pub fn from_data_of<const M: usize>(d: &ReducedModelData<M>) -> Result<Self, ModelError> {
         check_states::<N>(M)?;
         Self::checked(Self {
@@ -320,6 +345,8 @@ impl<const N: usize> ReducedModel<N> {
     }
 
     /// Loads a model of any state count from 3 to `N` from a blob (see [`ReducedModelData::to_blob`]) and checks it.
+    #[inline(never)]
+    #[cold]
     pub fn from_blob(bytes: &[u8]) -> Result<Self, ModelError> {
         let (m, mut f) = blob::decode_dyn(bytes, ReducedModelData::<N>::MAGIC, Self::MIN_STATES..=N, blob_count)?;
         let period_s = f.take_f32();
@@ -352,6 +379,8 @@ impl<const N: usize> ReducedModel<N> {
         })
     }
 
+    #[inline(never)]
+    #[cold]
     fn checked(mut m: Self) -> Result<Self, ModelError> {
         crate::check_positive("period_s", m.period_s)?;
         if !m.design_speed_rad_s.is_finite() {

@@ -424,6 +424,20 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
     })
 }
 
+/// Decodes one frame addressed to the controller: a sensor, config or design frame. The kinds the controller sends
+/// (actuator frames, design replies) are refused as [`FrameError::Kind`] without parsing their payload, so the
+/// controller's image holds no parser it never needs.
+pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
+    let mut raw = [0u8; RAW_CAP];
+    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    Ok(match kind {
+        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Config => Frame::Config(parse_payload(payload)?),
+        FrameKind::Design => Frame::Design(parse_payload(payload)?),
+        found @ (FrameKind::Actuator | FrameKind::DesignReply) => return Err(FrameError::Kind { found: found as u8 }),
+    })
+}
+
 /// Splits a byte stream at the zero terminators and decodes each frame.
 ///
 /// Bytes beyond [`FRAME_MAX`] without a terminator are dropped and reported once as [`FrameError::TooLong`] when
@@ -441,6 +455,19 @@ impl FrameReceiver {
 
     /// Feeds one received byte; returns a result when the byte ends a frame.
     pub fn push(&mut self, byte: u8) -> Option<Result<Frame, FrameError>> {
+        self.push_with(byte, decode_any)
+    }
+
+    /// As [`Self::push`], decoding with [`decode_to_controller`].
+    pub fn push_to_controller(&mut self, byte: u8) -> Option<Result<Frame, FrameError>> {
+        self.push_with(byte, decode_to_controller)
+    }
+
+    fn push_with(
+        &mut self,
+        byte: u8,
+        decode: fn(&[u8]) -> Result<Frame, FrameError>,
+    ) -> Option<Result<Frame, FrameError>> {
         if byte != 0 {
             if self.buf.push(byte).is_err() {
                 self.overflow = true;
@@ -453,7 +480,7 @@ impl FrameReceiver {
             // back-to-back terminators are idle line, not frames
             None
         } else {
-            Some(decode_any(&self.buf))
+            Some(decode(&self.buf))
         };
         self.buf.clear();
         self.overflow = false;

@@ -86,6 +86,7 @@ impl Upload {
     }
 
     /// Advances the upload by one design operation; `law_driving` is true while the law drives the coil.
+    #[inline(never)]
     pub fn on_op(&mut self, op: &DesignOp, law_driving: bool) -> Step {
         match *op {
             DesignOp::Query => Step::Reply(UploadStatus::Ok),
@@ -125,7 +126,9 @@ impl Upload {
                 let Some(dst) = self.buf.get_mut(self.received..end) else {
                     return self.refuse(UploadStatus::Oversize);
                 };
-                dst.copy_from_slice(src);
+                for (d, s) in dst.iter_mut().zip(src) {
+                    *d = *s;
+                }
                 self.received = end;
                 self.next_index = self.next_index.wrapping_add(1);
                 Step::Reply(UploadStatus::Ok)
@@ -172,9 +175,7 @@ pub fn frames(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::design::{self, DesignConfig, DesignParts, ProbeChain};
     use crate::generated::rotor_default::DEFAULT_MODEL;
-    use crate::generated::ts_default::DEFAULT_TS;
     use crate::law::LawKind;
     use crate::protocol::{DesignFrame, DesignReply, SensorFrame};
     use crate::supervisor::{Mode, SupervisorConfig};
@@ -204,24 +205,8 @@ mod tests {
 
     /// The built-in design as a design blob with fingerprint `fp` and start law `law`; `model` replaces its model blob.
     fn blob_with(fp: Fingerprint, law: LawKind, model: Option<Vec<u8>>) -> Vec<u8> {
-        let mut m = vec![0u8; 4096];
-        let n = DEFAULT_MODEL.to_blob(&mut m).unwrap();
-        m.truncate(n);
-        let mut t = vec![0u8; 512];
-        let n = DEFAULT_TS.to_blob(&mut t).unwrap();
-        t.truncate(n);
-        let model = model.unwrap_or(m);
-        let probes = ProbeChain { probe_sensitivity_v_per_m: 7870.0, current_sense_v_per_a: 4.0 };
-        let parts = DesignParts {
-            fingerprint: fp,
-            config: DesignConfig { controller: config(law), probes },
-            model_blob: &model,
-            ts_blob: &t,
-        };
-        let mut out = vec![0u8; crate::design::DESIGN_MAX];
-        let n = design::encode(&parts, &mut out).unwrap();
-        out.truncate(n);
-        out
+        let model = model.unwrap_or_else(|| crate::generated::BUILTIN_MODEL_BLOB.to_vec());
+        crate::design::tests::blob_of(fp, config(law), &model)
     }
 
     struct Rig {

@@ -255,36 +255,55 @@ pub fn panic_sites(elf: &Path) -> Result<(Vec<PanicSite>, CallGraph)> {
 }
 
 /// Calls into the panic machinery (addresses) and the call graph from `llvm-objdump -d -C` output.
+///
+/// ARM mapping symbols (`$t`, `$d`, `$t.12`: where code and literal data start inside a function) are labels in
+/// the listing but not functions: a label starting with `$` does not start a new function, and a branch target is
+/// resolved by its address to the function that contains it, never by the label the listing prints beside it.
 fn parse_disassembly(text: &str) -> (Vec<u64>, CallGraph) {
     let is_panic = is_panic_fn;
+    // "08000f3c <name>:": function start addresses, mapping symbols skipped
+    fn label(line: &str) -> Option<(u64, &str)> {
+        let (addr, rest) = line.strip_suffix(">:")?.split_once(" <")?;
+        Some((u64::from_str_radix(addr.trim(), 16).ok()?, rest))
+    }
+    let mut starts: Vec<(u64, &str)> = text.lines().filter_map(label).filter(|(_, n)| !n.starts_with('$')).collect();
+    starts.sort();
+    let function_at = |a: u64| match starts.binary_search_by(|(s, _)| s.cmp(&a)) {
+        Ok(i) => starts.get(i).map(|x| x.1),
+        Err(0) => None,
+        Err(i) => starts.get(i - 1).map(|x| x.1),
+    };
     let mut current = String::new();
     let mut addrs = Vec::new();
     let mut graph = CallGraph::default();
     for line in text.lines() {
-        if let Some(name) = line.strip_suffix(">:").and_then(|l| l.split_once(" <")).map(|(_, n)| n) {
-            current = name.to_string();
-            graph.edges.entry(current.clone()).or_default();
+        if let Some((_, name)) = label(line) {
+            if !name.starts_with('$') {
+                current = name.to_string();
+                graph.edges.entry(current.clone()).or_default();
+            }
             continue;
         }
         // "  8000a9e:      \tbl\t0x8001efe <core::slice::index::slice_index_fail> @ imm = #5212"
         let mut parts = line.split_whitespace();
         let (Some(addr), Some(op)) = (parts.next(), parts.next()) else { continue };
         let Some(addr) = addr.strip_suffix(':').and_then(|a| u64::from_str_radix(a, 16).ok()) else { continue };
-        if op == "blx" && parts.next().is_some_and(|r| r.starts_with('r') || r == "lr") {
+        let operand = parts.next();
+        if op == "blx" && operand.is_some_and(|r| r.starts_with('r') || r == "lr") {
             *graph.indirect.entry(current.clone()).or_default() += 1;
             continue;
         }
         // Every branch to another function is an edge: calls (bl), tail calls (b, b.w) and conditional tail
-        // calls (bne.w ...). Branches inside the function carry a "+offset" of its own name.
+        // calls (bne.w ...). Branches inside the function resolve to the function itself.
         if !op.starts_with('b') || matches!(op, "bic" | "bics" | "bfi" | "bfc" | "bkpt") {
             continue;
         }
-        let Some(target) =
-            line.split_once(" <").map(|(_, r)| r.trim_end()).and_then(|r| r.split_once('>')).map(|(t, _)| t)
+        let Some(target_addr) =
+            operand.and_then(|o| o.strip_prefix("0x")).and_then(|h| u64::from_str_radix(h, 16).ok())
         else {
             continue;
         };
-        let target = target.split_once('+').map(|(t, _)| t).unwrap_or(target);
+        let Some(target) = function_at(target_addr) else { continue };
         if target != current {
             graph.edges.entry(current.clone()).or_default().insert(target.to_string());
         }
@@ -398,6 +417,39 @@ mod tests {
         assert_eq!((r.functions, r.panics.len(), r.indirect_calls), (3, 0, 1));
         let r = graph.reachable_from("init");
         assert_eq!(r.panics, ["core::panicking::panic"]);
+    }
+
+    /// Mapping symbols are not functions: code after a `$t` label belongs to the function before it, and a branch
+    /// the listing prints as `<$t+0x4>` goes to the function holding that address.
+    #[test]
+    fn mapping_symbols_do_not_split_functions() {
+        let text = "\
+08000220 <TIM3>:
+ 8000222:      \tbl\t0x8000304 <$t+0x4> @ imm = #1
+
+08000300 <helper>:
+ 8000302:      \tnop
+
+08000303 <$d>:
+ 8000303:      \t.word 0x0
+
+08000304 <$t>:
+ 8000304:      \tbl\t0x8000400 <leaf> @ imm = #1
+
+08000400 <leaf>:
+ 8000402:      \tbx\tlr
+
+08000500 <init>:
+ 8000502:      \tbl\t0x8000600 <core::panicking::panic> @ imm = #1
+
+08000600 <core::panicking::panic>:
+ 8000602:      \tbx\tlr
+";
+        let (_, graph) = parse_disassembly(text);
+        assert!(!graph.edges.contains_key("$t") && !graph.edges.contains_key("$d"));
+        let r = graph.reachable_from("TIM3");
+        assert_eq!((r.functions, r.panics.len()), (3, 0), "TIM3 -> helper -> leaf");
+        assert_eq!(graph.reachable_from("init").panics, ["core::panicking::panic"]);
     }
 
     #[test]

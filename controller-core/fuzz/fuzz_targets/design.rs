@@ -73,6 +73,8 @@ fuzz_target!(|data: &[u8]| {
     let mut c = MaxController::builtin(cfg).expect("built-in design");
     let mut seq = 0u32;
     let mut announced = None;
+    // a raw design frame may announce any fingerprint: after one, only the reply's consistency is checked
+    let mut raw_seen = false;
     let blobs = [good.as_slice(), variant.as_slice(), data];
     let mut chunk_of = (0usize, 0usize);
     for (i, &b) in data.iter().take(512).enumerate() {
@@ -101,6 +103,7 @@ fuzz_target!(|data: &[u8]| {
             6 => DesignOp::Query,
             _ => {
                 // a CRC-valid design frame with a fuzzed payload
+                raw_seen = true;
                 let bytes = framed(controller_core::protocol::PROTOCOL_VERSION, 4, data.get(i..).unwrap_or_default());
                 if let Ok(controller_core::Reply::Design(r)) = c.handle_bytes(&bytes) {
                     assert_eq!(r.active, c.fingerprint());
@@ -112,7 +115,9 @@ fuzz_target!(|data: &[u8]| {
         assert_eq!(r.active, c.fingerprint(), "reply names another design");
         if c.fingerprint() != before {
             assert!(op == DesignOp::Commit && r.status == UploadStatus::Ok, "design changed on {op:?}");
-            assert_eq!(Some(c.fingerprint()), announced, "switched to an unannounced design");
+            if !raw_seen {
+                assert_eq!(Some(c.fingerprint()), announced, "switched to an unannounced design");
+            }
         }
         for _ in 0..(b & 3) {
             let a = c.step(&frame(seq));
