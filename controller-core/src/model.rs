@@ -185,6 +185,9 @@ pub struct ReducedModel<const N: usize> {
     states: usize,
     /// `a_d` with its unbalance block zeroed; the rotation at the measured speed is added per step.
     a_plant: SMatrix<f32, N, N>,
+    /// The output rows the laws use, stacked (disc position, velocity, acceleration, damper position, velocity):
+    /// one pass over the state per period.
+    outputs: SMatrix<f32, 10, N>,
 }
 
 /// The `R x C` top-left of a capacity matrix filled from row-major rows (the rest zero).
@@ -225,20 +228,26 @@ fn gemv_add<const R: usize, const C: usize>(m: &SMatrix<f32, R, C>, x: &[f32], r
 /// (fully unrolled per matrix shape, the observer alone took 9 KB of flash).
 #[inline(never)]
 fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32]) {
-    if stride == 0 {
-        return;
-    }
+    // slices of the exact active length, so the inner loop is a plain counted loop
+    let (Some(y), true) = (y.get_mut(..rows), stride > 0) else { return };
     for (col, &xj) in m.chunks_exact(stride).zip(x) {
-        for (yi, &a) in y.iter_mut().take(rows).zip(col) {
+        let Some(col) = col.get(..rows) else { return };
+        for (yi, &a) in y.iter_mut().zip(col) {
             *yi += a * xj;
         }
     }
 }
 
-/// `M[..2, ..x.len()] x` of a two-row capacity matrix.
-fn rows2<const C: usize>(m: &SMatrix<f32, 2, C>, x: &[f32]) -> [f32; 2] {
-    let mut y = [0.0f32; 2];
-    gemv_add(m, x, 2, &mut y);
+/// `M[.., ..x.len()] x` of a matrix with few rows (the output projections): the row count is a constant, so the
+/// accumulators stay in registers; not inlined, so there is one copy per row count.
+#[inline(never)]
+fn few_rows<const ROWS: usize, const C: usize>(m: &SMatrix<f32, ROWS, C>, x: &[f32]) -> [f32; ROWS] {
+    let mut y = [0.0f32; ROWS];
+    for (col, &xj) in m.as_slice().chunks_exact(ROWS).zip(x) {
+        for (yi, &a) in y.iter_mut().zip(col) {
+            *yi += a * xj;
+        }
+    }
     y
 }
 
@@ -341,6 +350,7 @@ impl<const N: usize> ReducedModel<N> {
             damper_vel: embed(&d.damper_vel),
             states: M,
             a_plant: SMatrix::zeros(),
+            outputs: SMatrix::zeros(),
         })
     }
 
@@ -376,6 +386,7 @@ impl<const N: usize> ReducedModel<N> {
             damper_vel,
             states: m,
             a_plant: SMatrix::zeros(),
+            outputs: SMatrix::zeros(),
         })
     }
 
@@ -396,6 +407,9 @@ impl<const N: usize> ReducedModel<N> {
         check_finite("disc_acc_per_force", &m.disc_acc_per_force)?;
         check_finite("damper_pos", &m.damper_pos)?;
         check_finite("damper_vel", &m.damper_vel)?;
+        for (k, rows) in [m.disc_pos, m.disc_vel, m.disc_acc, m.damper_pos, m.damper_vel].iter().enumerate() {
+            m.outputs.fixed_rows_mut::<2>(2 * k).copy_from(rows);
+        }
         m.a_plant = m.a_d;
         let u = m.unbalance_index();
         for i in u..u + 2 {
@@ -441,8 +455,7 @@ impl<const N: usize> ReducedModel<N> {
     ) -> Result<(), ObserverDiverged> {
         let mut x = self.predicted(st, force_n, speed_rad_s);
         let n = self.states;
-        let mut y_pred = [0.0f32; 4];
-        gemv_add(&self.c_meas, x.as_slice().get(..n).unwrap_or_default(), 4, &mut y_pred);
+        let y_pred = self.probes_m(&x);
         let mut innovation = y_m;
         for (v, p) in innovation.iter_mut().zip(y_pred) {
             *v -= p;
@@ -451,6 +464,8 @@ impl<const N: usize> ReducedModel<N> {
         Self::accept(st, x)
     }
 
+    // one copy for `predict` and `observer_step` (with the unbalance rotation's sincos inside)
+    #[inline(never)]
     fn predicted(&self, st: &mut ObserverState<N>, force_n: [f32; 2], speed_rad_s: f32) -> SVector<f32, N> {
         if speed_rad_s != st.rot_speed_rad_s {
             st.rot = unbalance_rotation(speed_rad_s, self.period_s);
@@ -486,14 +501,15 @@ impl<const N: usize> ReducedModel<N> {
     /// The SI quantities of the state `x` the laws use.
     pub fn estimate(&self, x: &SVector<f32, N>) -> Estimate {
         let g = self.disc_acc_per_force;
-        let x = x.as_slice().get(..self.states).unwrap_or_default();
+        let [px, py, vx, vy, ax, ay, dpx, dpy, dvx, dvy] =
+            few_rows(&self.outputs, x.as_slice().get(..self.states).unwrap_or_default());
         Estimate {
-            disc_pos_m: rows2(&self.disc_pos, x),
-            disc_vel_m_s: rows2(&self.disc_vel, x),
-            disc_acc_m_s2: rows2(&self.disc_acc, x),
+            disc_pos_m: [px, py],
+            disc_vel_m_s: [vx, vy],
+            disc_acc_m_s2: [ax, ay],
             disc_acc_per_force: [[g.m11, g.m12], [g.m21, g.m22]],
-            damper_pos_m: rows2(&self.damper_pos, x),
-            damper_vel_m_s: rows2(&self.damper_vel, x),
+            damper_pos_m: [dpx, dpy],
+            damper_vel_m_s: [dvx, dvy],
         }
     }
 

@@ -118,7 +118,7 @@ pub struct ConfigFrame {
 }
 
 /// Payload bytes of one design chunk.
-pub const DESIGN_CHUNK: usize = 32;
+pub const DESIGN_CHUNK: usize = 16;
 
 /// Length of a design fingerprint, bytes.
 pub const FINGERPRINT_LEN: usize = 16;

@@ -305,7 +305,10 @@ mod tests {
         missing.extend_from_slice(&chunks[..chunks.len() - 1]);
         missing.push(DesignOp::Commit);
         cases.push(("chunk missing", missing, UploadStatus::Missing));
-        let mut past = vec![DesignOp::Hold, DesignOp::Begin { total_len: 40, crc, fingerprint: NEW_FP }];
+        let mut past = vec![
+            DesignOp::Hold,
+            DesignOp::Begin { total_len: (DESIGN_CHUNK + DESIGN_CHUNK / 2) as u32, crc, fingerprint: NEW_FP },
+        ];
         past.extend_from_slice(&chunks[..2]);
         cases.push(("chunk past the announced length", past, UploadStatus::Oversize));
         let mut bad_crc = vec![DesignOp::Hold, DesignOp::Begin { total_len, crc: crc ^ 1, fingerprint: NEW_FP }];

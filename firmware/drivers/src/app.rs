@@ -10,7 +10,7 @@
 
 use crate::ad7606::Ad7606Config;
 use crate::control::{Command, Measurement, StepController};
-use controller_core::protocol::{encode_actuator, SensorFrame};
+use controller_core::protocol::{encode_actuator, encode_design_reply, DesignReply, SensorFrame};
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
 use controller_core::{Controller, ControllerConfig, Reply};
 
@@ -22,7 +22,7 @@ pub const TELEMETRY_EVERY: u32 = 10;
 pub struct CoreController<const N: usize, const R: usize> {
     pub ctl: Controller<N, R>,
     /// The answer to the last design frame, sent in the next period's telemetry slot.
-    pending: Option<Reply>,
+    pending: Option<DesignReply>,
 }
 
 impl<const N: usize, const R: usize> CoreController<N, R> {
@@ -58,7 +58,7 @@ impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
         let a = self.ctl.step_period(&sensor_frame(m));
         let n = if let Some(reply) = self.pending.take() {
             // a design upload waits for each answer, so it goes out first, in place of this period's telemetry
-            Controller::<N, R>::encode_reply(&reply, tx).unwrap_or(0)
+            encode_design_reply(&reply, tx).unwrap_or(0)
         } else if m.seq % TELEMETRY_EVERY == 0 {
             encode_actuator(&a, tx).unwrap_or(0)
         } else {
@@ -71,7 +71,7 @@ impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
         for &b in bytes {
             // The answer to a config frame (the configuration in force) is not sent back: the next telemetry
             // frame shows the law in force and any CONFIG fault. A design frame's answer is (the uploader paces on it).
-            if let Some(Ok(reply @ Reply::Design(_))) = self.ctl.push_byte(b) {
+            if let Some(Ok(Reply::Design(reply))) = self.ctl.push_byte(b) {
                 self.pending = Some(reply);
             }
         }
