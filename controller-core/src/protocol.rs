@@ -22,13 +22,40 @@ use crate::blob::{CRC32, CRC_LEN};
 use crate::law::{LawGains, LawKind};
 use crate::supervisor::{Faults, Mode};
 
-/// Protocol version carried in every frame.
-/// 2: `LawKind::Limit` and the limit law's gains in `LawGains` (the config frame grew by three f32).
-/// 3: design upload frames ([`DesignFrame`], [`DesignReply`]).
-pub const PROTOCOL_VERSION: u8 = 3;
+/// The schema key of the protocol: a 64-bit FNV-1a hash (postcard-schema's `Key`) of the complete schema of every
+/// frame type, in wire order (field names, types, order, enum variants). Any change of any frame type changes it,
+/// so no changed type can keep an old version; `schema_key_is_pinned` makes the change visible in review.
+pub const SCHEMA_KEY: [u8; 8] = postcard_schema::key::Key::for_path::<(
+    FrameKind,
+    SensorFrame,
+    ActuatorFrame,
+    ConfigFrame,
+    DesignFrame,
+    DesignReply,
+)>("mrsfd/protocol")
+.to_bytes();
+
+/// Protocol version carried in every frame: derived from [`SCHEMA_KEY`] (its bytes XOR-folded, 0 avoided), so
+/// peers built from different frame types refuse each other's frames. A fold can collide (1 in 255); the
+/// fingerprint of a design carries the whole key.
+pub const PROTOCOL_VERSION: u8 = fold_key(SCHEMA_KEY);
+
+const fn fold_key(key: [u8; 8]) -> u8 {
+    let mut v = 0u8;
+    let mut i = 0;
+    while i < key.len() {
+        v ^= key[i];
+        i += 1;
+    }
+    if v == 0 {
+        1
+    } else {
+        v
+    }
+}
 
 /// What a frame carries (the second byte of every frame).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum FrameKind {
@@ -42,7 +69,7 @@ pub enum FrameKind {
 }
 
 /// One sampling instant of the measurements (SI).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct SensorFrame {
     /// Sender's frame counter (wrapping).
@@ -60,7 +87,7 @@ pub struct SensorFrame {
 }
 
 /// Diagnostics the controller reports with each command.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Diagnostics {
     /// Estimated `rho = x^2 + y^2` of the disc, m^2.
@@ -74,7 +101,7 @@ pub struct Diagnostics {
 }
 
 /// The controller's answer to a sensor frame (or a watchdog tick).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ActuatorFrame {
     /// Controller's frame counter (wrapping).
@@ -93,7 +120,7 @@ pub struct ActuatorFrame {
 }
 
 /// What a config frame asks for.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum ConfigOp {
@@ -105,7 +132,7 @@ pub enum ConfigOp {
 }
 
 /// Hello / configuration frame (either direction).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct ConfigFrame {
     /// Sender's frame counter (wrapping).
@@ -124,7 +151,7 @@ pub const DESIGN_CHUNK: usize = 16;
 pub const FINGERPRINT_LEN: usize = 16;
 
 /// One step of a design upload (see [`crate::upload`] for the rules).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum DesignOp {
     /// Report the active design (no change).
@@ -142,7 +169,7 @@ pub enum DesignOp {
 }
 
 /// Host -> controller design frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct DesignFrame {
     /// Sender's frame counter (wrapping).
@@ -151,7 +178,7 @@ pub struct DesignFrame {
 }
 
 /// What became of a design frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum UploadStatus {
@@ -179,7 +206,7 @@ pub enum UploadStatus {
 }
 
 /// Controller -> host answer to a design frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct DesignReply {
     /// Controller's frame counter (wrapping).
@@ -524,6 +551,44 @@ mod tests {
             gains: LawGains::default(),
             safe_current_a: 1.0,
         }
+    }
+
+    /// The pin of the wire schema. When this fails, a frame type changed: the version byte and every design
+    /// fingerprint changed with it. Update the pin and run `cargo xtask regen` (the built-in design's fingerprint),
+    /// and regenerate the fuzz corpora (`host-sim faults --corpus`).
+    #[test]
+    fn schema_key_is_pinned() {
+        assert_eq!((SCHEMA_KEY, PROTOCOL_VERSION), (PINNED_KEY, PINNED_VERSION), "{SCHEMA_KEY:02x?}");
+    }
+
+    const PINNED_KEY: [u8; 8] = [0x8c, 0x48, 0xd9, 0x2f, 0x0d, 0x49, 0x0e, 0x39];
+    const PINNED_VERSION: u8 = 65;
+
+    /// The key sees a field's type, its name and the field order, not just the byte layout.
+    #[test]
+    fn the_schema_key_changes_with_any_field() {
+        #[derive(postcard_schema::Schema)]
+        #[allow(dead_code)]
+        struct A {
+            seq: u32,
+            x_m: f32,
+        }
+        #[derive(postcard_schema::Schema)]
+        #[allow(dead_code)]
+        struct B {
+            seq: u32,
+            x_m: f64,
+        }
+        #[derive(postcard_schema::Schema)]
+        #[allow(dead_code)]
+        struct C {
+            x_m: f32,
+            seq: u32,
+        }
+        let key = |k: postcard_schema::key::Key| k.to_bytes();
+        let a = key(postcard_schema::key::Key::for_path::<A>("p"));
+        assert_ne!(a, key(postcard_schema::key::Key::for_path::<B>("p")));
+        assert_ne!(a, key(postcard_schema::key::Key::for_path::<C>("p")));
     }
 
     #[test]

@@ -57,7 +57,7 @@ use crate::protocol::SensorFrame;
 use crate::{check_non_negative, check_positive, ParamError};
 
 /// Operating mode reported in every actuator frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum Mode {
@@ -73,7 +73,7 @@ pub enum Mode {
 }
 
 /// Fault flags (bit set); the reasons the safe current is applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub struct Faults(pub u16);
 

@@ -66,7 +66,7 @@ pub fn design_rust(d: &Design) -> String {
          //! The identity of the built-in design: the fingerprint of the built-in rig (rotor/rotor-default.toml) with\n\
          //! the default design settings, and the design's summary (states, retained frequencies, fidelity).\n\
          #![cfg_attr(rustfmt, rustfmt::skip)]\n\n\
-         /// First 16 bytes of the SHA-256 of the protocol version, the canonical rig and the design settings.\n\
+         /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.\n\
          pub const FINGERPRINT: [u8; 16] = [{bytes}];\n\n\
          /// `design.json` of the built-in design.\n\
          pub const SUMMARY_JSON: &str = r#\"{json}\"#;\n"

@@ -6,7 +6,7 @@
 //!                         -> controller configuration (geometry, actuator map, period, supervisor limits)
 //! ```
 //!
-//! The **fingerprint** is the first 16 bytes of the SHA-256 of the protocol version, the canonical merged rig (its
+//! The **fingerprint** is the first 16 bytes of the SHA-256 of the protocol's schema key, the canonical merged rig (its
 //! complete TOML as `RotorSpec::to_toml` prints it: key order and number format fixed, comments gone) and the
 //! design settings. Two rigs that differ in any value get different fingerprints; the same rig from two files
 //! that spell it differently gets the same one. Everything downstream (SIL commands, PIL, the board) refuses a
@@ -98,7 +98,7 @@ impl DesignSettings {
 pub fn fingerprint(spec: &RotorSpec, settings: &DesignSettings) -> Fingerprint {
     let mut h = Sha256::new();
     h.update(b"mrsfd-design\0");
-    h.update([controller_core::protocol::PROTOCOL_VERSION]);
+    h.update(controller_core::protocol::SCHEMA_KEY);
     h.update(spec.to_toml().as_bytes());
     h.update(b"\0");
     h.update(serde_json::to_string(settings).unwrap_or_default().as_bytes());

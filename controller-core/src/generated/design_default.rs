@@ -3,12 +3,12 @@
 //! the default design settings, and the design's summary (states, retained frequencies, fidelity).
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
-/// First 16 bytes of the SHA-256 of the protocol version, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0xfb, 0x4f, 0xcd, 0x70, 0x70, 0xa3, 0xe7, 0x1b, 0x25, 0xe4, 0xe6, 0x86, 0x79, 0x48, 0xff, 0x94];
+/// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
+pub const FINGERPRINT: [u8; 16] = [0xb1, 0x08, 0xb0, 0xcf, 0x5f, 0x26, 0x9b, 0x17, 0xf0, 0xbc, 0xb4, 0xa9, 0xd1, 0x37, 0xaa, 0x87];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "fb4fcd7070a3e71b25e4e6867948ff94",
+  "fingerprint": "b108b0cf5f269b17f0bcb4a9d137aa87",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,

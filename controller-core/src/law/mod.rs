@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::{check_non_negative, check_positive, ParamError};
 
 /// Which law drives the coil.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[repr(u8)]
 pub enum LawKind {
@@ -69,7 +69,7 @@ impl LawKind {
 }
 
 /// Gains of every law (SI). Defaults: paper Tables 3 (FL), 4 (SMC), 5 (fuzzy); baselines and guards are ours.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 #[serde(deny_unknown_fields)]
 pub struct LawGains {

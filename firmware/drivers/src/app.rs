@@ -77,3 +77,63 @@ impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::keyphasor::ShaftState;
+    use controller_core::design::{self, DesignConfig, DesignParts, ProbeChain, DESIGN_MAX};
+    use controller_core::generated::{design_default, BUILTIN_MODEL_BLOB, BUILTIN_TS_BLOB};
+    use controller_core::protocol::{decode_design_reply, encode_design, UploadStatus, FRAME_MAX};
+    use controller_core::MaxController;
+
+    fn measurement(seq: u32) -> Measurement {
+        Measurement {
+            seq,
+            time_us: 100 * u64::from(seq),
+            probes_m: [5e-5, -2e-5, 1e-5, 3e-5],
+            coil_current_a: 1.0,
+            sample_ok: true,
+            shaft: ShaftState { speed_rad_s: 104.7, angle_rad: 0.0, valid: true },
+        }
+    }
+
+    /// The board wiring answers every design frame in the next period's telemetry slot, so a host uploads a design
+    /// over the serial link frame by frame; at the commit the board runs the new design.
+    #[test]
+    fn a_design_uploads_over_the_serial_link_and_each_frame_is_answered() {
+        let mut c = CoreController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
+        let new_fp = [0x5a; 16];
+        let parts = DesignParts {
+            fingerprint: new_fp,
+            config: DesignConfig {
+                controller: ControllerConfig::default(),
+                probes: ProbeChain { probe_sensitivity_v_per_m: 7870.0, current_sense_v_per_a: 4.0 },
+            },
+            model_blob: BUILTIN_MODEL_BLOB,
+            ts_blob: BUILTIN_TS_BLOB,
+        };
+        let mut blob = [0u8; DESIGN_MAX];
+        let n = design::encode(&parts, &mut blob).unwrap();
+        let (mut tx, mut frame) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+        let mut seq = 0;
+        let mut replies = 0;
+        for f in controller_core::upload::frames(&blob[..n], new_fp, 0) {
+            let len = encode_design(&f, &mut frame).unwrap();
+            c.receive(&frame[..len]);
+            let (cmd, out) = c.step(&measurement(seq), &mut tx);
+            seq += 1;
+            let r = decode_design_reply(&tx[..out]).expect("the period's slot carries the design reply");
+            assert_eq!((r.ack_seq, r.status), (f.seq, UploadStatus::Ok), "{:?}", f.op);
+            assert!(cmd.current_a.is_finite());
+            replies += 1;
+        }
+        assert!(replies > 100, "a design is many frames ({replies})");
+        assert_eq!(c.ctl.fingerprint(), new_fp);
+        assert_ne!(new_fp, design_default::FINGERPRINT);
+        // with nothing pending the slot is telemetry again (every TELEMETRY_EVERY periods)
+        let at = (seq / TELEMETRY_EVERY + 1) * TELEMETRY_EVERY;
+        let (_, out) = c.step(&measurement(at), &mut tx);
+        assert!(controller_core::protocol::decode_actuator(&tx[..out]).is_ok());
+    }
+}
