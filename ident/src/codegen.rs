@@ -15,11 +15,6 @@ pub const RUST_FILE: &str = "ts_default.rs";
 pub const BLOB_FILE: &str = "ts_default.postcard";
 pub const MOD_LINE: &str = "pub mod ts_default;";
 
-/// `controller-core/src/generated/` of this workspace (the committed built-in design).
-pub fn generated_dir() -> PathBuf {
-    PathBuf::from(controller_core::generated::DIR)
-}
-
 /// Shortest round-trip form of an f32, always with a decimal point or exponent so it reads as a float literal.
 fn lit(v: f32) -> String {
     let s = format!("{v:?}");

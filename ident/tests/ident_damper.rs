@@ -107,7 +107,7 @@ fn json_report_has_exactly_the_issue_shape() {
 #[test]
 fn generated_files_are_up_to_date() {
     let id = default_identification();
-    let dir = codegen::generated_dir();
+    let dir = std::path::Path::new(controller_core::generated::DIR);
     let hint = format!("stale: regenerate with `{}`", codegen::COMMAND);
     let committed = std::fs::read_to_string(dir.join(RUST_FILE)).expect("ts_default.rs exists");
     assert!(committed == codegen::rust_text(id), "{RUST_FILE} is {hint}");

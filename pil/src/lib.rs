@@ -19,11 +19,7 @@ use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
 use rotor::spec::RotorSpec;
 use serde::Serialize;
 
-/// A law by its name (the core's one map, [`LawKind::from_name`]); the error lists every name.
-pub fn parse_law(name: &str) -> Result<LawKind, String> {
-    LawKind::from_name(name)
-        .ok_or_else(|| format!("unknown law `{name}`; expected one of {}", LawKind::NAMES.join(", ")))
-}
+use host_sim::sil::parse_law;
 
 #[derive(Debug, clap::Args)]
 pub struct PilArgs {

@@ -52,11 +52,6 @@ pub fn design_if(spec: &RotorSpec, fp: Fingerprint) -> Result<Option<Design>, De
     }))
 }
 
-/// `controller-core/src/generated/` of this workspace (the committed built-in design).
-pub fn generated_dir() -> PathBuf {
-    PathBuf::from(controller_core::generated::DIR)
-}
-
 /// Generated `design_default.rs` for a design of the built-in rig.
 pub fn design_rust(d: &Design) -> String {
     let bytes = d.fingerprint.0.iter().map(|b| format!("0x{b:02x}")).collect::<Vec<_>>().join(", ");

@@ -174,7 +174,7 @@ fn run(cli: Cli) -> Result<()> {
             if cli.spec.is_some() {
                 bail!("`regen` designs the built-in rig only; `--config` is for `design`");
             }
-            let dir = reduced_model::builtin::generated_dir();
+            let dir = std::path::Path::new(controller_core::generated::DIR);
             if check {
                 let tmp = std::env::temp_dir().join(format!("mrsfd-regen-check-{}", std::process::id()));
                 std::fs::create_dir_all(&tmp)?;
@@ -193,7 +193,7 @@ fn run(cli: Cli) -> Result<()> {
                 }
                 println!("the built-in design in {} is up to date", dir.display());
             } else {
-                for f in reduced_model::builtin::regenerate(&dir)? {
+                for f in reduced_model::builtin::regenerate(dir)? {
                     println!("wrote {}", f.display());
                 }
             }

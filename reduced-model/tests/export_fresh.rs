@@ -4,7 +4,11 @@
 
 use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
 use controller_core::model::{ReducedModel, ReducedModelData};
-use reduced_model::builtin::{generated_dir, REGEN_COMMAND};
+use reduced_model::builtin::REGEN_COMMAND;
+
+fn generated_dir() -> &'static std::path::Path {
+    std::path::Path::new(controller_core::generated::DIR)
+}
 use reduced_model::export::{export, to_data, HEADER};
 use rotor::spec::RotorSpec;
 

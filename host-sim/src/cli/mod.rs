@@ -83,12 +83,7 @@ pub struct RotorArgs {
     pub damper_viscosity_pa_s: Option<f64>,
 }
 
-/// A law by its name (the core's one map, `LawKind::from_name`); the error lists every name.
-pub fn parse_law(name: &str) -> Result<controller_core::law::LawKind, String> {
-    use controller_core::law::LawKind;
-    LawKind::from_name(name)
-        .ok_or_else(|| format!("unknown law `{name}`; expected one of {}", LawKind::NAMES.join(", ")))
-}
+pub use host_sim::sil::parse_law;
 
 /// The built-in rotor, or the built-in rotor with the `--config` overrides merged in.
 pub fn load_spec(config: &Option<PathBuf>) -> anyhow::Result<RotorSpec> {

@@ -8,6 +8,13 @@
 //! formulation on the plant's true state, so the cost of the reduced model and the observer is visible.
 
 pub mod actuator;
+/// A law by its name (the core's one map, `LawKind::from_name`) for a command line; the error lists every name.
+pub fn parse_law(name: &str) -> Result<controller_core::law::LawKind, String> {
+    use controller_core::law::LawKind;
+    LawKind::from_name(name)
+        .ok_or_else(|| format!("unknown law `{name}`; expected one of {}", LawKind::NAMES.join(", ")))
+}
+
 pub mod cases;
 pub mod experiments;
 pub mod link;
