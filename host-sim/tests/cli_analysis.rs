@@ -95,3 +95,29 @@ fn bad_input_is_an_error_not_a_panic() {
         assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
     }
 }
+
+/// Without `--max-rpm` the unbalance sweep covers the critical speeds near the operating range with margin: the
+/// response peak (the first critical, found independently by `critical`) lies inside the sweep, not at its end.
+#[test]
+fn unbalance_picks_its_range_from_the_critical_speeds() {
+    let out = host_sim(&["unbalance", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows = v["response"].as_array().unwrap();
+    let rpm = |r: &serde_json::Value| r["rpm"].as_f64().unwrap();
+    let amp = |r: &serde_json::Value| r["disc_major_um"].as_f64().unwrap();
+    let peak = rows.iter().max_by(|a, b| amp(a).total_cmp(&amp(b))).unwrap();
+    let top = rpm(rows.last().unwrap());
+    let dir = std::env::temp_dir().join(format!("crit-out-{}", std::process::id()));
+    let out = host_sim(&["critical", "--max-rpm", &top.to_string(), "--out", dir.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("critical.csv")).unwrap();
+    let first: f64 = csv.lines().nth(1).unwrap().split(',').nth(2).unwrap().parse().unwrap();
+    assert!(csv.starts_with("mode,whirl,speed_rpm,"), "{csv}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("critical.json")).unwrap()).unwrap();
+    assert!(json.is_object());
+    assert!(top >= 1.4 * first, "the sweep ends at {top} rpm, the first critical is at {first} rpm");
+    assert!((rpm(peak) - first).abs() < 0.05 * first, "peak at {} rpm vs critical {first} rpm", rpm(peak));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,14 +1,17 @@
-//! `host-sim unbalance --max-rpm R [--out DIR] [--json]`: linear unbalance response against speed.
+//! `host-sim unbalance [--max-rpm R] [--out DIR] [--json]`: linear unbalance response against speed. Without
+//! `--max-rpm` the range is chosen from the rotor's critical speeds: 1.5 times the highest critical speed up to
+//! three times the operating speed (or twice the operating speed when there is none), so every critical speed near
+//! the operating range is inside the sweep with margin beyond it.
 
-use super::{emit, prepare_out_dir, speed_grid, RotorArgs};
+use super::{emit, load_spec, prepare_out_dir, speed_grid, RotorArgs};
 use rotor::spec::run_limits::UNBALANCE_POINTS;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Highest speed, rpm.
+    /// Highest speed, rpm (default: from the critical speeds, see the command's doc).
     #[arg(long)]
-    pub max_rpm: f64,
+    pub max_rpm: Option<f64>,
     /// Number of speeds from 0 to the maximum.
     #[arg(long, default_value_t = 401)]
     pub points: usize,
@@ -23,13 +26,33 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
-    let speeds = speed_grid(a.max_rpm, a.points, UNBALANCE_POINTS)?;
+    // the flags first: a bad --points or --out fails before the eigen-solves of the default range
+    if let Some(rpm) = a.max_rpm {
+        speed_grid(rpm, a.points, UNBALANCE_POINTS)?;
+    }
+    UNBALANCE_POINTS.check_count(a.points)?;
     if let Some(dir) = &a.out {
         prepare_out_dir("--out", dir)?;
     }
-    let res = a.rotor.linear_rotor()?.unbalance_sweep(&speeds)?;
+    let lr = a.rotor.linear_rotor()?;
+    let max_rpm = match a.max_rpm {
+        Some(rpm) => rpm,
+        None => default_max_rpm(&lr, load_spec(&a.rotor.config)?.operation.speed_rpm)?,
+    };
+    let speeds = speed_grid(max_rpm, a.points, UNBALANCE_POINTS)?;
+    let res = lr.unbalance_sweep(&speeds)?;
     if let Some(dir) = &a.out {
         res.write_all(dir)?;
     }
     emit(a.json, || res.to_json(), || res.table())
+}
+
+/// 1.5 x the highest critical speed up to 3 x the operating speed, else 2 x the operating speed; rounded up to
+/// 100 rpm and kept within the `--max-rpm` bound.
+fn default_max_rpm(lr: &rotor::analysis::LinearRotor, operating_rpm: f64) -> anyhow::Result<f64> {
+    let search = rotor::spec::run_limits::MAX_RPM_FLAG.max.min(3.0 * operating_rpm.max(100.0));
+    let crit = lr.critical_speeds(search, 21)?;
+    let top = crit.critical_speeds_rpm.iter().map(|c| c.rpm).fold(f64::NAN, f64::max);
+    let raw = if top.is_finite() { 1.5 * top } else { 2.0 * operating_rpm };
+    Ok(((raw / 100.0).ceil() * 100.0).clamp(100.0, rotor::spec::run_limits::MAX_RPM_FLAG.max))
 }
