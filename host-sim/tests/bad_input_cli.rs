@@ -133,6 +133,19 @@ fn generate() -> Vec<Line> {
             [vec![(FROM_RPM, false), (TO_RPM, false), (RATE_RPM_S, false)], sil.to_vec()].concat(),
         ),
         (vec!["faults", "--duration-s", "0.05", "--classes", "none"], vec![(RUN_RPM, false), (DURATION_S, false)]),
+        (
+            vec!["step", "--duration-s", "0.5", "--at-s", "0.3", "--window-rev", "2"],
+            vec![(UNBALANCE_FACTOR, false), (AT_S, false)],
+        ),
+        (
+            vec!["compare", "--duration-s", "0.1", "--window-rev", "1", "--laws", "limit"],
+            vec![
+                (LIMIT_UM, false),
+                (LIMIT_ATTACK_GAIN, false),
+                (LIMIT_RELEASE_GAIN, false),
+                (LIMIT_BASE_VISCOSITY_PA_S, false),
+            ],
+        ),
     ];
     let mut lines = Vec::new();
     for (base, flags) in &table {
@@ -166,6 +179,8 @@ fn generate() -> Vec<Line> {
         (vec!["robustness", "--param", "length", "--alpha", ""], vec!["--alpha"]),
         (vec!["robustness", "--param", "bogus"], vec!["--param"]),
         (vec!["faults", "--classes", "bogus"], vec!["--classes"]),
+        (vec!["step", "--duration-s", "0.5", "--at-s", "0.5"], vec!["--at-s"]),
+        (vec!["step", "--duration-s", "3", "--at-s", "0.01", "--window-rev", "10"], vec!["--at-s"]),
         (vec!["modal", "--rpm", "1000", "--bogus", "1"], vec!["--bogus"]),
     ] {
         lines.push(Line { args: s(&args), names: s(&names) });

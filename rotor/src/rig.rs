@@ -13,7 +13,13 @@ use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
 use controller_core::ControllerConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::spec::{RotorSpec, SpecError};
+use crate::spec::{
+    Num, RotorSpec, SpecError, ADC_BITS, ADC_RANGE, COIL_INDUCTANCE, COIL_LAG, COIL_RESISTANCE, COMMAND_TIMEOUT,
+    CURRENT_NOISE, CURRENT_SENSE, FLUID_LAG, I_MAX, K_MU, PROBE_NOISE, PROBE_RANGE, PROBE_SENSITIVITY,
+    SUP_CURRENT_MARGIN, SUP_CURRENT_TRACKING, SUP_CURRENT_WINDOW, SUP_MAX_MISSING, SUP_PROBE_JUMP, SUP_PROBE_STUCK,
+    SUP_PROBE_STUCK_SPEED, SUP_RECOVERY, SUP_RESYNC, SUP_SAFE_CURRENT_MIN, SUP_SPEED_MAX, SUP_SPEED_RATE,
+    SUP_SPEED_TOLERANCE, SUP_WATCHDOG,
+};
 
 /// Probe, ADC and shunt settings (API 670 class eddy-current probes, an AD7606 class ADC in the default rig).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -45,33 +51,15 @@ impl Default for SensorSettings {
     }
 }
 
-fn positive(name: &str, v: f64) -> Result<(), SpecError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::invalid(name, v, "a finite value > 0"))
-    }
-}
-
-fn non_negative(name: &str, v: f64) -> Result<(), SpecError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(SpecError::invalid(name, v, "a finite value >= 0"))
-    }
-}
-
 impl SensorSettings {
     pub fn validate(&self) -> Result<(), SpecError> {
-        positive("sensors.probe_sensitivity_v_per_m", self.probe_sensitivity_v_per_m)?;
-        positive("sensors.probe_range_m", self.probe_range_m)?;
-        non_negative("sensors.probe_noise_rms_m", self.probe_noise_rms_m)?;
-        if !(2..=24).contains(&self.adc_bits) {
-            return Err(SpecError::invalid("sensors.adc_bits", self.adc_bits, "2 ..= 24"));
-        }
-        positive("sensors.adc_range_v", self.adc_range_v)?;
-        positive("sensors.current_sense_v_per_a", self.current_sense_v_per_a)?;
-        non_negative("sensors.current_noise_rms_a", self.current_noise_rms_a)
+        PROBE_SENSITIVITY.check(self.probe_sensitivity_v_per_m)?;
+        PROBE_RANGE.check(self.probe_range_m)?;
+        PROBE_NOISE.check(self.probe_noise_rms_m)?;
+        ADC_BITS.check_count(self.adc_bits as usize)?;
+        ADC_RANGE.check(self.adc_range_v)?;
+        CURRENT_SENSE.check(self.current_sense_v_per_a)?;
+        CURRENT_NOISE.check(self.current_noise_rms_a)
     }
 
     /// One ADC LSB in volts (bipolar converter spanning `2 * adc_range_v`).
@@ -134,24 +122,18 @@ impl ActuatorSettings {
     }
 
     pub fn validate(&self) -> Result<(), SpecError> {
-        positive("actuator.k_mu_pa_s_per_a", self.k_mu_pa_s_per_a)?;
-        positive("actuator.i_max_a", self.i_max_a)?;
-        non_negative("actuator.coil_resistance_ohm", self.coil_resistance_ohm)?;
-        non_negative("actuator.coil_inductance_h", self.coil_inductance_h)?;
-        non_negative("actuator.coil_lag_s", self.coil_lag_s)?;
-        non_negative("actuator.fluid_lag_s", self.fluid_lag_s)?;
-        if !(1..=1000).contains(&self.command_timeout_periods) {
-            return Err(SpecError::invalid(
-                "actuator.command_timeout_periods",
-                self.command_timeout_periods,
-                "1 ..= 1000",
-            ));
-        }
+        K_MU.check(self.k_mu_pa_s_per_a)?;
+        I_MAX.check(self.i_max_a)?;
+        COIL_RESISTANCE.check(self.coil_resistance_ohm)?;
+        COIL_INDUCTANCE.check(self.coil_inductance_h)?;
+        COIL_LAG.check(self.coil_lag_s)?;
+        FLUID_LAG.check(self.fluid_lag_s)?;
+        COMMAND_TIMEOUT.check_count(self.command_timeout_periods as usize)?;
         if !(self.safe_current_a.is_finite() && (0.0..=self.i_max_a).contains(&self.safe_current_a)) {
             return Err(SpecError::invalid(
                 "actuator.safe_current_a",
-                self.safe_current_a,
-                "a finite value in [0, actuator.i_max_a]",
+                Num(self.safe_current_a),
+                format!("a finite number in [0, {}] A (0 to actuator.i_max_a)", Num(self.i_max_a)),
             ));
         }
         Ok(())
@@ -188,6 +170,25 @@ pub struct SupervisorLimits {
     pub current_window_periods: u32,
     pub current_tracking_a: f32,
     pub resync_frames: u32,
+}
+
+impl SupervisorLimits {
+    pub fn validate(&self) -> Result<(), SpecError> {
+        SUP_SPEED_MAX.check(f64::from(self.speed_max_rad_s))?;
+        SUP_CURRENT_MARGIN.check(f64::from(self.current_margin_a))?;
+        SUP_SAFE_CURRENT_MIN.check(f64::from(self.safe_current_min_a))?;
+        SUP_WATCHDOG.check_count(self.watchdog_periods as usize)?;
+        SUP_MAX_MISSING.check_count(self.max_missing_frames as usize)?;
+        SUP_RECOVERY.check_count(self.recovery_frames as usize)?;
+        SUP_SPEED_RATE.check(f64::from(self.speed_rate_max_rad_s2))?;
+        SUP_SPEED_TOLERANCE.check(f64::from(self.speed_tolerance_rad_s))?;
+        SUP_PROBE_JUMP.check(f64::from(self.probe_jump_max_m))?;
+        SUP_PROBE_STUCK.check_count(self.probe_stuck_frames as usize)?;
+        SUP_PROBE_STUCK_SPEED.check(f64::from(self.probe_stuck_min_speed_rad_s))?;
+        SUP_CURRENT_WINDOW.check_count(self.current_window_periods as usize)?;
+        SUP_CURRENT_TRACKING.check(f64::from(self.current_tracking_a))?;
+        SUP_RESYNC.check_count(self.resync_frames as usize)
+    }
 }
 
 /// `[controller]`: which law runs, its gains, the control period and the supervisor's limits.
@@ -276,12 +277,28 @@ impl ControllerSpec {
     }
 
     pub fn validate(&self, spec: &RotorSpec) -> Result<(), SpecError> {
+        self.supervisor.validate()?;
+        let floor_a = f64::from(self.supervisor.safe_current_min_a);
+        if spec.actuator.safe_current_a < floor_a {
+            return Err(SpecError::invalid(
+                "actuator.safe_current_a",
+                Num(spec.actuator.safe_current_a),
+                format!(
+                    "at least controller.supervisor.safe_current_min_a = {} A (the build's floor for the safe current)",
+                    Num(floor_a)
+                ),
+            ));
+        }
         let (lo, hi) = PERIOD_US_RANGE;
         if !(self.period_us.is_finite() && (lo..=hi).contains(&self.period_us)) {
-            return Err(SpecError::invalid("controller.period_us", self.period_us, format!("{lo} ..= {hi} us")));
+            return Err(SpecError::invalid(
+                "controller.period_us",
+                Num(self.period_us),
+                format!("a finite number in [{}, {}] us", Num(lo), Num(hi)),
+            ));
         }
         if (self.period_us - self.period_us.round()).abs() > 1e-9 {
-            return Err(SpecError::invalid("controller.period_us", self.period_us, "a whole number of us"));
+            return Err(SpecError::invalid("controller.period_us", Num(self.period_us), "a whole number of us"));
         }
         self.controller_config(spec).map(|_| ())
     }

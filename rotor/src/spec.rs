@@ -752,6 +752,59 @@ pub const STEPS_PER_REVOLUTION: Bound =
     Bound::new("integration.steps_per_revolution", MIN_STEPS_PER_REVOLUTION as f64, 1.0e6, "");
 pub const STEADY_WINDOW_REVOLUTIONS: Bound = Bound::new("integration.steady_window_revolutions", 1.0, 1.0e4, "");
 
+// Measurement chain and actuator: any industrial or lab proximity-probe chain and coil driver, so that a unit
+// slip (mm for m, mA for A) or an exponent typo is refused instead of turning into an overflowed supervisor range
+// or a driver that never follows its command.
+
+/// 0.1 V/mm (a long-range probe) to 1000 V/mm (a capacitive micro-probe).
+pub const PROBE_SENSITIVITY: Bound = Bound::new("sensors.probe_sensitivity_v_per_m", 100.0, 1.0e6, "V/m");
+/// 10 um (capacitive) to 50 mm (long-range eddy current or laser).
+pub const PROBE_RANGE: Bound = Bound::new("sensors.probe_range_m", 1.0e-5, 0.05, "m");
+/// 100 um RMS is already a broken cable; the orbit of interest is ~100 um.
+pub const PROBE_NOISE: Bound = Bound::new("sensors.probe_noise_rms_m", 0.0, 1.0e-4, "m");
+pub const ADC_BITS: Bound = Bound::new("sensors.adc_bits", 2.0, 24.0, "");
+pub const ADC_RANGE: Bound = Bound::new("sensors.adc_range_v", 0.1, 100.0, "V");
+pub const CURRENT_SENSE: Bound = Bound::new("sensors.current_sense_v_per_a", 0.01, 100.0, "V/A");
+pub const CURRENT_NOISE: Bound = Bound::new("sensors.current_noise_rms_a", 0.0, 1.0, "A");
+/// MR fluids give ~0.01-10 Pa s per A in a squeeze-film coil.
+pub const K_MU: Bound = Bound::new("actuator.k_mu_pa_s_per_a", 1.0e-4, 100.0, "Pa s/A");
+/// A 10 mA lab coil to a 100 A industrial driver.
+pub const I_MAX: Bound = Bound::new("actuator.i_max_a", 0.01, 100.0, "A");
+pub const COIL_RESISTANCE: Bound = Bound::new("actuator.coil_resistance_ohm", 0.0, 1.0e4, "ohm");
+pub const COIL_INDUCTANCE: Bound = Bound::new("actuator.coil_inductance_h", 0.0, 100.0, "H");
+/// A lag of a second or more is not a semi-active damper at rotor speeds.
+pub const COIL_LAG: Bound = Bound::new("actuator.coil_lag_s", 0.0, 1.0, "s");
+pub const FLUID_LAG: Bound = Bound::new("actuator.fluid_lag_s", 0.0, 1.0, "s");
+pub const COMMAND_TIMEOUT: Bound = Bound::new("actuator.command_timeout_periods", 1.0, 1000.0, "");
+
+// The supervisor's limits: the core checks only their signs, so a rig could set an over-speed trip above any
+// speed the CLI runs or a probe-jump limit wider than the probe range and never trip at all.
+
+/// The over-speed trip, up to the largest speed anywhere ([`MAX_RPM`] in rad/s).
+pub const SUP_SPEED_MAX: Bound =
+    Bound::new("controller.supervisor.speed_max_rad_s", 1.0, MAX_RPM * std::f64::consts::PI / 30.0, "rad/s");
+pub const SUP_CURRENT_MARGIN: Bound = Bound::new("controller.supervisor.current_margin_a", 0.0, 10.0, "A");
+pub const SUP_SAFE_CURRENT_MIN: Bound = Bound::new("controller.supervisor.safe_current_min_a", 0.0, 100.0, "A");
+pub const SUP_WATCHDOG: Bound = Bound::new("controller.supervisor.watchdog_periods", 1.0, 10_000.0, "");
+pub const SUP_MAX_MISSING: Bound = Bound::new("controller.supervisor.max_missing_frames", 0.0, 1000.0, "");
+pub const SUP_RECOVERY: Bound = Bound::new("controller.supervisor.recovery_frames", 1.0, 1.0e6, "");
+/// Up to ten times the fastest run-up the CLI accepts (1e5 rpm/s is ~1e4 rad/s^2).
+pub const SUP_SPEED_RATE: Bound = Bound::new("controller.supervisor.speed_rate_max_rad_s2", 1.0e-3, 1.0e5, "rad/s^2");
+pub const SUP_SPEED_TOLERANCE: Bound = Bound::new("controller.supervisor.speed_tolerance_rad_s", 0.0, 1000.0, "rad/s");
+/// At most the widest probe range: a larger jump limit can never trip.
+pub const SUP_PROBE_JUMP: Bound = Bound::new("controller.supervisor.probe_jump_max_m", 1.0e-7, 0.05, "m");
+pub const SUP_PROBE_STUCK: Bound = Bound::new("controller.supervisor.probe_stuck_frames", 1.0, 1.0e6, "");
+pub const SUP_PROBE_STUCK_SPEED: Bound = Bound::new(
+    "controller.supervisor.probe_stuck_min_speed_rad_s",
+    0.0,
+    MAX_RPM * std::f64::consts::PI / 30.0,
+    "rad/s",
+);
+/// The core's window buffer holds 32 periods.
+pub const SUP_CURRENT_WINDOW: Bound = Bound::new("controller.supervisor.current_window_periods", 1.0, 32.0, "");
+pub const SUP_CURRENT_TRACKING: Bound = Bound::new("controller.supervisor.current_tracking_a", 0.0, 100.0, "A");
+pub const SUP_RESYNC: Bound = Bound::new("controller.supervisor.resync_frames", 2.0, 64.0, "");
+
 /// Every numeric rig bound, for documentation and for the bad-input tests that sample each field at its limits.
 pub const FIELD_BOUNDS: &[Bound] = &[
     SHAFT_LENGTH,
@@ -780,6 +833,34 @@ pub const FIELD_BOUNDS: &[Bound] = &[
     SPEED,
     STEPS_PER_REVOLUTION,
     STEADY_WINDOW_REVOLUTIONS,
+    PROBE_SENSITIVITY,
+    PROBE_RANGE,
+    PROBE_NOISE,
+    ADC_BITS,
+    ADC_RANGE,
+    CURRENT_SENSE,
+    CURRENT_NOISE,
+    K_MU,
+    I_MAX,
+    COIL_RESISTANCE,
+    COIL_INDUCTANCE,
+    COIL_LAG,
+    FLUID_LAG,
+    COMMAND_TIMEOUT,
+    SUP_SPEED_MAX,
+    SUP_CURRENT_MARGIN,
+    SUP_SAFE_CURRENT_MIN,
+    SUP_WATCHDOG,
+    SUP_MAX_MISSING,
+    SUP_RECOVERY,
+    SUP_SPEED_RATE,
+    SUP_SPEED_TOLERANCE,
+    SUP_PROBE_JUMP,
+    SUP_PROBE_STUCK,
+    SUP_PROBE_STUCK_SPEED,
+    SUP_CURRENT_WINDOW,
+    SUP_CURRENT_TRACKING,
+    SUP_RESYNC,
 ];
 
 /// Limits of the command-line runs, shared by every command that takes the flag.
@@ -821,6 +902,16 @@ pub mod run_limits {
     pub const CAMPBELL_POINTS: Bound = Bound::new("--points", 2.0, 2000.0, "");
     pub const GRID_POINTS: Bound = Bound::new("--grid-points", 3.0, 2000.0, "");
     pub const UNBALANCE_POINTS: Bound = Bound::new("--points", 2.0, 100_000.0, "");
+    /// The unbalance after a `step` over the one before: from removing it to a hundredfold (a lost blade).
+    pub const UNBALANCE_FACTOR: Bound = Bound::new("--unbalance-factor", 0.0, 100.0, "");
+    /// Time of the unbalance step after the closed loop starts; also before `--duration-s`.
+    pub const AT_S: Bound = Bound::new("--at-s", 1.0e-3, 3600.0, "s");
+    /// The `limit` law's setpoint: the core holds at most 10 mm.
+    pub const LIMIT_UM: Bound = Bound::new("--limit-um", 1.0, 1.0e4, "um");
+    /// The core's bound on the `limit` law's exponents.
+    pub const LIMIT_ATTACK_GAIN: Bound = Bound::new("--limit-attack-gain", 0.0, 4.0, "");
+    pub const LIMIT_RELEASE_GAIN: Bound = Bound::new("--limit-release-gain", 0.0, 4.0, "");
+    pub const LIMIT_BASE_VISCOSITY_PA_S: Bound = Bound::new("--limit-base-viscosity-pa-s", 1.0e-4, 1000.0, "Pa s");
     /// Config files are a few kB; anything larger is not a rotor override.
     pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
@@ -846,6 +937,12 @@ pub mod run_limits {
         CAMPBELL_POINTS,
         GRID_POINTS,
         UNBALANCE_POINTS,
+        UNBALANCE_FACTOR,
+        AT_S,
+        LIMIT_UM,
+        LIMIT_ATTACK_GAIN,
+        LIMIT_RELEASE_GAIN,
+        LIMIT_BASE_VISCOSITY_PA_S,
     ];
 }
 
@@ -1020,6 +1117,23 @@ mod tests {
             "shaft.segments[1].first_element"
         );
         assert_eq!(field_of("[shaft]\nshear_effects = true"), "shaft.shear_effects");
+        assert_eq!(field_of("[sensors]\nprobe_sensitivity_v_per_m = 1e300"), "sensors.probe_sensitivity_v_per_m");
+        assert_eq!(field_of("[sensors]\nprobe_range_m = 1e300"), "sensors.probe_range_m");
+        assert_eq!(field_of("[sensors]\ncurrent_sense_v_per_a = 1e-300"), "sensors.current_sense_v_per_a");
+        assert_eq!(field_of("[actuator]\ncoil_lag_s = 1e300"), "actuator.coil_lag_s");
+        assert_eq!(field_of("[actuator]\ni_max_a = 0.5"), "actuator.safe_current_a");
+        assert_eq!(
+            field_of("[controller.supervisor]\nspeed_max_rad_s = 1e30"),
+            "controller.supervisor.speed_max_rad_s"
+        );
+        assert_eq!(field_of("[controller.supervisor]\nrecovery_frames = 0"), "controller.supervisor.recovery_frames");
+    }
+
+    #[test]
+    fn range_errors_print_numbers_compactly() {
+        let e = RotorSpec::from_toml_overrides("[actuator]\ni_max_a = 1e300").unwrap_err().to_string();
+        assert!(e.contains("actuator.i_max_a") && e.contains("1e300") && e.contains("[0.01, 100] A"), "{e}");
+        assert!(e.len() < 200, "{e}");
     }
 
     #[test]

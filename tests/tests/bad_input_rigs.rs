@@ -53,9 +53,12 @@ fn coarse() -> Table {
 
 /// `base` with `path` (dotted, `section.key`) set to `v`.
 fn with(mut base: Table, path: &str, v: Value) -> Table {
-    let (section, key) = path.split_once('.').unwrap();
-    let t = base.entry(section).or_insert_with(|| Value::Table(Table::new()));
-    t.as_table_mut().unwrap().insert(key.into(), v);
+    let (tables, key) = path.rsplit_once('.').unwrap();
+    let mut t = &mut base;
+    for section in tables.split('.') {
+        t = t.entry(section).or_insert_with(|| Value::Table(Table::new())).as_table_mut().unwrap();
+    }
+    t.insert(key.into(), v);
     base
 }
 
@@ -86,7 +89,9 @@ fn float_samples(b: &Bound) -> Vec<(f64, bool)> {
         v.push(b.min / 10.0);
     }
     v.dedup_by(|a, b| a.to_bits() == b.to_bits());
-    v.into_iter().map(|x| (x, b.contains(x))).collect()
+    // the supervisor's limits are f32 in the core: judged as stored (-1e-300 is stored as -0, inside [0, max])
+    let stored = |x: f64| if b.name.starts_with("controller.supervisor.") { f64::from(x as f32) } else { x };
+    v.into_iter().map(|x| (x, b.contains(stored(x)))).collect()
 }
 
 fn wrong_types() -> Vec<(&'static str, Value)> {
@@ -100,7 +105,19 @@ fn wrong_types() -> Vec<(&'static str, Value)> {
 
 fn generate() -> Vec<Rig> {
     let mut rigs = Vec::new();
-    let counts = ["shaft.n_elements", "integration.steps_per_revolution", "integration.steady_window_revolutions"];
+    let counts = [
+        "shaft.n_elements",
+        "integration.steps_per_revolution",
+        "integration.steady_window_revolutions",
+        "sensors.adc_bits",
+        "actuator.command_timeout_periods",
+        "controller.supervisor.watchdog_periods",
+        "controller.supervisor.max_missing_frames",
+        "controller.supervisor.recovery_frames",
+        "controller.supervisor.probe_stuck_frames",
+        "controller.supervisor.current_window_periods",
+        "controller.supervisor.resync_frames",
+    ];
     for b in FIELD_BOUNDS {
         let path = b.name;
         if path.starts_with("shaft.segments") {

@@ -14,7 +14,10 @@ use rotor::spec::RotorSpec;
 use std::sync::Arc;
 
 use super::{check_step, load_spec, prepare_out_dir};
-use rotor::spec::run_limits::{DURATION_S, FULL_MODES, NOISE_UM, PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV};
+use rotor::spec::run_limits::{
+    DURATION_S, FULL_MODES, LIMIT_ATTACK_GAIN, LIMIT_BASE_VISCOSITY_PA_S, LIMIT_RELEASE_GAIN, LIMIT_UM, NOISE_UM,
+    PERIOD_US, RUN_RPM, SETTLE_S, WINDOW_REV,
+};
 use rotor::spec::{rad_s_to_rpm, Num};
 
 /// Options shared by the SIL commands.
@@ -50,13 +53,13 @@ pub struct SilArgs {
     pub limit_um: Option<f64>,
     /// Attack exponent of the `limit` law's per-revolution viscosity update (default: the core's).
     #[arg(long)]
-    pub limit_attack_gain: Option<f32>,
+    pub limit_attack_gain: Option<f64>,
     /// Release exponent of the `limit` law (<= the attack exponent).
     #[arg(long)]
-    pub limit_release_gain: Option<f32>,
+    pub limit_release_gain: Option<f64>,
     /// The `limit` law's base viscosity (the rotor's own damping as film viscosity, Pa s).
     #[arg(long)]
-    pub limit_base_viscosity_pa_s: Option<f32>,
+    pub limit_base_viscosity_pa_s: Option<f64>,
     /// Run this design (a directory written by `reduced-model design`) instead of deriving the rig's own; refused
     /// unless its fingerprint is the rig's.
     #[arg(long, value_name = "DIR")]
@@ -99,6 +102,16 @@ impl SilArgs {
         }
         SETTLE_S.check(self.settle_s)?;
         WINDOW_REV.check(self.window_rev)?;
+        for (bound, v) in [
+            (LIMIT_UM, self.limit_um),
+            (LIMIT_ATTACK_GAIN, self.limit_attack_gain),
+            (LIMIT_RELEASE_GAIN, self.limit_release_gain),
+            (LIMIT_BASE_VISCOSITY_PA_S, self.limit_base_viscosity_pa_s),
+        ] {
+            if let Some(v) = v {
+                bound.check(v)?;
+            }
+        }
         FULL_MODES.check_count(self.full_modes)?;
         if let Some(dir) = &self.out {
             prepare_out_dir("--out", dir)?;
@@ -157,9 +170,10 @@ impl SilArgs {
         if let Some(um) = self.limit_um {
             gains.limit_r_set_m = (um * 1e-6) as f32;
         }
-        gains.limit_attack_gain = self.limit_attack_gain.unwrap_or(gains.limit_attack_gain);
-        gains.limit_release_gain = self.limit_release_gain.unwrap_or(gains.limit_release_gain);
-        gains.limit_base_viscosity_pa_s = self.limit_base_viscosity_pa_s.unwrap_or(gains.limit_base_viscosity_pa_s);
+        gains.limit_attack_gain = self.limit_attack_gain.map_or(gains.limit_attack_gain, |v| v as f32);
+        gains.limit_release_gain = self.limit_release_gain.map_or(gains.limit_release_gain, |v| v as f32);
+        gains.limit_base_viscosity_pa_s =
+            self.limit_base_viscosity_pa_s.map_or(gains.limit_base_viscosity_pa_s, |v| v as f32);
         gains.validate().map_err(|e| anyhow::anyhow!("{e} (from the `--limit-*` options)"))?;
         Ok(Scenario {
             plant_spec: spec.clone(),

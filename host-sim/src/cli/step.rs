@@ -3,6 +3,8 @@
 
 use host_sim::sil::step::{self, StepResult};
 use rotor::integrate::SpeedProfile;
+use rotor::spec::run_limits::{AT_S, UNBALANCE_FACTOR};
+use rotor::spec::Num;
 
 use super::compare::SilArgs;
 
@@ -29,8 +31,23 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> anyhow::Result<()> {
+    UNBALANCE_FACTOR.check(a.unbalance_factor)?;
+    AT_S.check(a.at_s)?;
     let spec = a.sil.spec()?;
     let rpm = super::compare::run_rpm(a.rpm, &spec)?;
+    // the study's statistics windows lie before and after the step: refused here, not after the runs
+    let window_s = a.sil.window_rev * 60.0 / rpm;
+    if !(a.at_s >= window_s && a.at_s < a.duration_s) {
+        anyhow::bail!(
+            "invalid `--at-s` = {} s: expected a step in [{}, {}) s, after one statistics window (`--window-rev` = {} \
+             at {} rpm) and before the end of the run (`--duration-s`)",
+            Num(a.at_s),
+            Num(window_s),
+            Num(a.duration_s),
+            Num(a.sil.window_rev),
+            Num(rpm)
+        );
+    }
     let scn = a.sil.scenario(spec, SpeedProfile::constant_rpm(rpm)?, a.duration_s, "--duration-s")?;
     let res = step::step(&scn, a.unbalance_factor, a.at_s, a.sil.window_rev, a.laws.as_deref(), a.sil.progress())?;
     a.sil.emit(&scn, &res, StepResult::table, StepResult::write_outputs)

@@ -255,7 +255,7 @@ mod tests {
         for n in [0, 1001] {
             let s = ActuatorSettings { command_timeout_periods: n, ..Default::default() };
             let e = s.validate().unwrap_err().to_string();
-            assert!(e.contains("actuator.command_timeout_periods") && e.contains("1 ..= 1000"), "{e}");
+            assert!(e.contains("actuator.command_timeout_periods") && e.contains("1..=1000"), "{e}");
         }
         for i in [-0.1, 2.5, f64::NAN] {
             let s = ActuatorSettings { safe_current_a: i, ..Default::default() };
