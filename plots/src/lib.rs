@@ -186,16 +186,74 @@ fn color(i: usize) -> RGBColor {
     }
 }
 
-fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(), PlotError> {
-    ensure_font()?;
-    let root = white_bitmap(path, chart.width_px, chart.height_px)?;
-    let mut cc = ChartBuilder::on(&root)
+type XyChart<'a, 'b> = ChartContext<
+    'a,
+    BitMapBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+fn xy_frame<'a, 'b>(
+    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    path: &Path,
+    chart: &Chart,
+    x: (f64, f64),
+    y: (f64, f64),
+) -> Result<XyChart<'a, 'b>, PlotError> {
+    ChartBuilder::on(root)
         .caption(&chart.title, (FAMILY, 24))
         .margin(15)
         .x_label_area_size(50)
         .y_label_area_size(80)
         .build_cartesian_2d(x.0..x.1, y.0..y.1)
-        .map_err(|e| draw_err(path, e))?;
+        .map_err(|e| draw_err(path, e))
+}
+
+/// The axis ranges and the plotting area (pixels) a chart was drawn with.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Frame {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub area_px: (u32, u32),
+}
+
+/// `(x, y)` widened about their centres so that one unit is the same number of pixels on both axes.
+fn equal_scale(x: (f64, f64), y: (f64, f64), (w, h): (u32, u32)) -> ((f64, f64), (f64, f64)) {
+    let (w, h) = (f64::from(w.max(1)), f64::from(h.max(1)));
+    let (sx, sy) = ((x.1 - x.0) / w, (y.1 - y.0) / h);
+    let widen = |r: (f64, f64), half: f64| {
+        let c = 0.5 * (r.0 + r.1);
+        (c - half, c + half)
+    };
+    if sx < sy {
+        (widen(x, 0.5 * sy * w), y)
+    } else {
+        (x, widen(y, 0.5 * sx * h))
+    }
+}
+
+fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(), PlotError> {
+    draw_xy_framed(path, chart, x, y, false).map(|_| ())
+}
+
+fn draw_xy_framed(
+    path: &Path,
+    chart: &Chart,
+    x: (f64, f64),
+    y: (f64, f64),
+    same_scale: bool,
+) -> Result<Frame, PlotError> {
+    ensure_font()?;
+    let root = white_bitmap(path, chart.width_px, chart.height_px)?;
+    let (x, y) = if same_scale {
+        // the plotting area is known only once the labels are laid out: measure it, then set the ranges
+        let area = xy_frame(&root, path, chart, x, y)?.plotting_area().dim_in_pixel();
+        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        equal_scale(x, y, area)
+    } else {
+        (x, y)
+    };
+    let mut cc = xy_frame(&root, path, chart, x, y)?;
+    let frame = Frame { x, y, area_px: cc.plotting_area().dim_in_pixel() };
     cc.configure_mesh()
         .x_desc(chart.x_label.as_str())
         .y_desc(chart.y_label.as_str())
@@ -233,7 +291,7 @@ fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(
             .map_err(|e| draw_err(path, e))?;
     }
     root.present().map_err(|e| draw_err(path, e))?;
-    Ok(())
+    Ok(frame)
 }
 
 /// Draw `chart` as a PNG at `path` (parent directories are created). Axis ranges default to the data bounds.
@@ -244,14 +302,15 @@ pub fn line_chart(path: &Path, chart: &Chart) -> Result<(), PlotError> {
     draw_xy(path, chart, x, y)
 }
 
-/// Draw an orbit (y against x) with equal scales, centred on the origin, in a square PNG.
-pub fn orbit_plot(path: &Path, chart: &Chart) -> Result<(), PlotError> {
+/// Draw an orbit (y against x) centred on the origin with the same scale on both axes (a circle plots round: the
+/// ranges are set from the plotting area once the labels are laid out). Returns the frame drawn.
+pub fn orbit_plot(path: &Path, chart: &Chart) -> Result<Frame, PlotError> {
     let ((x0, x1), (y0, y1)) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
     let r = [x0, x1, y0, y1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let r = if r > 0.0 { 1.1 * r } else { 1.0 };
     let side = chart.width_px.max(chart.height_px).min(chart.width_px.min(chart.height_px).max(700));
     let sq = Chart { width_px: side + 60, height_px: side, ..chart.clone() };
-    draw_xy(path, &sq, (-r, r), (-r, r))
+    draw_xy_framed(path, &sq, (-r, r), (-r, r), true)
 }
 
 /// Grouped bars: one group of bars per category, one bar colour per named group.
@@ -434,9 +493,15 @@ mod tests {
         line_chart(&p, &chart).unwrap();
         assert_eq!(png_size(&p), (1000, 700));
         let p = tmp("orbit.png");
-        orbit_plot(&p, &Chart::new("orbit", "x [um]", "y [um]").with(Series::line("disc", c, s))).unwrap();
+        let f = orbit_plot(&p, &Chart::new("orbit", "x [um]", "y [um]").with(Series::line("disc", c, s))).unwrap();
         let (w, h) = png_size(&p);
         assert_eq!(w, h + 60);
+        // the same scale on both axes (units per pixel), and the whole unit circle inside both ranges
+        let per_px = |r: (f64, f64), n: u32| (r.1 - r.0) / f64::from(n);
+        let (sx, sy) = (per_px(f.x, f.area_px.0), per_px(f.y, f.area_px.1));
+        assert!((sx - sy).abs() < 1e-9 * sx.max(sy), "x {sx} vs y {sy} per pixel ({f:?})");
+        assert!(f.x.0 <= -1.0 && f.x.1 >= 1.0 && f.y.0 <= -1.0 && f.y.1 >= 1.0, "{f:?}");
+        assert_ne!(f.area_px.0, f.area_px.1, "a non-square area, so the test sees the correction");
         let p = tmp("bar.png");
         let bc = BarChart::new("laws", "reduction [%]", vec!["PD".into(), "fuzzy".into()])
             .group("1000 rpm", vec![30.0, 45.0])

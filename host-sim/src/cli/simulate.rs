@@ -150,11 +150,22 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", json_path.display()))?;
         // Orbit over the statistics window, radius over the whole run.
         let first = rec[0].len().saturating_sub(window_steps / every + 1);
-        let title =
-            format!("Disc orbit, node {} ({} rpm, mu {mu} Pa s, last {window_label} rev)", spec.disc.node, a.rpm);
+        let title = format!("Orbits at {} rpm, mu {mu} Pa s (last {window_label} rev)", a.rpm);
+        // the journal's limit: the damper clearance circle
+        let c_um = spec.sfd.clearance_m * 1e6;
+        let turn: Vec<f64> = (0..=180).map(|i| f64::from(i) * std::f64::consts::TAU / 180.0).collect();
         let orbit = Chart::new(title, "x (um)", "y (um)")
-            .with(Series::line("disc", rec[1][first..].to_vec(), rec[2][first..].to_vec()))
-            .with(Series::line("damper journal", rec[4][first..].to_vec(), rec[5][first..].to_vec()));
+            .with(Series::line(
+                format!("disc (node {})", spec.disc.node),
+                rec[1][first..].to_vec(),
+                rec[2][first..].to_vec(),
+            ))
+            .with(Series::line("damper journal", rec[4][first..].to_vec(), rec[5][first..].to_vec()))
+            .with(Series::dashed(
+                "damper clearance",
+                turn.iter().map(|t| c_um * t.cos()).collect(),
+                turn.iter().map(|t| c_um * t.sin()).collect(),
+            ));
         orbit_plot(&dir.join("orbit.png"), &orbit)?;
         let radius = Chart::new(format!("Disc radius ({} rpm, mu {mu} Pa s)", a.rpm), "t (s)", "radius (um)")
             .with(Series::line("disc", rec[0].clone(), rec[3].clone()));
@@ -164,10 +175,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
         println!(
-            "{} rpm, mu {mu} Pa s, {simulated_s} s ({steps} steps of {:.1} us): disc radius over the last {window_label} rev \
+            "{} rpm, mu {mu} Pa s, {} s ({steps} steps of {:.1} us): disc radius over the last {window_label} rev \
              min {:.3} mean {:.3} max {:.3} um, damper eccentricity {:.4}..{:.4}; transmitted force max: bearing {:.3} N, damper {:.3} N, total {:.3} N; \
              {wall_s:.3} s wall ({:.1}x real time)",
             a.rpm,
+            // rounded to the microsecond: the sum of the steps is not a decimal number
+            (simulated_s * 1e6).round() / 1e6,
             dt_s * 1e6,
             rmin * 1e6,
             rsum / window_steps as f64 * 1e6,
