@@ -77,7 +77,17 @@ pub fn write_case(
     let current = Chart::new(format!("Coil current: {label}"), "time (s)", "current (A)")
         .with(Series::dashed("command", run.trace.time_s.clone(), run.trace.command_a.clone()))
         .with(Series::line("coil", run.trace.time_s.clone(), run.trace.coil_current_a.clone()));
-    line_chart(&dir.join(format!("current_{s}.png")), &current)
+    line_chart(&dir.join(format!("current_{s}.png")), &current)?;
+    // seconds of switching fill the whole-run plot: the last two revolutions show the switching itself
+    let t = &run.trace.time_s;
+    let (Some(&end), Some(&w)) = (t.last(), run.trace.speed_rad_s.last()) else { return Ok(()) };
+    let from = if w > 0.0 { end - 2.0 * std::f64::consts::TAU / w } else { window.from_s };
+    let last: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= from).collect();
+    let pick = |v: &[f64]| last.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let zoom = Chart::new(format!("Coil current, last 2 revolutions: {label}"), "time (s)", "current (A)")
+        .with(Series::dashed("command", pick(t), pick(&run.trace.command_a)))
+        .with(Series::line("coil", pick(t), pick(&run.trace.coil_current_a)));
+    line_chart(&dir.join(format!("current_zoom_{s}.png")), &zoom)
 }
 
 /// Summary bar chart (max and mean radius per law), the amplitude-vs-power chart with the fixed-current curve, and
