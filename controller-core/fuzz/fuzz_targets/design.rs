@@ -2,7 +2,7 @@
 //! built-in design blob, and arbitrary sequences of design frames (`Hold`, `Begin`, chunks of the built-in or of
 //! fuzzed blobs, `Commit`, `Abort`, raw design frames) interleaved with sensor frames, into a running controller.
 //!
-//! Invariants: never panics; an accepted blob re-encodes to the identical bytes; every reply names the design in
+//! Invariants: never panics; an accepted blob re-encodes to the same content, stably; every reply names the design in
 //! force; the active design changes only on a `Commit` answered `Ok`, and then to the announced fingerprint; the
 //! coil command stays finite in `[0, I_max]` and is the safe current outside `Running`.
 #![no_main]
@@ -44,8 +44,11 @@ fn repaired(blob: &[u8], at: usize, body: &[u8]) -> Vec<u8> {
 fn check_blob(bytes: &[u8]) {
     let Ok(d) = DecodedDesign::<MAX_STATES, MAX_RULES>::from_blob(bytes) else { return };
     let parts = design::decode(bytes).expect("accepted, so it decodes");
+    // postcard accepts non-canonical varints, so the bytes need not come back; the canonical re-encoding must decode
+    // and re-encode to itself (compared as bytes: a NaN in the configuration is unequal to itself)
     let again = encoded(DESIGN_MAX, |b| design::encode(&parts, b));
-    assert_eq!(again, bytes, "accepted design does not re-encode to itself");
+    let back = design::decode(&again).expect("a re-encoded design decodes");
+    assert_eq!(encoded(DESIGN_MAX, |b| design::encode(&back, b)), again, "re-encoding is not stable");
     assert!(d.model.states() <= MAX_STATES && d.ts.rules() <= MAX_RULES);
 }
 
