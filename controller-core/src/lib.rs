@@ -28,6 +28,7 @@ mod blob;
 mod controller;
 pub mod damper;
 pub mod design;
+mod fmath;
 pub mod fuzzy;
 pub mod generated;
 pub mod law;

@@ -271,7 +271,7 @@ fn blob_count(m: usize) -> usize {
 
 /// Rotation `[[cos, -sin], [sin, cos]]` of the unbalance force over one period at `speed_rad_s`, as `[c, s]`.
 fn unbalance_rotation(speed_rad_s: f32, period_s: f32) -> [f32; 2] {
-    let (s, c) = libm::sincosf(speed_rad_s * period_s);
+    let (s, c) = crate::fmath::sincos(speed_rad_s * period_s);
     if s.is_finite() && c.is_finite() {
         [c, s]
     } else {

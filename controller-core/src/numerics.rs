@@ -1,6 +1,7 @@
 //! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
 //!
-//! The core calls `libm::{sqrtf, sincosf, expf, hypotf}` (the same code on the host and on the MCU). `micromath`
+//! The core calls `libm::{sqrtf, expf}` and `crate::fmath::{sincos, hypot}` (f32 only: `libm`'s `sincosf` and
+//! `hypotf` compute in f64, soft-float on the MCU), the same code on the host and on the MCU. `micromath`
 //! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
 //! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
 //!   the radius of the y-laws would be off by up to 6 %);
@@ -40,7 +41,7 @@ fn sincos_over_the_per_step_rotation_angle() {
     for a in log_space(1e-6, 0.15, 4000) {
         let x = a as f32;
         let t = x as f64;
-        let (s, c) = libm::sincosf(x);
+        let (s, c) = crate::fmath::sincos(x);
         lib = lib.max(rel(s, t.sin())).max(rel(c, t.cos()));
         norm_lib = norm_lib.max(((s as f64).hypot(c as f64) - 1.0).abs());
         let (ms, mc) = (F32Ext::sin(x), F32Ext::cos(x));
@@ -48,7 +49,7 @@ fn sincos_over_the_per_step_rotation_angle() {
         norm_micro = norm_micro.max(((ms as f64).hypot(mc as f64) - 1.0).abs());
     }
     std::println!(
-        "sin/cos max rel error: libm {lib:.2e} (|R|-1 {norm_lib:.1e}), micromath {micro:.2e} (|R|-1 {norm_micro:.1e})"
+        "sin/cos max rel error: fmath {lib:.2e} (|R|-1 {norm_lib:.1e}), micromath {micro:.2e} (|R|-1 {norm_micro:.1e})"
     );
     assert!(lib <= 1.2e-7 && norm_lib <= 1.2e-7);
     // the observer corrects a drift of |R|-1 per step; 1e-7 x 1e4 steps/s is a 0.1 %/s bias at most
@@ -73,9 +74,36 @@ fn hypot_over_radii() {
     for a in log_space(1e-9, 2e-3, 300) {
         for b in log_space(1e-9, 2e-3, 30) {
             let truth = a.hypot(b);
-            lib = lib.max(rel(libm::hypotf(a as f32, b as f32), truth));
+            lib = lib.max(rel(crate::fmath::hypot(a as f32, b as f32), truth));
         }
     }
-    std::println!("hypot max rel error: libm {lib:.2e}");
+    std::println!("hypot max rel error: fmath {lib:.2e}");
     assert!(lib <= 2.4e-7);
+    assert_eq!(crate::fmath::hypot(0.0, -0.0), 0.0);
+    assert_eq!(crate::fmath::hypot(f32::INFINITY, 1.0), f32::INFINITY);
+    assert!(crate::fmath::hypot(f32::NAN, 1.0).is_nan() && crate::fmath::hypot(1.0, f32::NAN).is_nan());
+    assert_eq!(crate::fmath::hypot(3e38, 3e38), 3e38 * core::f32::consts::SQRT_2);
+}
+
+#[test]
+fn sincos_over_every_quadrant() {
+    // absolute error against f64 on |x| <= 1e4 rad (the reduction keeps x's own f32 rounding: compare to sin(x as f64))
+    let mut err = 0.0f64;
+    for i in -200_000..=200_000 {
+        let x = i as f32 * 0.05 + 0.0123;
+        let (s, c) = crate::fmath::sincos(x);
+        let t = x as f64;
+        err = err.max((s as f64 - t.sin()).abs()).max((c as f64 - t.cos()).abs());
+    }
+    std::println!("sin/cos max abs error on |x| <= 1e4: {err:.2e}");
+    assert!(err <= 2e-6, "{err}");
+    for x in [0.0f32, -0.0, 1e-30, -1e-30] {
+        assert_eq!(crate::fmath::sincos(x), (x, 1.0));
+    }
+    let (s, c) = crate::fmath::sincos(f32::NAN);
+    assert!(s.is_nan() && c.is_nan());
+    for x in [1.1e5f32, -3e38, f32::INFINITY] {
+        let (s, c) = crate::fmath::sincos(x);
+        assert!(s.is_nan() && c.is_nan(), "{x}");
+    }
 }

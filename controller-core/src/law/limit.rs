@@ -118,7 +118,7 @@ impl Limit {
 impl ControlLaw for Limit {
     fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
         let pos = input.est.disc_pos_m;
-        let r = libm::hypotf(pos[0], pos[1]);
+        let r = crate::fmath::hypot(pos[0], pos[1]);
         if r.is_finite() {
             if let Some([px, py]) = self.last_pos_m {
                 // the angle swept since the last period, in (-pi, pi]

@@ -27,7 +27,7 @@ impl OnOff {
 impl ControlLaw for OnOff {
     fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
         let [x, y] = input.est.disc_pos_m;
-        let r = libm::hypotf(x, y);
+        let r = crate::fmath::hypot(x, y);
         if r > self.high_m {
             self.on = true;
         } else if r < self.low_m || r.is_nan() {

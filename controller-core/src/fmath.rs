@@ -1,0 +1,56 @@
+//! f32-only versions of the two `libm` functions whose `libm` code computes in f64.
+//!
+//! `libm::sincosf` and `libm::hypotf` evaluate in double precision; a Cortex-M4F has no double-precision unit, so
+//! each call runs soft-float `__muldf3` / `__adddf3` (about 2.4 KB of flash and hundreds of cycles per call). The
+//! per-period path needs `sincos` only for the unbalance rotation over one period (|Omega T| well below 1 rad)
+//! and `hypot` for orbit radii; both are done here in f32 to the accuracy `numerics.rs` checks against f64.
+
+use core::f32::consts::FRAC_PI_2;
+
+/// `(sin x, cos x)` in f32 for |x| <= 1e5 rad (a few ulp on |x| <= 1e4); NaN for larger or non-finite `x`, where an
+/// f32 argument no longer determines its phase.
+///
+/// Quadrant reduction by a two-part pi/2 (Cody-Waite), then Taylor polynomials on |r| <= pi/4 to degree 11 / 12,
+/// whose truncation error (< 1e-9) is below f32 rounding.
+pub fn sincos(x: f32) -> (f32, f32) {
+    // pi/2 = P1 + P2 with P1 exact in 12 bits, so k * P1 is exact for |k| < 2^12
+    const P1: f32 = 1.570_312_5;
+    const P2: f32 = 4.838_268e-4;
+    if libm::fabsf(x) > 1e5 || x.is_nan() {
+        return (f32::NAN, f32::NAN);
+    }
+    let kf = round_half_away(x / FRAC_PI_2);
+    let r = (x - kf * P1) - kf * P2;
+    let r2 = r * r;
+    let s = r
+        * (1.0
+            + r2 * (-1.0 / 6.0
+                + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 * (1.0 / 362_880.0 + r2 * (-1.0 / 39_916_800.0))))));
+    let c = 1.0
+        + r2 * (-0.5
+            + r2 * (1.0 / 24.0
+                + r2 * (-1.0 / 720.0
+                    + r2 * (1.0 / 40_320.0 + r2 * (-1.0 / 3_628_800.0 + r2 * (1.0 / 479_001_600.0))))));
+    match (kf as i32).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+/// `sqrt(x^2 + y^2)` in f32 without overflow or underflow of the squares (a few ulp; NaN in -> NaN out).
+pub fn hypot(x: f32, y: f32) -> f32 {
+    let (a, b) = (libm::fabsf(x), libm::fabsf(y));
+    let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+    if hi == 0.0 || hi.is_infinite() {
+        // 0 for (0, 0); inf for an infinite leg; NaN from `a >= b` being false falls through below
+        return hi + lo;
+    }
+    let q = lo / hi;
+    hi * libm::sqrtf(1.0 + q * q)
+}
+
+fn round_half_away(v: f32) -> f32 {
+    libm::truncf(v + libm::copysignf(0.5, v))
+}
