@@ -81,7 +81,7 @@ fn film_integrals(eps: f32) -> (f32, f32) {
     let e = eps.clamp(0.0, EPS_MAX);
     let d = 1.0 - e * e;
     let i11 = 2.0 * e / (d * d);
-    let i20 = PI / (2.0 * d * libm::sqrtf(d));
+    let i20 = PI / (2.0 * d * crate::fmath::sqrt(d));
     (i11, i20)
 }
 
@@ -132,7 +132,7 @@ impl Kinematics {
         let xn = x / geom.clearance_m;
         let yn = y / geom.clearance_m;
         let eps2 = xn * xn + yn * yn;
-        let eps = libm::sqrtf(eps2);
+        let eps = crate::fmath::sqrt(eps2);
         if !eps.is_finite() {
             return None;
         }

@@ -1,4 +1,4 @@
-//! f32-only versions of the two `libm` functions whose `libm` code computes in f64.
+//! f32-only versions of the `libm` functions whose `libm` code computes in f64, and a hardware square root.
 //!
 //! `libm::sincosf` and `libm::hypotf` evaluate in double precision; a Cortex-M4F has no double-precision unit, so
 //! each call runs soft-float `__muldf3` / `__adddf3` (about 2.4 KB of flash and hundreds of cycles per call). The
@@ -48,9 +48,38 @@ pub fn hypot(x: f32, y: f32) -> f32 {
         return hi + lo;
     }
     let q = lo / hi;
-    hi * libm::sqrtf(1.0 + q * q)
+    hi * sqrt(1.0 + q * q)
 }
 
 fn round_half_away(v: f32) -> f32 {
     libm::truncf(v + libm::copysignf(0.5, v))
+}
+
+/// Correctly rounded `sqrt` (as IEEE 754 requires of both): the FPU's `vsqrt.f32` on a Cortex-M4F, where `libm`
+/// has no hardware path and runs ~50 integer instructions; `libm::sqrtf` elsewhere. Same bits on both.
+#[inline]
+pub fn sqrt(x: f32) -> f32 {
+    #[cfg(all(target_arch = "arm", target_abi = "eabihf"))]
+    {
+        let y: u32;
+        // SAFETY: FPU instructions on registers only (s14 declared clobbered); no memory or stack. Through core
+        // registers because rustc's `sreg` class wants `vfp2`, which this single-precision FPU (`vfp2sp`) lacks.
+        #[allow(unsafe_code)]
+        unsafe {
+            core::arch::asm!(
+                "vmov s14, {x}",
+                "vsqrt.f32 s14, s14",
+                "vmov {y}, s14",
+                x = in(reg) x.to_bits(),
+                y = lateout(reg) y,
+                out("s14") _,
+                options(pure, nomem, nostack)
+            );
+        }
+        f32::from_bits(y)
+    }
+    #[cfg(not(all(target_arch = "arm", target_abi = "eabihf")))]
+    {
+        libm::sqrtf(x)
+    }
 }

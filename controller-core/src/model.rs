@@ -228,10 +228,30 @@ fn gemv_add<const R: usize, const C: usize>(m: &SMatrix<f32, R, C>, x: &[f32], r
 /// (fully unrolled per matrix shape, the observer alone took 9 KB of flash).
 #[inline(never)]
 fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32]) {
-    // slices of the exact active length, so the inner loop is a plain counted loop
-    let (Some(y), true) = (y.get_mut(..rows), stride > 0) else { return };
-    for (col, &xj) in m.chunks_exact(stride).zip(x) {
-        let Some(col) = col.get(..rows) else { return };
+    // slices of the exact active length, so the inner loops are plain counted loops
+    let (Some(y), true) = (y.get_mut(..rows), stride >= rows && stride > 0) else { return };
+    // four columns per pass: one load and store of y per four products. The sums keep the column order of the
+    // one-column loop (y + a0 x0, then + a1 x1, ...), so the result is bit-identical to it.
+    let quads = x.len() / 4;
+    for (block, xs) in m.chunks_exact(4 * stride).zip(x.chunks_exact(4)) {
+        let (c01, c23) = block.split_at(2 * stride);
+        let (c0, c1) = c01.split_at(stride);
+        let (c2, c3) = c23.split_at(stride);
+        let &[x0, x1, x2, x3] = xs else { continue };
+        let cols = c0.iter().zip(c1).zip(c2.iter().zip(c3));
+        for (yi, ((a0, a1), (a2, a3))) in y.iter_mut().zip(cols) {
+            let mut v = *yi;
+            v += a0 * x0;
+            v += a1 * x1;
+            v += a2 * x2;
+            v += a3 * x3;
+            *yi = v;
+        }
+    }
+    let done = 4 * quads;
+    for (col, &xj) in
+        m.get(done * stride..).unwrap_or_default().chunks_exact(stride).zip(x.get(done..).unwrap_or_default())
+    {
         for (yi, &a) in y.iter_mut().zip(col) {
             *yi += a * xj;
         }
@@ -657,6 +677,37 @@ mod tests {
             ReducedModel::<4>::from_blob(&buf[..n]).unwrap_err(),
             ModelError::Blob(BlobError::Capacity { min: 3, max: 4, found: testkit::N })
         );
+    }
+
+    #[test]
+    fn four_column_kernel_is_bit_identical_to_one_column_axpy() {
+        // pseudo-random values over several decades, every column count 0..=9 and row count 1..=stride
+        let mut seed = 0x1234_5678u32;
+        let mut rnd = || {
+            seed = seed.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            ((seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5) * [1e-6, 1.0, 1e4][(seed % 3) as usize]
+        };
+        let stride = 7;
+        for cols in 0..=9 {
+            let m: std::vec::Vec<f32> = (0..stride * 9).map(|_| rnd()).collect();
+            let x: std::vec::Vec<f32> = (0..cols).map(|_| rnd()).collect();
+            for rows in 1..=stride {
+                let y0: std::vec::Vec<f32> = (0..stride).map(|_| rnd()).collect();
+                let mut naive = y0.clone();
+                for (j, &xj) in x.iter().enumerate() {
+                    for i in 0..rows {
+                        naive[i] += m[j * stride + i] * xj;
+                    }
+                }
+                let mut fast = y0.clone();
+                axpy_columns(&m, stride, &x, rows, &mut fast);
+                assert_eq!(
+                    fast.iter().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>(),
+                    naive.iter().map(|v| v.to_bits()).collect::<std::vec::Vec<_>>(),
+                    "cols {cols} rows {rows}"
+                );
+            }
+        }
     }
 
     #[test]
