@@ -20,7 +20,7 @@ use crate::design::{DecodedDesign, DesignError, Fingerprint, ProbeChain};
 use crate::fuzzy::TsModel;
 use crate::law::{
     semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, Limit,
-    OnOff, Passive, SlidingMode,
+    OnOff, Passive, Schedule, ScheduleLimit, SlidingMode, SpeedSchedule,
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
@@ -41,6 +41,8 @@ pub struct ControllerConfig {
     pub gains: LawGains,
     /// `supervisor.i_max_a` is overwritten with `map.i_max_a`.
     pub supervisor: SupervisorConfig,
+    /// The design's current schedule over speed (the `schedule` laws; empty: those laws are refused).
+    pub schedule: SpeedSchedule,
 }
 
 impl Default for ControllerConfig {
@@ -51,6 +53,7 @@ impl Default for ControllerConfig {
             law: LawKind::default(),
             gains: LawGains::default(),
             supervisor: SupervisorConfig::default(),
+            schedule: crate::generated::schedule_default::SCHEDULE,
         }
     }
 }
@@ -63,6 +66,10 @@ impl ControllerConfig {
         self.gains.validate()?;
         if self.gains.passive_current_a > self.map.i_max_a {
             return Err(ParamError { field: "passive_current_a", expected: "<= i_max_a" });
+        }
+        self.schedule.validate(self.map.i_max_a)?;
+        if self.law.needs_schedule() && self.schedule.is_empty() {
+            return Err(ParamError { field: "law", expected: "a design with a speed schedule for the schedule laws" });
         }
         SupervisorConfig { i_max_a: self.map.i_max_a, ..self.supervisor }.validate()
     }
@@ -77,10 +84,12 @@ pub struct LawSet<const R: usize> {
     pub passive: Passive,
     pub onoff: OnOff,
     pub limit: Limit,
+    pub schedule: Schedule,
+    pub schedule_limit: ScheduleLimit,
 }
 
 impl<const R: usize> LawSet<R> {
-    pub fn new(g: &LawGains, map: ViscosityMap, ts: TsModel<R>) -> Self {
+    pub fn new(g: &LawGains, map: ViscosityMap, ts: TsModel<R>, table: SpeedSchedule) -> Self {
         LawSet {
             fl: FeedbackLinearization::new(g),
             smc: SlidingMode::new(g),
@@ -88,6 +97,8 @@ impl<const R: usize> LawSet<R> {
             passive: Passive::new(g, map),
             onoff: OnOff::new(g, map),
             limit: Limit::new(g, map),
+            schedule: Schedule::new(table, map),
+            schedule_limit: ScheduleLimit::new(g, table, map),
         }
     }
 
@@ -99,6 +110,8 @@ impl<const R: usize> LawSet<R> {
             LawKind::SlidingMode => &mut self.smc,
             LawKind::Fuzzy => &mut self.fuzzy,
             LawKind::Limit => &mut self.limit,
+            LawKind::Schedule => &mut self.schedule,
+            LawKind::ScheduleLimit => &mut self.schedule_limit,
         }
     }
 
@@ -115,6 +128,8 @@ impl<const R: usize> LawSet<R> {
         self.passive.reset();
         self.onoff.reset();
         self.limit.reset();
+        self.schedule.reset();
+        self.schedule_limit.reset();
     }
 }
 
@@ -199,7 +214,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         Ok(Controller {
             model,
             obs: ObserverState::default(),
-            laws: LawSet::new(&cfg.gains, cfg.map, ts),
+            laws: LawSet::new(&cfg.gains, cfg.map, ts, cfg.schedule),
             cfg,
             last_cmd_a: sup.command_a(0.0),
             sup,
@@ -422,7 +437,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 Ok(()) if fresh => {
                     self.cfg = new_cfg;
                     self.sup.cfg.safe_current_a = c.safe_current_a;
-                    self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts);
+                    self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts, self.cfg.schedule);
                     self.config_seq = Some(c.seq);
                     self.sup.restart_recovery();
                 }
@@ -519,7 +534,8 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     }
 
     fn finish(&mut self) -> ActuatorFrame {
-        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom, self.film_damping_ns_m());
+        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom, self.film_damping_ns_m())
+            .at_speed(self.speed_rad_s);
         let demand = self.laws.demand(self.cfg.law, &input);
         let law_current_a = semi_active_current_a(&self.cfg.map, &demand);
         let cmd = self.sup.command_a(law_current_a);

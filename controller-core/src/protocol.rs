@@ -561,8 +561,8 @@ mod tests {
         assert_eq!((SCHEMA_KEY, PROTOCOL_VERSION), (PINNED_KEY, PINNED_VERSION), "{SCHEMA_KEY:02x?}");
     }
 
-    const PINNED_KEY: [u8; 8] = [0x8c, 0x48, 0xd9, 0x2f, 0x0d, 0x49, 0x0e, 0x39];
-    const PINNED_VERSION: u8 = 65;
+    const PINNED_KEY: [u8; 8] = [0xe2, 0x11, 0x67, 0x4d, 0x8d, 0x07, 0xa4, 0x9f];
+    const PINNED_VERSION: u8 = 104;
 
     /// The key sees a field's type, its name and the field order, not just the byte layout.
     #[test]

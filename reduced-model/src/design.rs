@@ -24,6 +24,7 @@ use sha2::{Digest, Sha256};
 
 use crate::fidelity::FidelityReport;
 use crate::reduce::{ReducedDesign, ResidualCorrection};
+use crate::schedule::{ScheduleDesign, ScheduleSettings};
 
 /// Bytes of a fingerprint (the protocol's).
 pub use controller_core::protocol::FINGERPRINT_LEN;
@@ -64,12 +65,19 @@ pub struct DesignSettings {
     /// Damper samples of the identification and its seed.
     pub ident_samples: usize,
     pub ident_seed: u64,
+    /// The speed schedule's margin and speed grid.
+    pub schedule: ScheduleSettings,
 }
 
 impl Default for DesignSettings {
     fn default() -> Self {
         let c = ident::identify::IdentConfig::default();
-        DesignSettings { reduction: None, ident_samples: c.samples, ident_seed: c.seed }
+        DesignSettings {
+            reduction: None,
+            ident_samples: c.samples,
+            ident_seed: c.seed,
+            schedule: ScheduleSettings::default(),
+        }
     }
 }
 
@@ -152,6 +160,8 @@ pub struct DesignSummary {
     pub fidelity: FidelitySummary,
     /// Test-set RMSE of the TS damper model relative to the target range, `[B_r, B_t]`.
     pub ts_test_rmse_rel: [f64; 2],
+    /// The speed schedule for the orbit limit (the `schedule` laws' table and the fine grid behind it).
+    pub schedule: ScheduleDesign,
     /// The built-in design (the committed generated default) or one designed for this rig.
     pub built_in: bool,
 }
@@ -222,7 +232,7 @@ pub struct Designed {
 /// Designs `spec` (validated first, so a bad rig fails before any long work).
 pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, DesignError> {
     spec.validate()?;
-    let config = spec.controller.controller_config(spec)?;
+    let mut config = spec.controller.controller_config(spec)?;
     let choice = match &settings.reduction {
         None => None,
         Some((modes, name)) => Some((
@@ -244,6 +254,13 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
     };
     let id = ident::identify::identify(&ident_cfg).map_err(|e| DesignError::Ident(e.to_string()))?;
     let ts_blob = ident::codegen::blob(&id.data).map_err(|e| DesignError::Ident(format!("TS blob: {e}")))?;
+    let schedule = crate::schedule::compute(spec, &config.map, &settings.schedule)?;
+    config.schedule = schedule.table(config.map.i_max_a)?;
+    config.validate().map_err(|e| DesignError::Setting {
+        field: "schedule",
+        value: format!("{} knots", config.schedule.points),
+        expected: e.to_string(),
+    })?;
     let fp = fingerprint(spec, settings);
     let summary = DesignSummary {
         fingerprint: fp.hex(),
@@ -254,6 +271,7 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
         rules: ident::identify::RULES,
         fidelity: FidelitySummary::of(&pipe.report),
         ts_test_rmse_rel: [id.br.test.rmse_rel, id.bt.test.rmse_rel],
+        schedule,
         built_in: false,
     };
     Ok(Designed {
@@ -350,9 +368,20 @@ impl Design {
         if &rig != spec {
             return Err(corrupt(format!("{RIG_FILE} is not the rig of fingerprint {found}")));
         }
-        let config = spec.controller.controller_config(spec)?;
+        let config = with_schedule(spec.controller.controller_config(spec)?, &summary.schedule)?;
         Ok(Design { fingerprint: found, model_blob: read(MODEL_FILE)?, ts_blob: read(TS_FILE)?, config, summary })
     }
+}
+
+/// The rig's controller configuration with the design's speed schedule (checked with it).
+pub fn with_schedule(cfg: ControllerConfig, schedule: &ScheduleDesign) -> Result<ControllerConfig, DesignError> {
+    let cfg = ControllerConfig { schedule: schedule.table(cfg.map.i_max_a)?, ..cfg };
+    cfg.validate().map_err(|e| DesignError::Setting {
+        field: "schedule",
+        value: format!("{} knots", cfg.schedule.points),
+        expected: e.to_string(),
+    })?;
+    Ok(cfg)
 }
 
 /// Where designs are cached, one directory per fingerprint: `$MRSFD_DESIGN_CACHE`, else `target/designs` of this

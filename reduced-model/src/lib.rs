@@ -16,6 +16,7 @@ pub mod modes;
 pub mod plots;
 pub mod reduce;
 pub mod rotor;
+pub mod schedule;
 pub mod zoh;
 
 use ::rotor::spec::{Num, RotorSpec};

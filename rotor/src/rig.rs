@@ -8,7 +8,7 @@
 
 use controller_core::actuator::ViscosityMap;
 use controller_core::damper::SfdGeometry;
-use controller_core::law::{LawGains, LawKind};
+use controller_core::law::{LawGains, LawKind, SpeedSchedule};
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
 use controller_core::ControllerConfig;
 use serde::{Deserialize, Serialize};
@@ -254,8 +254,12 @@ impl ControllerSpec {
                 frame_period_us: self.period_us.round() as u32,
                 resync_frames: l.resync_frames,
             },
+            // the design step computes the schedule (reduced-model's `schedule`); the rig alone has none
+            schedule: SpeedSchedule::default(),
         };
-        cfg.validate().map_err(|e| {
+        // a schedule law is checked against its table once the design has made one
+        let law = if cfg.law.needs_schedule() { LawKind::Passive } else { cfg.law };
+        ControllerConfig { law, ..cfg }.validate().map_err(|e| {
             let section = match e.field {
                 f if f.starts_with("passive") || f.starts_with("fl_") || f.starts_with("smc_") => "controller.gains",
                 f if f.starts_with("fuzzy") || f.starts_with("onoff") || f.starts_with("limit") => "controller.gains",

@@ -41,9 +41,8 @@ fn pil_orbit_matches_sil_for_every_law() {
     // The whole closed-loop run (shorter than the 10 revolutions of compare's window).
     let window = SteadyWindow::last_revolutions(end, scn.profile.speed_rad_s(end), 10.0);
     let r_ohm = scn.settings.actuator.coil_resistance_ohm;
-    for (label, kind) in
-        [("fl", LawKind::FeedbackLinearization), ("smc", LawKind::SlidingMode), ("fuzzy", LawKind::Fuzzy)]
-    {
+    // every law of the registry, so a new law is in PIL the moment it exists
+    for (label, kind) in LawKind::ALL.map(|k| (k.name(), k)) {
         let sil = scn.run_case(&prep, &Case::new(label, LawSpec::Core(kind))).expect("SIL run");
         let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-{label}.defmt", std::process::id()));
         let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");

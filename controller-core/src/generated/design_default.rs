@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0xb1, 0x08, 0xb0, 0xcf, 0x5f, 0x26, 0x9b, 0x17, 0xf0, 0xbc, 0xb4, 0xa9, 0xd1, 0x37, 0xaa, 0x87];
+pub const FINGERPRINT: [u8; 16] = [0xe0, 0x89, 0xcc, 0xac, 0x3a, 0xdc, 0xf7, 0x96, 0xfe, 0x1c, 0x2a, 0x2a, 0x03, 0x55, 0x71, 0x1e];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "b108b0cf5f269b17f0bcb4a9d137aa87",
+  "fingerprint": "e089ccac3adcf796fe1c2a2a0355711e",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,
@@ -39,5 +39,395 @@ pub const SUMMARY_JSON: &str = r#"{
     0.000010516815255601807,
     0.000018752165847649148
   ],
+  "schedule": {
+    "r_set_um": 79.99999797903001,
+    "target_um": 78.39999801944941,
+    "grid": [
+      {
+        "speed_rpm": 0.0,
+        "current_a": 0.0,
+        "radius_um": 0.0,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 99.99999999999999,
+        "current_a": 0.0,
+        "radius_um": 0.5345782184726259,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 199.99999999999997,
+        "current_a": 0.0,
+        "radius_um": 2.1773996937116538,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 299.99999999999994,
+        "current_a": 0.0,
+        "radius_um": 5.052713768864507,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 399.99999999999994,
+        "current_a": 0.0,
+        "radius_um": 9.393578734565962,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 499.9999999999999,
+        "current_a": 0.0,
+        "radius_um": 15.590977782499994,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 599.9999999999999,
+        "current_a": 0.0,
+        "radius_um": 24.288753356871723,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 699.9999999999999,
+        "current_a": 0.0,
+        "radius_um": 36.570343605677714,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 799.9999999999999,
+        "current_a": 0.0,
+        "radius_um": 54.3417467013516,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 849.9999999999999,
+        "current_a": 0.0,
+        "radius_um": 66.30095865556679,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 874.9999999999998,
+        "current_a": 0.0,
+        "radius_um": 73.32125501459433,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 887.4999999999999,
+        "current_a": 0.0,
+        "radius_um": 77.1391533728341,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 899.9999999999999,
+        "current_a": 0.16206425789998624,
+        "radius_um": 78.35099595410075,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 912.4999999999997,
+        "current_a": 0.32224057650730736,
+        "radius_um": 78.39994480807046,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 924.9999999999998,
+        "current_a": 0.45095781408643015,
+        "radius_um": 78.39992595903061,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 937.4999999999998,
+        "current_a": 0.5597402501916332,
+        "radius_um": 78.39994560499905,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 949.9999999999998,
+        "current_a": 0.6549222501254742,
+        "radius_um": 78.39996863307105,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 962.4999999999998,
+        "current_a": 0.7400292289899278,
+        "radius_um": 78.3999837055863,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 974.9999999999998,
+        "current_a": 0.8172729285204869,
+        "radius_um": 78.3999915437773,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 987.4999999999998,
+        "current_a": 0.8881534663645398,
+        "radius_um": 78.39999523891511,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 999.9999999999998,
+        "current_a": 0.953747918709805,
+        "radius_um": 78.39999687483723,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1012.5,
+        "current_a": 1.02400526234865,
+        "radius_um": 78.04954768714327,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1025.0,
+        "current_a": 1.0794455384800747,
+        "radius_um": 78.11540723174333,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1037.5,
+        "current_a": 1.1318108755502632,
+        "radius_um": 78.17245287583484,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1050.0,
+        "current_a": 1.1814822472075046,
+        "radius_um": 78.22049381360253,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1075.0,
+        "current_a": 1.2738845453767842,
+        "radius_um": 78.29206594806993,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1100.0,
+        "current_a": 1.3584133574371515,
+        "radius_um": 78.33903651985787,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1125.0,
+        "current_a": 1.43640363863065,
+        "radius_um": 78.36708225811397,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1150.0,
+        "current_a": 1.5088244323528193,
+        "radius_um": 78.38278659421587,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1175.0,
+        "current_a": 1.5764374565118457,
+        "radius_um": 78.39129782247711,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1199.9999999999998,
+        "current_a": 1.6398764327083286,
+        "radius_um": 78.39576615467867,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1224.9999999999998,
+        "current_a": 1.6996753070712594,
+        "radius_um": 78.39802093839504,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1249.9999999999998,
+        "current_a": 1.756286586844389,
+        "radius_um": 78.39911882973186,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1274.9999999999998,
+        "current_a": 1.8100965779657032,
+        "radius_um": 78.39963424308745,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1299.9999999999998,
+        "current_a": 1.861436932356305,
+        "radius_um": 78.39986383057712,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1349.9999999999998,
+        "current_a": 1.9578162115242215,
+        "radius_um": 78.39998998041804,
+        "reachable": true
+      },
+      {
+        "speed_rpm": 1399.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 79.66946488651827,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1499.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 85.0988430292663,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1599.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 89.63532417641726,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1699.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 93.32484202754414,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1799.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 96.24994335023783,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1899.9999999999998,
+        "current_a": 2.0,
+        "radius_um": 98.51243432877332,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 1999.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 100.21923534348706,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2099.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 101.47246911173525,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2200.0,
+        "current_a": 2.0,
+        "radius_um": 102.3635524702678,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2299.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 102.97073308881068,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2399.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 103.35859626188149,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2500.0,
+        "current_a": 2.0,
+        "radius_um": 103.5792917901481,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2599.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 103.67400700409391,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2699.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 103.67495033925466,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2799.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 103.6070165835707,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2900.0,
+        "current_a": 2.0,
+        "radius_um": 103.48928961479673,
+        "reachable": false
+      },
+      {
+        "speed_rpm": 2999.9999999999995,
+        "current_a": 2.0,
+        "radius_um": 103.33632724193195,
+        "reachable": false
+      }
+    ],
+    "knots": [
+      [
+        0.0,
+        0.0
+      ],
+      [
+        887.4999999999999,
+        0.0009439696463310887
+      ],
+      [
+        912.4999999999997,
+        0.32318454615363845
+      ],
+      [
+        924.9999999999998,
+        0.45775803217211114
+      ],
+      [
+        949.9999999999998,
+        0.662253998835262
+      ],
+      [
+        974.9999999999998,
+        0.8194198652965216
+      ],
+      [
+        1012.5,
+        1.027903156412312
+      ],
+      [
+        1050.0,
+        1.1837647351192389
+      ],
+      [
+        1075.0,
+        1.2771538108102185
+      ],
+      [
+        1125.0,
+        1.4404421561289384
+      ],
+      [
+        1175.0,
+        1.5786421334610492
+      ],
+      [
+        1224.9999999999998,
+        1.7017936638393418
+      ],
+      [
+        1274.9999999999998,
+        1.8124246984647099
+      ],
+      [
+        1349.9999999999998,
+        1.959461400139495
+      ],
+      [
+        1399.9999999999998,
+        2.0
+      ],
+      [
+        2999.9999999999995,
+        2.0
+      ]
+    ]
+  },
   "built_in": true
 }"#;

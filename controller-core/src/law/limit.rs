@@ -57,8 +57,13 @@ pub struct Limit {
     /// `mu_b`: the rotor's own damping as film viscosity, Pa s (> 0).
     pub base_viscosity_pa_s: f32,
     pub map: ViscosityMap,
-    /// The integrator, in `[mu_f, mu_max]`, Pa s.
-    viscosity_pa_s: f32,
+    /// The integrator, Pa s: the viscosity on top of the feedforward (none for `limit`: the viscosity itself, in
+    /// `[mu_f, mu_max]`; the schedule's for `schedule-limit`); feedforward + trim is kept in `[mu_f, mu_max]`.
+    trim_pa_s: f32,
+    /// Where the integrator starts and returns on a reset.
+    trim_start_pa_s: f32,
+    /// The feedforward of the current period, Pa s.
+    feedforward_pa_s: f32,
     last_pos_m: Option<[f32; 2]>,
     angle_rad: f32,
     window_max_m: f32,
@@ -71,13 +76,24 @@ pub struct Limit {
 
 impl Limit {
     pub fn new(g: &LawGains, map: ViscosityMap) -> Self {
+        Self::starting_at(g, map, map.mu_f_pa_s)
+    }
+
+    /// The regulator as a trim over a feedforward viscosity ([`Self::demand_over`]), starting at no trim.
+    pub fn trim(g: &LawGains, map: ViscosityMap) -> Self {
+        Self::starting_at(g, map, 0.0)
+    }
+
+    fn starting_at(g: &LawGains, map: ViscosityMap, trim_start_pa_s: f32) -> Self {
         Limit {
             r_set_m: g.limit_r_set_m,
             attack_gain: g.limit_attack_gain,
             release_gain: g.limit_release_gain,
             base_viscosity_pa_s: g.limit_base_viscosity_pa_s,
             map,
-            viscosity_pa_s: map.mu_f_pa_s,
+            trim_pa_s: trim_start_pa_s,
+            trim_start_pa_s,
+            feedforward_pa_s: 0.0,
             last_pos_m: None,
             angle_rad: 0.0,
             window_max_m: 0.0,
@@ -89,17 +105,23 @@ impl Limit {
 
     /// The integrator's current, A (in `[0, I_max]`).
     pub fn current_a(&self) -> f32 {
-        self.map.current_a(self.viscosity_pa_s)
+        self.map.current_a(self.viscosity_pa_s())
+    }
+
+    /// Feedforward plus trim, clipped to what the fluid can do, Pa s.
+    fn viscosity_pa_s(&self) -> f32 {
+        self.map.clip_viscosity_pa_s(self.feedforward_pa_s + self.trim_pa_s)
     }
 
     /// Multiplies the total damping by `ratio^g` (attack gain above 1, release below).
     fn update(&mut self, ratio: f32) {
         let gain = if ratio > 1.0 { self.attack_gain } else { self.release_gain };
-        let total = self.viscosity_pa_s + self.base_viscosity_pa_s;
+        let total = self.viscosity_pa_s() + self.base_viscosity_pa_s;
         // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
         let next = total * libm::powf(ratio.max(RATIO_FLOOR), gain) - self.base_viscosity_pa_s;
         if next.is_finite() {
-            self.viscosity_pa_s = self.map.clip_viscosity_pa_s(next);
+            // anti-windup: the trim never asks beyond what the fluid can add to the feedforward
+            self.trim_pa_s = self.map.clip_viscosity_pa_s(next) - self.feedforward_pa_s;
         }
     }
 
@@ -115,8 +137,12 @@ impl Limit {
     }
 }
 
-impl ControlLaw for Limit {
-    fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
+impl Limit {
+    /// The demand with `feedforward_pa_s` under the trim this period (0 for the plain `limit` law).
+    pub fn demand_over(&mut self, input: &LawInput, feedforward_pa_s: f32) -> Demand {
+        if feedforward_pa_s.is_finite() {
+            self.feedforward_pa_s = feedforward_pa_s;
+        }
         let pos = input.est.disc_pos_m;
         let r = crate::fmath::hypot(pos[0], pos[1]);
         if r.is_finite() {
@@ -151,11 +177,17 @@ impl ControlLaw for Limit {
             self.window_periods = 0;
             self.answered_m = self.r_set_m;
         }
-        finite_demand(self.viscosity_pa_s, self.last_error_m, 0.0)
+        finite_demand(self.viscosity_pa_s(), self.last_error_m, 0.0)
+    }
+}
+
+impl ControlLaw for Limit {
+    fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
+        self.demand_over(input, 0.0)
     }
 
     fn reset(&mut self) {
-        *self = Limit::new(
+        *self = Limit::starting_at(
             &LawGains {
                 limit_r_set_m: self.r_set_m,
                 limit_attack_gain: self.attack_gain,
@@ -164,6 +196,7 @@ impl ControlLaw for Limit {
                 ..LawGains::default()
             },
             self.map,
+            self.trim_start_pa_s,
         );
     }
 }
@@ -210,7 +243,7 @@ mod tests {
     }
 
     fn mu(d: &Drive) -> f32 {
-        d.law.viscosity_pa_s
+        d.law.viscosity_pa_s()
     }
 
     /// The update by hand: the total damping `mu + mu_b` times `ratio^g`.
@@ -301,10 +334,10 @@ mod tests {
         let once = (l.map.mu_f_pa_s + b) * 1.25 - b;
         for _ in 0..MAX_WINDOW_PERIODS {
             l.viscosity_demand(&inp);
-            assert!((l.viscosity_pa_s / once - 1.0).abs() < 1e-5);
+            assert!((l.viscosity_pa_s() / once - 1.0).abs() < 1e-5);
         }
         l.viscosity_demand(&inp);
-        assert!((l.viscosity_pa_s / ((once + b) * 1.25 - b) - 1.0).abs() < 1e-5);
+        assert!((l.viscosity_pa_s() / ((once + b) * 1.25 - b) - 1.0).abs() < 1e-5);
     }
 
     #[test]

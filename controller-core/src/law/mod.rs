@@ -26,17 +26,23 @@ pub enum LawKind {
     Fuzzy = 4,
     /// Vibration limit: holds the per-revolution maximum disc radius at `limit_r_set_m` with the least current.
     Limit = 5,
+    /// Speed schedule: the design's least current for the orbit limit at the measured speed.
+    Schedule = 6,
+    /// The speed schedule as feedforward with the limit regulator as trim.
+    ScheduleLimit = 7,
 }
 
 impl LawKind {
     /// Every law, in wire order (tests and fuzz targets that must cover each one iterate this).
-    pub const ALL: [LawKind; 6] = [
+    pub const ALL: [LawKind; 8] = [
         LawKind::Passive,
         LawKind::OnOff,
         LawKind::FeedbackLinearization,
         LawKind::SlidingMode,
         LawKind::Fuzzy,
         LawKind::Limit,
+        LawKind::Schedule,
+        LawKind::ScheduleLimit,
     ];
 
     /// The law's name in rig files, CLI flags and reports (the one map between names and kinds).
@@ -48,7 +54,14 @@ impl LawKind {
             LawKind::SlidingMode => "smc",
             LawKind::Fuzzy => "fuzzy",
             LawKind::Limit => "limit",
+            LawKind::Schedule => "schedule",
+            LawKind::ScheduleLimit => "schedule-limit",
         }
+    }
+
+    /// Whether the law needs the design's speed schedule.
+    pub const fn needs_schedule(self) -> bool {
+        matches!(self, LawKind::Schedule | LawKind::ScheduleLimit)
     }
 
     /// Every name, in wire order.
@@ -188,6 +201,7 @@ mod fuzzy;
 mod limit;
 mod onoff;
 mod passive;
+mod schedule;
 mod smc;
 
 pub use fl::FeedbackLinearization;
@@ -195,6 +209,7 @@ pub use fuzzy::FuzzyLaw;
 pub use limit::{Limit, MAX_WINDOW_PERIODS};
 pub use onoff::OnOff;
 pub use passive::Passive;
+pub use schedule::{Schedule, ScheduleLimit, SpeedSchedule, SCHEDULE_MAX_POINTS};
 pub use smc::SlidingMode;
 
 use crate::actuator::ViscosityMap;
@@ -213,6 +228,8 @@ pub struct LawInput {
     pub b_mrsfd_n_per_pa_s: [f32; 2],
     /// Damper kinematics (eccentricity, whirl rate, direction); `None` if the estimate is not finite.
     pub damper: Option<Kinematics>,
+    /// Measured shaft speed, rad/s (the scheduled laws' input).
+    pub speed_rad_s: f32,
 }
 
 impl LawInput {
@@ -232,7 +249,13 @@ impl LawInput {
             est,
             b_mrsfd_n_per_pa_s: damper::force_per_viscosity_xy(geom, est.damper_pos_m, est.damper_vel_m_s),
             damper: Kinematics::new(geom, est.damper_pos_m, est.damper_vel_m_s),
+            speed_rad_s: 0.0,
         }
+    }
+
+    /// The same input at the measured shaft speed `speed_rad_s`.
+    pub fn at_speed(self, speed_rad_s: f32) -> Self {
+        LawInput { speed_rad_s, ..self }
     }
 
     /// Law input for the state `x` of any reduced model (`film_damping_in_model_ns_m` as in
@@ -385,7 +408,7 @@ pub(crate) mod test_support {
     prop_compose! {
         pub fn any_input()(p in any_pair(), v in any_pair(), a in any_pair(), g0 in any_pair(), g1 in any_pair(),
                            dp in any_pair(), dv in any_pair(), b in any_pair(),
-                           kin in proptest::option::of((any_f32(), any_f32(), any_pair()))) -> LawInput {
+                           kin in proptest::option::of((any_f32(), any_f32(), any_pair())), w in any_f32()) -> LawInput {
             LawInput {
                 est: Estimate {
                     disc_pos_m: p, disc_vel_m_s: v, disc_acc_m_s2: a, disc_acc_per_force: [g0, g1],
@@ -393,6 +416,7 @@ pub(crate) mod test_support {
                 },
                 b_mrsfd_n_per_pa_s: b,
                 damper: kin.map(|(eps, whirl_rad_s, e_r)| Kinematics { eps, whirl_rad_s, e_r }),
+                speed_rad_s: w,
             }
         }
     }
@@ -516,7 +540,7 @@ pub(crate) mod test_support {
             disc_acc_per_force: [[2.0, 0.0], [0.0, 2.0]],
             ..Estimate::default()
         };
-        let inp = LawInput { est, b_mrsfd_n_per_pa_s: [-3.0 * c, -3.0 * s], damper: None };
+        let inp = LawInput { est, b_mrsfd_n_per_pa_s: [-3.0 * c, -3.0 * s], damper: None, speed_rad_s: 0.0 };
         let t = DiscTerms::new(&inp, inp.b_mrsfd_n_per_pa_s);
         assert!((t.r - r0).abs() < 1e-9 && (t.r_dot - rd).abs() < 1e-6 * rd);
         assert!((t.p_r - a).abs() < 1e-5, "{} vs {a}", t.p_r);

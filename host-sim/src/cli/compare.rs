@@ -48,7 +48,9 @@ pub struct SilArgs {
     /// Modes kept in the full-state laws' disc-acceleration rows (0: the exact inverse mass matrix, all modes).
     #[arg(long, default_value_t = 4)]
     pub full_modes: usize,
-    /// Setpoint of the `limit` law: the maximum disc orbit radius to hold (um).
+    /// Setpoint of the `limit` laws: the maximum disc orbit radius to hold (um); default: the rig's
+    /// `controller.gains.limit_r_set_m`. It changes the rig, so the design's speed schedule is for this limit
+    /// (another limit is another design).
     #[arg(long, value_name = "UM")]
     pub limit_um: Option<f64>,
     /// Attack exponent of the `limit` law's per-revolution viscosity update (default: the core's).
@@ -74,8 +76,8 @@ pub struct SilArgs {
 
 impl SilArgs {
     /// The rig, after the shared flags (a bad flag is reported before a bad file is read), with the flags that
-    /// change the rig (`--noise-um`, `--period-us`, `--paper`) applied to it, so that its design is the one that
-    /// runs.
+    /// change the rig (`--noise-um`, `--period-us`, `--paper`, `--limit-um`) applied to it, so that its design is
+    /// the one that runs.
     pub fn spec(&self) -> anyhow::Result<RotorSpec> {
         self.check()?;
         let mut spec = load_spec(&self.config)?;
@@ -87,6 +89,9 @@ impl SilArgs {
         }
         if self.paper {
             spec.actuator = spec.actuator.paper();
+        }
+        if let Some(um) = self.limit_um {
+            spec.controller.gains.limit_r_set_m = (um * 1e-6) as f32;
         }
         spec.validate().map_err(|e| anyhow::anyhow!("the rig with the command's flags: {e}"))?;
         Ok(spec)
@@ -247,7 +252,7 @@ pub struct Args {
     /// Closed-loop duration after the settle (s).
     #[arg(long, default_value_t = 2.0)]
     pub duration_s: f64,
-    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, fl-full, smc-full,
+    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, schedule, schedule-limit, fl-full, smc-full,
     /// fuzzy-full); the
     /// baselines and the constant-current sweep always run.
     #[arg(long, value_delimiter = ',')]

@@ -22,7 +22,7 @@ pub struct Args {
     /// Closed-loop duration (s), including the time before the step.
     #[arg(long, default_value_t = 3.5)]
     pub duration_s: f64,
-    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit); `none` and `passive-max`
+    /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, schedule, schedule-limit); `none` and `passive-max`
     /// always run.
     #[arg(long, value_delimiter = ',')]
     pub laws: Option<Vec<String>>,

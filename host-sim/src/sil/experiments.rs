@@ -98,7 +98,7 @@ pub fn judge_row(
 /// setpoint could and could not get.
 pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool, limit_um: f64) -> String {
     let mut s = format!(
-        "same max radius with a fixed current (fine sweep, {FINE_SWEEP_STEP_A} A steps, interpolated):\n{:<12} {:>8} \
+        "same max radius with a fixed current (fine sweep, {FINE_SWEEP_STEP_A} A steps, interpolated):\n{:<14} {:>8} \
          {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>9}  {}\n",
         "law", "r_max um", "I_fix A", "P_fix W", "P W", "P/P_fix", "F_tot N", "at 0 A %", "at max %", "note"
     );
@@ -120,7 +120,7 @@ pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool
             String::new()
         };
         s.push_str(&format!(
-            "{:<12} {:>8.2} {:>8} {:>8} {:>8.3} {:>8} {:>9.3} {:>9.1} {:>9.1}  {}\n",
+            "{:<14} {:>8.2} {:>8} {:>8} {:>8.3} {:>8} {:>9.3} {:>9.1} {:>9.1}  {}\n",
             r.law, r.radius_um.max, i_fix, p_fix, r.coil_power_w, ratio, r.force_n.total_max, b.zero, b.max, note
         ));
     }
@@ -432,14 +432,14 @@ impl RobustnessResult {
             "SIL robustness: plant {:?} x alpha, controllers on the nominal model; {:.0} rpm, {:.2} s, last {:.0} rev\n",
             self.param, self.speed_rpm, self.duration_s, self.steady_window_revolutions
         );
-        s.push_str(&format!("{:<12}", "law \\ alpha"));
+        s.push_str(&format!("{:<14}", "law \\ alpha"));
         for a in &self.results {
             s.push_str(&format!(" {:>22}", format!("{:.3}: max um (red %)", a.alpha)));
         }
         s.push('\n');
         let n = self.results.first().map_or(0, |a| a.rows.len());
         for i in 0..n {
-            s.push_str(&format!("{:<12}", self.results[0].rows[i].law));
+            s.push_str(&format!("{:<14}", self.results[0].rows[i].law));
             for a in &self.results {
                 let r = &a.rows[i];
                 s.push_str(&format!(" {:>22}", format!("{:.2} ({:+.1})", r.radius_um.max, r.reduction_max_pct)));
@@ -587,7 +587,7 @@ impl RunupResult {
     pub fn table(&self) -> String {
         let mut s = format!(
             "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s, each law settled closed loop at the start speed; rows over \
-             the ramp (from {:.2} s)\n{:<12} {:>10} {:>10} {:>9} {:>9} {:>9} {:>17}\n",
+             the ramp (from {:.2} s)\n{:<14} {:>10} {:>10} {:>9} {:>9} {:>9} {:>17}\n",
             self.from_rpm,
             self.to_rpm,
             self.rate_rpm_s,
@@ -602,7 +602,7 @@ impl RunupResult {
         );
         for r in &self.rows {
             s.push_str(&format!(
-                "{:<12} {:>10.2} {:>10.1} {:>9.1} {:>9.3} {:>9.2} {:>17}\n",
+                "{:<14} {:>10.2} {:>10.1} {:>9.1} {:>9.3} {:>9.2} {:>17}\n",
                 r.law,
                 r.peak_radius_um,
                 r.peak_speed_rpm,

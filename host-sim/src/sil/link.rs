@@ -39,7 +39,7 @@ pub fn design_ts(scn: &Scenario) -> Result<TsModel<MAX_RULES>, SilError> {
 }
 
 /// The design blob the scenario's controller runs (in SIL, and uploaded in PIL): the design's model and TS model,
-/// its damper geometry and actuator map, the scenario's gains and supervisor limits, the passive law (the law is
+/// its damper geometry, actuator map and speed schedule, the scenario's gains and supervisor limits, the passive law (the law is
 /// selected through a config frame over the link), and the rig's probe chain. Refused when the design is not the
 /// nominal rig's or its period is not the loop's.
 pub fn design_blob(scn: &Scenario) -> Result<(Vec<u8>, Fingerprint), SilError> {
@@ -58,6 +58,7 @@ pub fn design_blob(scn: &Scenario) -> Result<(Vec<u8>, Fingerprint), SilError> {
         law: LawKind::Passive,
         gains: scn.gains,
         supervisor: supervisor_config(scn),
+        schedule: d.config.schedule,
     };
     let blob = d.blob_with(cfg, &scn.settings.sensors).map_err(|e| SilError::Plant(e.to_string()))?;
     let model = controller_core::design::DecodedDesign::<MAX_STATES, MAX_RULES>::from_blob(&blob)

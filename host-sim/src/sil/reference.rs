@@ -214,7 +214,7 @@ impl ReferenceLaw {
                 f(g.y_q_min),
             )),
             LawKind::Fuzzy => Some((ReferenceLaw::Fuzzy { k: f(g.fuzzy_k), r_c_m: f(g.fuzzy_r_c_m) }, f(g.y_q_min))),
-            LawKind::Passive | LawKind::OnOff | LawKind::Limit => None,
+            LawKind::Passive | LawKind::OnOff | LawKind::Limit | LawKind::Schedule | LawKind::ScheduleLimit => None,
         }
     }
 

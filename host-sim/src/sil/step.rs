@@ -173,7 +173,7 @@ impl StepResult {
         let mut s = format!(
             "SIL unbalance step at {:.0} rpm: unbalance x{} at {:.2} s of {:.2} s closed loop; limit setpoint {:.1} um; \
              steady states over the last {:.0} revolutions before the step and of the run; settling to within {:.0} % \
-             of the final envelope\n{:<12} {:>9} {:>8} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9}\n",
+             of the final envelope\n{:<14} {:>9} {:>8} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9}\n",
             self.speed_rpm,
             self.unbalance_factor,
             self.at_s,
@@ -197,7 +197,7 @@ impl StepResult {
         };
         for r in &self.rows {
             s.push_str(&format!(
-                "{:<12} {:>9.2} {:>8.3} {:>9} {:>9.2} {:>9.2} {:>8.3} {:>9} {:>9}\n",
+                "{:<14} {:>9.2} {:>8.3} {:>9} {:>9.2} {:>9.2} {:>8.3} {:>9} {:>9}\n",
                 r.law,
                 r.before.radius_um.max,
                 r.before.coil_power_w,

@@ -194,7 +194,7 @@ pub fn margin_vs_fixed_um(row: &CompareRow, sweep: &[(f64, f64)]) -> Option<f64>
 pub fn format_table(rows: &[CompareRow], sweep: &[(f64, f64)], is_baseline: impl Fn(&str) -> bool) -> String {
     let mut s = String::new();
     s.push_str(&format!(
-        "{:<12} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>17}  {}\n",
+        "{:<14} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>17}  {}\n",
         "law",
         "r_min",
         "r_mean",
@@ -209,7 +209,7 @@ pub fn format_table(rows: &[CompareRow], sweep: &[(f64, f64)], is_baseline: impl
         "vs fixed current (same power)"
     ));
     s.push_str(&format!(
-        "{:<12} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>17}\n",
+        "{:<14} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>6} {:>7} {:>7} {:>17}\n",
         "", "um", "um", "um", "%", "%", "A", "A", "W", "N", ""
     ));
     for r in rows {
@@ -225,7 +225,7 @@ pub fn format_table(rows: &[CompareRow], sweep: &[(f64, f64)], is_baseline: impl
             }
         };
         s.push_str(&format!(
-            "{:<12} {:>8.2} {:>8.2} {:>8.2} {:>8.1} {:>8.1} {:>7.3} {:>6.3} {:>7.3} {:>7.3} {:>17}  {}\n",
+            "{:<14} {:>8.2} {:>8.2} {:>8.2} {:>8.1} {:>8.1} {:>7.3} {:>6.3} {:>7.3} {:>7.3} {:>17}  {}\n",
             r.law,
             r.radius_um.min,
             r.radius_um.mean,
