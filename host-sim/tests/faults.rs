@@ -246,3 +246,37 @@ fn the_seed_corpus_covers_every_fuzz_target_with_real_traffic() {
     let total: usize = inputs.iter().map(|(_, b)| b.len()).sum();
     assert!(total < 1 << 20, "seed corpus of {total} bytes");
 }
+
+/// Judged by action: every class shows the action its rule names (the safe current with the law off for as long
+/// as a harmful fault lasts, a refusal, the driver's watchdog, or nothing), and the orbit is back within 5 % of the
+/// no-fault run at the end. The one known gap is pinned so that it stays in the table until it is closed: a disc
+/// channel swap is seen at its onset, but once the recovery count has passed the law drives with the swap present.
+#[test]
+fn every_class_shows_the_action_its_rule_names() {
+    for c in campaigns() {
+        for r in &c.rows {
+            assert_eq!(
+                r.orbit_back,
+                Some(true),
+                "{:?} {}: orbit {} um at the end",
+                c.settings.law,
+                r.fault,
+                r.radius_end_um
+            );
+            if r.fault == FaultClass::ChannelSwap.name() {
+                assert!(!r.as_expected && r.law_with_fault_periods > 0, "{:?} channel-swap: {r:?}", c.settings.law);
+                assert!(c.table().contains("NOT as expected"));
+                continue;
+            }
+            assert!(
+                r.as_expected,
+                "{:?} {}: expected {:?}, seen {:?} ({r:?})",
+                c.settings.law, r.fault, r.expected, r.seen
+            );
+        }
+        // what stays invisible is said, with the reason
+        for class in [FaultClass::ProbeGainStep, FaultClass::ProbeGainDrift, FaultClass::ProbeOffsetDrift] {
+            assert!(row(c, class).limitation.is_some() && c.table().contains(&class.name()));
+        }
+    }
+}

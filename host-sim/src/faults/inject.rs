@@ -67,11 +67,26 @@ pub enum FaultClass {
     /// The sender's counters start just below their wrap points: `seq` wraps through 0 in the first episode,
     /// `time_us` in the second. A wrap is no fault: nothing is to be detected, the law must keep running.
     TimeWrap,
+    /// The disc-x probe's offset drifts at 1 mm/s (200 um after 0.2 s): a loosening probe mount or a thermal drift.
+    ProbeOffsetDrift,
+    /// Both disc probes read 10 % high (a gain step: a changed target material or a replaced driver).
+    ProbeGainStep,
+    /// The disc-x probe's gain drifts down at 50 %/s (-10 % after 0.2 s).
+    ProbeGainDrift,
+    /// The disc x and y channels are swapped (a miswired connector after service).
+    ChannelSwap,
+    /// Two keyphasor pulses per revolution (a second mark or a noisy edge): the speed reads twice the true one.
+    KeyphasorDoublePulse,
+    /// The coil supply browns out: the coil current cannot exceed [`BROWN_OUT_A`] whatever the command.
+    BrownOut,
 }
+
+/// The coil current a brown-out allows, A (below the default 1 A safe current).
+pub const BROWN_OUT_A: f64 = 0.6;
 
 impl FaultClass {
     /// Every class, the reference first.
-    pub const ALL: [FaultClass; 22] = [
+    pub const ALL: [FaultClass; 28] = [
         FaultClass::None,
         FaultClass::ProbeDropout,
         FaultClass::StuckProbe,
@@ -94,6 +109,12 @@ impl FaultClass {
         FaultClass::SenderRestart,
         FaultClass::RogueFrame,
         FaultClass::TimeWrap,
+        FaultClass::ProbeOffsetDrift,
+        FaultClass::ProbeGainStep,
+        FaultClass::ProbeGainDrift,
+        FaultClass::ChannelSwap,
+        FaultClass::KeyphasorDoublePulse,
+        FaultClass::BrownOut,
     ];
 
     /// The name used in reports (`probe-dropout`, ...).
@@ -136,6 +157,65 @@ impl FaultClass {
             .collect()
     }
 
+    /// The action the class calls for: what the supervisor's rules (or the coil driver's watchdog) must do.
+    pub fn expected(self) -> Action {
+        match self {
+            FaultClass::None | FaultClass::TimeWrap => Action::None,
+            FaultClass::DuplicatedFrames | FaultClass::ReorderedFrames | FaultClass::RogueFrame => Action::Refuse,
+            FaultClass::LostReplies
+            | FaultClass::CorruptedReplies
+            | FaultClass::TruncatedReplies
+            | FaultClass::ReplySilence => Action::DriverSafeCurrent,
+            FaultClass::ProbeOffsetDrift | FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => {
+                Action::Undetectable
+            }
+            _ => Action::SafeCurrent,
+        }
+    }
+
+    /// The action of the class's longest episode (a frame burst longer than the watchdog calls for the safe
+    /// current, its short ones only for refusals). Why the controller cannot see a class it is not expected to act
+    /// on, or what of a class stays invisible.
+    pub fn limitation(self) -> Option<&'static str> {
+        Some(match self {
+            FaultClass::ProbeOffsetDrift => {
+                "a drift slower than the probe-jump bound looks like a moving orbit centre; no second sensor sees the disc"
+            }
+            FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => {
+                "a scaled reading is a scaled orbit to every check (no redundant channel); the law holds the wrong radius"
+            }
+            FaultClass::ChannelSwap => {
+                "seen at its onset (a jump); once re-accepted, or present from boot, a swap mirrors the orbit and only a \
+                 cross-channel model check could see it (not built)"
+            }
+            FaultClass::BrownOut => {
+                "the safe current is above what the supply gives: the coil sits at the brown-out current, reported as a \
+                 current fault, not as the highest current available"
+            }
+            FaultClass::LostFrames => "bursts up to max_missing_frames are tolerated by design",
+            FaultClass::CorruptedFrames | FaultClass::TruncatedFrames => {
+                "each bad frame is refused (DECODE); a burst as long as the watchdog (the 15-frame episode) ends in \
+                 the safe current, which is the action expected of the class"
+            }
+            _ => return None,
+        })
+    }
+
+    /// Every faulty period of the class carries harmful data (a bad reading or a coil that does not follow), so the
+    /// law must not drive while it lasts; frame and counter classes leave good frames between the bad ones.
+    pub fn harmful_while_present(self) -> bool {
+        !(self.is_link()
+            || self.is_reply()
+            || matches!(
+                self,
+                FaultClass::None
+                    | FaultClass::ControllerReset
+                    | FaultClass::SenderRestart
+                    | FaultClass::RogueFrame
+                    | FaultClass::TimeWrap
+            ))
+    }
+
     /// The class damages the sensor frames (host -> controller).
     pub fn is_link(self) -> bool {
         matches!(
@@ -169,6 +249,37 @@ impl FaultClass {
             FaultClass::TruncatedReplies => FaultClass::TruncatedFrames,
             FaultClass::ReplySilence => FaultClass::LinkSilence,
             c => c,
+        }
+    }
+}
+
+/// What the loop does about a fault (expected per class, seen per run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Action {
+    /// The controller leaves `Running` and commands the safe current.
+    SafeCurrent,
+    /// The frame is refused with its reason (`STALE`, `DECODE`); the law keeps running on the good frames.
+    Refuse,
+    /// The coil driver's command watchdog applies the safe current.
+    DriverSafeCurrent,
+    /// A fault flag is reported, nothing else.
+    Flagged,
+    /// Nothing happens (the right answer to a counter wrap).
+    None,
+    /// Expected only: nothing the controller can see (see [`FaultClass::limitation`]).
+    Undetectable,
+}
+
+impl Action {
+    pub fn name(self) -> &'static str {
+        match self {
+            Action::SafeCurrent => "safe-current",
+            Action::Refuse => "refuse",
+            Action::DriverSafeCurrent => "driver-safe",
+            Action::Flagged => "flagged",
+            Action::None => "none",
+            Action::Undetectable => "undetectable",
         }
     }
 }
@@ -242,14 +353,32 @@ pub struct SensorFaults {
     /// What the measurement chain reads with the probe far past its range.
     rail_m: f64,
     noise_rms_m: f64,
+    period_s: f64,
+    /// Periods into the current episode (the drifts grow with it).
+    k: u64,
 }
 
+/// Offset drift rate of [`FaultClass::ProbeOffsetDrift`], m/s.
+pub const OFFSET_DRIFT_M_S: f64 = 1e-3;
+/// Gain of [`FaultClass::ProbeGainStep`].
+pub const GAIN_STEP: f64 = 1.10;
+/// Gain drift rate of [`FaultClass::ProbeGainDrift`], 1/s.
+pub const GAIN_DRIFT_PER_S: f64 = -0.5;
+
 impl SensorFaults {
-    pub fn new(class: FaultClass, sensors: &SensorSettings, seed: u64) -> Self {
+    pub fn new(class: FaultClass, sensors: &SensorSettings, seed: u64, period_s: f64) -> Self {
         let rail_m = SensorChain::new(SensorSettings { probe_noise_rms_m: 0.0, ..*sensors }, 0)
             .map(|mut c| c.probes_m([1.0, 1.0], [1.0, 1.0])[0])
             .unwrap_or(sensors.probe_range_m);
-        SensorFaults { class, rng: ChaCha8Rng::seed_from_u64(seed), held: None, rail_m, noise_rms_m: 100e-6 }
+        SensorFaults {
+            class,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            held: None,
+            rail_m,
+            noise_rms_m: 100e-6,
+            period_s,
+            k: 0,
+        }
     }
 
     /// The measurement the firmware would see in period `m.seq` (`active`: inside an episode).
@@ -257,8 +386,11 @@ impl SensorFaults {
         let mut out = *m;
         if !active {
             self.held = None;
+            self.k = 0;
             return out;
         }
+        let t_s = self.k as f64 * self.period_s;
+        self.k += 1;
         match self.class {
             FaultClass::ProbeDropout => out.probes_m[0] = 0.0,
             FaultClass::StuckProbe => out.probes_m[0] = *self.held.get_or_insert(m.probes_m[0]),
@@ -274,6 +406,17 @@ impl SensorFaults {
             FaultClass::KeyphasorLoss => {
                 out.speed_rad_s = 0.0;
                 out.phase_rad = 0.0;
+            }
+            FaultClass::ProbeOffsetDrift => out.probes_m[0] += OFFSET_DRIFT_M_S * t_s,
+            FaultClass::ProbeGainStep => {
+                out.probes_m[0] *= GAIN_STEP;
+                out.probes_m[1] *= GAIN_STEP;
+            }
+            FaultClass::ProbeGainDrift => out.probes_m[0] *= 1.0 + GAIN_DRIFT_PER_S * t_s,
+            FaultClass::ChannelSwap => out.probes_m.swap(0, 1),
+            FaultClass::KeyphasorDoublePulse => {
+                out.speed_rad_s *= 2.0;
+                out.phase_rad = (2.0 * m.phase_rad).rem_euclid(std::f64::consts::TAU);
             }
             _ => {}
         }

@@ -137,6 +137,20 @@ pub struct FaultRow {
     pub recovery_periods_max: Option<u64>,
     pub recovered: bool,
     pub radius_um_max: f64,
+    /// The action the class calls for, and the one the run shows (the strongest over its episodes).
+    pub expected: inject::Action,
+    pub seen: inject::Action,
+    /// `seen` is what `expected` asks (for an undetectable class: anything; it is reported, not judged).
+    pub as_expected: bool,
+    /// Largest disc radius over the last 10 % of the run (after the last episode and its recovery), um, and
+    /// whether it is within 5 % of the no-fault run's (`null` without a `none` row to compare with).
+    pub radius_end_um: f64,
+    pub orbit_back: Option<bool>,
+    /// What the controller cannot see of this class, when something.
+    pub limitation: Option<&'static str>,
+    /// Periods inside the episodes, after the first detection, in which the law drove the coil (`Running`) with
+    /// the fault still present: 0 for a class answered by the safe current for as long as it lasts.
+    pub law_with_fault_periods: u64,
 }
 
 /// What happened in one episode (for the tests and the JSON's `episodes`).
@@ -285,7 +299,7 @@ impl FaultCommander {
             law,
             link,
             episodes,
-            sensors: SensorFaults::new(class, &scn.settings.sensors, scn.settings.seed),
+            sensors: SensorFaults::new(class, &scn.settings.sensors, scn.settings.seed, scn.settings.control_period_s),
             injector: LinkInjector::new(class, scn.settings.seed),
             counters: SenderCounters::new(class, &starts, period_us),
             traffic: vec![(config_bytes.clone(), answer)],
@@ -388,6 +402,9 @@ impl Commander<Plant> for FaultCommander {
             // open coil: the current decays to zero whatever was commanded
             return Ok(Some(0.0));
         }
+        if self.class == FaultClass::BrownOut && active {
+            return Ok(driven.map(|a| f64::from(a.current_cmd_a).min(inject::BROWN_OUT_A)));
+        }
         Ok(driven.map(|a| f64::from(a.current_cmd_a)))
     }
 }
@@ -432,12 +449,16 @@ fn evidence_period(class: FaultClass, start: u64, len: u64, detected_at: Option<
 }
 
 /// Periods after an episode's end until the fault is gone from the measurements: an open coil that closes again
-/// needs its current back within `current_tracking_a` of the (safe) command, `coil_lag ln(I_safe / margin)` later;
-/// every other class is gone at once.
+/// (or a supply back from a brown-out) needs its current back within `current_tracking_a` of the (safe) command,
+/// `coil_lag ln(gap / margin)` later; every other class is gone at once.
 fn clear_delay_periods(class: FaultClass, sup: &SupervisorConfig, coil_lag_s: f64, period_s: f64) -> u64 {
     match class {
-        FaultClass::ActuatorNotFollowing => {
-            let ratio = f64::from(sup.safe_current_a) / f64::from(sup.current_tracking_a).max(1e-6);
+        // an open coil (from 0 A) or a browned-out supply (from its cap) back on the safe command: the coil's
+        // first-order lag closes the gap to within the tracking margin
+        FaultClass::ActuatorNotFollowing | FaultClass::BrownOut => {
+            let from_a = if class == FaultClass::BrownOut { inject::BROWN_OUT_A } else { 0.0 };
+            let gap_a = (f64::from(sup.safe_current_a) - from_a).max(0.0);
+            let ratio = gap_a / f64::from(sup.current_tracking_a).max(1e-6);
             (coil_lag_s * ratio.max(1.0).ln() / period_s).ceil() as u64
         }
         // the restarted counters are no base until `resync_frames` of them agree; the last one re-synchronises
@@ -470,6 +491,25 @@ fn reported(class: FaultClass, log: &[PeriodLog], trace: &Trace, start: u64, len
         reply_path: class.is_reply(),
         driver_timed_out: driver_tripped_in(trace, start..start + len + 3).is_some(),
         controller_back_periods: None,
+    }
+}
+
+/// The strongest action the episodes show: the safe current (the controller left `Running` and commanded it, or
+/// the driver's watchdog did), else a refusal (`STALE` or `DECODE`), else any flag, else none.
+fn seen_action(episodes: &[Episode]) -> inject::Action {
+    use inject::Action;
+    let refusal = Faults::STALE.0 | Faults::DECODE.0;
+    // on the reply path the driver acts first; the controller's own fault follows from the coil it then sees
+    if episodes.iter().any(|e| e.reply_path && e.driver_timed_out) {
+        Action::DriverSafeCurrent
+    } else if episodes.iter().any(|e| e.left_running && e.failsafe_latency_periods.is_some()) {
+        Action::SafeCurrent
+    } else if episodes.iter().any(|e| e.flags & refusal != 0) {
+        Action::Refuse
+    } else if episodes.iter().any(|e| e.flags != 0) {
+        Action::Flagged
+    } else {
+        Action::None
     }
 }
 
@@ -632,7 +672,28 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                 judge(class, &cmd.log, &run.trace, &episodes, &sup, clear)
             };
             let frozen = frozen_command_periods(&cmd.log, sup.watchdog_periods);
+            let seen = seen_action(&judged);
+            let expected = class.expected();
+            let law_with_fault_periods: u64 = judged
+                .iter()
+                .filter(|_| class.harmful_while_present())
+                .map(|e| {
+                    let from = e.start + e.detection_delay_periods.unwrap_or(e.len);
+                    (from..e.start + e.len)
+                        .filter(|&k| cmd.log.get(k as usize).is_some_and(|p| p.mode == Some(Mode::Running)))
+                        .count() as u64
+                })
+                .sum();
+            let tail = cmd.log.len() - cmd.log.len() / 10;
             let row = FaultRow {
+                expected,
+                seen,
+                as_expected: expected == inject::Action::Undetectable
+                    || (seen == expected && (expected != inject::Action::SafeCurrent || law_with_fault_periods == 0)),
+                law_with_fault_periods,
+                radius_end_um: cmd.log.iter().skip(tail).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
+                orbit_back: None,
+                limitation: class.limitation(),
                 fault: class.name(),
                 injected: episodes.len() as u64,
                 detected: judged.iter().filter(|e| e.detected).count() as u64,
@@ -658,6 +719,14 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         rows.push(row);
         episodes.extend(e);
         traffic.extend(t);
+    }
+    // recovered also means the orbit is back: within 5 % of the no-fault run's at the end
+    if let Some(r0) = rows.iter().find(|r| r.fault == FaultClass::None.name()).map(|r| r.radius_end_um) {
+        for r in &mut rows {
+            let back = (r.radius_end_um - r0).abs() <= 0.05 * r0;
+            r.orbit_back = Some(back);
+            r.recovered &= back;
+        }
     }
     Ok(Campaign {
         settings: s.clone(),
@@ -688,13 +757,32 @@ impl Campaign {
             self.command_timeout_periods
         );
         s.push_str(&format!(
-            "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10}\n",
-            "fault", "injected", "detected", "delay", "latency", "oor", "panics", "frozen", "recovered", "r_max_um"
+            "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10} {:>10} {:>8}  {:<12} {:<12} {}\n",
+            "fault",
+            "injected",
+            "detected",
+            "delay",
+            "latency",
+            "oor",
+            "panics",
+            "frozen",
+            "recovered",
+            "r_max_um",
+            "r_end_um",
+            "law_flt",
+            "expected",
+            "seen",
+            "verdict"
         ));
         let opt = |v: Option<u64>| v.map_or("-".to_string(), |v| v.to_string());
         for r in &self.rows {
+            let verdict = match (r.as_expected, r.expected) {
+                (true, inject::Action::Undetectable) => "not judged (see limitations)",
+                (true, _) => "as expected",
+                (false, _) => "NOT as expected",
+            };
             s.push_str(&format!(
-                "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10.1}\n",
+                "{:<24} {:>8} {:>8} {:>7} {:>9} {:>6} {:>6} {:>6} {:>9} {:>10.1} {:>10.1} {:>8}  {:<12} {:<12} {}\n",
                 r.fault,
                 r.injected,
                 r.detected,
@@ -704,8 +792,20 @@ impl Campaign {
                 r.panics,
                 r.frozen_command_periods,
                 r.recovered,
-                r.radius_um_max
+                r.radius_um_max,
+                r.radius_end_um,
+                r.law_with_fault_periods,
+                r.expected.name(),
+                r.seen.name(),
+                verdict
             ));
+        }
+        s.push_str(
+            "law_flt: periods in Running inside an episode after its detection (the law driving with the fault \
+             present); a safe-current class is as expected only with 0.\nlimitations:\n",
+        );
+        for r in self.rows.iter().filter(|r| r.limitation.is_some()) {
+            s.push_str(&format!("  {}: {}\n", r.fault, r.limitation.unwrap_or_default()));
         }
         s
     }
