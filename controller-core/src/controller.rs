@@ -24,8 +24,9 @@ use crate::law::{
 };
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
-    decode_to_controller, encode_actuator, encode_config, encode_design_reply, ActuatorFrame, ConfigFrame, ConfigOp,
-    DesignFrame, DesignReply, Diagnostics, Frame, FrameError, FrameReceiver, SensorFrame, UploadStatus,
+    decode_to_controller, encode_actuator, encode_config, encode_design_reply, encode_status_reply, ActuatorFrame,
+    ConfigFrame, ConfigOp, ConfigResult, DesignFrame, DesignReply, Diagnostics, Frame, FrameError, FrameReceiver,
+    SensorFrame, StatusQuery, StatusReply, UploadStatus, FIELD_NAME_LEN,
 };
 use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig, Verdict};
 use crate::upload::{Step, Upload};
@@ -142,6 +143,8 @@ pub enum Reply {
     Config(ConfigFrame),
     /// Answer to a design frame.
     Design(DesignReply),
+    /// Answer to a status query (the board fills in its counters).
+    Status(StatusReply),
 }
 
 /// The controller: model, observer, laws and supervisor (`N` states, `R` TS rules).
@@ -163,6 +166,8 @@ pub struct Controller<const N: usize, const R: usize> {
     last_reply: Option<ActuatorFrame>,
     /// `seq` of the last applied config frame (replays and older frames are refused).
     config_seq: Option<u32>,
+    /// What became of the last `Apply` frame: result, its `seq`, the refused field.
+    last_config: (ConfigResult, u32, &'static str),
     rx: FrameReceiver,
     /// The design in force (all zero: built by [`Self::new`] without one).
     fingerprint: Fingerprint,
@@ -210,6 +215,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             last_input: LawInput::default(),
             last_reply: None,
             config_seq: None,
+            last_config: (ConfigResult::None, 0, ""),
             rx: FrameReceiver::new(),
             fingerprint: [0; crate::protocol::FINGERPRINT_LEN],
             probes: None,
@@ -303,6 +309,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         // the frame counters carry on (the host matches replies by them); a replayed config stays refused
         fresh.seq = self.seq;
         fresh.config_seq = self.config_seq;
+        fresh.last_config = self.last_config;
         *self = fresh;
         Ok(())
     }
@@ -398,6 +405,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             Reply::Actuator(a) => encode_actuator(a, out),
             Reply::Config(c) => encode_config(c, out),
             Reply::Design(d) => encode_design_reply(d, out),
+            Reply::Status(s) => encode_status_reply(s, out),
         }
     }
 
@@ -418,18 +426,61 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 ..self.cfg
             };
             let fresh = self.config_seq.is_none_or(|last| (1..=u32::MAX / 2).contains(&c.seq.wrapping_sub(last)));
-            match new_cfg.validate() {
+            let result = match new_cfg.validate() {
                 Ok(()) if fresh => {
                     self.cfg = new_cfg;
                     self.sup.cfg.safe_current_a = c.safe_current_a;
                     self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts);
                     self.config_seq = Some(c.seq);
                     self.sup.restart_recovery();
+                    (ConfigResult::Applied, "")
                 }
-                _ => self.sup.note(Faults::CONFIG),
+                Ok(()) => (ConfigResult::Replayed, ""),
+                Err(e) => (ConfigResult::Invalid, e.field),
+            };
+            if result.0 != ConfigResult::Applied {
+                self.sup.note(Faults::CONFIG);
             }
+            self.last_config = (result.0, c.seq, result.1);
         }
         self.config_frame()
+    }
+
+    /// The status: mode, latched fault cause, law, design, configuration results. The link counters stay zero:
+    /// they belong to the board (see `mrsfd-drivers`' link), which fills them in before sending.
+    pub fn status(&mut self, q: &StatusQuery) -> StatusReply {
+        let (last_config, last_config_seq, field) = self.last_config;
+        let mut refused_field = [0u8; FIELD_NAME_LEN];
+        for (d, s) in refused_field.iter_mut().zip(field.bytes()) {
+            *d = s;
+        }
+        StatusReply {
+            seq: self.next_seq(),
+            ack_seq: q.seq,
+            mode: self.sup.mode(),
+            latched: self.sup.latched(),
+            law: self.cfg.law,
+            design: self.fingerprint,
+            config_seq: self.config_seq.unwrap_or(0),
+            config_applied: self.config_seq.is_some(),
+            last_config,
+            last_config_seq,
+            refused_field,
+            counters: Default::default(),
+        }
+    }
+
+    /// Handles one decoded frame of the host link (a serial port next to the measurement path): config, design
+    /// and status frames are answered; anything else, a sensor frame included (the link never runs a period), is
+    /// refused and changes nothing, not even the fault flags (the link's own counters count it).
+    pub fn on_link_frame(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
+        match decoded? {
+            Frame::Config(c) => Ok(Reply::Config(self.configure(&c))),
+            Frame::Design(d) => Ok(Reply::Design(self.on_design(&d))),
+            Frame::Status(q) => Ok(Reply::Status(self.status(&q))),
+            Frame::Sensor(_) => Err(FrameError::Kind { found: crate::protocol::FrameKind::Sensor as u8 }),
+            Frame::Actuator(_) | Frame::DesignReply(_) | Frame::StatusReply(_) => Err(FrameError::Payload),
+        }
     }
 
     /// The configuration in force, as a config frame (the answer to a hello).
@@ -475,6 +526,11 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             Ok(Frame::Sensor(f)) => Ok(Reply::Actuator(self.step(&f))),
             Ok(Frame::Config(c)) => Ok(Reply::Config(self.configure(&c))),
             Ok(Frame::Design(d)) => Ok(Reply::Design(self.on_design(&d))),
+            Ok(Frame::Status(q)) => Ok(Reply::Status(self.status(&q))),
+            Ok(Frame::StatusReply(_)) => {
+                self.sup.note(Faults::DECODE);
+                Err(FrameError::Kind { found: crate::protocol::FrameKind::StatusReply as u8 })
+            }
             Ok(Frame::Actuator(_)) => {
                 self.sup.note(Faults::DECODE);
                 Err(FrameError::Kind { found: crate::protocol::FrameKind::Actuator as u8 })
@@ -785,6 +841,53 @@ mod tests {
         assert!(ctl.step(&frame(3, [0.0; 4])).faults.contains(Faults::CONFIG));
         let hello = ctl.configure(&ConfigFrame { op: ConfigOp::Hello, law: LawKind::Passive, ..good });
         assert_eq!(hello.law, LawKind::SlidingMode);
+    }
+
+    /// The status names the mode, the latched cause, the law and design, and what became of the last config
+    /// frame (applied, replayed, or the refused field); the link path answers config, design and status frames
+    /// and refuses a sensor frame without running a period.
+    #[test]
+    fn status_reports_latched_cause_and_config_results() {
+        use crate::protocol::StatusQuery;
+        let big = [1e-4f32, 0.0, 1e-4, 0.0];
+        let (mut ctl, mut seq) = running_on_off(big);
+        let q = StatusQuery { seq: 77 };
+        let s = ctl.status(&q);
+        assert_eq!((s.ack_seq, s.mode, s.latched, s.law), (77, Mode::Running, Faults::NONE, LawKind::OnOff));
+        assert_eq!((s.last_config, s.config_applied), (ConfigResult::None, false));
+        ctl.step(&frame(seq, [f32::NAN, 0.0, 0.0, 0.0]));
+        seq += 1;
+        ctl.step(&frame(seq, big));
+        let s = ctl.status(&q);
+        assert_eq!((s.mode, s.latched), (Mode::Recovering, Faults::NON_FINITE), "cause latched while recovering");
+        let apply = |seq: u32, safe: f32| ConfigFrame {
+            seq,
+            op: ConfigOp::Apply,
+            law: LawKind::SlidingMode,
+            gains: LawGains::default(),
+            safe_current_a: safe,
+        };
+        ctl.configure(&apply(5, 1.0));
+        let s = ctl.status(&q);
+        assert_eq!(
+            (s.last_config, s.last_config_seq, s.config_seq, s.config_applied),
+            (ConfigResult::Applied, 5, 5, true)
+        );
+        assert_eq!(s.law, LawKind::SlidingMode);
+        ctl.configure(&apply(5, 1.0));
+        assert_eq!(ctl.status(&q).last_config, ConfigResult::Replayed);
+        ctl.configure(&apply(6, 0.0));
+        let s = ctl.status(&q);
+        assert_eq!((s.last_config, s.last_config_seq, s.config_seq), (ConfigResult::Invalid, 6, 5));
+        let name = &s.refused_field[..s.refused_field.iter().position(|&b| b == 0).unwrap()];
+        assert_eq!(core::str::from_utf8(name).unwrap(), "safe_current_a");
+        // the link path
+        let before = ctl.last_command_a();
+        let r = ctl.on_link_frame(Ok(Frame::Sensor(frame(seq + 1, big))));
+        assert_eq!(r, Err(FrameError::Kind { found: 1 }));
+        assert_eq!(ctl.last_command_a(), before);
+        assert!(matches!(ctl.on_link_frame(Ok(Frame::Status(q))), Ok(Reply::Status(_))));
+        assert_eq!(ctl.on_link_frame(Err(FrameError::Crc)), Err(FrameError::Crc));
     }
 
     #[test]

@@ -30,8 +30,8 @@ pub const SCHEMA_KEY: [u8; 8] = postcard_schema::key::Key::for_path::<(
     SensorFrame,
     ActuatorFrame,
     ConfigFrame,
-    DesignFrame,
-    DesignReply,
+    (DesignFrame, DesignReply),
+    (StatusQuery, StatusReply),
 )>("mrsfd/protocol")
 .to_bytes();
 
@@ -66,6 +66,10 @@ pub enum FrameKind {
     Design = 4,
     /// Controller -> host: the answer to a design frame.
     DesignReply = 5,
+    /// Host -> controller: ask for the status (no change).
+    Status = 6,
+    /// Controller -> host: the answer to a status query.
+    StatusReply = 7,
 }
 
 /// One sampling instant of the measurements (SI).
@@ -222,6 +226,80 @@ pub struct DesignReply {
     pub mode: Mode,
 }
 
+/// Host -> controller status query (changes nothing).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct StatusQuery {
+    /// Sender's frame counter (wrapping).
+    pub seq: u32,
+}
+
+/// What became of the last `Apply` config frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum ConfigResult {
+    /// No `Apply` frame since start.
+    #[default]
+    None = 0,
+    /// Applied.
+    Applied = 1,
+    /// Refused: its `seq` does not follow the last applied one (a replay or an older frame).
+    Replayed = 2,
+    /// Refused: a value out of range (`StatusReply::refused_field` names it).
+    Invalid = 3,
+}
+
+/// Length of the refused field's name in a status reply, bytes (zero padded, truncated).
+pub const FIELD_NAME_LEN: usize = 20;
+
+/// Counters of the board's control task and of the link the status query came over (wrapping). The controller
+/// leaves them zero; the board fills them in (`mrsfd-drivers`' link).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct LinkCounters {
+    /// Control periods run.
+    pub periods: u32,
+    /// Periods that overran their cycle budget or missed a tick (0 where the board has no control timer).
+    pub overruns: u32,
+    /// Good frames received on the link.
+    pub rx_frames: u32,
+    /// Received byte strings that failed the CRC-32.
+    pub rx_crc_errors: u32,
+    /// Other bad frames received (COBS, version, kind, payload, too long).
+    pub rx_other_errors: u32,
+    /// Telemetry frames queued for sending.
+    pub telemetry_sent: u32,
+    /// Telemetry frames dropped because the transmit queue was full.
+    pub telemetry_dropped: u32,
+}
+
+/// Controller -> host answer to a status query.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct StatusReply {
+    /// Controller's frame counter (wrapping).
+    pub seq: u32,
+    /// `seq` of the query answered.
+    pub ack_seq: u32,
+    pub mode: Mode,
+    /// The cause of the last fault, latched until `Running` is reached again (empty when running).
+    pub latched: Faults,
+    /// Law in force.
+    pub law: LawKind,
+    /// Fingerprint of the design in force.
+    pub design: [u8; FINGERPRINT_LEN],
+    /// `seq` of the last applied config frame (meaningful when `config_applied`).
+    pub config_seq: u32,
+    pub config_applied: bool,
+    /// What became of the last `Apply` config frame, and its `seq`.
+    pub last_config: ConfigResult,
+    pub last_config_seq: u32,
+    /// For [`ConfigResult::Invalid`]: the name of the refused field (zero padded).
+    pub refused_field: [u8; FIELD_NAME_LEN],
+    pub counters: LinkCounters,
+}
+
 /// Why bytes were not a frame, or a frame did not fit.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -290,13 +368,22 @@ pub const CONFIG_FRAME_MAX: usize = wire_max(ConfigFrame::POSTCARD_MAX_SIZE);
 pub const DESIGN_FRAME_MAX: usize = wire_max(DesignFrame::POSTCARD_MAX_SIZE);
 /// Largest encoded design reply on the wire, bytes.
 pub const DESIGN_REPLY_MAX: usize = wire_max(DesignReply::POSTCARD_MAX_SIZE);
+/// Largest encoded status query on the wire, bytes.
+pub const STATUS_QUERY_MAX: usize = wire_max(StatusQuery::POSTCARD_MAX_SIZE);
+/// Largest encoded status reply on the wire, bytes.
+pub const STATUS_REPLY_MAX: usize = wire_max(StatusReply::POSTCARD_MAX_SIZE);
 /// Largest frame of any kind on the wire, bytes (size of a receive buffer).
-pub const FRAME_MAX: usize =
-    max(max(SENSOR_FRAME_MAX, max(ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX)), max(DESIGN_FRAME_MAX, DESIGN_REPLY_MAX));
+pub const FRAME_MAX: usize = max(
+    max(max(SENSOR_FRAME_MAX, max(ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX)), max(DESIGN_FRAME_MAX, DESIGN_REPLY_MAX)),
+    max(STATUS_QUERY_MAX, STATUS_REPLY_MAX),
+);
 
 const PAYLOAD_MAX: usize = max(
-    max(SensorFrame::POSTCARD_MAX_SIZE, max(ActuatorFrame::POSTCARD_MAX_SIZE, ConfigFrame::POSTCARD_MAX_SIZE)),
-    max(DesignFrame::POSTCARD_MAX_SIZE, DesignReply::POSTCARD_MAX_SIZE),
+    max(
+        max(SensorFrame::POSTCARD_MAX_SIZE, max(ActuatorFrame::POSTCARD_MAX_SIZE, ConfigFrame::POSTCARD_MAX_SIZE)),
+        max(DesignFrame::POSTCARD_MAX_SIZE, DesignReply::POSTCARD_MAX_SIZE),
+    ),
+    max(StatusQuery::POSTCARD_MAX_SIZE, StatusReply::POSTCARD_MAX_SIZE),
 );
 const RAW_CAP: usize = raw_max(PAYLOAD_MAX);
 
@@ -354,6 +441,8 @@ fn split_header(body: &[u8]) -> Result<(FrameKind, &[u8]), FrameError> {
         3 => FrameKind::Config,
         4 => FrameKind::Design,
         5 => FrameKind::DesignReply,
+        6 => FrameKind::Status,
+        7 => FrameKind::StatusReply,
         found => return Err(FrameError::Kind { found }),
     };
     Ok((kind, payload))
@@ -402,6 +491,21 @@ pub fn encode_design_reply(frame: &DesignReply, out: &mut [u8]) -> Result<usize,
     encode_frame(FrameKind::DesignReply, frame, out)
 }
 
+/// Encodes a status query into `out` (at least [`STATUS_QUERY_MAX`] bytes); returns the bytes written.
+pub fn encode_status_query(frame: &StatusQuery, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::Status, frame, out)
+}
+
+/// Encodes a status reply into `out` (at least [`STATUS_REPLY_MAX`] bytes); returns the bytes written.
+pub fn encode_status_reply(frame: &StatusReply, out: &mut [u8]) -> Result<usize, FrameError> {
+    encode_frame(FrameKind::StatusReply, frame, out)
+}
+
+/// Decodes one status reply.
+pub fn decode_status_reply(bytes: &[u8]) -> Result<StatusReply, FrameError> {
+    decode_frame(FrameKind::StatusReply, bytes)
+}
+
 /// Decodes one design frame.
 pub fn decode_design(bytes: &[u8]) -> Result<DesignFrame, FrameError> {
     decode_frame(FrameKind::Design, bytes)
@@ -436,6 +540,8 @@ pub enum Frame {
     Config(ConfigFrame),
     Design(DesignFrame),
     DesignReply(DesignReply),
+    Status(StatusQuery),
+    StatusReply(StatusReply),
 }
 
 /// Decodes one frame of whatever kind its header says.
@@ -448,11 +554,13 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
         FrameKind::DesignReply => Frame::DesignReply(parse_payload(payload)?),
+        FrameKind::Status => Frame::Status(parse_payload(payload)?),
+        FrameKind::StatusReply => Frame::StatusReply(parse_payload(payload)?),
     })
 }
 
-/// Decodes one frame addressed to the controller: a sensor, config or design frame. The kinds the controller sends
-/// (actuator frames, design replies) are refused as [`FrameError::Kind`] without parsing their payload, so the
+/// Decodes one frame addressed to the controller: a sensor, config, design or status frame. The kinds the
+/// controller sends (actuator frames, design and status replies) are refused as [`FrameError::Kind`] without parsing their payload, so the
 /// controller's image holds no parser it never needs.
 pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
     let mut raw = [0u8; RAW_CAP];
@@ -461,7 +569,10 @@ pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
         FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
-        found @ (FrameKind::Actuator | FrameKind::DesignReply) => return Err(FrameError::Kind { found: found as u8 }),
+        FrameKind::Status => Frame::Status(parse_payload(payload)?),
+        found @ (FrameKind::Actuator | FrameKind::DesignReply | FrameKind::StatusReply) => {
+            return Err(FrameError::Kind { found: found as u8 })
+        }
     })
 }
 
@@ -561,8 +672,8 @@ mod tests {
         assert_eq!((SCHEMA_KEY, PROTOCOL_VERSION), (PINNED_KEY, PINNED_VERSION), "{SCHEMA_KEY:02x?}");
     }
 
-    const PINNED_KEY: [u8; 8] = [0x8c, 0x48, 0xd9, 0x2f, 0x0d, 0x49, 0x0e, 0x39];
-    const PINNED_VERSION: u8 = 65;
+    const PINNED_KEY: [u8; 8] = [0x24, 0x2b, 0xc4, 0xd6, 0x71, 0x6b, 0x46, 0x2b];
+    const PINNED_VERSION: u8 = 106;
 
     /// The key sees a field's type, its name and the field order, not just the byte layout.
     #[test]
@@ -596,6 +707,7 @@ mod tests {
         assert_eq!(SensorFrame::POSTCARD_MAX_SIZE, 5 + 10 + 16 + 12);
         const { assert!(FRAME_MAX >= SENSOR_FRAME_MAX && FRAME_MAX >= CONFIG_FRAME_MAX && FRAME_MAX < 128) };
         const { assert!(FRAME_MAX >= DESIGN_FRAME_MAX && FRAME_MAX >= DESIGN_REPLY_MAX) };
+        const { assert!(FRAME_MAX >= STATUS_QUERY_MAX && FRAME_MAX >= STATUS_REPLY_MAX) };
         let mut buf = [0u8; FRAME_MAX];
         // worst-case varints fill the buffers exactly to the bound, never past it
         let s = SensorFrame { seq: u32::MAX, time_us: u64::MAX, ..sensor() };

@@ -515,6 +515,15 @@ impl Supervisor {
         out
     }
 
+    /// The cause of the last fault while not running (empty in `Running`); this period's flags are not included.
+    pub fn latched(&self) -> Faults {
+        if self.mode == Mode::Running {
+            Faults::NONE
+        } else {
+            self.latched
+        }
+    }
+
     /// True once after a fault was entered: the owner resets the observer and the laws' state.
     pub fn take_reset_request(&mut self) -> bool {
         core::mem::take(&mut self.reset_request)

@@ -57,13 +57,16 @@ pub fn build_firmware(
 }
 
 /// The emulator command line for a firmware ELF with UART0 on the Unix socket `socket` (QEMU is the server and
-/// waits for one client before it starts the guest).
+/// waits for one client before it starts the guest) and UART1, the board's host link, on a pseudo-terminal (QEMU
+/// prints its path on stdout before the guest starts: `char device redirected to /dev/pts/N (label uart1)`, see
+/// [`QemuLink::link_pty`]). While nothing has the pseudo-terminal open, QEMU drops what the guest sends there.
 pub fn qemu_command(elf: &Path, socket: &Path) -> Command {
     let mut c = Command::new("qemu-system-arm");
     c.args(["-machine", "mps2-an386", "-cpu", "cortex-m4", "-display", "none", "-monitor", "none"]);
     c.args(["-icount", "shift=0", "-semihosting-config", "enable=on,target=native"]);
     c.arg("-chardev").arg(format!("socket,id=uart0,path={},server=on,wait=on", socket.display()));
     c.args(["-serial", "chardev:uart0"]);
+    c.args(["-chardev", "pty,id=uart1", "-serial", "chardev:uart1"]);
     c.arg("-kernel").arg(elf);
     c
 }
@@ -75,6 +78,8 @@ pub struct QemuLink {
     pending: Vec<u8>,
     socket: PathBuf,
     defmt_log: PathBuf,
+    /// What the emulator printed on stderr, and its own lines on stdout, so far (read by threads of their own).
+    messages: std::sync::Arc<std::sync::Mutex<String>>,
 }
 
 impl QemuLink {
@@ -86,20 +91,35 @@ impl QemuLink {
         let log = File::create(defmt_log)?;
         let mut child = qemu_command(elf, &socket)
             .stdin(Stdio::null())
-            .stdout(Stdio::from(log))
+            .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
             .map_err(|e| io::Error::new(e.kind(), format!("starting qemu-system-arm: {e}")))?;
+        let stderr = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        if let Some(pipe) = child.stdout.take() {
+            // QEMU's own lines (the pty announcement) go to `stderr`'s text, the guest's defmt log to the file
+            let sink = stderr.clone();
+            std::thread::spawn(move || split_stdout(pipe, log, &sink));
+        }
+        if let Some(mut pipe) = child.stderr.take() {
+            let sink = stderr.clone();
+            std::thread::spawn(move || {
+                let mut buf = [0u8; 512];
+                while let Ok(n @ 1..) = pipe.read(&mut buf) {
+                    if let Ok(mut s) = sink.lock() {
+                        s.push_str(&String::from_utf8_lossy(&buf[..n]));
+                    }
+                }
+            });
+        }
         let deadline = Instant::now() + Duration::from_secs(10);
         let stream = loop {
             match UnixStream::connect(&socket) {
                 Ok(s) => break s,
                 Err(e) => {
                     if let Ok(Some(status)) = child.try_wait() {
-                        let mut err = String::new();
-                        if let Some(mut s) = child.stderr.take() {
-                            let _ = s.read_to_string(&mut err);
-                        }
+                        std::thread::sleep(Duration::from_millis(50));
+                        let err = stderr.lock().map(|s| s.clone()).unwrap_or_default();
                         return Err(io::Error::other(format!("qemu-system-arm exited ({status}): {err}")));
                     }
                     if Instant::now() > deadline {
@@ -110,7 +130,33 @@ impl QemuLink {
                 }
             }
         };
-        Ok(QemuLink { child, stream, pending: Vec::new(), socket, defmt_log: defmt_log.to_path_buf() })
+        Ok(QemuLink {
+            child,
+            stream,
+            pending: Vec::new(),
+            socket,
+            defmt_log: defmt_log.to_path_buf(),
+            messages: stderr,
+        })
+    }
+
+    /// The pseudo-terminal of UART1 (the board's host link), as QEMU announced it on stderr; waits up to
+    /// `timeout` for the announcement.
+    pub fn link_pty(&self, timeout: Duration) -> io::Result<PathBuf> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let text = self.messages.lock().map(|s| s.clone()).unwrap_or_default();
+            if let Some(p) = parse_pty(&text, "uart1") {
+                return Ok(p);
+            }
+            if Instant::now() > deadline {
+                return Err(io::Error::new(
+                    io::ErrorKind::TimedOut,
+                    format!("QEMU did not announce the pty of uart1 within {timeout:?} (QEMU said: {text:?})"),
+                ));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
     }
 
     pub fn defmt_log(&self) -> &Path {
@@ -153,6 +199,52 @@ impl QemuLink {
             }
         }
     }
+}
+
+const PTY_LINE: &[u8] = b"char device redirected to ";
+
+/// Copies QEMU's stdout to `log`, except the `char device redirected to ...` lines at its start (QEMU prints them
+/// before the guest runs), which go to `text`.
+fn split_stdout(mut pipe: impl Read, mut log: File, text: &std::sync::Mutex<String>) {
+    let mut head = Vec::new();
+    let mut header = true;
+    let mut buf = [0u8; 4096];
+    while let Ok(n @ 1..) = pipe.read(&mut buf) {
+        if !header {
+            let _ = log.write_all(&buf[..n]);
+            continue;
+        }
+        head.extend_from_slice(&buf[..n]);
+        loop {
+            let line_end = head.iter().position(|&b| b == b'\n');
+            match line_end {
+                Some(i) if head.starts_with(PTY_LINE) => {
+                    let line: Vec<u8> = head.drain(..=i).collect();
+                    if let Ok(mut t) = text.lock() {
+                        t.push_str(&String::from_utf8_lossy(&line));
+                    }
+                }
+                _ if head.len() < PTY_LINE.len() && PTY_LINE.starts_with(&head) => break,
+                _ if head.starts_with(PTY_LINE) => break,
+                _ => {
+                    header = false;
+                    let _ = log.write_all(&head);
+                    head.clear();
+                    break;
+                }
+            }
+        }
+    }
+    let _ = log.write_all(&head);
+}
+
+/// The path in QEMU's `char device redirected to /dev/pts/N (label LABEL)` line.
+pub fn parse_pty(stderr: &str, label: &str) -> Option<PathBuf> {
+    let tail = format!("(label {label})");
+    stderr.lines().find_map(|l| {
+        let rest = l.trim().strip_prefix("char device redirected to ")?.strip_suffix(tail.as_str())?;
+        Some(PathBuf::from(rest.trim()))
+    })
 }
 
 /// The firmware's per-step cost record (see `firmware/boards/qemu-an386/src/step_cost.rs`): three bytes with the

@@ -27,6 +27,8 @@ fn encode(frame: &Frame) -> Vec<u8> {
         Frame::Config(f) => encode_config(f, &mut buf),
         Frame::Design(f) => controller_core::protocol::encode_design(f, &mut buf),
         Frame::DesignReply(f) => controller_core::protocol::encode_design_reply(f, &mut buf),
+        Frame::Status(f) => controller_core::protocol::encode_status_query(f, &mut buf),
+        Frame::StatusReply(f) => controller_core::protocol::encode_status_reply(f, &mut buf),
     }
     .expect("a decoded frame encodes");
     buf[..n].to_vec()

@@ -16,6 +16,8 @@ fn reencode(frame: &Frame) -> Vec<u8> {
         Frame::Config(f) => encoded(FRAME_MAX, |b| protocol::encode_config(f, b)),
         Frame::Design(f) => encoded(FRAME_MAX, |b| protocol::encode_design(f, b)),
         Frame::DesignReply(f) => encoded(FRAME_MAX, |b| protocol::encode_design_reply(f, b)),
+        Frame::Status(f) => encoded(FRAME_MAX, |b| protocol::encode_status_query(f, b)),
+        Frame::StatusReply(f) => encoded(FRAME_MAX, |b| protocol::encode_status_reply(f, b)),
     }
 }
 

@@ -66,6 +66,7 @@ fn check_reply(c: &Ctl, r: &Reply) {
             assert!(full.validate().is_ok(), "controller reports an invalid configuration: {cfg:?}");
         }
         Reply::Design(d) => assert_eq!(d.active, c.fingerprint(), "design reply names another design"),
+        Reply::Status(s) => assert_eq!(s.design, c.fingerprint(), "status reply names another design"),
     }
 }
 

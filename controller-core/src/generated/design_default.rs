@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0xb1, 0x08, 0xb0, 0xcf, 0x5f, 0x26, 0x9b, 0x17, 0xf0, 0xbc, 0xb4, 0xa9, 0xd1, 0x37, 0xaa, 0x87];
+pub const FINGERPRINT: [u8; 16] = [0xbe, 0x16, 0x25, 0x2c, 0x05, 0xbc, 0xe0, 0x37, 0x7d, 0x58, 0x18, 0x33, 0xcb, 0x21, 0xa8, 0x4b];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "b108b0cf5f269b17f0bcb4a9d137aa87",
+  "fingerprint": "be16252c05bce0377d581833cb21a84b",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,

@@ -1,7 +1,8 @@
 //! `controller_core::Controller` as the control task's [`StepController`], for any board: each period's ADC and
 //! keyphasor measurement becomes a `SensorFrame` (an ADC fault becomes non-finite values, which the supervisor
-//! turns into the safe current at once), the actuator frame's command drives the coil, and every tenth actuator
-//! frame goes out as telemetry. Configuration frames received on the serial link are applied between periods.
+//! turns into the safe current at once), the actuator frame's command drives the coil, and the serial link
+//! ([`crate::link`]: config, design and status frames in, answers and every tenth actuator frame out) is served
+//! between periods.
 //!
 //! Time base: the frame's `time_us` is the control task's 64-bit microsecond clock ([`Measurement::time_us`]),
 //! not `seq x period`, so it never wraps; `seq` is the wrapping period counter, which the supervisor compares
@@ -9,25 +10,23 @@
 //! makes the period a tick, so however the counters go wrong the watchdog ends in the safe current.
 
 use crate::ad7606::Ad7606Config;
-use crate::control::{Command, Measurement, StepController};
-use controller_core::protocol::{encode_actuator, encode_design_reply, DesignReply, SensorFrame};
+use crate::control::{Command, Measurement, StepController, TaskStats};
+pub use crate::link::TELEMETRY_EVERY;
+use crate::link::{BoardCounters, Link};
+use controller_core::protocol::SensorFrame;
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
-use controller_core::{Controller, ControllerConfig, Reply};
-
-/// Telemetry decimation: one actuator frame out of this many is sent (about 45 bytes per millisecond at 10 kHz,
-/// half of a 921 600 baud link).
-pub const TELEMETRY_EVERY: u32 = 10;
+use controller_core::{Controller, ControllerConfig};
 
 /// The controller behind a board's control task.
 pub struct CoreController<const N: usize, const R: usize> {
     pub ctl: Controller<N, R>,
-    /// The answer to the last design frame, sent in the next period's telemetry slot.
-    pending: Option<DesignReply>,
+    /// The host link: its answers go out in the next period's telemetry slot.
+    pub link: Link,
 }
 
 impl<const N: usize, const R: usize> CoreController<N, R> {
     pub fn new(ctl: Controller<N, R>) -> Self {
-        CoreController { ctl, pending: None }
+        CoreController { ctl, link: Link::new() }
     }
 }
 
@@ -54,27 +53,15 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
 }
 
 impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
-    fn step(&mut self, m: &Measurement, tx: &mut [u8]) -> (Command, usize) {
+    fn step(&mut self, m: &Measurement, stats: &TaskStats, tx: &mut [u8]) -> (Command, usize) {
         let a = self.ctl.step_period(&sensor_frame(m));
-        let n = if let Some(reply) = self.pending.take() {
-            // a design upload waits for each answer, so it goes out first, in place of this period's telemetry
-            encode_design_reply(&reply, tx).unwrap_or(0)
-        } else if m.seq % TELEMETRY_EVERY == 0 {
-            encode_actuator(&a, tx).unwrap_or(0)
-        } else {
-            0
-        };
+        let board = BoardCounters { periods: stats.steps, overruns: stats.overruns, tx_dropped: stats.tx_dropped };
+        let n = self.link.outgoing(&a, m.seq, board, tx);
         (Command { current_a: a.current_cmd_a, enable: true }, n)
     }
 
     fn receive(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            // The answer to a config frame (the configuration in force) is not sent back: the next telemetry
-            // frame shows the law in force and any CONFIG fault. A design frame's answer is (the uploader paces on it).
-            if let Some(Ok(Reply::Design(reply))) = self.ctl.push_byte(b) {
-                self.pending = Some(reply);
-            }
-        }
+        self.link.receive(&mut self.ctl, bytes);
     }
 }
 
@@ -121,7 +108,7 @@ mod tests {
         for f in controller_core::upload::frames(&blob[..n], new_fp, 0) {
             let len = encode_design(&f, &mut frame).unwrap();
             c.receive(&frame[..len]);
-            let (cmd, out) = c.step(&measurement(seq), &mut tx);
+            let (cmd, out) = c.step(&measurement(seq), &TaskStats::default(), &mut tx);
             seq += 1;
             let r = decode_design_reply(&tx[..out]).expect("the period's slot carries the design reply");
             assert_eq!((r.ack_seq, r.status), (f.seq, UploadStatus::Ok), "{:?}", f.op);
@@ -133,7 +120,7 @@ mod tests {
         assert_ne!(new_fp, design_default::FINGERPRINT);
         // with nothing pending the slot is telemetry again (every TELEMETRY_EVERY periods)
         let at = (seq / TELEMETRY_EVERY + 1) * TELEMETRY_EVERY;
-        let (_, out) = c.step(&measurement(at), &mut tx);
+        let (_, out) = c.step(&measurement(at), &TaskStats::default(), &mut tx);
         assert!(controller_core::protocol::decode_actuator(&tx[..out]).is_ok());
     }
 }

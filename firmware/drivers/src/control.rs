@@ -44,8 +44,10 @@ pub struct Command {
 
 /// The per-period controller as the control task sees it.
 pub trait StepController {
-    /// One period. May write an outgoing frame (telemetry) into `tx` and return its length (0 for none).
-    fn step(&mut self, m: &Measurement, tx: &mut [u8]) -> (Command, usize);
+    /// One period. May write an outgoing frame (telemetry) into `tx` (at least
+    /// [`controller_core::protocol::FRAME_MAX`] bytes) and return its length (0 for none); `stats` are the task's
+    /// counters before this period (a status reply carries them).
+    fn step(&mut self, m: &Measurement, stats: &TaskStats, tx: &mut [u8]) -> (Command, usize);
     /// Bytes received on the serial link (configuration frames), in arrival order, possibly partial frames.
     fn receive(&mut self, bytes: &[u8]);
 }
@@ -224,8 +226,8 @@ impl<const TXN: usize> ControlTask<TXN> {
         };
         self.seq = self.seq.wrapping_add(1);
 
-        let mut frame = [0u8; 96];
-        let (cmd, n) = ctl.step(&m, &mut frame);
+        let mut frame = [0u8; controller_core::protocol::FRAME_MAX];
+        let (cmd, n) = ctl.step(&m, &self.stats, &mut frame);
         let coil = if cmd.enable {
             io.coil.update(cmd.current_a, sample.coil_current_a).map(|_| ())
         } else {
@@ -494,7 +496,7 @@ mod tests {
         enable: bool,
     }
     impl StepController for Recorder {
-        fn step(&mut self, m: &Measurement, tx: &mut [u8]) -> (Command, usize) {
+        fn step(&mut self, m: &Measurement, _: &TaskStats, tx: &mut [u8]) -> (Command, usize) {
             self.seen.push(*m);
             tx[..3].copy_from_slice(&[1, 2, 0]);
             (Command { current_a: 1.0, enable: self.enable }, 3)

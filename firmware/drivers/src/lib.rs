@@ -11,5 +11,6 @@ pub mod board;
 pub mod coil;
 pub mod control;
 pub mod keyphasor;
+pub mod link;
 #[cfg(feature = "panic-never")]
 mod panic_never;

@@ -35,6 +35,8 @@ pub fn seed_inputs(c: &Campaign) -> Vec<(&'static str, Vec<u8>)> {
                 Ok(Frame::Config(_)) => "config_frame",
                 Ok(Frame::Sensor(_)) => "sensor_frame",
                 Ok(Frame::Design(_)) | Ok(Frame::DesignReply(_)) => "design",
+                // no target of their own: the framing target sees them
+                Ok(Frame::Status(_)) | Ok(Frame::StatusReply(_)) => "cobs_crc",
                 Err(_) => damaged_to,
             };
             out.push((target, f.to_vec()));

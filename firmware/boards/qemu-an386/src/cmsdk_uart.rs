@@ -1,4 +1,5 @@
-//! ARM CMSDK APB UART (UART0 of mps2-an386 at 0x4000_4000, QEMU's `-serial`), as `embedded-io` Read/Write.
+//! ARM CMSDK APB UART (UART0 of mps2-an386 at 0x4000_4000, QEMU's first `-serial`; UART1 at 0x4000_5000, the
+//! second), as `embedded-io` Read/Write.
 //!
 //! Registers (CMSDK APB UART, ARM DDI 0479): DATA +0x00, STATE +0x04 (bit 0 TX full, bit 1 RX full),
 //! CTRL +0x08 (bit 0 TX enable, bit 1 RX enable), INTSTATUS +0x0C, BAUDDIV +0x10 (>= 16, QEMU drops TX below).
@@ -13,7 +14,9 @@ const STATE: usize = 0x04;
 const CTRL: usize = 0x08;
 const INTSTATUS: usize = 0x0C;
 const BAUDDIV: usize = 0x10;
+const CTRL_TX_INT_EN: u32 = 1 << 2;
 const CTRL_RX_INT_EN: u32 = 1 << 3;
+const INT_TX: u32 = 1 << 0;
 const INT_RX: u32 = 1 << 1;
 const STATE_TX_FULL: u32 = 1 << 0;
 const STATE_RX_FULL: u32 = 1 << 1;
@@ -22,11 +25,15 @@ const CTRL_RX_EN: u32 = 1 << 1;
 
 /// Base address of UART0 on mps2-an385/an386.
 pub const UART0_BASE: usize = 0x4000_4000;
+/// Base address of UART1 on mps2-an385/an386.
+pub const UART1_BASE: usize = 0x4000_5000;
 
-/// mps2-an386 interrupt lines used here (AN386 application note: IRQ 0 is UART0 RX).
+/// mps2-an386 interrupt lines used here (AN386 application note: IRQ 0/1 are UART0 RX/TX, 2/3 UART1 RX/TX).
 #[derive(Clone, Copy)]
-enum Irq {
+pub enum Irq {
     Uart0Rx = 0,
+    Uart1Rx = 2,
+    Uart1Tx = 3,
 }
 
 // SAFETY: the number is a valid external interrupt line of the AN386 image.
@@ -38,23 +45,54 @@ unsafe impl cortex_m::interrupt::InterruptNumber for Irq {
 
 pub struct CmsdkUart {
     base: usize,
+    rx_irq: Irq,
+    tx_irq: Option<Irq>,
 }
 
 impl CmsdkUart {
+    /// A UART whose RX interrupt line is `rx_irq` and, when `tx_irq` is given, whose TX interrupt (a byte left
+    /// the transmit buffer) wakes the core too.
+    ///
     /// # Safety
-    /// `base` must be the address of a CMSDK APB UART that nothing else accesses.
-    pub unsafe fn new(base: usize, sysclk_hz: u32, baud: u32) -> Self {
-        let u = CmsdkUart { base };
+    /// `base` must be the address of a CMSDK APB UART that nothing else accesses, with these interrupt lines.
+    pub unsafe fn new(base: usize, sysclk_hz: u32, baud: u32, rx_irq: Irq, tx_irq: Option<Irq>) -> Self {
+        let u = CmsdkUart { base, rx_irq, tx_irq };
         let div = (sysclk_hz / baud.max(1)).max(16);
         u.write_reg(BAUDDIV, div);
-        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN | CTRL_RX_INT_EN);
-        // The RX interrupt only wakes the core from WFI (PRIMASK stays set, no handler runs): sleeping instead of
+        let tx_int = if tx_irq.is_some() { CTRL_TX_INT_EN } else { 0 };
+        u.write_reg(CTRL, CTRL_TX_EN | CTRL_RX_EN | CTRL_RX_INT_EN | tx_int);
+        // The interrupts only wake the core from WFI (PRIMASK stays set, no handler runs): sleeping instead of
         // polling hands the emulator's main loop the CPU, which delivers the next byte at once. A polling guest
         // gets one byte per emulator time slice, about 100 times slower.
         cortex_m::interrupt::disable();
         // SAFETY: unmasking with PRIMASK set cannot preempt anything; no handler is ever entered.
-        unsafe { cortex_m::peripheral::NVIC::unmask(Irq::Uart0Rx) };
+        unsafe {
+            cortex_m::peripheral::NVIC::unmask(rx_irq);
+            if let Some(t) = tx_irq {
+                cortex_m::peripheral::NVIC::unmask(t);
+            }
+        }
         u
+    }
+
+    /// Clears this UART's wake-up sources (the interrupt flags and their latched NVIC pending bits). Call before
+    /// looking at the UART and then sleeping: an event after the look sets them again, so the WFI returns.
+    pub fn arm_wake(&mut self) {
+        self.write_reg(INTSTATUS, INT_RX | INT_TX);
+        cortex_m::peripheral::NVIC::unpend(self.rx_irq);
+        if let Some(t) = self.tx_irq {
+            cortex_m::peripheral::NVIC::unpend(t);
+        }
+    }
+
+    /// True when a received byte waits.
+    pub fn rx_ready(&self) -> bool {
+        self.read_reg(STATE) & STATE_RX_FULL != 0
+    }
+
+    /// True when the transmit buffer takes a byte.
+    pub fn tx_ready(&self) -> bool {
+        self.read_reg(STATE) & STATE_TX_FULL == 0
     }
 
     fn read_reg(&self, off: usize) -> u32 {
@@ -73,20 +111,6 @@ impl CmsdkUart {
             Some(self.read_reg(DATA) as u8)
         } else {
             None
-        }
-    }
-
-    /// Wait (asleep) for one byte.
-    pub fn read_byte_blocking(&mut self) -> u8 {
-        loop {
-            // Clear the source, then the latched NVIC pending bit, then look: a byte that lands after the look
-            // sets the pending bit again, so the WFI below returns at once instead of missing it.
-            self.write_reg(INTSTATUS, INT_RX);
-            cortex_m::peripheral::NVIC::unpend(Irq::Uart0Rx);
-            if let Some(b) = self.try_read_byte() {
-                return b;
-            }
-            cortex_m::asm::wfi();
         }
     }
 
