@@ -148,6 +148,10 @@ pub struct ConfigFrame {
     pub safe_current_a: f32,
 }
 
+/// Telemetry decimation of the boards' host link: one actuator frame out of this many control periods goes out
+/// (the link budget is in `firmware/README.md`).
+pub const TELEMETRY_EVERY: u32 = 10;
+
 /// Payload bytes of one design chunk.
 pub const DESIGN_CHUNK: usize = 16;
 

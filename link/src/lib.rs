@@ -622,3 +622,70 @@ pub fn set_gain(g: &mut LawGains, name: &str, value: f64) -> Result<()> {
     *g = serde_json::from_value(v)?;
     Ok(())
 }
+
+/// The link budget of a board (`firmware/README.md`): bytes per second of each stream against the UART's.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Budget {
+    /// UART bytes per second at the baud rate, 8N1 (10 bits a byte).
+    pub uart_bytes_s: f64,
+    /// Telemetry: the largest actuator frame every `TELEMETRY_EVERY` periods.
+    pub telemetry_bytes_s: f64,
+    /// Its share of the UART.
+    pub telemetry_share: f64,
+    /// The largest answer (a status reply) takes a telemetry slot, so answers add nothing on top.
+    pub largest_answer_bytes: usize,
+    /// Bytes the UART moves in one telemetry slot (`TELEMETRY_EVERY` periods).
+    pub slot_bytes: f64,
+}
+
+/// The budget at `baud` and a control rate of `control_hz`.
+pub fn budget(baud: u32, control_hz: f64) -> Budget {
+    use controller_core::protocol::{ACTUATOR_FRAME_MAX, CONFIG_FRAME_MAX, DESIGN_REPLY_MAX, STATUS_REPLY_MAX};
+    let uart = f64::from(baud) / 10.0;
+    let every = f64::from(protocol::TELEMETRY_EVERY);
+    let telemetry = ACTUATOR_FRAME_MAX as f64 * control_hz / every;
+    Budget {
+        uart_bytes_s: uart,
+        telemetry_bytes_s: telemetry,
+        telemetry_share: telemetry / uart,
+        largest_answer_bytes: STATUS_REPLY_MAX.max(CONFIG_FRAME_MAX).max(DESIGN_REPLY_MAX),
+        slot_bytes: uart * every / control_hz,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use controller_core::protocol::*;
+
+    /// The figures of the README's link budget, and the rules that keep the link unsaturated: the telemetry takes
+    /// at most half the UART; an answer takes a telemetry slot, and the answers that come one a slot for long (a
+    /// design upload's replies, config answers) fit in the bytes the UART moves in a slot; a status reply, larger
+    /// than a slot, is a one-off that the transmit queue (256 bytes on the NUCLEO) holds with the telemetry.
+    #[test]
+    fn the_telemetry_decimation_keeps_the_link_unsaturated() {
+        let mut buf = [0u8; FRAME_MAX];
+        let typical = ActuatorFrame {
+            seq: 123_456,
+            sensor_seq: 123_400,
+            current_cmd_a: 1.23,
+            law: LawKind::FeedbackLinearization,
+            mode: Mode::Running,
+            faults: Faults::NONE,
+            diag: protocol::Diagnostics { rho_m2: 6.9e-9, s: 1e-5, q: 6e-5, demand_pa_s: 0.2 },
+        };
+        let n_typ = encode_actuator(&typical, &mut buf).unwrap();
+        let b = budget(DEFAULT_BAUD, 10_000.0);
+        println!(
+            "frames on the wire (max / typical): actuator {ACTUATOR_FRAME_MAX} / {n_typ}, sensor {SENSOR_FRAME_MAX}, \
+             config {CONFIG_FRAME_MAX}, design {DESIGN_FRAME_MAX}, design reply {DESIGN_REPLY_MAX}, status query \
+             {STATUS_QUERY_MAX}, status reply {STATUS_REPLY_MAX}"
+        );
+        println!("{b:?}");
+        assert!(b.telemetry_share <= 0.5, "{b:?}");
+        assert!(DESIGN_REPLY_MAX.max(CONFIG_FRAME_MAX) as f64 <= b.slot_bytes, "{b:?}");
+        const { assert!(STATUS_REPLY_MAX + 2 * ACTUATOR_FRAME_MAX <= 256) };
+        // at a tenth of the decimation the telemetry alone would not fit
+        assert!(ACTUATOR_FRAME_MAX as f64 * 10_000.0 > b.uart_bytes_s);
+    }
+}

@@ -15,7 +15,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use controller_core::law::LawKind;
-use controller_core::protocol::{decode_actuator, ActuatorFrame};
+use controller_core::protocol::{decode_actuator, ActuatorFrame, TELEMETRY_EVERY};
 use host_sim::sil::link::{design_blob, LinkCommander};
 use host_sim::sil::run::run_loop;
 use host_sim::sil::transport::{LinkFaults, Transport};
@@ -176,7 +176,7 @@ fn the_link_tool_drives_the_qemu_board_while_pil_runs() {
         let r_um = f64::from(a.diag.rho_m2).sqrt() * 1e6;
         assert!((c[7].parse::<f64>().unwrap() - r_um).abs() <= 1e-9 * r_um.max(1.0), "{line}");
         if let Some(prev) = last_sensor_seq {
-            assert_eq!(sensor_seq.wrapping_sub(prev), link_decimation(), "decimation: {line}");
+            assert_eq!(sensor_seq.wrapping_sub(prev), TELEMETRY_EVERY, "decimation: {line}");
         }
         last_sensor_seq = Some(sensor_seq);
         rows += 1;
@@ -203,9 +203,4 @@ fn the_link_tool_drives_the_qemu_board_while_pil_runs() {
     let n = log.lock().unwrap().len();
     eprintln!("PIL: {n} periods; the whole test took {:.1} s", t0.elapsed().as_secs_f64());
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-/// The board's telemetry decimation (mrsfd-drivers' `TELEMETRY_EVERY`, a firmware-workspace crate).
-fn link_decimation() -> u32 {
-    10
 }

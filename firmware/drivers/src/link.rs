@@ -11,10 +11,7 @@
 use controller_core::protocol::{encode_actuator, ActuatorFrame, FrameError, FrameReceiver, LinkCounters};
 use controller_core::{Controller, Reply};
 
-/// Telemetry decimation: one actuator frame out of this many periods is sent. At 10 kHz that is 1000 frames/s of
-/// at most 28 bytes, 28 000 B/s, 30 % of a 921 600 baud link (92 160 B/s); the link budget is in
-/// `firmware/README.md`.
-pub const TELEMETRY_EVERY: u32 = 10;
+pub use controller_core::protocol::TELEMETRY_EVERY;
 
 /// What the board counts itself (the link fills in the rest of [`LinkCounters`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]

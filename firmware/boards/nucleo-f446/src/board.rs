@@ -12,16 +12,23 @@
 //! | coil bridge enable  | PC7 (D9)                  | GPIO out                            |
 //! | keyphasor           | PA0 (A0)                  | TIM2 CH1 capture, 90 MHz, 32 bit    |
 //! | frames / telemetry  | PA2 / PA3                 | USART2 = ST-LINK VCP, 921600 8N1    |
+//!
+//! USART2 is served by its own interrupt, below the control interrupt's priority: each received byte goes into a
+//! lock-free queue that the control step empties (16 bytes a period, more than the 9.2 the UART can bring), and
+//! the step's outgoing bytes go into another that the interrupt sends, one byte per TXE, so the link runs at the
+//! full baud rate without the control step ever waiting for the UART.
 
 use core::convert::Infallible;
+use core::ptr::addr_of_mut;
 use cortex_m::peripheral::DWT;
 use embedded_hal_bus::spi::ExclusiveDevice;
+use heapless::spsc::{Consumer, Producer, Queue};
 use mrsfd_drivers::ad7606::{Ad7606, Ad7606Config};
 use mrsfd_drivers::board::{Board, BoardIo, CycleCounter, Watchdog};
 use mrsfd_drivers::coil::{CoilConfig, CoilDriver};
 use mrsfd_drivers::keyphasor::{KeyCapture, Keyphasor};
 use stm32f4xx_hal::gpio::{Input, Output, PushPull, PA10, PB5, PB6, PC7};
-use stm32f4xx_hal::pac::{self, TIM2, TIM3, USART2};
+use stm32f4xx_hal::pac::{self, interrupt, TIM2, TIM3, USART2};
 use stm32f4xx_hal::prelude::*;
 use stm32f4xx_hal::rcc::Config;
 use stm32f4xx_hal::serial::{self, Rx, Tx};
@@ -87,52 +94,99 @@ impl CycleCounter for Cycles {
     }
 }
 
-/// USART2 as a non-blocking `embedded-io` port (the HAL gives Write on Tx only; Rx is read through `nb`).
+/// Bytes waiting to go out on USART2: the control step fills it, USART2's interrupt empties it.
+static mut TX_BYTES: Queue<u8, 256> = Queue::new();
+/// Bytes received on USART2: USART2's interrupt fills it, the control step empties it.
+static mut RX_BYTES: Queue<u8, 128> = Queue::new();
+/// The interrupt's ends of both queues: written once in `Nucleo::init`, before USART2's interrupt is unmasked.
+static mut ISR_ENDS: Option<(Consumer<'static, u8>, Producer<'static, u8>)> = None;
+
+fn usart2() -> &'static pac::usart1::RegisterBlock {
+    // SAFETY: the register block of USART2; its users (the port below and USART2's interrupt) touch disjoint
+    // bits, and the one read-modify-write of CR1 the interrupt does runs with interrupts masked.
+    unsafe { &*USART2::ptr() }
+}
+
+/// USART2 received a byte or can take one: move bytes between the data register and the queues.
+#[interrupt]
+fn USART2() {
+    // SAFETY: after init wrote ISR_ENDS (before this interrupt was unmasked) only this handler uses it.
+    let Some((tx, rx)) = (unsafe { (*addr_of_mut!(ISR_ENDS)).as_mut() }) else { return };
+    let u = usart2();
+    let sr = u.sr().read();
+    if sr.rxne().bit_is_set() || sr.ore().bit_is_set() {
+        // reading DR after SR clears RXNE and ORE; a full queue drops the byte (the frame's CRC shows it)
+        let _ = rx.enqueue(u.dr().read().dr().bits() as u8);
+    }
+    if sr.txe().bit_is_set() && u.cr1().read().txeie().bit_is_set() {
+        match tx.dequeue() {
+            Some(b) => {
+                u.dr().write(|w| w.dr().set(u16::from(b)));
+            }
+            // nothing left: stop the TXE interrupt, unless the control step queued a byte meanwhile
+            None => cortex_m::interrupt::free(|_| {
+                if tx.peek().is_none() {
+                    u.cr1().modify(|_, w| w.txeie().clear_bit());
+                }
+            }),
+        }
+    }
+}
+
+/// USART2 as a non-blocking `embedded-io` port over the interrupt's queues.
 pub struct Vcp {
-    tx: Tx<USART2>,
-    rx: Rx<USART2>,
+    _pins: (Tx<USART2>, Rx<USART2>),
+    tx: Producer<'static, u8>,
+    rx: Consumer<'static, u8>,
 }
 
 impl embedded_io::ErrorType for Vcp {
-    type Error = serial::Error;
+    type Error = Infallible;
 }
 
 impl embedded_io::Read for Vcp {
-    /// Returns the bytes already received (at least one if `read_ready` said so); never waits for more.
-    fn read(&mut self, buf: &mut [u8]) -> Result<usize, serial::Error> {
+    /// Returns the bytes already received; never waits for more.
+    fn read(&mut self, buf: &mut [u8]) -> Result<usize, Infallible> {
         let mut n = 0;
-        while n < buf.len() {
-            match embedded_hal_nb::serial::Read::read(&mut self.rx) {
-                Ok(b) => {
-                    buf[n] = b;
-                    n += 1;
-                }
-                Err(nb::Error::WouldBlock) => break,
-                Err(nb::Error::Other(e)) => return Err(e),
-            }
+        for slot in buf.iter_mut() {
+            let Some(b) = self.rx.dequeue() else { break };
+            *slot = b;
+            n += 1;
         }
         Ok(n)
     }
 }
 
 impl embedded_io::ReadReady for Vcp {
-    fn read_ready(&mut self) -> Result<bool, serial::Error> {
-        Ok(self.rx.is_rx_not_empty())
+    fn read_ready(&mut self) -> Result<bool, Infallible> {
+        Ok(self.rx.ready())
     }
 }
 
 impl embedded_io::Write for Vcp {
-    fn write(&mut self, buf: &[u8]) -> Result<usize, serial::Error> {
-        embedded_io::Write::write(&mut self.tx, buf)
+    /// Queues what fits (0 bytes when the queue is full) and starts the interrupt-driven transmission.
+    fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
+        let mut n = 0;
+        for &b in buf {
+            if self.tx.enqueue(b).is_err() {
+                break;
+            }
+            n += 1;
+        }
+        if n > 0 {
+            // the control interrupt is not preempted by USART2's, so this read-modify-write is not torn
+            usart2().cr1().modify(|_, w| w.txeie().set_bit());
+        }
+        Ok(n)
     }
-    fn flush(&mut self) -> Result<(), serial::Error> {
-        embedded_io::Write::flush(&mut self.tx)
+    fn flush(&mut self) -> Result<(), Infallible> {
+        Ok(())
     }
 }
 
 impl embedded_io::WriteReady for Vcp {
-    fn write_ready(&mut self) -> Result<bool, serial::Error> {
-        Ok(self.tx.is_tx_empty())
+    fn write_ready(&mut self) -> Result<bool, Infallible> {
+        Ok(self.tx.ready())
     }
 }
 
@@ -193,7 +247,15 @@ impl Nucleo {
             .USART2
             .serial((gpioa.pa2, gpioa.pa3), serial::Config::default().baudrate(921_600.bps()), &mut rcc)
             .map_err(|_| InitError::Serial)?;
-        let (tx, rx) = serial.split();
+        let pins = serial.split();
+        // SAFETY: init runs once, before USART2's interrupt is unmasked; from here on each queue end has one user.
+        let (tx, rx) = unsafe {
+            let (tx_in, tx_out) = (*addr_of_mut!(TX_BYTES)).split();
+            let (rx_in, rx_out) = (*addr_of_mut!(RX_BYTES)).split();
+            *addr_of_mut!(ISR_ENDS) = Some((tx_out, rx_in));
+            (tx_in, rx_out)
+        };
+        usart2().cr1().modify(|_, w| w.rxneie().set_bit());
 
         let mut iwdg = IndependentWatchdog::new(dp.IWDG);
         iwdg.stop_on_debug(&dp.DBGMCU, true);
@@ -207,7 +269,7 @@ impl Nucleo {
             adc,
             coil,
             keyphasor,
-            serial: Vcp { tx, rx },
+            serial: Vcp { _pins: pins, tx, rx },
             watchdog: Iwdg(iwdg),
             cycles: Cycles,
             tick,

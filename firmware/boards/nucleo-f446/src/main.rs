@@ -72,8 +72,16 @@ fn main() -> ! {
     unsafe { (*addr_of_mut!(APP)).write(App { board, task: ControlTask::new(config, speed), ctl }) };
     APP_READY.store(true, Ordering::Release);
     defmt::info!("control loop at {} Hz, budget {} cycles", CONTROL_HZ, config.budget_cycles);
-    // SAFETY: APP is initialised; the handler is the only user from here on.
-    unsafe { cortex_m::peripheral::NVIC::unmask(pac::Interrupt::TIM3) };
+    // SAFETY: APP is initialised; the handler is the only user from here on. The link's USART2 interrupt runs
+    // below the control interrupt (lower priority: higher number; 4 priority bits on the F446), so the control
+    // step preempts it and never waits for it.
+    unsafe {
+        let mut cp = cortex_m::Peripherals::steal();
+        cp.NVIC.set_priority(pac::Interrupt::TIM3, 0x00);
+        cp.NVIC.set_priority(pac::Interrupt::USART2, 0x80);
+        cortex_m::peripheral::NVIC::unmask(pac::Interrupt::USART2);
+        cortex_m::peripheral::NVIC::unmask(pac::Interrupt::TIM3);
+    }
     let mut logged_second = 0;
     loop {
         cortex_m::asm::wfi();
