@@ -176,7 +176,7 @@ fn run(cli: Cli) -> Result<()> {
             let period = Duration::from_secs_f64(1.0 / hz);
             let end = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
             let mut last = None;
-            let mut next = Instant::now();
+            let mut next = Instant::now() + period;
             let mut n = 0u64;
             loop {
                 if let Some((_, a)) = board.next_telemetry(Duration::from_millis(50))? {

@@ -1,7 +1,7 @@
 //! The link tool end to end against the real firmware image: the QEMU board runs processor-in-the-loop on UART0
 //! (host-sim's plant in closed loop, as `cargo xtask pil`), and the `link` binary talks to the same firmware on
 //! UART1 through the pseudo-terminal QEMU gives it, as it would to the NUCLEO's USART2: status, set a law (and a
-//! refused set with the controller's reason), record telemetry, upload a design, status again. The recorded
+//! refused set with the controller's reason), record telemetry, watch, upload a design, status again. The recorded
 //! telemetry is checked against the PIL trace: every telemetry frame is one of the actuator frames the PIL loop
 //! received on UART0 (same controller `seq`), with the same current, law and mode.
 //!
@@ -182,6 +182,12 @@ fn the_link_tool_drives_the_qemu_board_while_pil_runs() {
         rows += 1;
     }
     assert_eq!(rows, received);
+
+    // the live line shows the telemetry
+    let o = link(&pty, &["watch", "--seconds", "1"]);
+    assert!(o.status.success());
+    let w = String::from_utf8_lossy(&o.stderr);
+    assert!(w.contains("smc") && w.contains(" um  current ") && !w.contains("no telemetry yet"), "{w}");
 
     // 4. upload a design (the existing upload), then 5. status names it
     let o = link(&pty, &["upload", "--design", dir.to_str().unwrap()]);
