@@ -107,6 +107,24 @@ pub fn size(args: &SizeArgs) -> Result<()> {
             for p in &reach.panics {
                 over.push(format!("{board}: panic function reachable from `{entry_fn}`: {p}"));
             }
+            // the host link's interrupt (NUCLEO): a panic there would stop the control interrupt too
+            if let Some(link_fn) = link_entry(board) {
+                let link = graph.reachable_from(link_fn);
+                if link.functions == 0 {
+                    bail!("{board}: link interrupt `{link_fn}` not found in the disassembly");
+                }
+                if !args.json {
+                    println!(
+                        "  from `{link_fn}`: {} functions reachable, {} panic functions",
+                        link.functions,
+                        link.panics.len()
+                    );
+                }
+                for p in &link.panics {
+                    over.push(format!("{board}: panic function reachable from `{link_fn}`: {p}"));
+                }
+                entry["panics_reachable_from_link"] = serde_json::json!(link.panics.len());
+            }
             entry["panic_sites"] = serde_json::json!(sites.len());
             entry["panics_reachable_from_control"] = serde_json::json!(reach.panics.len());
             entry["indirect_calls_in_control"] = serde_json::json!(reach.indirect_calls);
@@ -147,6 +165,12 @@ impl PanicSite {
         let outer = self.frames.last().map(|(func, _)| func.clone()).unwrap_or_default();
         format!("{} (in {outer})", origin.unwrap_or_else(|| format!("{:#x}", self.address)))
     }
+}
+
+/// The interrupt that serves a board's host link, walked like the control entry (the QEMU board serves its link
+/// in `main`, already walked).
+pub fn link_entry(board: &str) -> Option<&'static str> {
+    (board == "nucleo-f446").then_some("USART2")
 }
 
 /// The control entry point of a board: the root of the "no panic reachable" walk.
