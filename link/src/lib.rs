@@ -39,7 +39,8 @@ impl Port {
         let file = match OpenOptions::new()
             .read(true)
             .write(true)
-            .custom_flags(rustix::fs::OFlags::NOCTTY.bits() as i32)
+            // non-blocking open: a serial port without carrier would otherwise block until CLOCAL is set below
+            .custom_flags((rustix::fs::OFlags::NOCTTY | rustix::fs::OFlags::NONBLOCK).bits() as i32)
             .open(path)
         {
             Ok(f) => f,
@@ -72,6 +73,10 @@ impl Port {
         t.special_codes[rustix::termios::SpecialCodeIndex::VTIME] = 1;
         rustix::termios::tcsetattr(&file, rustix::termios::OptionalActions::Now, &t)
             .map_err(|e| anyhow!("setting raw mode on {}: {e}", path.display()))?;
+        // blocking reads from here on, bounded by VTIME
+        let flags = rustix::fs::fcntl_getfl(&file).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        rustix::fs::fcntl_setfl(&file, flags - rustix::fs::OFlags::NONBLOCK)
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         let _ = rustix::termios::tcflush(&file, rustix::termios::QueueSelector::IOFlush);
         Ok(Port { file, path: path.to_path_buf() })
     }
