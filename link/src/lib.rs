@@ -528,9 +528,11 @@ pub struct Sample {
     pub frame: ActuatorFrame,
 }
 
-/// The CSV header of [`write_csv`]: one row per telemetry frame, units in the names.
+/// The CSV header of [`write_csv`]: one row per telemetry frame, units in the names (`s_m`: the sliding variable
+/// of SMC or the error signal of the other laws, m; `q_law`: the law's control authority, in the law's own units,
+/// see `controller_core::protocol::Diagnostics`).
 pub const CSV_HEADER: &str =
-    "host_time_s,seq,sensor_seq,law,mode,faults,current_cmd_a,disc_radius_um,rho_m2,s,q,demand_pa_s";
+    "host_time_s,seq,sensor_seq,law,mode,faults,current_cmd_a,disc_radius_um,rho_m2,s_m,q_law,demand_pa_s";
 
 /// Writes the samples as tidy CSV ([`CSV_HEADER`]).
 pub fn write_csv(out: &mut dyn Write, samples: &[Sample]) -> io::Result<()> {
@@ -692,5 +694,36 @@ mod tests {
         const { assert!(STATUS_REPLY_MAX + 2 * ACTUATOR_FRAME_MAX <= 256) };
         // at a tenth of the decimation the telemetry alone would not fit
         assert!(ACTUATOR_FRAME_MAX as f64 * 10_000.0 > b.uart_bytes_s);
+    }
+
+    #[test]
+    fn gains_by_name_and_the_csv_rows() {
+        let mut g = LawGains::default();
+        set_gain(&mut g, "fl_k1", 612.5).unwrap();
+        assert_eq!(g.fl_k1, 612.5);
+        let e = set_gain(&mut g, "fl_k9", 1.0).unwrap_err().to_string();
+        assert!(e.contains("unknown gain `fl_k9`") && e.contains("fl_k2"), "{e}");
+        let a = ActuatorFrame {
+            seq: 7,
+            sensor_seq: 70,
+            current_cmd_a: 1.25,
+            law: LawKind::Limit,
+            mode: Mode::Recovering,
+            faults: Faults::STALE | Faults::CONFIG,
+            diag: protocol::Diagnostics { rho_m2: 1e-8, s: -2e-5, q: 3.0, demand_pa_s: 0.5 },
+        };
+        let mut out = Vec::new();
+        write_csv(&mut out, &[Sample { host_time_s: 0.5, frame: a }]).unwrap();
+        let text = String::from_utf8(out).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(CSV_HEADER));
+        let row: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let want = ["0.500000", "7", "70", "limit", "recovering", "stale+config", "1.25", "", "0.00000001", "-0.00002"];
+        for (i, w) in want.iter().enumerate().filter(|(i, _)| *i != 7) {
+            assert_eq!(row[i], *w, "column {i}");
+        }
+        assert!((row[7].parse::<f64>().unwrap() - 100.0).abs() < 1e-5, "radius {}", row[7]);
+        assert_eq!(&row[10..], ["3", "0.5"]);
+        assert_eq!(lines.next(), None);
     }
 }
