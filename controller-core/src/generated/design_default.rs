@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0xe0, 0x89, 0xcc, 0xac, 0x3a, 0xdc, 0xf7, 0x96, 0xfe, 0x1c, 0x2a, 0x2a, 0x03, 0x55, 0x71, 0x1e];
+pub const FINGERPRINT: [u8; 16] = [0x40, 0xe2, 0x01, 0xac, 0xac, 0x0d, 0xb6, 0xed, 0x6a, 0x91, 0xcd, 0x27, 0x02, 0xfd, 0x51, 0xff];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "e089ccac3adcf796fe1c2a2a0355711e",
+  "fingerprint": "40e201acac0db6ed6a91cd2702fd51ff",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,
