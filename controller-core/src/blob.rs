@@ -8,11 +8,9 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The CRC-32 used by blobs and frames (ISO-HDLC: zlib, Ethernet, PNG).
-pub(crate) const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+pub(crate) use mrsfd_protocol::CRC32;
 
-/// Bytes of the CRC trailer.
-pub(crate) const CRC_LEN: usize = 4;
+pub(crate) use mrsfd_protocol::CRC_LEN;
 
 /// Why a blob was rejected.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -114,17 +112,7 @@ pub(crate) fn encode<T: FloatFields>(data: &T, buf: &mut [u8]) -> Result<usize, 
 
 /// Checks the CRC trailer of `bytes` and returns the bytes before it.
 pub(crate) fn check_crc(bytes: &[u8]) -> Result<&[u8], BlobError> {
-    if bytes.len() < CRC_LEN {
-        return Err(BlobError::Crc);
-    }
-    let (body, trailer) = bytes.split_at(bytes.len() - CRC_LEN);
-    let mut want = [0u8; CRC_LEN];
-    want.copy_from_slice(trailer);
-    if CRC32.checksum(body) == u32::from_le_bytes(want) {
-        Ok(body)
-    } else {
-        Err(BlobError::Crc)
-    }
+    mrsfd_protocol::check_crc(bytes).ok_or(BlobError::Crc)
 }
 
 /// The floats of a checked blob, in field order.

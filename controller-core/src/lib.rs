@@ -11,7 +11,8 @@
 //! - [`generated`]: the default model data written by the generators.
 //! - [`law`]: the control laws (feedback linearisation, sliding mode, fuzzy, passive, on-off).
 //! - [`supervisor`]: measurement checks, link watchdog, safe current and recovery.
-//! - [`protocol`]: sensor / actuator / config frames (postcard + CRC-32 + COBS).
+//! - [`protocol`]: sensor / actuator / config / design / status frames (postcard + CRC-32 + COBS): the
+//!   `mrsfd-protocol` crate's wire layer, re-exported.
 //! - [`Controller`]: the per-period pipeline (decode, supervise, observe, law, clip, encode).
 //! - [`design`] and [`upload`]: a whole design as one blob, and its upload over the link.
 //!
@@ -37,7 +38,8 @@ pub mod liveness;
 pub mod model;
 #[cfg(test)]
 mod numerics;
-pub mod protocol;
+/// The frames (the `mrsfd-protocol` crate's wire layer, shared with the firmware and the host tools).
+pub use mrsfd_protocol::wire as protocol;
 pub mod supervisor;
 #[cfg(test)]
 mod testkit;
@@ -55,36 +57,5 @@ pub const MAX_RULES: usize = 8;
 /// The controller at this build's capacity: what the boards and the host run.
 pub type MaxController = Controller<MAX_STATES, MAX_RULES>;
 
-/// A parameter outside its accepted range: names the field and what is accepted.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ParamError {
-    /// Field name, as spelled in the struct (e.g. `"clearance_m"`).
-    pub field: &'static str,
-    /// The accepted range, human readable (e.g. `"finite and > 0"`).
-    pub expected: &'static str,
-}
-
-impl core::fmt::Display for ParamError {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        write!(f, "invalid `{}`: expected {}", self.field, self.expected)
-    }
-}
-
-/// `Ok(())` when `value` is finite and strictly positive, else an error naming `field`.
-pub(crate) fn check_positive(field: &'static str, value: f32) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError { field, expected: "finite and > 0" })
-    }
-}
-
-/// `Ok(())` when `value` is finite and not negative, else an error naming `field`.
-pub(crate) fn check_non_negative(field: &'static str, value: f32) -> Result<(), ParamError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(ParamError { field, expected: "finite and >= 0" })
-    }
-}
+pub use mrsfd_protocol::ParamError;
+pub(crate) use mrsfd_protocol::{check_non_negative, check_positive};

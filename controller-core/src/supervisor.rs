@@ -50,90 +50,12 @@
 //! - Status: the actuator frame reports the faults of the current period together with the cause of the last
 //!   fault, latched until `Running` is reached again.
 
-use postcard::experimental::max_size::MaxSize;
 use serde::{Deserialize, Serialize};
 
 use crate::protocol::SensorFrame;
 use crate::{check_non_negative, check_positive, ParamError};
 
-/// Operating mode reported in every actuator frame.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-#[repr(u8)]
-pub enum Mode {
-    /// No valid sensor frame yet: safe current.
-    #[default]
-    Startup = 0,
-    /// The law drives the coil.
-    Running = 1,
-    /// A fault is active: safe current.
-    Fault = 2,
-    /// Faults cleared, waiting for enough consecutive good frames (observer re-converging): safe current.
-    Recovering = 3,
-}
-
-/// Fault flags (bit set); the reasons the safe current is applied.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Faults(pub u16);
-
-impl Faults {
-    /// A measurement is NaN or infinite.
-    pub const NON_FINITE: Faults = Faults(1 << 0);
-    /// A probe reading is outside the probe range.
-    pub const PROBE_RANGE: Faults = Faults(1 << 1);
-    /// The measured speed is outside the accepted range.
-    pub const SPEED_RANGE: Faults = Faults(1 << 2);
-    /// The measured coil current is outside `[-margin, I_max + margin]`.
-    pub const CURRENT_RANGE: Faults = Faults(1 << 3);
-    /// The frame repeats or goes back in sequence number or time.
-    pub const STALE: Faults = Faults(1 << 4);
-    /// More consecutive frames were lost than allowed.
-    pub const FRAMES_MISSING: Faults = Faults(1 << 5);
-    /// No frame arrived within the watchdog time.
-    pub const WATCHDOG: Faults = Faults(1 << 6);
-    /// Received bytes failed to decode (CRC, framing, version).
-    pub const DECODE: Faults = Faults(1 << 7);
-    /// The observer produced a non-finite estimate and was reset.
-    pub const ESTIMATOR: Faults = Faults(1 << 8);
-    /// The configuration was rejected; the previous one stays in force.
-    pub const CONFIG: Faults = Faults(1 << 9);
-    /// A probe reading jumped further than noise and the orbit allow (dropout, interference).
-    pub const PROBE_JUMP: Faults = Faults(1 << 10);
-    /// A probe reading stayed bit for bit the same while the rotor turns (frozen channel).
-    pub const PROBE_STUCK: Faults = Faults(1 << 11);
-    /// The speed reading is not reachable from the last plausible one (keyphasor lost or spurious).
-    pub const SPEED_IMPLAUSIBLE: Faults = Faults(1 << 12);
-    /// The measured coil current does not follow the commands (open coil, driver fault).
-    pub const ACTUATOR: Faults = Faults(1 << 13);
-    /// The sender's `seq`/`time_us` restarted or jumped; the supervisor re-synchronised to the new counters.
-    pub const RESYNC: Faults = Faults(1 << 14);
-
-    /// No fault.
-    pub const NONE: Faults = Faults(0);
-
-    /// True when no flag is set.
-    pub fn is_empty(self) -> bool {
-        self.0 == 0
-    }
-
-    /// True when every flag of `other` is set.
-    pub fn contains(self, other: Faults) -> bool {
-        self.0 & other.0 == other.0
-    }
-
-    /// Sets the flags of `other`.
-    pub fn insert(&mut self, other: Faults) {
-        self.0 |= other.0;
-    }
-}
-
-impl core::ops::BitOr for Faults {
-    type Output = Faults;
-    fn bitor(self, rhs: Faults) -> Faults {
-        Faults(self.0 | rhs.0)
-    }
-}
+pub use mrsfd_protocol::{Faults, Mode};
 
 /// Supervisor limits and timing.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

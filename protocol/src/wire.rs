@@ -18,9 +18,8 @@
 use postcard::experimental::max_size::MaxSize;
 use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
-use crate::blob::{CRC32, CRC_LEN};
 use crate::law::{LawGains, LawKind};
-use crate::supervisor::{Faults, Mode};
+use crate::{Faults, Mode, CRC32, CRC_LEN};
 
 /// The schema key of the protocol: a 64-bit FNV-1a hash (postcard-schema's `Key`) of the complete schema of every
 /// frame type, in wire order (field names, types, order, enum variants). Any change of any frame type changes it,
@@ -158,7 +157,7 @@ pub const DESIGN_CHUNK: usize = 16;
 /// Length of a design fingerprint, bytes.
 pub const FINGERPRINT_LEN: usize = 16;
 
-/// One step of a design upload (see [`crate::upload`] for the rules).
+/// One step of a design upload (see controller-core's `upload` for the rules).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum DesignOp {
@@ -429,7 +428,7 @@ fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8; RAW_CAP]) -> Result<&'r [u8]
         _ => FrameError::Cobs,
     })?;
     let decoded = raw.get(..n).ok_or(FrameError::Cobs)?;
-    crate::blob::check_crc(decoded).map_err(|_| FrameError::Crc)
+    crate::check_crc(decoded).ok_or(FrameError::Crc)
 }
 
 /// Reads version and kind from a checked body; returns the payload bytes.

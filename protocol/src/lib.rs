@@ -1,0 +1,145 @@
+//! The frames shared by the controller core, the firmware and the host tools: sensor, actuator, config, design and
+//! status frames ([`wire`]: postcard + CRC-32 + COBS, with the protocol version derived from the schema of every
+//! frame type), and the plain types they carry: the controller [`Mode`] and [`Faults`], the law selection and
+//! gains ([`law`]), and [`ParamError`] for values out of range.
+//!
+//! It depends on nothing above it: the core's supervisor and laws use these types, never the other way round.
+#![no_std]
+#![deny(unsafe_code)]
+
+#[cfg(test)]
+extern crate std;
+
+use postcard::experimental::max_size::MaxSize;
+use serde::{Deserialize, Serialize};
+
+pub mod law;
+pub mod wire;
+
+pub use law::{LawGains, LawKind};
+
+/// CRC-32 (ISO-HDLC, as postcard's `use-crc` flavour) of every frame and blob.
+pub const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+/// Bytes of the CRC trailer.
+pub const CRC_LEN: usize = 4;
+
+/// The bytes before a valid little-endian CRC-32 trailer of `bytes`; `None` when it is missing or wrong.
+pub fn check_crc(bytes: &[u8]) -> Option<&[u8]> {
+    let split = bytes.len().checked_sub(CRC_LEN)?;
+    let (body, trailer) = bytes.split_at(split);
+    let want = u32::from_le_bytes(trailer.try_into().ok()?);
+    (CRC32.checksum(body) == want).then_some(body)
+}
+
+/// Operating mode reported in every actuator frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+#[repr(u8)]
+pub enum Mode {
+    /// No valid sensor frame yet: safe current.
+    #[default]
+    Startup = 0,
+    /// The law drives the coil.
+    Running = 1,
+    /// A fault is active: safe current.
+    Fault = 2,
+    /// Faults cleared, waiting for enough consecutive good frames (observer re-converging): safe current.
+    Recovering = 3,
+}
+
+/// Fault flags (bit set); the reasons the safe current is applied.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Faults(pub u16);
+
+impl Faults {
+    /// A measurement is NaN or infinite.
+    pub const NON_FINITE: Faults = Faults(1 << 0);
+    /// A probe reading is outside the probe range.
+    pub const PROBE_RANGE: Faults = Faults(1 << 1);
+    /// The measured speed is outside the accepted range.
+    pub const SPEED_RANGE: Faults = Faults(1 << 2);
+    /// The measured coil current is outside `[-margin, I_max + margin]`.
+    pub const CURRENT_RANGE: Faults = Faults(1 << 3);
+    /// The frame repeats or goes back in sequence number or time.
+    pub const STALE: Faults = Faults(1 << 4);
+    /// More consecutive frames were lost than allowed.
+    pub const FRAMES_MISSING: Faults = Faults(1 << 5);
+    /// No frame arrived within the watchdog time.
+    pub const WATCHDOG: Faults = Faults(1 << 6);
+    /// Received bytes failed to decode (CRC, framing, version).
+    pub const DECODE: Faults = Faults(1 << 7);
+    /// The observer produced a non-finite estimate and was reset.
+    pub const ESTIMATOR: Faults = Faults(1 << 8);
+    /// The configuration was rejected; the previous one stays in force.
+    pub const CONFIG: Faults = Faults(1 << 9);
+    /// A probe reading jumped further than noise and the orbit allow (dropout, interference).
+    pub const PROBE_JUMP: Faults = Faults(1 << 10);
+    /// A probe reading stayed bit for bit the same while the rotor turns (frozen channel).
+    pub const PROBE_STUCK: Faults = Faults(1 << 11);
+    /// The speed reading is not reachable from the last plausible one (keyphasor lost or spurious).
+    pub const SPEED_IMPLAUSIBLE: Faults = Faults(1 << 12);
+    /// The measured coil current does not follow the commands (open coil, driver fault).
+    pub const ACTUATOR: Faults = Faults(1 << 13);
+    /// The sender's `seq`/`time_us` restarted or jumped; the supervisor re-synchronised to the new counters.
+    pub const RESYNC: Faults = Faults(1 << 14);
+
+    /// No fault.
+    pub const NONE: Faults = Faults(0);
+
+    /// True when no flag is set.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// True when every flag of `other` is set.
+    pub fn contains(self, other: Faults) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// Sets the flags of `other`.
+    pub fn insert(&mut self, other: Faults) {
+        self.0 |= other.0;
+    }
+}
+
+impl core::ops::BitOr for Faults {
+    type Output = Faults;
+    fn bitor(self, rhs: Faults) -> Faults {
+        Faults(self.0 | rhs.0)
+    }
+}
+
+/// A parameter outside its accepted range: names the field and what is accepted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ParamError {
+    /// Field name, as spelled in the struct (e.g. `"clearance_m"`).
+    pub field: &'static str,
+    /// The accepted range, human readable (e.g. `"finite and > 0"`).
+    pub expected: &'static str,
+}
+
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "invalid `{}`: expected {}", self.field, self.expected)
+    }
+}
+
+/// `Ok(())` when `value` is finite and strictly positive, else an error naming `field`.
+pub fn check_positive(field: &'static str, value: f32) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError { field, expected: "finite and > 0" })
+    }
+}
+
+/// `Ok(())` when `value` is finite and not negative, else an error naming `field`.
+pub fn check_non_negative(field: &'static str, value: f32) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ParamError { field, expected: "finite and >= 0" })
+    }
+}
