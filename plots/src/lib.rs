@@ -102,6 +102,37 @@ pub struct Chart {
     pub height_px: u32,
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
+    /// Text, reference lines and shapes drawn over the series (in data coordinates).
+    pub marks: Vec<Mark>,
+    /// Logarithmic y axis (decades labelled; non-positive samples are skipped).
+    pub log_y: bool,
+    /// Where the legend goes; [`Legend::Right`] (the default) keeps it beside the data so it hides none.
+    pub legend: Legend,
+}
+
+/// Legend placement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Legend {
+    /// A panel right of the plotting area: never covers data.
+    Right,
+    /// Inside the plotting area, upper right.
+    Inside,
+    /// No legend.
+    Hidden,
+}
+
+/// Annotations in data coordinates. `color` is a palette index (`None`: black).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Mark {
+    /// Text whose top-left corner sits `offset_px` from the point `(x, y)`, with a small dot at the point when
+    /// `dot` is set.
+    Text { x: f64, y: f64, text: String, offset_px: (i32, i32), dot: bool, color: Option<usize> },
+    /// A dashed vertical line across the plot, its label at the top.
+    VLine { x: f64, label: String, color: Option<usize> },
+    /// A dashed horizontal line across the plot, its label above its left end.
+    HLine { y: f64, label: String, color: Option<usize> },
+    /// A rectangle (filled or outlined) with an optional grey level instead of a palette colour.
+    Rect { x0: f64, y0: f64, x1: f64, y1: f64, color: Option<usize>, grey: Option<u8>, filled: bool },
 }
 
 impl Chart {
@@ -115,7 +146,22 @@ impl Chart {
             height_px: 700,
             x_range: None,
             y_range: None,
+            marks: Vec::new(),
+            log_y: false,
+            legend: Legend::Right,
         }
+    }
+    pub fn mark(mut self, m: Mark) -> Self {
+        self.marks.push(m);
+        self
+    }
+    pub fn log_y(mut self) -> Self {
+        self.log_y = true;
+        self
+    }
+    pub fn legend(mut self, legend: Legend) -> Self {
+        self.legend = legend;
+        self
     }
     pub fn with(mut self, s: Series) -> Self {
         self.series.push(s);
@@ -138,10 +184,22 @@ impl Chart {
         self
     }
 
+    /// The plotted y of a value: itself, or its log10 on a log axis (`None` where not drawable).
+    fn ty(&self, y: f64) -> Option<f64> {
+        if !y.is_finite() {
+            None
+        } else if self.log_y {
+            (y > 0.0).then(|| y.log10())
+        } else {
+            Some(y)
+        }
+    }
+
     /// Data bounds over all finite samples, `None` when there are none.
     fn bounds(&self) -> Option<((f64, f64), (f64, f64))> {
         let mut b: Option<((f64, f64), (f64, f64))> = None;
-        for (x, y) in self.series.iter().flat_map(Series::finite_points) {
+        let pts = self.series.iter().flat_map(Series::finite_points).filter_map(|(x, y)| Some((x, self.ty(y)?)));
+        for (x, y) in pts {
             b = Some(match b {
                 None => ((x, x), (y, y)),
                 Some(((x0, x1), (y0, y1))) => ((x0.min(x), x1.max(x)), (y0.min(y), y1.max(y))),
@@ -186,6 +244,8 @@ fn color(i: usize) -> RGBColor {
     }
 }
 
+type Area<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
+
 type XyChart<'a, 'b> = ChartContext<
     'a,
     BitMapBackend<'b>,
@@ -193,14 +253,14 @@ type XyChart<'a, 'b> = ChartContext<
 >;
 
 fn xy_frame<'a, 'b>(
-    root: &'a DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>,
+    area: &'a Area<'b>,
     path: &Path,
     chart: &Chart,
     x: (f64, f64),
     y: (f64, f64),
 ) -> Result<XyChart<'a, 'b>, PlotError> {
-    ChartBuilder::on(root)
-        .caption(&chart.title, (FAMILY, 24))
+    ChartBuilder::on(area)
+        .caption(&chart.title, (FAMILY, 22))
         .margin(15)
         .x_label_area_size(50)
         .y_label_area_size(80)
@@ -231,41 +291,93 @@ fn equal_scale(x: (f64, f64), y: (f64, f64), (w, h): (u32, u32)) -> ((f64, f64),
     }
 }
 
-fn draw_xy(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<(), PlotError> {
-    draw_xy_framed(path, chart, x, y, false).map(|_| ())
+/// Width of the legend panel right of the plot (0 without one): room for the longest label at 15 px.
+pub fn legend_width_px(chart: &Chart) -> u32 {
+    let longest = chart.series.iter().map(|s| s.label.chars().count()).max().unwrap_or(0);
+    if chart.legend != Legend::Right || longest == 0 {
+        return 0;
+    }
+    (45 + 8 * longest as u32).min(chart.width_px * 45 / 100)
 }
 
-fn draw_xy_framed(
+/// A decade label of a log axis: `0.01`, `1`, `1000`, `1e6`.
+fn decade_label(v: f64) -> String {
+    let n = v.round();
+    if (v - n).abs() > 1e-6 {
+        return String::new();
+    }
+    let n = n as i32;
+    if (-3..=4).contains(&n) {
+        format!("{}", 10f64.powi(n))
+    } else {
+        format!("1e{n}")
+    }
+}
+
+fn mark_color(c: Option<usize>) -> RGBColor {
+    c.map_or(BLACK, color)
+}
+
+/// Draw `chart` into `area` with the given (already transformed) axis ranges; `legend_w` px on the right hold
+/// the legend. `same_scale`: widen the ranges so that both axes have the same units per pixel.
+fn draw_into(
+    area: &Area<'_>,
     path: &Path,
     chart: &Chart,
     x: (f64, f64),
     y: (f64, f64),
     same_scale: bool,
+    legend_w: u32,
 ) -> Result<Frame, PlotError> {
-    ensure_font()?;
-    let root = white_bitmap(path, chart.width_px, chart.height_px)?;
+    let (w, _) = area.dim_in_pixel();
+    let (plot_area, legend_area) = if legend_w > 0 {
+        let (a, b) = area.split_horizontally(w.saturating_sub(legend_w));
+        (a, Some(b))
+    } else {
+        (area.clone(), None)
+    };
     let (x, y) = if same_scale {
         // the plotting area is known only once the labels are laid out: measure it, then set the ranges
-        let area = xy_frame(&root, path, chart, x, y)?.plotting_area().dim_in_pixel();
-        root.fill(&WHITE).map_err(|e| draw_err(path, e))?;
-        equal_scale(x, y, area)
+        let dims = xy_frame(&plot_area, path, chart, x, y)?.plotting_area().dim_in_pixel();
+        plot_area.fill(&WHITE).map_err(|e| draw_err(path, e))?;
+        equal_scale(x, y, dims)
     } else {
         (x, y)
     };
-    let mut cc = xy_frame(&root, path, chart, x, y)?;
+    let mut cc = xy_frame(&plot_area, path, chart, x, y)?;
     let frame = Frame { x, y, area_px: cc.plotting_area().dim_in_pixel() };
-    cc.configure_mesh()
+    let log_y = chart.log_y;
+    let y_fmt = move |v: &f64| if log_y { decade_label(*v) } else { format!("{v}") };
+    let (pw, ph) = frame.area_px;
+    let mut mesh = cc.configure_mesh();
+    mesh.x_labels((pw / 80).clamp(3, 12) as usize)
+        .y_labels((ph / 45).clamp(3, 12) as usize)
         .x_desc(chart.x_label.as_str())
         .y_desc(chart.y_label.as_str())
         .label_style((FAMILY, 15))
         .axis_desc_style((FAMILY, 17))
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(|e| draw_err(path, e))?;
-    let mut any_label = false;
+        .light_line_style(RGBColor(235, 235, 235));
+    if log_y {
+        mesh.y_label_formatter(&y_fmt).y_labels(((y.1 - y.0).ceil() as usize * 2 + 1).clamp(3, 40));
+    }
+    mesh.draw().map_err(|e| draw_err(path, e))?;
+    let ty = |v: f64| chart.ty(v);
+    for m in &chart.marks {
+        let res = match m {
+            Mark::Rect { x0, y0, x1, y1, color: c, grey, filled } => {
+                let (Some(a), Some(b)) = (ty(*y0), ty(*y1)) else { continue };
+                let c = grey.map_or(mark_color(*c), |g| RGBColor(g, g, g));
+                let style = if *filled { c.filled() } else { c.stroke_width(2) };
+                cc.draw_series(std::iter::once(Rectangle::new([(*x0, a), (*x1, b)], style))).map(|_| ())
+            }
+            _ => Ok(()),
+        };
+        res.map_err(|e| draw_err(path, e))?;
+    }
+    let mut legend: Vec<(String, SeriesStyle, RGBColor)> = Vec::new();
     for (i, s) in chart.series.iter().enumerate() {
         let c = color(s.color.unwrap_or(i));
-        let pts: Vec<(f64, f64)> = s.finite_points().collect();
+        let pts: Vec<(f64, f64)> = s.finite_points().filter_map(|(px, py)| Some((px, ty(py)?))).collect();
         let anno = match s.style {
             SeriesStyle::Line => cc.draw_series(LineSeries::new(pts, c.stroke_width(2))),
             SeriesStyle::Dashed => cc.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2))),
@@ -273,15 +385,48 @@ fn draw_xy_framed(
         }
         .map_err(|e| draw_err(path, e))?;
         if !s.label.is_empty() {
-            any_label = true;
-            let style = s.style;
-            anno.label(s.label.as_str()).legend(move |(lx, ly)| match style {
-                SeriesStyle::Points => Circle::new((lx + 10, ly), 4, c.filled()).into_dyn(),
-                _ => PathElement::new(vec![(lx, ly), (lx + 20, ly)], c.stroke_width(2)).into_dyn(),
-            });
+            match chart.legend {
+                Legend::Inside => {
+                    let style = s.style;
+                    anno.label(s.label.as_str()).legend(move |(lx, ly)| match style {
+                        SeriesStyle::Points => Circle::new((lx + 10, ly), 4, c.filled()).into_dyn(),
+                        _ => PathElement::new(vec![(lx, ly), (lx + 20, ly)], c.stroke_width(2)).into_dyn(),
+                    });
+                }
+                Legend::Right => legend.push((s.label.clone(), s.style, c)),
+                Legend::Hidden => {}
+            }
         }
     }
-    if any_label {
+    for m in &chart.marks {
+        let font = |c: RGBColor| (FAMILY, 14).into_font().color(&c);
+        let res = match m {
+            Mark::Text { x: px, y: py, text, offset_px, dot, color: c } => {
+                let Some(py) = ty(*py) else { continue };
+                let c = mark_color(*c);
+                let e = EmptyElement::at((*px, py))
+                    + Circle::new((0, 0), if *dot { 3 } else { 0 }, c.filled())
+                    + Text::new(text.clone(), *offset_px, font(c));
+                cc.draw_series(std::iter::once(e)).map(|_| ())
+            }
+            Mark::VLine { x: vx, label, color: c } => {
+                let c = mark_color(*c);
+                let line = DashedLineSeries::new(vec![(*vx, y.0), (*vx, y.1)], 6, 4, c.stroke_width(1));
+                let t = EmptyElement::at((*vx, y.1)) + Text::new(label.clone(), (4, 4), font(c));
+                cc.draw_series(line).map(|_| ()).and_then(|_| cc.draw_series(std::iter::once(t)).map(|_| ()))
+            }
+            Mark::HLine { y: hy, label, color: c } => {
+                let Some(hy) = ty(*hy) else { continue };
+                let c = mark_color(*c);
+                let line = DashedLineSeries::new(vec![(x.0, hy), (x.1, hy)], 6, 4, c.stroke_width(2));
+                let t = EmptyElement::at((x.0, hy)) + Text::new(label.clone(), (6, -18), font(c));
+                cc.draw_series(line).map(|_| ()).and_then(|_| cc.draw_series(std::iter::once(t)).map(|_| ()))
+            }
+            Mark::Rect { .. } => Ok(()),
+        };
+        res.map_err(|e| draw_err(path, e))?;
+    }
+    if chart.legend == Legend::Inside && chart.series.iter().any(|s| !s.label.is_empty()) {
         cc.configure_series_labels()
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
@@ -290,16 +435,81 @@ fn draw_xy_framed(
             .draw()
             .map_err(|e| draw_err(path, e))?;
     }
-    root.present().map_err(|e| draw_err(path, e))?;
+    if let Some(la) = legend_area {
+        // the panel starts level with the top of the plotting area (below the caption)
+        let top = 15 + 40;
+        for (k, (label, style, c)) in legend.iter().enumerate() {
+            let ly = top + 22 * k as i32;
+            let sample: DynElement<BitMapBackend<'_>, (i32, i32)> = match style {
+                SeriesStyle::Points => Circle::new((15, ly), 4, c.filled()).into_dyn(),
+                SeriesStyle::Dashed => {
+                    PathElement::new(vec![(2, ly), (12, ly), (16, ly), (26, ly)], c.stroke_width(2)).into_dyn()
+                }
+                SeriesStyle::Line => PathElement::new(vec![(2, ly), (28, ly)], c.stroke_width(2)).into_dyn(),
+            };
+            la.draw(&sample).map_err(|e| draw_err(path, e))?;
+            if *style == SeriesStyle::Dashed {
+                la.draw(&PathElement::new(vec![(12, ly), (16, ly)], WHITE.stroke_width(3)))
+                    .map_err(|e| draw_err(path, e))?;
+            }
+            la.draw(&Text::new(label.clone(), (36, ly - 8), (FAMILY, 15).into_font()))
+                .map_err(|e| draw_err(path, e))?;
+        }
+    }
     Ok(frame)
+}
+
+/// The axis ranges of a chart (transformed for a log axis): the fixed ranges where set, else the data bounds.
+/// An x range and a y range.
+type Ranges = ((f64, f64), (f64, f64));
+
+fn ranges(chart: &Chart) -> Result<Ranges, PlotError> {
+    let fixed_y = chart.y_range.and_then(|(a, b)| Some((chart.ty(a)?, chart.ty(b)?)));
+    if let (Some(x), Some(y)) = (chart.x_range, fixed_y) {
+        // a drawing of marks only (e.g. a rotor drawing) needs no data
+        if !chart.marks.is_empty() || chart.bounds().is_some() {
+            return Ok((padded(x, 0.0), padded(y, 0.0)));
+        }
+    }
+    let (bx, by) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
+    let x = chart.x_range.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(bx, 0.0));
+    let y = fixed_y.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(by, 0.05));
+    Ok((x, y))
 }
 
 /// Draw `chart` as a PNG at `path` (parent directories are created). Axis ranges default to the data bounds.
 pub fn line_chart(path: &Path, chart: &Chart) -> Result<(), PlotError> {
-    let (bx, by) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
-    let x = chart.x_range.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(bx, 0.0));
-    let y = chart.y_range.map(|r| padded(r, 0.0)).unwrap_or_else(|| padded(by, 0.05));
-    draw_xy(path, chart, x, y)
+    stacked_charts(path, std::slice::from_ref(chart), &[1]).map(|_| ())
+}
+
+/// Several charts stacked vertically in one PNG (`weights`: relative heights), the width and height of the first
+/// chart. Every panel gets the same legend width, so that panels sharing an x range line up (a Bode plot's
+/// magnitude and phase, a mode shape over the rotor drawing). Returns the frame of each panel.
+pub fn stacked_charts(path: &Path, charts: &[Chart], weights: &[u32]) -> Result<Vec<Frame>, PlotError> {
+    ensure_font()?;
+    let first = charts.first().ok_or_else(|| PlotError::NoData(path.display().to_string()))?;
+    if weights.len() != charts.len() {
+        return Err(PlotError::HeaderMismatch(weights.len(), charts.len()));
+    }
+    let all_ranges = charts.iter().map(ranges).collect::<Result<Vec<_>, _>>()?;
+    let root = white_bitmap(path, first.width_px, first.height_px)?;
+    let legend_w = charts.iter().map(legend_width_px).max().unwrap_or(0);
+    let total: u32 = weights.iter().sum::<u32>().max(1);
+    let mut frames = Vec::with_capacity(charts.len());
+    let mut rest = root.clone();
+    for (k, (chart, (x, y))) in charts.iter().zip(all_ranges).enumerate() {
+        let area = if k + 1 == charts.len() {
+            rest.clone()
+        } else {
+            let h = first.height_px * weights[k] / total;
+            let (a, b) = rest.split_vertically(h);
+            rest = b;
+            a
+        };
+        frames.push(draw_into(&area, path, chart, x, y, false, legend_w)?);
+    }
+    root.present().map_err(|e| draw_err(path, e))?;
+    Ok(frames)
 }
 
 /// Draw an orbit (y against x) centred on the origin with the same scale on both axes (a circle plots round: the
@@ -308,9 +518,20 @@ pub fn orbit_plot(path: &Path, chart: &Chart) -> Result<Frame, PlotError> {
     let ((x0, x1), (y0, y1)) = chart.bounds().ok_or_else(|| PlotError::NoData(chart.title.clone()))?;
     let r = [x0, x1, y0, y1].iter().fold(0.0f64, |a, v| a.max(v.abs()));
     let r = if r > 0.0 { 1.1 * r } else { 1.0 };
+    equal_axes_plot(path, chart, (-r, r), (-r, r))
+}
+
+/// Draw `chart` over at least the ranges `x`, `y` with the same scale on both axes (widened to fill the square
+/// plotting area), the legend beside it. Returns the frame drawn.
+pub fn equal_axes_plot(path: &Path, chart: &Chart, x: (f64, f64), y: (f64, f64)) -> Result<Frame, PlotError> {
+    ensure_font()?;
     let side = chart.width_px.max(chart.height_px).min(chart.width_px.min(chart.height_px).max(700));
     let sq = Chart { width_px: side + 60, height_px: side, ..chart.clone() };
-    draw_xy_framed(path, &sq, (-r, r), (-r, r), true)
+    let legend_w = legend_width_px(&sq);
+    let root = white_bitmap(path, side + 60 + legend_w, side)?;
+    let frame = draw_into(&root, path, &sq, x, y, true, legend_w)?;
+    root.present().map_err(|e| draw_err(path, e))?;
+    Ok(frame)
 }
 
 /// Grouped bars: one group of bars per category, one bar colour per named group.
@@ -495,7 +716,7 @@ mod tests {
         let p = tmp("orbit.png");
         let f = orbit_plot(&p, &Chart::new("orbit", "x [um]", "y [um]").with(Series::line("disc", c, s))).unwrap();
         let (w, h) = png_size(&p);
-        assert_eq!(w, h + 60);
+        assert_eq!(w, h + 60 + legend_width_px(&Chart::new("", "", "").with(Series::line("disc", vec![], vec![]))));
         // the same scale on both axes (units per pixel), and the whole unit circle inside both ranges
         let per_px = |r: (f64, f64), n: u32| (r.1 - r.0) / f64::from(n);
         let (sx, sy) = (per_px(f.x, f.area_px.0), per_px(f.y, f.area_px.1));
@@ -508,6 +729,35 @@ mod tests {
             .group("1180 rpm", vec![20.0, -5.0]);
         bar_chart(&p, &bc).unwrap();
         assert_eq!(png_size(&p), (1000, 650));
+    }
+
+    #[test]
+    fn log_axis_marks_and_stacked_panels() {
+        let x: Vec<f64> = (1..50).map(f64::from).collect();
+        let y: Vec<f64> = x.iter().map(|v| 10f64.powf(v / 10.0)).collect();
+        let mag = Chart::new("bode", "speed [rpm]", "amplitude [um]")
+            .with(Series::line("a long label for the legend panel", x.clone(), y.clone()))
+            .with(Series::line("non-positive is skipped", vec![1.0, 2.0], vec![-1.0, 0.0]))
+            .log_y()
+            .mark(Mark::HLine { y: 100.0, label: "clearance".into(), color: Some(3) })
+            .mark(Mark::VLine { x: 20.0, label: "critical".into(), color: None })
+            .mark(Mark::Text { x: 20.0, y: 100.0, text: "1288 rpm".into(), offset_px: (5, 5), dot: true, color: None })
+            .mark(Mark::Rect { x0: 1.0, y0: 1.0, x1: 2.0, y1: 10.0, color: None, grey: Some(128), filled: true });
+        // log10 of the data: 0.1 .. 4.9 decades, padded
+        let (_, (y0, y1)) = ranges(&mag).unwrap();
+        assert!(y0 < 0.1 && y0 > -0.2 && y1 > 4.9 && y1 < 5.2, "{y0} {y1}");
+        assert_eq!(decade_label(2.0), "100");
+        assert_eq!(decade_label(2.5), "");
+        assert_eq!(decade_label(-6.0), "1e-6");
+        let phase = Chart::new("", "speed [rpm]", "phase [deg]").with(Series::line("short", x.clone(), x.clone()));
+        let p = tmp("stacked.png");
+        let frames = stacked_charts(&p, &[mag.clone(), phase], &[2, 1]).unwrap();
+        assert_eq!(png_size(&p), (1000, 700));
+        // both panels share the x pixel width (one legend width for all) and the first is taller
+        assert_eq!(frames[0].area_px.0, frames[1].area_px.0);
+        assert!(frames[0].area_px.1 > frames[1].area_px.1);
+        // the legend is beside the data: the plotting area ends before the legend panel
+        assert!(frames[0].area_px.0 + legend_width_px(&mag) <= 1000);
     }
 
     #[test]

@@ -47,7 +47,7 @@ fn write_outputs(res: &CriticalSpeeds, dir: &Path) -> anyhow::Result<()> {
     let mut csv = String::from("mode,whirl,speed_rpm,freq_hz,damping_ratio,log_decrement,whirl_kappa\n");
     for c in &res.critical_speeds_rpm {
         let z = c.damping_ratio;
-        let log_dec = 2.0 * std::f64::consts::PI * z / (1.0 - z * z).max(f64::MIN_POSITIVE).sqrt();
+        let log_dec = rotor::analysis::campbell::log_dec(z);
         let whirl = format!("{:?}", c.whirl).to_lowercase();
         let _ =
             writeln!(csv, "{},{whirl},{:.3},{:.4},{:.4e},{:.4e},{:.4}", c.mode, c.rpm, c.freq_hz, z, log_dec, c.kappa);

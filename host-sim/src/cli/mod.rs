@@ -10,6 +10,7 @@ pub mod config;
 pub mod critical;
 pub mod faults;
 pub mod modal;
+pub mod report;
 pub mod robustness;
 pub mod runup;
 pub mod simulate;
@@ -53,6 +54,8 @@ pub enum Command {
     Faults(faults::Args),
     /// The merged rig file (built-in rig plus `--config` overrides).
     Config(config::Args),
+    /// One HTML report of the rig: rotor, modes, Campbell, unbalance, API 684 margins, SIL, fidelity, faults.
+    Report(report::Args),
 }
 
 pub fn dispatch(command: Command) -> anyhow::Result<()> {
@@ -68,6 +71,7 @@ pub fn dispatch(command: Command) -> anyhow::Result<()> {
         Command::Faults(a) => faults::run(a),
         Command::Step(a) => step::run(a),
         Command::Config(a) => config::run(a),
+        Command::Report(a) => report::run(a),
     }
 }
 

@@ -33,13 +33,23 @@ use super::modal::{mac, ModalResult, Mode, Whirl};
 use super::{arg_err, check_rpm, LinearError, LinearRotor};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s};
 use nalgebra::DVector;
-use plots::{self as plot, Chart, Series};
+use plots::{self as plot, Chart, Mark, Series};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::path::Path;
 
 /// Modes tracked above the reported ones (two pairs), see the module doc.
 const EXTRA_TRACKED: usize = 4;
+
+/// Logarithmic decrement bands of the Campbell markers: `(from, to, name)`; API 617's stability threshold is 0.1.
+pub const LOG_DEC_BANDS: [(f64, f64, &str); 4] =
+    [(f64::NEG_INFINITY, 0.1, "< 0.1"), (0.1, 0.3, "0.1 - 0.3"), (0.3, 1.0, "0.3 - 1"), (1.0, f64::INFINITY, ">= 1")];
+const LOG_DEC_COLORS: [usize; 4] = [3, 1, 2, 4];
+
+/// Logarithmic decrement `2 pi zeta / sqrt(1 - zeta^2)` of a damping ratio.
+pub fn log_dec(zeta: f64) -> f64 {
+    2.0 * std::f64::consts::PI * zeta / (1.0 - zeta * zeta).max(f64::MIN_POSITIVE).sqrt()
+}
 
 /// Below this `link_mac` a tracked curve is reported as unreliable (grid too coarse or the mode left the window).
 pub const LOW_LINK_MAC: f64 = 0.5;
@@ -106,6 +116,8 @@ pub struct CampbellResult {
     /// The `n_modes` modes lowest at the first speed, each followed across speed.
     pub curves: Vec<CampbellCurve>,
     pub critical: CriticalSpeeds,
+    /// The rotor's stations and operating speed (marked on the diagram when known).
+    pub layout: Option<crate::drawing::RotorLayout>,
 }
 
 fn point(m: &Mode) -> CampbellPoint {
@@ -287,7 +299,7 @@ impl LinearRotor {
                 }
             })
             .collect();
-        Ok(CampbellResult { speeds_rpm: speeds_rpm.to_vec(), points, curves, critical })
+        Ok(CampbellResult { speeds_rpm: speeds_rpm.to_vec(), points, curves, critical, layout: self.layout.clone() })
     }
 
     /// Critical speeds in `[0, max_rpm]` on a grid of `grid_points` speeds. The number of modes followed covers
@@ -375,6 +387,22 @@ impl CriticalSpeeds {
     /// JSON of the CLI contract: `{"critical_speeds_rpm": [{"mode", "whirl", "rpm", ...}]}`.
     pub fn to_json(&self) -> serde_json::Value {
         serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+
+    /// The label of each critical speed on the plots: `(rpm, freq_hz, text)`, the text the speed rounded to 1 rpm
+    /// and the whirl (`F` forward, `B` backward, `P` planar).
+    pub fn labels(&self) -> Vec<(f64, f64, String)> {
+        self.critical_speeds_rpm
+            .iter()
+            .map(|c| {
+                let w = match c.whirl {
+                    Whirl::Forward => "F",
+                    Whirl::Backward => "B",
+                    Whirl::Planar => "P",
+                };
+                (c.rpm, c.freq_hz, format!("{:.0} rpm {w}", c.rpm))
+            })
+            .collect()
     }
 
     /// The lowest forward critical speed, if any.
@@ -475,34 +503,74 @@ impl CampbellResult {
         Ok(plot::write_text(path, &s)?)
     }
 
-    /// Campbell diagram: one line per tracked curve coloured by its whirl, the 1x line and the critical speeds.
+    /// The label of each critical speed on the diagram ([`CriticalSpeeds::labels`]).
+    pub fn critical_labels(&self) -> Vec<(f64, f64, String)> {
+        self.critical.labels()
+    }
+
+    /// Campbell diagram: one line per tracked curve (forward solid, backward dashed), markers at the grid speeds
+    /// coloured by the logarithmic decrement band ([`LOG_DEC_BANDS`]), the 1x and 2x lines, the critical speeds
+    /// labelled in rpm, the operating speed when known; the legend beside the plot.
     pub fn write_png(&self, path: &Path) -> Result<(), LinearError> {
-        let mut chart = Chart::new("Campbell diagram (tracked modes)", "speed [rpm]", "damped natural frequency [Hz]");
+        let mut chart = Chart::new("Campbell diagram", "speed [rpm]", "damped natural frequency [Hz]").size(1200, 750);
         let mut labelled = Vec::new();
         for c in &self.curves {
-            let color = match c.whirl {
-                Whirl::Forward => 0,
-                Whirl::Backward => 1,
-                Whirl::Planar => 7,
+            let (color, dashed) = match c.whirl {
+                Whirl::Forward => (0, false),
+                Whirl::Backward => (0, true),
+                Whirl::Planar => (7, false),
             };
             // one legend entry per whirl
-            let label = if labelled.contains(&c.whirl) { "" } else { c.whirl.as_str() };
+            let label = if labelled.contains(&c.whirl) { String::new() } else { format!("{} whirl", c.whirl.as_str()) };
             labelled.push(c.whirl);
             let f: Vec<f64> = c.points.iter().map(|p| p.freq_hz).collect();
-            chart.push(Series::line(label, self.speeds_rpm.clone(), f).with_color(color));
+            let s = if dashed {
+                Series::dashed(label, self.speeds_rpm.clone(), f)
+            } else {
+                Series::line(label, self.speeds_rpm.clone(), f)
+            };
+            chart.push(s.with_color(color));
+        }
+        for (k, &(lo, hi, name)) in LOG_DEC_BANDS.iter().enumerate() {
+            let (mut x, mut y) = (Vec::new(), Vec::new());
+            for c in &self.curves {
+                for (rpm, p) in self.speeds_rpm.iter().zip(&c.points) {
+                    let ld = log_dec(p.damping_ratio);
+                    if ld >= lo && ld < hi {
+                        x.push(*rpm);
+                        y.push(p.freq_hz);
+                    }
+                }
+            }
+            chart.push(Series::points(format!("log dec {name}"), x, y).with_color(LOG_DEC_COLORS[k]));
         }
         let top = self.speeds_rpm.last().copied().unwrap_or(0.0);
-        chart.push(Series::dashed("1x", vec![0.0, top], vec![0.0, top / 60.0]).with_color(2));
-        let c = &self.critical.critical_speeds_rpm;
-        if !c.is_empty() {
+        chart.push(Series::line("1x", vec![0.0, top], vec![0.0, top / 60.0]).with_color(7));
+        chart.push(Series::dashed("2x", vec![0.0, top], vec![0.0, 2.0 * top / 60.0]).with_color(7));
+        let labels = self.critical_labels();
+        if !labels.is_empty() {
             chart.push(
                 Series::points(
-                    "critical speeds",
-                    c.iter().map(|c| c.rpm).collect(),
-                    c.iter().map(|c| c.freq_hz).collect(),
+                    "critical speed (1x)",
+                    labels.iter().map(|c| c.0).collect(),
+                    labels.iter().map(|c| c.1).collect(),
                 )
                 .with_color(3),
             );
+        }
+        // alternate the label side so that the two members of a split pair do not overprint
+        for (k, (rpm, f, text)) in labels.into_iter().enumerate() {
+            let offset_px = if k % 2 == 0 { (-110, -22) } else { (10, 4) };
+            chart.marks.push(Mark::Text { x: rpm, y: f, text, offset_px, dot: false, color: Some(3) });
+        }
+        if let Some(l) = &self.layout {
+            if l.operating_rpm <= top {
+                chart.marks.push(Mark::VLine {
+                    x: l.operating_rpm,
+                    label: format!("operating {:.0} rpm", l.operating_rpm),
+                    color: None,
+                });
+            }
         }
         let curve_points = self.curves.iter().flat_map(|c| &c.points);
         let fmax = self.points.iter().flatten().chain(curve_points).map(|p| p.freq_hz).fold(top / 60.0, f64::max);

@@ -15,6 +15,7 @@
 //! modes of interest come from inverse iteration on the banded quadratic pencil `T(s) = s^2 M + s D + K` in
 //! physical coordinates at those eigenvalues, and each pair is then polished by Newton on `T(s) x = 0`.
 
+pub mod api684;
 pub mod campbell;
 pub mod cband;
 pub mod modal;
@@ -74,6 +75,8 @@ pub struct LinearRotor {
     /// `Phi^T C Phi` and `Phi^T G Phi`.
     c_modal: DMatrix<f64>,
     g_modal: DMatrix<f64>,
+    /// The rotor's stations for charts (from the spec; `None` for a bare model).
+    pub layout: Option<crate::drawing::RotorLayout>,
 }
 
 impl LinearRotor {
@@ -87,7 +90,15 @@ impl LinearRotor {
             Some(mu) => return Err(arg_err("damper viscosity (Pa s)", mu, "a viscosity in [0, 1000] Pa s")),
         };
         let u = &spec.unbalance;
-        Self::from_model(model, spec.sfd.node, damper_c_ns_m, spec.disc.node, (u.node, u.mass_radius_kg_m, u.phase_rad))
+        let mut lr = Self::from_model(
+            model,
+            spec.sfd.node,
+            damper_c_ns_m,
+            spec.disc.node,
+            (u.node, u.mass_radius_kg_m, u.phase_rad),
+        )?;
+        lr.layout = Some(crate::drawing::RotorLayout::of(spec));
+        Ok(lr)
     }
 
     /// Wrap an assembled model, adding `damper_c_ns_m` in x and y at `damper_node` (1-based).
@@ -135,6 +146,7 @@ impl LinearRotor {
             omega_rad_s,
             c_modal,
             g_modal,
+            layout: None,
         })
     }
 

@@ -102,6 +102,24 @@ impl Mode {
         }
     }
 
+    /// The shape as a signed deflection line (index = node - 1): the real part of the translation in the direction
+    /// (x or y) of the largest component at `ref_node`, whose value there is 1 (see [`Mode::new`]). This is the
+    /// deflected shape at the instant the reference node is at its extreme, so nodes show as sign changes (not as
+    /// the cusps of an orbit size).
+    pub fn signed_shape(&self) -> Vec<f64> {
+        let (a, b) = (self.shape[dof(self.ref_node, Dof::Ux)], self.shape[dof(self.ref_node, Dof::Uy)]);
+        let d = if a.norm() >= b.norm() { Dof::Ux } else { Dof::Uy };
+        (1..=self.shape.len() / 4).map(|n| self.shape[dof(n, d)].re).collect()
+    }
+
+    /// Number of sign changes of [`Mode::signed_shape`] between `from` and `to` (1-based nodes, inclusive),
+    /// ignoring values within `tol` of zero (the fixed points of a support).
+    pub fn sign_changes(&self, from: usize, to: usize, tol: f64) -> usize {
+        let s = self.signed_shape();
+        let vals: Vec<f64> = (from.max(1)..=to.min(s.len())).map(|n| s[n - 1]).filter(|v| v.abs() > tol).collect();
+        vals.windows(2).filter(|w| (w[0] > 0.0) != (w[1] > 0.0)).count()
+    }
+
     /// Orbit semi-major axis at every node (index = node - 1), in the shape's scaling.
     pub fn major_axis_by_node(&self) -> Vec<f64> {
         (1..=self.shape.len() / 4)
@@ -142,6 +160,8 @@ pub struct ModalResult {
     pub damper_c_ns_m: f64,
     pub modes: Vec<Mode>,
     pub node_z_m: Vec<f64>,
+    /// The rotor's stations, for the shape plots.
+    pub layout: Option<crate::drawing::RotorLayout>,
 }
 
 /// Result of polishing one eigenpair.
@@ -190,6 +210,7 @@ impl LinearRotor {
             damper_c_ns_m: self.damper_c_ns_m,
             modes,
             node_z_m: self.model.node_z_m.clone(),
+            layout: self.layout.clone(),
         })
     }
 
@@ -358,26 +379,75 @@ impl ModalResult {
         Ok(plot::write_text(path, &s)?)
     }
 
-    /// Mode shapes (orbit semi-major axis along the shaft) of the first `n` modes as a PNG.
+    /// Signed mode shapes ([`Mode::signed_shape`]) of the first `n` modes as a PNG: the two members of a pair in
+    /// one colour (forward solid, backward dashed), the bearings, disc and damper marked, and the rotor drawn
+    /// below on the same axial scale when the layout is known.
     pub fn write_shapes_png(&self, path: &Path, n: usize) -> Result<(), LinearError> {
         let z_mm: Vec<f64> = self.node_z_m.iter().map(|z| z * 1e3).collect();
         let mut chart = Chart::new(
-            format!("Mode shapes at {:.0} rpm (orbit semi-major axis)", self.speed_rpm),
+            format!("Mode shapes at {:.0} rpm (deflection line, signed)", self.speed_rpm),
             "axial position z [mm]",
-            "normalised amplitude [-]",
-        );
-        for m in self.modes.iter().take(n) {
-            let label = format!("mode {}: {:.2} Hz {}", m.index, m.freq_hz, m.whirl.as_str());
-            chart.push(Series::line(label, z_mm.clone(), m.major_axis_by_node()));
+            "normalised deflection [-]",
+        )
+        .size(1100, 850);
+        for (k, m) in self.modes.iter().take(n).enumerate() {
+            let label =
+                format!("mode {}: {:.2} Hz {}, log dec {:.2e}", m.index, m.freq_hz, m.whirl.as_str(), m.log_dec);
+            let s = Series::line(label, z_mm.clone(), m.signed_shape());
+            let s = if m.whirl == Whirl::Backward { Series { style: plots::SeriesStyle::Dashed, ..s } } else { s };
+            chart.push(s.with_color(shape_color(k)));
         }
-        Ok(plot::line_chart(path, &chart)?)
+        chart.push(Series::line("", vec![z_mm[0], z_mm[z_mm.len() - 1]], vec![0.0, 0.0]).with_color(7));
+        match &self.layout {
+            Some(l) => {
+                chart.marks.extend(l.station_marks());
+                let x = (z_mm[0], z_mm[z_mm.len() - 1]);
+                let chart = chart.x_range(x.0, x.1);
+                let geo = l.geometry_chart("").x_range(x.0, x.1);
+                plot::stacked_charts(path, &[chart, geo], &[3, 1])?;
+            }
+            None => plot::line_chart(path, &chart)?,
+        }
+        Ok(())
     }
 
-    /// `modes.json`, `modes.csv` and `mode_shapes.png` in `dir`.
+    /// Long-format `mode_shapes.csv`: one row per mode and node (`mode, freq_hz, whirl, node, z_mm,
+    /// deflection` (signed, normalised), `major_axis` (orbit semi-major axis, same scaling)).
+    pub fn write_shapes_csv(&self, path: &Path) -> Result<(), LinearError> {
+        let mut s = String::from("mode,freq_hz,whirl,log_dec,node,z_mm,deflection,major_axis\n");
+        for m in &self.modes {
+            for (i, (d, a)) in m.signed_shape().iter().zip(m.major_axis_by_node()).enumerate() {
+                s.push_str(&format!(
+                    "{},{},{},{},{},{},{},{}\n",
+                    m.index,
+                    m.freq_hz,
+                    m.whirl.as_str(),
+                    m.log_dec,
+                    i + 1,
+                    self.node_z_m[i] * 1e3,
+                    d,
+                    a
+                ));
+            }
+        }
+        Ok(plot::write_text(path, &s)?)
+    }
+
+    /// `modes.json`, `modes.csv`, `mode_shapes.csv`, `mode_shapes.png` and, with a layout, `rotor_geometry.png`
+    /// in `dir`.
     pub fn write_all(&self, dir: &Path) -> Result<(), LinearError> {
         let json = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
         plot::write_text(&dir.join("modes.json"), &json)?;
         self.write_csv(&dir.join("modes.csv"))?;
+        self.write_shapes_csv(&dir.join("mode_shapes.csv"))?;
+        if let Some(l) = &self.layout {
+            plot::line_chart(&dir.join("rotor_geometry.png"), &l.geometry_chart("Rotor geometry").size(1100, 420))?;
+        }
         self.write_shapes_png(&dir.join("mode_shapes.png"), 6)
     }
+}
+
+/// Pairs share a colour: modes 1-2 colour 0, 3-4 colour 1, ...
+fn shape_color(k: usize) -> usize {
+    [0, 1, 4, 5, 6, 8][(k / 2) % 6]
 }

@@ -180,8 +180,10 @@ fn results_write_their_files_and_reject_bad_arguments() {
     let camp = rotor.campbell(&campbell::speed_grid_rpm(2000.0, 3), 4).unwrap();
     camp.write_all(&dir).unwrap();
     rotor.unbalance_sweep(&[500.0, 1000.0]).unwrap().write_all(&dir).unwrap();
-    let files = ["modes.json", "modes.csv", "mode_shapes.png", "campbell.csv", "campbell.png", "campbell.json"];
-    for f in files.into_iter().chain(["unbalance.png"]) {
+    rotor.write_deflected_shape(&dir, "test", 1000.0, "1000 rpm").unwrap();
+    let files = ["modes.json", "modes.csv", "mode_shapes.png", "mode_shapes.csv", "rotor_geometry.png", "campbell.csv"];
+    let more = ["campbell.png", "campbell.json", "unbalance.png", "unbalance_bode.png", "unbalance_polar.png"];
+    for f in files.into_iter().chain(more).chain(["deflected_shape_test.png", "deflected_shape_test.csv"]) {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 100, "{f}");
     }
     let csv = std::fs::read_to_string(dir.join("campbell.csv")).unwrap();
@@ -379,4 +381,51 @@ fn tracked_curves_keep_their_whirl_where_a_forward_and_a_backward_mode_cross() {
     for (rpm, (f, b)) in speeds[k4..k6].iter().zip(fwd.link_mac[k4..k6].iter().zip(&bwd.link_mac[k4..k6])) {
         assert!(*f > 0.99 && *b > 0.99, "{rpm} rpm: {f} {b}");
     }
+}
+
+#[test]
+fn signed_shapes_show_the_node_of_the_second_bending_pair() {
+    let rotor = default_rotor(None);
+    let spec = RotorSpec::default();
+    let (b1, b2) = (spec.bearings.nodes[0], spec.bearings.nodes[1]);
+    let m = rotor.damped_modes_rpm(1000.0, 4).unwrap();
+    // first pair: one bow between the bearings; second pair: a node between them (S shape)
+    for k in 0..2 {
+        assert_eq!(m.modes[k].sign_changes(b1, b2, 1e-6), 0, "mode {}", k + 1);
+    }
+    for k in 2..4 {
+        assert_eq!(m.modes[k].sign_changes(b1, b2, 1e-6), 1, "mode {}", k + 1);
+    }
+    // the signed shape is 1 at the reference node and bounded by the orbit size elsewhere
+    let s = m.modes[2].signed_shape();
+    let major = m.modes[2].major_axis_by_node();
+    assert!((s[m.modes[2].ref_node - 1] - 1.0).abs() < 1e-12);
+    assert!(s.iter().zip(&major).all(|(v, a)| v.abs() <= a + 1e-12));
+}
+
+#[test]
+fn campbell_labels_are_the_critical_speeds_and_the_half_power_af_matches_the_damping() {
+    let rotor = default_rotor(Some(0.061));
+    let camp = rotor.campbell(&campbell::speed_grid_rpm(3000.0, 31), 6).unwrap();
+    let crit = rotor.critical_speeds(3000.0, 21).unwrap();
+    let labels = camp.critical_labels();
+    assert_eq!(labels.len(), crit.critical_speeds_rpm.len());
+    for ((rpm, _, text), c) in labels.iter().zip(&crit.critical_speeds_rpm) {
+        assert!((rpm - c.rpm).abs() < 1e-3 * c.rpm, "{rpm} vs {}", c.rpm);
+        assert!(text.starts_with(&format!("{:.0} rpm", c.rpm)), "{text}");
+    }
+    // half-power amplification factor of the disc response at the first forward critical: 1 / (2 zeta) of
+    // the mode for a well-separated lightly damped mode
+    let first = crit.first_forward().unwrap();
+    let speeds: Vec<f64> = (0..=2000).map(|k| first.rpm * (0.8 + 0.4 * k as f64 / 2000.0)).collect();
+    let sweep = rotor.unbalance_sweep(&speeds).unwrap();
+    let amp: Vec<f64> = sweep.disc.iter().map(|o| o.major_m).collect();
+    let hp = super::api684::half_power(&speeds, &amp, 0.9 * first.rpm, 1.1 * first.rpm).unwrap();
+    let expect = 1.0 / (2.0 * first.damping_ratio);
+    assert!(
+        (hp.amplification_factor / expect - 1.0).abs() < 0.15,
+        "AF {} vs 1/(2 zeta) {expect}",
+        hp.amplification_factor
+    );
+    assert!((hp.peak_rpm / first.rpm - 1.0).abs() < 0.01, "{} vs {}", hp.peak_rpm, first.rpm);
 }

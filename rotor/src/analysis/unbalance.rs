@@ -11,7 +11,7 @@ use crate::band::BandMatrix;
 use crate::fe::{dof, Dof, FeModel};
 use crate::spec::{rad_s_to_rpm, rpm_to_rad_s, RotorSpec};
 use nalgebra::DVector;
-use plots::{self as plot, Chart, Series};
+use plots::{self as plot, Chart, Mark, Series};
 use std::path::Path;
 
 /// Complex unbalance force vector `F` (all DOFs) at spin `speed_rad_s`.
@@ -87,8 +87,11 @@ impl LinearRotor {
             disc_node: self.disc_node,
             damper_node: self.damper_node,
             damper_c_ns_m: self.damper_c_ns_m,
+            unbalance_phase_rad: self.unbalance.2,
             disc: Vec::new(),
             damper: Vec::new(),
+            layout: self.layout.clone(),
+            critical_rpm: Vec::new(),
         };
         for &rpm in speeds_rpm {
             check_rpm("speed (rpm)", rpm)?;
@@ -128,8 +131,39 @@ pub struct UnbalanceSweep {
     pub disc_node: usize,
     pub damper_node: usize,
     pub damper_c_ns_m: f64,
+    /// Angle of the unbalance (rad): the phase lags are measured from it.
+    pub unbalance_phase_rad: f64,
     pub disc: Vec<NodeOrbit>,
     pub damper: Vec<NodeOrbit>,
+    /// The rotor's stations and the damper clearance (drawn as a line) when known.
+    pub layout: Option<crate::drawing::RotorLayout>,
+    /// Critical speeds to mark on the plots, `(rpm, label)` (set by the caller; empty: none marked).
+    pub critical_rpm: Vec<(f64, String)>,
+}
+
+/// Phase lag of a response `x` behind the unbalance at angle `phase_rad`, degrees in `[0, 360)`.
+pub fn phase_lag_deg(x: C64, phase_rad: f64) -> f64 {
+    (phase_rad - x.arg()).to_degrees().rem_euclid(360.0)
+}
+
+/// `values` (degrees) made continuous: each step of more than 180 degrees is taken the other way round.
+pub fn unwrap_deg(values: &[f64]) -> Vec<f64> {
+    let mut out: Vec<f64> = Vec::with_capacity(values.len());
+    let mut shift = 0.0;
+    for (i, &v) in values.iter().enumerate() {
+        if let Some(prev) = (0..i).rev().map(|j| values[j]).find(|p| p.is_finite()) {
+            if v.is_finite() {
+                let d = v - prev;
+                if d > 180.0 {
+                    shift -= 360.0;
+                } else if d < -180.0 {
+                    shift += 360.0;
+                }
+            }
+        }
+        out.push(v + shift);
+    }
+    out
 }
 
 impl UnbalanceSweep {
@@ -175,55 +209,230 @@ impl UnbalanceSweep {
         out
     }
 
+    /// Phase lag (deg, unwrapped along speed; NaN where the amplitude is 0) of `x` or `y` of `orbits`.
+    fn lag_deg(&self, orbits: &[NodeOrbit], y: bool) -> Vec<f64> {
+        let raw: Vec<f64> = orbits
+            .iter()
+            .map(|o| {
+                let v = if y { o.y } else { o.x };
+                if v.norm() > 0.0 {
+                    phase_lag_deg(v, self.unbalance_phase_rad)
+                } else {
+                    f64::NAN
+                }
+            })
+            .collect();
+        unwrap_deg(&raw)
+    }
+
+    /// Long-format CSV, one row per speed and location: `speed_rpm, location (disc|damper), node, x_amp_um,
+    /// x_phase_lag_deg, y_amp_um, y_phase_lag_deg, major_um, minor_um, whirl, damper_c_ns_m`. Phase lags are
+    /// behind the unbalance, unwrapped along speed; `damper_c_ns_m` is the linearised damper damping of the run
+    /// (0: damper excluded).
     pub fn write_csv(&self, path: &Path) -> Result<(), LinearError> {
-        let col = |f: &dyn Fn(&NodeOrbit) -> f64, v: &[NodeOrbit]| v.iter().map(f).collect::<Vec<f64>>();
-        let um = 1e6;
-        let cols = [
-            self.speeds_rpm.clone(),
-            col(&|o| o.major_m * um, &self.disc),
-            col(&|o| o.minor_m * um, &self.disc),
-            col(&|o| o.x.norm() * um, &self.disc),
-            col(&|o| o.x.arg(), &self.disc),
-            col(&|o| o.y.norm() * um, &self.disc),
-            col(&|o| o.y.arg(), &self.disc),
-            col(&|o| o.major_m * um, &self.damper),
-            col(&|o| o.minor_m * um, &self.damper),
-        ];
-        let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-        Ok(plot::write_csv(
-            path,
-            &[
-                "speed_rpm",
-                "disc_major_um",
-                "disc_minor_um",
-                "disc_x_amp_um",
-                "disc_x_phase_rad",
-                "disc_y_amp_um",
-                "disc_y_phase_rad",
-                "damper_major_um",
-                "damper_minor_um",
-            ],
-            &refs,
-        )?)
+        let mut s = String::from(
+            "speed_rpm,location,node,x_amp_um,x_phase_lag_deg,y_amp_um,y_phase_lag_deg,major_um,minor_um,whirl,damper_c_ns_m\n",
+        );
+        for (name, node, orbits) in [("disc", self.disc_node, &self.disc), ("damper", self.damper_node, &self.damper)] {
+            let (lx, ly) = (self.lag_deg(orbits, false), self.lag_deg(orbits, true));
+            for (k, (rpm, o)) in self.speeds_rpm.iter().zip(orbits).enumerate() {
+                s.push_str(&format!(
+                    "{rpm},{name},{node},{},{},{},{},{},{},{},{}\n",
+                    o.x.norm() * 1e6,
+                    lx[k],
+                    o.y.norm() * 1e6,
+                    ly[k],
+                    o.major_m * 1e6,
+                    o.minor_m * 1e6,
+                    if o.forward { "forward" } else { "backward" },
+                    self.damper_c_ns_m
+                ));
+            }
+        }
+        Ok(plot::write_text(path, &s)?)
+    }
+
+    fn damper_note(&self) -> String {
+        if self.damper_c_ns_m > 0.0 {
+            format!("damper linearised at {:.2} N s/m", self.damper_c_ns_m)
+        } else {
+            "damper excluded".into()
+        }
+    }
+
+    /// The clearance line and critical-speed markers of the amplitude plots.
+    fn amplitude_marks(&self, chart: &mut Chart) {
+        if let Some(l) = &self.layout {
+            chart.marks.push(Mark::HLine {
+                y: l.damper_clearance_m * 1e6,
+                label: format!("damper clearance c = {:.0} um", l.damper_clearance_m * 1e6),
+                color: Some(3),
+            });
+        }
+        // critical speeds within 5 % of each other (a split pair) share one label
+        let mut last_labelled = f64::NEG_INFINITY;
+        for (k, (rpm, _)) in self.critical_rpm.iter().enumerate() {
+            let label = if *rpm > 1.05 * last_labelled {
+                last_labelled = *rpm;
+                let group: Vec<&str> = self.critical_rpm[k..]
+                    .iter()
+                    .take_while(|(r, _)| *r <= 1.05 * rpm)
+                    .map(|(_, l)| l.as_str())
+                    .collect();
+                group.join(", ")
+            } else {
+                String::new()
+            };
+            chart.marks.push(Mark::VLine { x: *rpm, label, color: Some(7) });
+        }
     }
 
     pub fn write_png(&self, path: &Path) -> Result<(), LinearError> {
         let major = |v: &[NodeOrbit]| v.iter().map(|o| o.major_m * 1e6).collect::<Vec<f64>>();
-        let chart = Chart::new("Linear unbalance response", "speed [rpm]", "orbit semi-major axis [um]")
-            .with(Series::line(format!("disc (node {})", self.disc_node), self.speeds_rpm.clone(), major(&self.disc)))
-            .with(Series::line(
-                format!("damper (node {})", self.damper_node),
-                self.speeds_rpm.clone(),
-                major(&self.damper),
-            ));
+        let mut chart = Chart::new(
+            format!("Linear unbalance response ({})", self.damper_note()),
+            "speed [rpm]",
+            "orbit semi-major axis [um]",
+        )
+        .with(Series::line(format!("disc (node {})", self.disc_node), self.speeds_rpm.clone(), major(&self.disc)))
+        .with(Series::line(
+            format!("damper (node {})", self.damper_node),
+            self.speeds_rpm.clone(),
+            major(&self.damper),
+        ));
+        self.amplitude_marks(&mut chart);
         Ok(plot::line_chart(path, &chart)?)
     }
 
-    /// `unbalance.json`, `unbalance.csv` and `unbalance.png` in `dir`.
+    /// Bode plot: orbit semi-major axis on a log scale with the damper clearance, over the phase lag of the x
+    /// response behind the unbalance, for the disc and the damper.
+    pub fn write_bode_png(&self, path: &Path) -> Result<(), LinearError> {
+        let major = |v: &[NodeOrbit]| v.iter().map(|o| o.major_m * 1e6).collect::<Vec<f64>>();
+        let x = self.speeds_rpm.clone();
+        let (disc, damper) = (format!("disc (node {})", self.disc_node), format!("damper (node {})", self.damper_node));
+        let mut mag = Chart::new(
+            format!("Unbalance response, Bode ({})", self.damper_note()),
+            "speed [rpm]",
+            "orbit semi-major axis [um]",
+        )
+        .size(1100, 850)
+        .log_y()
+        .with(Series::line(disc.clone(), x.clone(), major(&self.disc)).with_color(0))
+        .with(Series::line(damper.clone(), x.clone(), major(&self.damper)).with_color(1));
+        self.amplitude_marks(&mut mag);
+        let phase = Chart::new("", "speed [rpm]", "phase lag of x [deg]")
+            .with(Series::line(disc, x.clone(), self.lag_deg(&self.disc, false)).with_color(0))
+            .with(Series::dashed(damper, x, self.lag_deg(&self.damper, false)).with_color(1));
+        let range = (self.speeds_rpm[0], self.speeds_rpm[self.speeds_rpm.len() - 1]);
+        plot::stacked_charts(path, &[mag.x_range(range.0, range.1), phase.x_range(range.0, range.1)], &[3, 2])?;
+        Ok(())
+    }
+
+    /// Polar plot of the disc's x response relative to the unbalance (`x e^{-i phase}`, um): the real part is
+    /// in phase with the unbalance, the lag turns clockwise; critical speeds and a few speeds labelled.
+    pub fn write_polar_png(&self, path: &Path) -> Result<(), LinearError> {
+        let rel = |o: &NodeOrbit| o.x * C64::from_polar(1e6, -self.unbalance_phase_rad);
+        let pts: Vec<C64> = self.disc.iter().map(rel).collect();
+        let mut chart = Chart::new(
+            format!("Disc x response, polar ({})", self.damper_note()),
+            "in phase with the unbalance [um]",
+            "quadrature [um]",
+        )
+        .with(Series::line(
+            format!("disc x (node {})", self.disc_node),
+            pts.iter().map(|p| p.re).collect(),
+            pts.iter().map(|p| p.im).collect(),
+        ));
+        // speeds labelled at even steps of the length along the curve (even steps in speed crowd near the origin)
+        let n = self.speeds_rpm.len();
+        let mut arc = vec![0.0];
+        for w in pts.windows(2) {
+            arc.push(arc[arc.len() - 1] + (w[1] - w[0]).norm());
+        }
+        let total = arc[n - 1];
+        let mut labelled: Vec<usize> =
+            (1..8).filter_map(|k| arc.iter().position(|&s| s >= total * k as f64 / 8.0)).collect();
+        let peak = (0..n).max_by(|&a, &b| pts[a].norm().total_cmp(&pts[b].norm()));
+        labelled.extend(peak);
+        for k in labelled {
+            chart.marks.push(Mark::Text {
+                x: pts[k].re,
+                y: pts[k].im,
+                text: format!("{:.0} rpm", self.speeds_rpm[k]),
+                offset_px: (6, 4),
+                dot: true,
+                color: Some(3),
+            });
+        }
+        let r = pts.iter().map(|p| p.norm()).fold(0.0, f64::max).max(1e-9) * 1.15;
+        plot::equal_axes_plot(path, &chart, (-r, r), (-r, r))?;
+        Ok(())
+    }
+
+    /// `unbalance.json`, `unbalance.csv`, `unbalance.png`, `unbalance_bode.png` and `unbalance_polar.png` in
+    /// `dir`.
     pub fn write_all(&self, dir: &Path) -> Result<(), LinearError> {
         let json = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
         plot::write_text(&dir.join("unbalance.json"), &json)?;
         self.write_csv(&dir.join("unbalance.csv"))?;
+        self.write_bode_png(&dir.join("unbalance_bode.png"))?;
+        self.write_polar_png(&dir.join("unbalance_polar.png"))?;
         self.write_png(&dir.join("unbalance.png"))
+    }
+}
+
+/// `(z_mm, deflection_x_um, major_um)`, one entry per node.
+pub type DeflectedShape = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+impl LinearRotor {
+    /// The deflected shape of the steady unbalance response at `speed_rpm`, as `(z_mm, deflection_x_um,
+    /// major_um)` per node: the x deflection at the instant the disc's x is at its positive extreme (signed), and
+    /// the orbit semi-major axis (the envelope of the whirling shaft).
+    pub fn deflected_shape(&self, speed_rpm: f64) -> Result<DeflectedShape, LinearError> {
+        check_rpm("speed (rpm)", speed_rpm)?;
+        let q = self.unbalance_response(rpm_to_rad_s(speed_rpm))?;
+        let xd = q[dof(self.disc_node, Dof::Ux)];
+        let turn = if xd.norm() > 0.0 { xd.conj() / xd.norm() } else { C64::new(1.0, 0.0) };
+        let n = self.model.n_nodes;
+        let z: Vec<f64> = self.model.node_z_m.iter().map(|z| z * 1e3).collect();
+        let defl = (1..=n).map(|k| (q[dof(k, Dof::Ux)] * turn).re * 1e6).collect();
+        let major = (1..=n).map(|k| NodeOrbit::from_response(&q, k).major_m * 1e6).collect();
+        Ok((z, defl, major))
+    }
+
+    /// `deflected_shape_<name>.png` and `.csv` in `dir`: [`LinearRotor::deflected_shape`] at `speed_rpm`
+    /// (`what` names the speed in the title, e.g. "first critical 1288 rpm"), with the rotor drawn below.
+    pub fn write_deflected_shape(&self, dir: &Path, name: &str, speed_rpm: f64, what: &str) -> Result<(), LinearError> {
+        let (z, defl, major) = self.deflected_shape(speed_rpm)?;
+        let neg: Vec<f64> = major.iter().map(|v| -v).collect();
+        let note = if self.damper_c_ns_m > 0.0 {
+            format!("damper {:.2} N s/m", self.damper_c_ns_m)
+        } else {
+            "damper excluded".into()
+        };
+        let mut chart =
+            Chart::new(format!("Deflected shape at the {what}"), "axial position z [mm]", "deflection [um]")
+                .size(1100, 850)
+                .with(Series::line(format!("x, disc at its extreme ({note})"), z.clone(), defl.clone()).with_color(0))
+                .with(Series::dashed("orbit envelope (+/- semi-major axis)", z.clone(), major.clone()).with_color(7))
+                .with(Series::dashed("", z.clone(), neg).with_color(7));
+        let xr = (z[0], z[z.len() - 1]);
+        match &self.layout {
+            Some(l) => {
+                chart.marks.extend(l.station_marks());
+                let geo = l.geometry_chart("").x_range(xr.0, xr.1);
+                plot::stacked_charts(
+                    &dir.join(format!("deflected_shape_{name}.png")),
+                    &[chart.x_range(xr.0, xr.1), geo],
+                    &[3, 1],
+                )?;
+            }
+            None => plot::line_chart(&dir.join(format!("deflected_shape_{name}.png")), &chart)?,
+        }
+        let mut s = String::from("speed_rpm,node,z_mm,deflection_x_um,major_um\n");
+        for (k, ((z, d), m)) in z.iter().zip(&defl).zip(&major).enumerate() {
+            s.push_str(&format!("{speed_rpm},{},{z},{d},{m}\n", k + 1));
+        }
+        Ok(plot::write_text(&dir.join(format!("deflected_shape_{name}.csv")), &s)?)
     }
 }
