@@ -169,7 +169,7 @@ impl RotorLayout {
             x: zs,
             y: -rs,
             text: format!("MRSFD, node {} (c = {:.0} um)", self.damper_node, self.damper_clearance_m * 1e6),
-            offset_px: (-70, 6),
+            offset_px: (-190, 6),
             dot: false,
             color: Some(DAMPER_COLOR),
         });

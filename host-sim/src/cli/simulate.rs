@@ -32,7 +32,7 @@ pub struct Args {
     /// Start from rest instead of the linear steady state.
     #[arg(long)]
     pub from_rest: bool,
-    /// Write simulate.csv (time series), simulate.json, orbit.png and radius.png into this directory.
+    /// Write simulate.csv (time series: time_s, disc/damper x, y in um, eps, film forces, speed_rpm, viscosity_pa_s), simulate.json, orbit.png and radius.png into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// JSON on stdout instead of a summary.
@@ -132,8 +132,9 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         "realtime_factor": simulated_s / wall_s,
     });
     if let Some(dir) = &a.out {
+        // tidy: the run's speed and viscosity as columns, so that files of several runs concatenate
         let header = [
-            "t_s",
+            "time_s",
             "disc_x_um",
             "disc_y_um",
             "disc_r_um",
@@ -142,8 +143,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
             "damper_eps",
             "sfd_fx_n",
             "sfd_fy_n",
+            "speed_rpm",
+            "viscosity_pa_s",
         ];
-        let columns: Vec<&[f64]> = rec.iter().map(|c| c.as_slice()).collect();
+        let n = rec[0].len();
+        let (speed, visc) = (vec![a.rpm; n], vec![mu; n]);
+        let columns: Vec<&[f64]> =
+            rec.iter().map(|c| c.as_slice()).chain([speed.as_slice(), visc.as_slice()]).collect();
         write_csv(&dir.join("simulate.csv"), &header, &columns)?;
         let json_path = dir.join("simulate.json");
         std::fs::write(&json_path, serde_json::to_string_pretty(&out)?)

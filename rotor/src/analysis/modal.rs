@@ -356,15 +356,18 @@ impl ModalResult {
         out
     }
 
-    /// `modes.csv` table: one row per mode.
+    /// `modes.csv` table: one row per mode (`kappa`: signed minor/major axis ratio of the whirl orbit at
+    /// `ref_node`, +1 forward circular, -1 backward, 0 planar; `ref_node`: the node of largest amplitude, where the
+    /// whirl is read).
     pub fn write_csv(&self, path: &Path) -> Result<(), LinearError> {
         let mut s = String::from(
-            "index,freq_hz,natural_freq_hz,damping_ratio,log_dec,whirl,kappa,ref_node,eigenvalue_re,eigenvalue_im\n",
+            "mode,speed_rpm,freq_hz,natural_freq_hz,damping_ratio,log_dec,whirl,kappa,ref_node,eigenvalue_re_rad_s,eigenvalue_im_rad_s\n",
         );
         for m in &self.modes {
             s.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{}\n",
                 m.index,
+                self.speed_rpm,
                 m.freq_hz,
                 m.natural_freq_hz,
                 m.damping_ratio,
@@ -441,7 +444,10 @@ impl ModalResult {
         self.write_csv(&dir.join("modes.csv"))?;
         self.write_shapes_csv(&dir.join("mode_shapes.csv"))?;
         if let Some(l) = &self.layout {
-            plot::line_chart(&dir.join("rotor_geometry.png"), &l.geometry_chart("Rotor geometry").size(1100, 420))?;
+            plot::line_chart(
+                &dir.join("rotor_geometry.png"),
+                &l.geometry_chart("Rotor geometry (radial scale exaggerated)").size(1100, 420),
+            )?;
         }
         self.write_shapes_png(&dir.join("mode_shapes.png"), 6)
     }

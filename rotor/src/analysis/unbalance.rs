@@ -350,10 +350,12 @@ impl UnbalanceSweep {
             arc.push(arc[arc.len() - 1] + (w[1] - w[0]).norm());
         }
         let total = arc[n - 1];
-        let mut labelled: Vec<usize> =
-            (1..8).filter_map(|k| arc.iter().position(|&s| s >= total * k as f64 / 8.0)).collect();
-        let peak = (0..n).max_by(|&a, &b| pts[a].norm().total_cmp(&pts[b].norm()));
-        labelled.extend(peak);
+        let peak = (0..n).max_by(|&a, &b| pts[a].norm().total_cmp(&pts[b].norm())).unwrap_or(0);
+        let mut labelled: Vec<usize> = (1..8)
+            .filter_map(|k| arc.iter().position(|&s| s >= total * k as f64 / 8.0))
+            .filter(|&i| (arc[i] - arc[peak]).abs() > total / 16.0)
+            .collect();
+        labelled.extend([peak, n - 1]);
         for k in labelled {
             chart.marks.push(Mark::Text {
                 x: pts[k].re,
