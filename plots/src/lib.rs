@@ -583,25 +583,25 @@ pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<(), PlotError> {
     let (ylo, yhi) = padded((lo, hi), 0.08);
     let (ylo, yhi) = (if lo >= 0.0 { 0.0 } else { ylo }, if hi <= 0.0 { 0.0 } else { yhi });
     let root = white_bitmap(path, chart.width_px, chart.height_px)?;
-    let mut cc = ChartBuilder::on(&root)
+    // the legend in a panel beside the bars (it hides none of them)
+    let longest = chart.groups.iter().map(|(n, _)| n.chars().count()).max().unwrap_or(0) as u32;
+    let legend_w = (45 + 8 * longest).min(chart.width_px * 3 / 10);
+    let (left, legend_area) = root.split_horizontally(chart.width_px.saturating_sub(legend_w));
+    // category labels that do not fit side by side go on two staggered rows
+    let slot_px = f64::from(chart.width_px.saturating_sub(legend_w + 110)) / nc.max(1) as f64;
+    let widest = chart.categories.iter().map(|c| c.chars().count()).max().unwrap_or(0) as f64 * 8.0;
+    let staggered = widest > 0.95 * slot_px;
+    let mut cc = ChartBuilder::on(&left)
         .caption(&chart.title, (FAMILY, 24))
         .margin(15)
-        .x_label_area_size(50)
+        .x_label_area_size(if staggered { 70 } else { 50 })
         .y_label_area_size(80)
         .build_cartesian_2d(-0.5f64..(nc as f64 - 0.5), ylo..yhi)
         .map_err(|e| draw_err(path, e))?;
-    let cats = chart.categories.clone();
     cc.configure_mesh()
         .disable_x_mesh()
         .x_labels(nc.max(1))
-        .x_label_formatter(&move |x: &f64| {
-            let i = x.round();
-            if (x - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < cats.len() {
-                cats[i as usize].clone()
-            } else {
-                String::new()
-            }
-        })
+        .x_label_formatter(&|_: &f64| String::new())
         .y_desc(chart.y_label.as_str())
         .label_style((FAMILY, 15))
         .axis_desc_style((FAMILY, 17))
@@ -610,24 +610,27 @@ pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<(), PlotError> {
         .map_err(|e| draw_err(path, e))?;
     let ng = chart.groups.len() as f64;
     let w = 0.8 / ng;
-    for (gi, (name, v)) in chart.groups.iter().enumerate() {
+    for (gi, (_, v)) in chart.groups.iter().enumerate() {
         let c = color(gi);
         let bars = v.iter().enumerate().filter(|(_, y)| y.is_finite()).map(|(ci, &y)| {
             let x0 = ci as f64 - 0.4 + gi as f64 * w;
             Rectangle::new([(x0, 0.0), (x0 + 0.95 * w, y)], c.filled())
         });
-        cc.draw_series(bars)
-            .map_err(|e| draw_err(path, e))?
-            .label(name.as_str())
-            .legend(move |(lx, ly)| Rectangle::new([(lx, ly - 5), (lx + 15, ly + 5)], c.filled()));
+        cc.draw_series(bars).map_err(|e| draw_err(path, e))?;
     }
-    cc.configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FAMILY, 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(|e| draw_err(path, e))?;
+    for (i, name) in chart.categories.iter().enumerate() {
+        let w = (name.chars().count() as f64 * 7.5 / 2.0) as i32;
+        let dy = if staggered && i % 2 == 1 { 26 } else { 8 };
+        let t = EmptyElement::at((i as f64, ylo)) + Text::new(name.clone(), (-w, dy), (FAMILY, 15).into_font());
+        cc.draw_series(std::iter::once(t)).map_err(|e| draw_err(path, e))?;
+    }
+    for (gi, (name, _)) in chart.groups.iter().enumerate() {
+        let ly = 55 + 22 * gi as i32;
+        legend_area
+            .draw(&Rectangle::new([(4, ly - 6), (22, ly + 6)], color(gi).filled()))
+            .and_then(|_| legend_area.draw(&Text::new(name.clone(), (30, ly - 8), (FAMILY, 15).into_font())))
+            .map_err(|e| draw_err(path, e))?;
+    }
     root.present().map_err(|e| draw_err(path, e))?;
     Ok(())
 }
@@ -635,6 +638,18 @@ pub fn bar_chart(path: &Path, chart: &BarChart) -> Result<(), PlotError> {
 /// Write equal-length numeric columns as CSV with a header row. Values use Rust's shortest round-trip format, so
 /// the file reads back bit-exact.
 pub fn write_csv(path: &Path, header: &[&str], columns: &[&[f64]]) -> Result<(), PlotError> {
+    write_csv_labelled(path, &[], header, columns)
+}
+
+/// [`write_csv`] with leading text columns of one value each (`(name, value)`: the law, scenario or parameter
+/// of a run), repeated on every row so that files of several runs concatenate into one long table. A value with
+/// a comma or a quote is quoted.
+pub fn write_csv_labelled(
+    path: &Path,
+    labels: &[(&str, &str)],
+    header: &[&str],
+    columns: &[&[f64]],
+) -> Result<(), PlotError> {
     if header.len() != columns.len() {
         return Err(PlotError::HeaderMismatch(header.len(), columns.len()));
     }
@@ -644,10 +659,20 @@ pub fn write_csv(path: &Path, header: &[&str], columns: &[&[f64]]) -> Result<(),
             return Err(PlotError::RaggedColumns { name: name.to_string(), got: c.len(), expected: rows });
         }
     }
-    let mut out = String::with_capacity(rows * columns.len() * 12 + 64);
-    out.push_str(&header.join(","));
+    let quote = |v: &str| {
+        if v.contains([',', '"', '\n']) {
+            format!("\"{}\"", v.replace('"', "\"\""))
+        } else {
+            v.to_string()
+        }
+    };
+    let prefix: String = labels.iter().map(|(_, v)| format!("{},", quote(v))).collect();
+    let mut out = String::with_capacity(rows * (columns.len() * 12 + prefix.len()) + 64);
+    let names: Vec<&str> = labels.iter().map(|(n, _)| *n).chain(header.iter().copied()).collect();
+    out.push_str(&names.join(","));
     out.push('\n');
     for r in 0..rows {
+        out.push_str(&prefix);
         for (j, c) in columns.iter().enumerate() {
             if j > 0 {
                 out.push(',');
@@ -729,6 +754,12 @@ mod tests {
             .group("1180 rpm", vec![20.0, -5.0]);
         bar_chart(&p, &bc).unwrap();
         assert_eq!(png_size(&p), (1000, 650));
+        // many long categories: staggered labels, same canvas
+        let cats: Vec<String> = (0..15).map(|i| format!("const-{i}.5A")).collect();
+        let bc = BarChart::new("crowded", "radius [um]", cats).group("max", (0..15).map(f64::from).collect());
+        let p = tmp("bar-crowded.png");
+        bar_chart(&p, &bc).unwrap();
+        assert_eq!(png_size(&p), (1000, 650));
     }
 
     #[test]
@@ -771,6 +802,13 @@ mod tests {
             Err(PlotError::RaggedColumns { .. })
         ));
         assert!(matches!(write_csv(&tmp("h.csv"), &["a"], &[&[1.0], &[1.0]]), Err(PlotError::HeaderMismatch(1, 2))));
+    }
+
+    #[test]
+    fn labelled_csv_repeats_the_labels_and_quotes() {
+        let p = tmp("l.csv");
+        write_csv_labelled(&p, &[("law", "fl"), ("note", "a,b")], &["time_s"], &[&[0.0, 0.5]]).unwrap();
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "law,note,time_s\nfl,\"a,b\",0\nfl,\"a,b\",0.5\n");
     }
 
     #[test]

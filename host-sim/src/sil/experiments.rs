@@ -464,7 +464,9 @@ impl RobustnessResult {
                     .map(|k| (tr.disc_x_m[k] * 1e6, tr.disc_y_m[k] * 1e6))
                     .unzip();
                 chart.push(Series::line(format!("alpha = {}", a.alpha), x, y));
-                write_trace_csv(&dir.join(format!("trace_{}_alpha{}.csv", slug(&row.law), a.alpha)), tr)?;
+                let (param, alpha) = (format!("{:?}", self.param).to_lowercase(), a.alpha.to_string());
+                let labels = [("law", row.law.as_str()), ("parameter", &param), ("alpha", &alpha)];
+                write_trace_csv(&dir.join(format!("trace_{}_alpha{}.csv", slug(&row.law), a.alpha)), &labels, tr)?;
             }
             orbit_plot(&dir.join(format!("orbit_{}.png", slug(&row.law))), &chart)?;
         }
@@ -621,7 +623,7 @@ impl RunupResult {
         for (row, run) in self.rows.iter().zip(&self.runs) {
             let (rpm, r) = envelope(run);
             chart.push(Series::line(format!("{} ({:.1} J)", row.law, row.coil_energy_j), rpm, r));
-            write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &run.trace)?;
+            write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &[("law", &row.law)], &run.trace)?;
         }
         line_chart(&dir.join("runup_amplitude.png"), &chart)?;
         let json = serde_json::to_string_pretty(self)

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use super::run::{LoopRun, Trace};
 use super::table::{CompareRow, SteadyWindow};
-use plots::{bar_chart, line_chart, orbit_plot, write_csv, write_text, BarChart, Chart, PlotError, Series};
+use plots::{bar_chart, line_chart, orbit_plot, write_csv_labelled, write_text, BarChart, Chart, PlotError, Series};
 
 /// File-name-safe form of a label.
 pub fn slug(label: &str) -> String {
@@ -23,18 +23,24 @@ fn radius_um(trace: &Trace) -> Vec<f64> {
     (0..trace.len()).map(|i| trace.disc_radius_m(i) * 1e6).collect()
 }
 
-/// The full time series of a run as CSV.
-pub fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), PlotError> {
-    let r: Vec<f64> = (0..trace.len()).map(|i| trace.disc_radius_m(i)).collect();
-    let rpm: Vec<f64> = trace.speed_rad_s.iter().map(|w| w * 60.0 / std::f64::consts::TAU).collect();
-    write_csv(
+/// The full time series of a run as tidy CSV: the run's `labels` (law, and parameter and value where varied) as
+/// leading columns, then `time_s, speed_rpm, disc_x_um, disc_y_um, disc_radius_um, command_a, ...` (the units of
+/// every other command's CSV).
+pub fn write_trace_csv(path: &Path, labels: &[(&str, &str)], trace: &Trace) -> Result<(), PlotError> {
+    let um = |v: &[f64]| v.iter().map(|x| x * 1e6).collect::<Vec<f64>>();
+    let r: Vec<f64> = (0..trace.len()).map(|i| trace.disc_radius_m(i) * 1e6).collect();
+    // rounded to 1e-6 rpm: 1000 rpm reads 1000, not the 999.9999999999999 of the rad/s round trip
+    let rpm: Vec<f64> =
+        trace.speed_rad_s.iter().map(|w| (w * 60.0 / std::f64::consts::TAU * 1e6).round() / 1e6).collect();
+    write_csv_labelled(
         path,
+        labels,
         &[
             "time_s",
             "speed_rpm",
-            "disc_x_m",
-            "disc_y_m",
-            "disc_radius_m",
+            "disc_x_um",
+            "disc_y_um",
+            "disc_radius_um",
             "command_a",
             "coil_current_a",
             "viscosity_pa_s",
@@ -43,8 +49,8 @@ pub fn write_trace_csv(path: &Path, trace: &Trace) -> Result<(), PlotError> {
         &[
             &trace.time_s,
             &rpm,
-            &trace.disc_x_m,
-            &trace.disc_y_m,
+            &um(&trace.disc_x_m),
+            &um(&trace.disc_y_m),
             &r,
             &trace.command_a,
             &trace.coil_current_a,
@@ -63,7 +69,7 @@ pub fn write_case(
     window: &SteadyWindow,
 ) -> Result<(), PlotError> {
     let s = slug(label);
-    write_trace_csv(&dir.join(format!("trace_{s}.csv")), &run.trace)?;
+    write_trace_csv(&dir.join(format!("trace_{s}.csv")), &[("law", label)], &run.trace)?;
     let (ux, uy) = orbit_um(&uncontrolled.trace, window.from_s);
     let (lx, ly) = orbit_um(&run.trace, window.from_s);
     let orbit = Chart::new(format!("Disc orbit, steady part: {label} vs I = 0"), "x (um)", "y (um)")

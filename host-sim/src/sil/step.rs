@@ -226,7 +226,7 @@ impl StepResult {
                 revolutions(tr).iter().map(|v| (tr.time_s[v.from], v.radius_max_m * 1e6)).unzip();
             env.push(Series::line(row.law.clone(), t, r));
             cur.push(Series::line(row.law.clone(), tr.time_s.clone(), tr.coil_current_a.clone()));
-            write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), tr)?;
+            write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &[("law", &row.law)], tr)?;
         }
         if let (Some(first), Some(last)) = (
             self.runs.first().and_then(|r| r.trace.time_s.first()),
