@@ -56,11 +56,14 @@ fn referenced(html: &str) -> Vec<String> {
     out
 }
 
+/// The report of a rig (short SIL runs, 21 Campbell speeds); the fault campaign only for the built-in rig (it
+/// runs the same code for any rig, and the test keeps under a minute on a shared machine).
 fn report(dir: &Path, config: Option<&str>) -> String {
     let _ = std::fs::remove_dir_all(dir);
     let mut args = vec!["report", "--out", dir.to_str().unwrap(), "--sil-duration-s", "0.7", "--laws", "fl"];
+    args.extend(["--campbell-points", "21"]);
     if let Some(c) = config {
-        args.extend(["--config", c]);
+        args.extend(["--config", c, "--no-faults"]);
     }
     let out = host_sim(&args);
     assert!(out.status.success(), "{args:?}: {}", String::from_utf8_lossy(&out.stderr));
@@ -76,8 +79,10 @@ fn report(dir: &Path, config: Option<&str>) -> String {
         "unbalance_polar.png",
         "deflected_shape_first_critical.png",
         "sil_compare.json",
-        "faults.json",
-    ] {
+    ]
+    .into_iter()
+    .chain(config.is_none().then_some("faults.json"))
+    {
         assert!(refs.iter().any(|r| r == f), "{f} not referenced: {refs:?}");
     }
     for r in &refs {
@@ -87,6 +92,14 @@ fn report(dir: &Path, config: Option<&str>) -> String {
     }
     for section in ["Rotor", "Campbell", "Unbalance response", "API 684", "Software-in-the-loop", "fidelity", "Fault"] {
         assert!(html.contains(section), "no {section} section");
+    }
+    if config.is_some() {
+        assert!(html.contains("Not run (<code>--no-faults</code>)"));
+    } else {
+        // one row per fault class, the no-fault reference first
+        for class in ["<td>none</td>", "<td>probe-dropout</td>", "<td>stuck-probe</td>"] {
+            assert!(html.contains(class), "no {class} row");
+        }
     }
     html
 }

@@ -44,6 +44,9 @@ pub struct Args {
     /// Leave the fault campaign out.
     #[arg(long)]
     pub no_faults: bool,
+    /// Speeds of the Campbell diagram (each a full eigen-solve; the critical speeds are refined separately).
+    #[arg(long, default_value_t = 41)]
+    pub campbell_points: usize,
 }
 
 /// Half-width of the dense unbalance grid around each critical speed, relative.
@@ -142,6 +145,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     prepare_out_dir("--out", &a.out)?;
     DURATION_S.check_as("--sil-duration-s", a.sil_duration_s)?;
     DURATION_S.check_as("--fault-duration-s", a.fault_duration_s)?;
+    CAMPBELL_POINTS.check_count(a.campbell_points).map_err(|e| anyhow::anyhow!("`--campbell-points`: {e}"))?;
     let known: Vec<String> = host_sim::sil::cases::controlled_cases().into_iter().map(|c| c.label).collect();
     if let Some(bad) = a.laws.iter().find(|l| !known.contains(l)) {
         anyhow::bail!("invalid `--laws` = {bad}: expected one of {}", known.join(", "));
@@ -175,7 +179,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let max_rpm = super::unbalance::default_max_rpm(&lr, op)?;
     eprintln!("report: linear analyses up to {max_rpm:.0} rpm (damper at mu_f = {mu_f} Pa s)");
     let crit = lr.critical_speeds(max_rpm, 21)?;
-    let camp = lr.campbell(&speed_grid(max_rpm, 41, CAMPBELL_POINTS)?, 8)?;
+    let camp = lr.campbell(&speed_grid(max_rpm, a.campbell_points, CAMPBELL_POINTS)?, 8)?;
     camp.write_all(dir)?;
     let modal = lr.damped_modes_rpm(op, 8)?;
     modal.write_all(dir)?;
@@ -272,6 +276,28 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         o.major_m * 1e6,
         op_response.damper[0].major_m * 1e6,
         layout.damper_clearance_m * 1e6
+    );
+    let (k_max, j_max) = sweep
+        .damper
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.major_m.total_cmp(&b.1.major_m))
+        .map_or((0, 0.0), |(k, o)| (k, o.major_m));
+    let share = j_max / layout.damper_clearance_m;
+    let _ = writeln!(
+        h,
+        "<p>Largest damper journal orbit of the sweep: {:.1} um at {:.0} rpm, eccentricity {:.2} of the clearance. \
+         On a centred circular orbit of that eccentricity the short-bearing pi-film damps {:.2} times its \
+         small-motion value ((1 - eps^2)^-3/2): {}</p>",
+        j_max * 1e6,
+        speeds[k_max],
+        share,
+        (1.0 - share.min(0.99).powi(2)).powf(-1.5),
+        if share > 0.4 {
+            "the linear response overstates the peak there; the nonlinear plant of the SIL runs is the reference."
+        } else {
+            "the linear model holds."
+        }
     );
     h.push_str(&figure("unbalance_bode.png", "Unbalance response, Bode: amplitude (log) and phase lag"));
     h.push_str(&figure("unbalance_polar.png", "Unbalance response of the disc, polar"));
