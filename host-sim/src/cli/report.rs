@@ -294,7 +294,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         share,
         (1.0 - share.min(0.99).powi(2)).powf(-1.5),
         if share > 0.4 {
-            "the linear response overstates the peak there; the nonlinear plant of the SIL runs is the reference."
+            "the linear response is outside its range there; the nonlinear plant of the SIL runs is the reference."
         } else {
             "the linear model holds."
         }
