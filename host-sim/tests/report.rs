@@ -77,6 +77,7 @@ fn report(dir: &Path, config: Option<&str>) -> String {
         "campbell.png",
         "unbalance_bode.png",
         "unbalance_polar.png",
+        "transmitted_force.png",
         "deflected_shape_first_critical.png",
         "sil_compare.json",
     ]

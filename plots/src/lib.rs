@@ -377,7 +377,12 @@ fn draw_into(
     let mut legend: Vec<(String, SeriesStyle, RGBColor)> = Vec::new();
     for (i, s) in chart.series.iter().enumerate() {
         let c = color(s.color.unwrap_or(i));
-        let pts: Vec<(f64, f64)> = s.finite_points().filter_map(|(px, py)| Some((px, ty(py)?))).collect();
+        // on a log axis, samples below the range are left out rather than drawn along its lower edge
+        let pts: Vec<(f64, f64)> = s
+            .finite_points()
+            .filter_map(|(px, py)| Some((px, ty(py)?)))
+            .filter(|&(_, py)| !log_y || py >= y.0)
+            .collect();
         let anno = match s.style {
             SeriesStyle::Line => cc.draw_series(LineSeries::new(pts, c.stroke_width(2))),
             SeriesStyle::Dashed => cc.draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2))),

@@ -301,13 +301,16 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     );
     h.push_str(&figure("unbalance_bode.png", "Unbalance response, Bode: amplitude (log) and phase lag"));
     h.push_str(&figure("unbalance_polar.png", "Unbalance response of the disc, polar"));
+    h.push_str(&figure("transmitted_force.png", "Force transmitted to ground (bearings, damper housing, total)"));
     if first.is_some() {
         h.push_str(&figure(
             "deflected_shape_first_critical.png",
             "Deflected shape at the first forward critical speed",
         ));
     }
-    h.push_str("<p>Data: <a href=\"unbalance.csv\">unbalance.csv</a>.</p>\n");
+    h.push_str(
+        "<p>Data: <a href=\"unbalance.csv\">unbalance.csv</a>, <a href=\"transmitted_force.csv\">transmitted_force.csv</a>.</p>\n",
+    );
 
     let _ = writeln!(
         h,

@@ -15,7 +15,8 @@ pub struct Args {
     /// Number of speeds from 0 to the maximum.
     #[arg(long, default_value_t = 401)]
     pub points: usize,
-    /// Write unbalance.json, unbalance.csv (long format), unbalance.png, unbalance_bode.png, unbalance_polar.png
+    /// Write unbalance.json, unbalance.csv (long format), unbalance.png, unbalance_bode.png, unbalance_polar.png,
+    /// transmitted_force.png/.csv
     /// and deflected_shape_first_critical.png/.csv into this directory.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,

@@ -183,6 +183,7 @@ fn results_write_their_files_and_reject_bad_arguments() {
     rotor.write_deflected_shape(&dir, "test", 1000.0, "1000 rpm").unwrap();
     let files = ["modes.json", "modes.csv", "mode_shapes.png", "mode_shapes.csv", "rotor_geometry.png", "campbell.csv"];
     let more = ["campbell.png", "campbell.json", "unbalance.png", "unbalance_bode.png", "unbalance_polar.png"];
+    let more = more.into_iter().chain(["transmitted_force.png", "transmitted_force.csv"]);
     for f in files.into_iter().chain(more).chain(["deflected_shape_test.png", "deflected_shape_test.csv"]) {
         assert!(std::fs::metadata(dir.join(f)).unwrap().len() > 100, "{f}");
     }
@@ -428,4 +429,23 @@ fn campbell_labels_are_the_critical_speeds_and_the_half_power_af_matches_the_dam
         hp.amplification_factor
     );
     assert!((hp.peak_rpm / first.rpm - 1.0).abs() < 0.01, "{} vs {}", hp.peak_rpm, first.rpm);
+}
+
+#[test]
+fn transmitted_force_is_the_unbalance_force_at_low_speed_and_peaks_at_the_critical() {
+    let rotor = default_rotor(Some(0.061));
+    let (_, mr, _) = rotor.unbalance;
+    let sweep = rotor.unbalance_sweep(&[6.0, 1285.0, 3000.0]).unwrap();
+    // quasi-static: ground carries the applied force, times 1 / (1 - r^2) of the first mode (r = 0.1 Hz / 21.4 Hz,
+    // 2e-5 here; 2.2e-3 at 60 rpm)
+    let w = rpm_to_rad_s(6.0);
+    let f = sweep.force[0];
+    assert!((f.total_n / (mr * w * w) - 1.0).abs() < 1e-4, "{} vs {}", f.total_n, mr * w * w);
+    // the bearings share it; the damper's velocity force is small at low speed
+    assert!(f.bearing_max_n < f.total_n && f.damper_n < 1e-2 * f.total_n);
+    // at the critical the force exceeds the applied one (amplified), far above it the rotor self-centres
+    let w1 = rpm_to_rad_s(1285.0);
+    assert!(sweep.force[1].total_n > 3.0 * mr * w1 * w1, "{:?}", sweep.force[1]);
+    let w2 = rpm_to_rad_s(3000.0);
+    assert!(sweep.force[2].total_n < 1.5 * mr * w2 * w2, "{:?}", sweep.force[2]);
 }

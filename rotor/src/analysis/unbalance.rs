@@ -92,10 +92,12 @@ impl LinearRotor {
             damper: Vec::new(),
             layout: self.layout.clone(),
             critical_rpm: Vec::new(),
+            force: Vec::new(),
         };
         for &rpm in speeds_rpm {
             check_rpm("speed (rpm)", rpm)?;
             let q = self.unbalance_response(rpm_to_rad_s(rpm))?;
+            out.force.push(self.transmitted_amplitude(&q, rpm_to_rad_s(rpm)));
             out.disc.push(NodeOrbit::from_response(&q, self.disc_node));
             out.damper.push(NodeOrbit::from_response(&q, self.damper_node));
         }
@@ -139,6 +141,44 @@ pub struct UnbalanceSweep {
     pub layout: Option<crate::drawing::RotorLayout>,
     /// Critical speeds to mark on the plots, `(rpm, label)` (set by the caller; empty: none marked).
     pub critical_rpm: Vec<(f64, String)>,
+    /// Force transmitted to ground at each speed (linear bearings and the linearised damper).
+    pub force: Vec<TransmittedAmplitude>,
+}
+
+/// Amplitudes (the largest magnitude over a revolution, N) of the forces the housings carry in the linear steady
+/// response: each bearing's `(k + i Omega c) u`, the damper's `i Omega c_d u`, and their vector sum.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TransmittedAmplitude {
+    pub bearing_max_n: f64,
+    pub damper_n: f64,
+    pub total_n: f64,
+}
+
+/// Largest magnitude over a revolution of the rotating force `Re([fx, fy] e^{i w t})`: the semi-major axis.
+fn force_amplitude(fx: C64, fy: C64) -> f64 {
+    let (a, b) = orbit_radii(fx, fy);
+    a + b
+}
+
+impl LinearRotor {
+    /// The transmitted force amplitudes of a steady response `q` at `speed_rad_s`.
+    pub fn transmitted_amplitude(&self, q: &DVector<C64>, speed_rad_s: f64) -> TransmittedAmplitude {
+        let iw = C64::new(0.0, speed_rad_s);
+        let (mut tx, mut ty) = (C64::new(0.0, 0.0), C64::new(0.0, 0.0));
+        let mut bearing_max_n = 0.0f64;
+        for b in &self.model.bearings {
+            let fx = (C64::new(b.kx_n_m, 0.0) + iw * b.cx_ns_m) * q[dof(b.node, Dof::Ux)];
+            let fy = (C64::new(b.ky_n_m, 0.0) + iw * b.cy_ns_m) * q[dof(b.node, Dof::Uy)];
+            bearing_max_n = bearing_max_n.max(force_amplitude(fx, fy));
+            tx += fx;
+            ty += fy;
+        }
+        let c = iw * self.damper_c_ns_m;
+        let (dx, dy) = (c * q[dof(self.damper_node, Dof::Ux)], c * q[dof(self.damper_node, Dof::Uy)]);
+        tx += dx;
+        ty += dy;
+        TransmittedAmplitude { bearing_max_n, damper_n: force_amplitude(dx, dy), total_n: force_amplitude(tx, ty) }
+    }
 }
 
 /// Phase lag of a response `x` behind the unbalance at angle `phase_rad`, degrees in `[0, 360)`.
@@ -260,16 +300,9 @@ impl UnbalanceSweep {
         }
     }
 
-    /// The clearance line and critical-speed markers of the amplitude plots.
-    fn amplitude_marks(&self, chart: &mut Chart) {
-        if let Some(l) = &self.layout {
-            chart.marks.push(Mark::HLine {
-                y: l.damper_clearance_m * 1e6,
-                label: format!("damper clearance c = {:.0} um", l.damper_clearance_m * 1e6),
-                color: Some(3),
-            });
-        }
-        // critical speeds within 5 % of each other (a split pair) share one label
+    /// Dashed lines at the critical speeds; those within 5 % of each other (a split pair) share one label.
+    fn critical_marks(&self) -> Vec<Mark> {
+        let mut marks = Vec::new();
         let mut last_labelled = f64::NEG_INFINITY;
         for (k, (rpm, _)) in self.critical_rpm.iter().enumerate() {
             let label = if *rpm > 1.05 * last_labelled {
@@ -283,8 +316,21 @@ impl UnbalanceSweep {
             } else {
                 String::new()
             };
-            chart.marks.push(Mark::VLine { x: *rpm, label, color: Some(7) });
+            marks.push(Mark::VLine { x: *rpm, label, color: Some(7) });
         }
+        marks
+    }
+
+    /// The clearance line and critical-speed markers of the amplitude plots.
+    fn amplitude_marks(&self, chart: &mut Chart) {
+        if let Some(l) = &self.layout {
+            chart.marks.push(Mark::HLine {
+                y: l.damper_clearance_m * 1e6,
+                label: format!("damper clearance c = {:.0} um", l.damper_clearance_m * 1e6),
+                color: Some(3),
+            });
+        }
+        chart.marks.extend(self.critical_marks());
     }
 
     pub fn write_png(&self, path: &Path) -> Result<(), LinearError> {
@@ -302,6 +348,32 @@ impl UnbalanceSweep {
         ));
         self.amplitude_marks(&mut chart);
         Ok(plot::line_chart(path, &chart)?)
+    }
+
+    /// Transmitted force against speed (`transmitted_force.png`) and its CSV (`speed_rpm, bearing_max_n,
+    /// damper_n, total_n, unbalance_n, damper_c_ns_m`; `unbalance_n` the applied `m_u r_u Omega^2`).
+    pub fn write_force(&self, png: &Path, csv: &Path, unbalance_kg_m: f64) -> Result<(), LinearError> {
+        let x = self.speeds_rpm.clone();
+        let f = |g: fn(&TransmittedAmplitude) -> f64| self.force.iter().map(g).collect::<Vec<f64>>();
+        let unb: Vec<f64> = x.iter().map(|&rpm| unbalance_kg_m * rpm_to_rad_s(rpm).powi(2)).collect();
+        let mut chart = Chart::new(
+            format!("Force transmitted to ground, linear ({})", self.damper_note()),
+            "speed [rpm]",
+            "force amplitude [N]",
+        )
+        .with(Series::line("total (vector sum)", x.clone(), f(|t| t.total_n)).with_color(0))
+        .with(Series::line("largest bearing", x.clone(), f(|t| t.bearing_max_n)).with_color(1))
+        .with(Series::line("damper housing", x.clone(), f(|t| t.damper_n)).with_color(3))
+        .with(Series::dashed("unbalance m_u r_u Omega^2", x.clone(), unb.clone()).with_color(7));
+        chart.marks.extend(self.critical_marks());
+        // four decades below the largest force: the start from rest (force ~ Omega^2) would take the rest
+        let top = self.force.iter().map(|t| t.total_n).chain(unb.iter().copied()).fold(0.0, f64::max).max(1e-12);
+        plot::line_chart(png, &chart.log_y().y_range(top * 1e-4, top * 1.5))?;
+        let mut s = String::from("speed_rpm,bearing_max_n,damper_n,total_n,unbalance_n,damper_c_ns_m\n");
+        for ((rpm, t), u) in x.iter().zip(&self.force).zip(&unb) {
+            s.push_str(&format!("{rpm},{},{},{},{u},{}\n", t.bearing_max_n, t.damper_n, t.total_n, self.damper_c_ns_m));
+        }
+        Ok(plot::write_text(csv, &s)?)
     }
 
     /// Bode plot: orbit semi-major axis on a log scale with the damper clearance, over the phase lag of the x
@@ -371,14 +443,16 @@ impl UnbalanceSweep {
         Ok(())
     }
 
-    /// `unbalance.json`, `unbalance.csv`, `unbalance.png`, `unbalance_bode.png` and `unbalance_polar.png` in
-    /// `dir`.
+    /// `unbalance.json`, `unbalance.csv`, `unbalance.png`, `unbalance_bode.png`, `unbalance_polar.png`,
+    /// `transmitted_force.png` and `transmitted_force.csv` in `dir`.
     pub fn write_all(&self, dir: &Path) -> Result<(), LinearError> {
         let json = serde_json::to_string_pretty(&self.to_json()).unwrap_or_default();
         plot::write_text(&dir.join("unbalance.json"), &json)?;
         self.write_csv(&dir.join("unbalance.csv"))?;
         self.write_bode_png(&dir.join("unbalance_bode.png"))?;
         self.write_polar_png(&dir.join("unbalance_polar.png"))?;
+        let unb = self.layout.as_ref().map_or(f64::NAN, |l| l.unbalance_kg_m);
+        self.write_force(&dir.join("transmitted_force.png"), &dir.join("transmitted_force.csv"), unb)?;
         self.write_png(&dir.join("unbalance.png"))
     }
 }
