@@ -471,6 +471,28 @@ fn check_fault_duration(duration_s: f64, period_s: f64) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A law's coil power `p_w` against the power `p_fix_w` of the fixed current with the same max radius.
+fn verdict(p_w: f64, p_fix_w: f64) -> String {
+    // below 1 mW both are "no current" (the command's f32 rounding and the coil's ripple)
+    const NONE_W: f64 = 1e-3;
+    match (p_w < NONE_W, p_fix_w < NONE_W) {
+        (true, true) => "equal: neither needs current for this radius".into(),
+        (false, true) => format!("worse: {p_w:.3} W where 0 A gives the same radius"),
+        (true, false) => format!("better: no current where the fixed current needs {p_fix_w:.3} W"),
+        (false, false) => {
+            let ratio = p_w / p_fix_w;
+            let word = if ratio < 0.99 {
+                "better"
+            } else if ratio <= 1.01 {
+                "equal"
+            } else {
+                "worse"
+            };
+            format!("{word}: {ratio:.2} x the fixed current's power")
+        }
+    }
+}
+
 fn fmt_list(v: &[f64], digits: usize) -> String {
     v.iter().map(|x| format!("{x:.digits$}")).collect::<Vec<_>>().join(", ")
 }
@@ -501,15 +523,9 @@ fn compare_section(res: &CompareResult, a: &Args) -> String {
             let (i_fix, p_fix, verdict) = match (res.is_baseline(&r.law), r.vs_fixed_current) {
                 (true, _) => ("-".into(), "-".into(), "baseline".to_string()),
                 (false, None) => ("-".into(), "-".into(), "no fixed current up to I_max is this small".into()),
-                (false, Some(m)) => (
-                    format!("{:.3}", m.current_a),
-                    format!("{:.3}", m.power_w),
-                    if r.coil_power_w < m.power_w {
-                        format!("better: {:.2} x the fixed current's power", r.coil_power_w / m.power_w.max(1e-300))
-                    } else {
-                        format!("worse: {:.2} x the fixed current's power", r.coil_power_w / m.power_w.max(1e-300))
-                    },
-                ),
+                (false, Some(m)) => {
+                    (format!("{:.3}", m.current_a), format!("{:.3}", m.power_w), verdict(r.coil_power_w, m.power_w))
+                }
             };
             vec![
                 r.law.clone(),
@@ -539,4 +555,19 @@ fn compare_section(res: &CompareResult, a: &Args) -> String {
         &rows,
     ));
     h
+}
+
+#[cfg(test)]
+mod tests {
+    use super::verdict;
+
+    #[test]
+    fn verdict_against_the_fixed_current() {
+        assert_eq!(verdict(0.0, 0.0), "equal: neither needs current for this radius");
+        assert_eq!(verdict(8.697, 0.0), "worse: 8.697 W where 0 A gives the same radius");
+        assert_eq!(verdict(0.0, 2.0), "better: no current where the fixed current needs 2.000 W");
+        assert_eq!(verdict(8.847, 3.360), "worse: 2.63 x the fixed current's power");
+        assert_eq!(verdict(4.172, 4.170), "equal: 1.00 x the fixed current's power");
+        assert_eq!(verdict(1.0, 2.0), "better: 0.50 x the fixed current's power");
+    }
 }
