@@ -96,12 +96,30 @@ impl RotorLayout {
         v
     }
 
-    /// Dashed vertical lines at the stations, labelled, for charts against the axial position in mm.
+    /// Dashed vertical lines at the stations, labelled, for charts against the axial position in mm. Stations
+    /// closer than 8 % of the shaft length share one label (on the first), so that labels do not overprint.
     pub fn station_marks(&self) -> Vec<Mark> {
-        self.stations()
-            .into_iter()
-            .map(|(n, label, c)| Mark::VLine { x: self.z_mm(n), label, color: Some(c) })
-            .collect()
+        let mut st = self.stations();
+        st.sort_by(|a, b| self.z_mm(a.0).total_cmp(&self.z_mm(b.0)));
+        let near = 0.08 * self.shaft_length_m * 1e3;
+        let mut marks: Vec<Mark> = Vec::with_capacity(st.len());
+        let mut last: Option<(usize, f64)> = None;
+        for (n, label, c) in st {
+            let z = self.z_mm(n);
+            match last {
+                Some((i, z0)) if z - z0 < near => {
+                    if let Some(Mark::VLine { label: l, .. }) = marks.get_mut(i) {
+                        l.push_str(&format!(" | {label}"));
+                    }
+                    marks.push(Mark::VLine { x: z, label: String::new(), color: Some(c) });
+                }
+                _ => {
+                    last = Some((marks.len(), z));
+                    marks.push(Mark::VLine { x: z, label, color: Some(c) });
+                }
+            }
+        }
+        marks
     }
 
     /// The rotor drawn in its axial plane: shaft sections, disc, damper journal (radius, land length) and
@@ -280,6 +298,20 @@ mod tests {
         assert!((l.z_mm(spec.disc.node) - 1e3 * (spec.disc.node - 1) as f64 * spec.element_length_m()).abs() < 1e-9);
         let st = l.stations();
         assert_eq!(st.len(), spec.bearings.nodes.len() + 2);
+        // one line per station; the damper (node 40) and the disc (node 48) 78 mm apart have their own labels, at
+        // node 44 (39 mm) they share one
+        let labels = |l: &RotorLayout| -> Vec<String> {
+            let marks = l.station_marks();
+            assert_eq!(marks.len(), l.stations().len());
+            marks
+                .iter()
+                .filter_map(|m| if let Mark::VLine { label, .. } = m { Some(label.clone()) } else { None })
+                .collect()
+        };
+        assert_eq!(labels(&l), ["B1", "MRSFD", "disc", "B2"]);
+        let mut near = spec.clone();
+        near.disc.node = 44;
+        assert_eq!(labels(&RotorLayout::of(&near)), ["B1", "MRSFD | disc", "", "B2"]);
         let chart = l.geometry_chart("rotor");
         // shaft sections + disc + damper + 2 rects per bearing, and a text per station
         let rects = chart.marks.iter().filter(|m| matches!(m, Mark::Rect { .. })).count();
