@@ -23,8 +23,11 @@
 //! - fast attack inside a revolution: a sudden rise (an unbalance change at a well-damped speed doubles the orbit
 //!   within one revolution) cannot wait for the window to close, so as soon as the running maximum passes the
 //!   level already answered in this window by [`INTRA_ATTACK_STEP`] (and is above `r_set`), the attack update for
-//!   that rise is applied at once; the close of the window then applies only what is left. In steady whirl the
-//!   running maximum stays within noise of the last envelope, so this never fires there;
+//!   that rise is applied at once, with [`INTRA_ATTACK_GAIN_FACTOR`] times the attack gain (a rise of more than
+//!   5 % inside a revolution is a disturbance change, not envelope noise); the close of the window then applies
+//!   only what is left. Near the setpoint (within 5 %) only the window's own update acts, so the steady loop keeps
+//!   its quiet gain: measured, the unbalance-x2 step at 1000 rpm peaks at 159.6 um instead of 163.3 um with the
+//!   same steady power (`host-sim step --unbalance-factor 2 --at-s 2.5 --duration-s 5 --limit-um 110`);
 //! - anti-windup: the integrator itself is clamped to `[0, I_max]`, so a setpoint below what `I_max` reaches
 //!   parks at `I_max` and comes off it at the first window below `r_set`, and a setpoint above the uncontrolled
 //!   orbit parks at 0 A.
@@ -42,6 +45,11 @@ const RATIO_FLOOR: f32 = 0.1;
 
 /// Relative rise of the running maximum over the level already answered that triggers an attack inside a window.
 pub const INTRA_ATTACK_STEP: f32 = 0.05;
+
+/// The intra-window attack's exponent is this times `attack_gain`: a rise of more than [`INTRA_ATTACK_STEP`] inside
+/// one revolution is a disturbance change, not envelope noise, so it is answered harder than the once-per-window
+/// regulation (which keeps `attack_gain`, so the steady loop stays as quiet as before).
+pub const INTRA_ATTACK_GAIN_FACTOR: f32 = 2.0;
 
 /// A sum of f32 angle increments may land just short of 2 pi on a full turn; a window closes this close to it.
 const TURN_ROUNDING_RAD: f32 = 1.0e-3;
@@ -116,6 +124,10 @@ impl Limit {
     /// Multiplies the total damping by `ratio^g` (attack gain above 1, release below).
     fn update(&mut self, ratio: f32) {
         let gain = if ratio > 1.0 { self.attack_gain } else { self.release_gain };
+        self.update_with(ratio, gain);
+    }
+
+    fn update_with(&mut self, ratio: f32, gain: f32) {
         let total = self.viscosity_pa_s() + self.base_viscosity_pa_s;
         // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
         let next = total * libm::powf(ratio.max(RATIO_FLOOR), gain) - self.base_viscosity_pa_s;
@@ -158,7 +170,7 @@ impl Limit {
             self.window_periods = self.window_periods.saturating_add(1);
             let answered = self.answered_m.max(self.r_set_m);
             if self.window_max_m > answered * (1.0 + INTRA_ATTACK_STEP) {
-                self.update(self.window_max_m / answered);
+                self.update_with(self.window_max_m / answered, INTRA_ATTACK_GAIN_FACTOR * self.attack_gain);
                 self.answered_m = self.window_max_m;
             }
             if libm::fabsf(self.angle_rad) >= TAU - TURN_ROUNDING_RAD {
@@ -256,12 +268,13 @@ mod tests {
     fn one_multiplicative_update_per_revolution_with_fast_attack_and_slow_release() {
         let mut d = Drive::new();
         let mu_f = d.law.map.mu_f_pa_s;
-        // 100 um against 80 um with attack 1: the total damping grows by 100/80 per revolution
+        // 100 um against 80 um (more than INTRA_ATTACK_STEP above it) with attack 1: the total damping grows by
+        // (100/80)^(2 x 1) per revolution, answered at the first sample
         d.run(100e-6, 1, 1);
-        let want = updated(&d, mu_f, 1.25, 1.0);
+        let want = updated(&d, mu_f, 1.25, INTRA_ATTACK_GAIN_FACTOR);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5, "{} vs {want}", mu(&d));
         d.run(100e-6, 1, 1);
-        let want = updated(&d, want, 1.25, 1.0);
+        let want = updated(&d, want, 1.25, INTRA_ATTACK_GAIN_FACTOR);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5);
         assert!((d.law.last_error_m - 20e-6).abs() < 1e-9);
         assert!((d.law.current_a() - (want - mu_f) / d.law.map.k_mu_pa_s_per_a).abs() < 1e-5);
@@ -282,19 +295,19 @@ mod tests {
     fn a_sudden_rise_is_answered_inside_the_revolution_and_only_once() {
         let mut d = Drive::new();
         let mu0 = mu(&d);
-        // a quarter revolution at 160 um against 80: the attack for x2 comes at the first sample, not at the close
+        // a quarter revolution at 120 um against 80: the attack for x1.5 comes at the first sample, not at the close
         for k in 1..PER_REV as i64 / 4 {
             let phi = TAU * k as f32 / PER_REV as f32;
-            d.law.viscosity_demand(&orbit_input(160e-6, phi, 104.7, 0.0));
+            d.law.viscosity_demand(&orbit_input(120e-6, phi, 104.7, 0.0));
         }
         d.k = PER_REV as i64 / 4 - 1;
-        let want = updated(&d, mu0, 2.0, 1.0);
+        let want = updated(&d, mu0, 1.5, INTRA_ATTACK_GAIN_FACTOR);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5, "{} vs {want}", mu(&d));
         // the rest of the revolution at the same radius: the close adds nothing
-        d.run(160e-6, 1, 1);
-        let after_close = updated(&d, want, 2.0, 1.0);
-        assert!(mu(&d) <= after_close * 1.0001, "one more window at 160 um: at most one more x2");
-        assert!(mu(&d) > want, "the next window, still at 160 um, attacks again");
+        d.run(120e-6, 1, 1);
+        let after_close = updated(&d, want, 1.5, INTRA_ATTACK_GAIN_FACTOR);
+        assert!(mu(&d) <= after_close * 1.0001, "one more window at 120 um: at most one more attack");
+        assert!(mu(&d) > want, "the next window, still at 120 um, attacks again");
     }
 
     #[test]
@@ -303,8 +316,8 @@ mod tests {
         d.law.attack_gain = 1e-3;
         d.law.release_gain = 1e-3;
         d.run(100e-6, 1000, 1);
-        // x 1.25^1e-3 per window: no window lost or doubled by the rounding of the angle sum
-        let want = updated(&d, d.law.map.mu_f_pa_s, 1.25, 1.0);
+        // x 1.25^(2e-3) per window: no window lost or doubled by the rounding of the angle sum
+        let want = updated(&d, d.law.map.mu_f_pa_s, 1.25, INTRA_ATTACK_GAIN_FACTOR);
         assert!((mu(&d) / want - 1.0).abs() < 2e-3, "{} vs {want}", mu(&d));
     }
 
@@ -322,7 +335,8 @@ mod tests {
     fn backward_whirl_and_orbits_that_miss_the_origin_still_close_windows() {
         let mut d = Drive::new();
         d.run(100e-6, 2, -1);
-        let want = updated(&d, updated(&d, d.law.map.mu_f_pa_s, 1.25, 1.0), 1.25, 1.0);
+        let g = INTRA_ATTACK_GAIN_FACTOR;
+        let want = updated(&d, updated(&d, d.law.map.mu_f_pa_s, 1.25, g), 1.25, g);
         assert!((mu(&d) / want - 1.0).abs() < 1e-5, "two backward revolutions");
         // a still disc off the origin sweeps no angle: windows close on the period cap. 100 um against 80: the
         // first sample attacks x1.25, the window asks nothing more, and the next window attacks again
@@ -331,13 +345,13 @@ mod tests {
         let mut inp = LawInput::default();
         inp.est.disc_pos_m = [100e-6, 0.0];
         let b = l.base_viscosity_pa_s;
-        let once = (l.map.mu_f_pa_s + b) * 1.25 - b;
+        let once = (l.map.mu_f_pa_s + b) * 1.25f32.powf(INTRA_ATTACK_GAIN_FACTOR) - b;
         for _ in 0..MAX_WINDOW_PERIODS {
             l.viscosity_demand(&inp);
             assert!((l.viscosity_pa_s() / once - 1.0).abs() < 1e-5);
         }
         l.viscosity_demand(&inp);
-        assert!((l.viscosity_pa_s() / ((once + b) * 1.25 - b) - 1.0).abs() < 1e-5);
+        assert!((l.viscosity_pa_s() / ((once + b) * 1.25f32.powf(INTRA_ATTACK_GAIN_FACTOR) - b) - 1.0).abs() < 1e-5);
     }
 
     #[test]
