@@ -51,6 +51,22 @@ fn time_series_share_names_units_and_carry_the_law() {
         let v = |i: usize| row[i].parse::<f64>().unwrap();
         assert!((v(x).hypot(v(y)) - v(r)).abs() < 1e-9 * v(r).max(1.0), "{row:?}");
     }
+    // the controller's side of the trace: mode, flags and the observer's radius against the true one
+    let (mc, ff, est) = (col(&ht, "mode_code"), col(&ht, "fault_flags"), col(&ht, "disc_radius_est_um"));
+    let (dx, dy) = (col(&ht, "damper_x_um"), col(&ht, "damper_y_um"));
+    let last = rt.last().unwrap();
+    let v = |row: &Vec<String>, i: usize| row[i].parse::<f64>().unwrap();
+    assert_eq!(v(last, mc), 1.0, "Running at the end");
+    assert_eq!(v(last, ff), 0.0, "no fault flags at the end");
+    // the last tenth of the run: the estimate within 2 % of the true disc radius (probe noise 0.5 um on ~80 um),
+    // the damper journal moving, inside its clearance
+    for row in rt.iter().skip(rt.len() * 9 / 10) {
+        let (truth, e) = (v(row, r), v(row, est));
+        assert!((e - truth).abs() <= 0.02 * truth, "estimate {e} um vs {truth} um");
+        let dr = v(row, dx).hypot(v(row, dy));
+        let clearance_um = rotor::spec::RotorSpec::default().sfd.clearance_m * 1e6;
+        assert!(dr > 1.0 && dr < clearance_um, "damper {dr} um, clearance {clearance_um} um");
+    }
     let (hu, ru) = read(&dir.join("unb/unbalance.csv"));
     let loc = col(&hu, "location");
     let mut per: HashMap<&str, usize> = HashMap::new();

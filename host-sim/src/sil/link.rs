@@ -276,6 +276,14 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
 }
 
 impl<P: SilPlant + ?Sized, T: Transport> Commander<P> for LinkCommander<T> {
+    fn status(&self) -> Option<super::run::ControllerStatus> {
+        self.last_reply.map(|a| super::run::ControllerStatus {
+            mode: a.mode,
+            faults: a.faults,
+            radius_est_m: f64::from(a.diag.rho_m2.max(0.0)).sqrt(),
+        })
+    }
+
     fn command_a(&mut self, m: &Measurement, _: &P) -> Result<Option<f64>, SilError> {
         let plain = sensor_frame(m);
         let frame = SensorFrame {

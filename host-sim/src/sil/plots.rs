@@ -45,6 +45,11 @@ pub fn write_trace_csv(path: &Path, labels: &[(&str, &str)], trace: &Trace) -> R
             "coil_current_a",
             "viscosity_pa_s",
             "damper_force_n",
+            "damper_x_um",
+            "damper_y_um",
+            "disc_radius_est_um",
+            "mode_code",
+            "fault_flags",
         ],
         &[
             &trace.time_s,
@@ -56,6 +61,11 @@ pub fn write_trace_csv(path: &Path, labels: &[(&str, &str)], trace: &Trace) -> R
             &trace.coil_current_a,
             &trace.viscosity_pa_s,
             &trace.damper_force_n,
+            &um(&trace.damper_x_m),
+            &um(&trace.damper_y_m),
+            &um(&trace.radius_est_m),
+            &trace.mode_code,
+            &trace.fault_flags,
         ],
     )
 }

@@ -72,6 +72,19 @@ pub trait Commander<P: SilPlant + ?Sized> {
     fn frames(&self) -> FrameCounters {
         FrameCounters::default()
     }
+    /// What the controller reported with its last command (`None` for host-side commanders).
+    fn status(&self) -> Option<ControllerStatus> {
+        None
+    }
+}
+
+/// The controller's report in one period, from its actuator frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerStatus {
+    pub mode: controller_core::supervisor::Mode,
+    pub faults: controller_core::supervisor::Faults,
+    /// The observer's disc radius, `sqrt(rho)` of the frame's diagnostics, m.
+    pub radius_est_m: f64,
 }
 
 /// A fixed coil current: the passive baselines.
@@ -165,6 +178,14 @@ pub struct Trace {
     pub total_force_n: Vec<f64>,
     /// The driver's command watchdog had tripped: `command_a` is its safe current, not a controller's command.
     pub command_timed_out: Vec<bool>,
+    pub damper_x_m: Vec<f64>,
+    pub damper_y_m: Vec<f64>,
+    /// The controller's mode (`Mode as u8`: 0 startup, 1 running, 2 fault, 3 recovering) and fault flags (the
+    /// raw bit set) of the last reply, NaN without a controller or before its first reply.
+    pub mode_code: Vec<f64>,
+    pub fault_flags: Vec<f64>,
+    /// The observer's disc radius the controller reported, m (NaN as above).
+    pub radius_est_m: Vec<f64>,
 }
 
 impl Trace {
@@ -237,6 +258,11 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         &mut trace.damper_force_n,
         &mut trace.bearing_force_n,
         &mut trace.total_force_n,
+        &mut trace.damper_x_m,
+        &mut trace.damper_y_m,
+        &mut trace.mode_code,
+        &mut trace.fault_flags,
+        &mut trace.radius_est_m,
     ] {
         v.reserve(cap);
     }
@@ -259,6 +285,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         };
         let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
+        let damper = plant.damper_xy_m();
         let step = actuator.step(command, t);
         let mut forces = rotor::transmitted::ForceMaxima::default();
         for _ in 0..settings.plant_substeps {
@@ -278,6 +305,12 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
             trace.bearing_force_n.push(forces.bearing_max);
             trace.total_force_n.push(forces.total_max);
             trace.command_timed_out.push(actuator.command_timed_out());
+            trace.damper_x_m.push(damper[0]);
+            trace.damper_y_m.push(damper[1]);
+            let st = commander.status();
+            trace.mode_code.push(st.map_or(f64::NAN, |s| f64::from(s.mode as u8)));
+            trace.fault_flags.push(st.map_or(f64::NAN, |s| f64::from(s.faults.0)));
+            trace.radius_est_m.push(st.map_or(f64::NAN, |s| s.radius_est_m));
         }
     }
     let cpu_s = thread_cpu_s() - cpu0;
