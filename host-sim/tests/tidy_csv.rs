@@ -60,11 +60,11 @@ fn time_series_share_names_units_and_carry_the_law() {
     assert_eq!(v(last, ff), 0.0, "no fault flags at the end");
     // the last tenth of the run: the estimate within 2 % of the true disc radius (probe noise 0.5 um on ~80 um),
     // the damper journal moving, inside its clearance
+    let clearance_um = rotor::spec::RotorSpec::default().sfd.clearance_m * 1e6;
     for row in rt.iter().skip(rt.len() * 9 / 10) {
         let (truth, e) = (v(row, r), v(row, est));
         assert!((e - truth).abs() <= 0.02 * truth, "estimate {e} um vs {truth} um");
         let dr = v(row, dx).hypot(v(row, dy));
-        let clearance_um = rotor::spec::RotorSpec::default().sfd.clearance_m * 1e6;
         assert!(dr > 1.0 && dr < clearance_um, "damper {dr} um, clearance {clearance_um} um");
     }
     let (hu, ru) = read(&dir.join("unb/unbalance.csv"));

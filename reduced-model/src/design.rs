@@ -232,7 +232,7 @@ pub struct Designed {
 /// Designs `spec` (validated first, so a bad rig fails before any long work).
 pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, DesignError> {
     spec.validate()?;
-    let mut config = spec.controller.controller_config(spec)?;
+    let config = spec.controller.controller_config(spec)?;
     let choice = match &settings.reduction {
         None => None,
         Some((modes, name)) => Some((
@@ -255,12 +255,7 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
     let id = ident::identify::identify(&ident_cfg).map_err(|e| DesignError::Ident(e.to_string()))?;
     let ts_blob = ident::codegen::blob(&id.data).map_err(|e| DesignError::Ident(format!("TS blob: {e}")))?;
     let schedule = crate::schedule::compute(spec, &config.map, &settings.schedule)?;
-    config.schedule = schedule.table(config.map.i_max_a)?;
-    config.validate().map_err(|e| DesignError::Setting {
-        field: "schedule",
-        value: format!("{} knots", config.schedule.points),
-        expected: e.to_string(),
-    })?;
+    let config = with_schedule(config, &schedule)?;
     let fp = fingerprint(spec, settings);
     let summary = DesignSummary {
         fingerprint: fp.hex(),

@@ -92,7 +92,7 @@ impl SpeedSchedule {
         if speed_rad_s <= w0 {
             return i0;
         }
-        for ((w_pair, i_pair), _) in w.windows(2).zip(i.windows(2)).zip(0..) {
+        for (w_pair, i_pair) in w.windows(2).zip(i.windows(2)) {
             let (&[wa, wb], &[ia, ib]) = (w_pair, i_pair) else { continue };
             if speed_rad_s <= wb {
                 let t = (speed_rad_s - wa) / (wb - wa);

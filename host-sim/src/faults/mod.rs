@@ -674,16 +674,20 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
             let frozen = frozen_command_periods(&cmd.log, sup.watchdog_periods);
             let seen = seen_action(&judged);
             let expected = class.expected();
-            let law_with_fault_periods: u64 = judged
-                .iter()
-                .filter(|_| class.harmful_while_present())
-                .map(|e| {
-                    let from = e.start + e.detection_delay_periods.unwrap_or(e.len);
-                    (from..e.start + e.len)
-                        .filter(|&k| cmd.log.get(k as usize).is_some_and(|p| p.mode == Some(Mode::Running)))
-                        .count() as u64
-                })
-                .sum();
+            // frame and counter classes leave good frames between the bad ones: the law may drive on those
+            let law_with_fault_periods: u64 = if class.harmful_while_present() {
+                judged
+                    .iter()
+                    .map(|e| {
+                        let from = e.start + e.detection_delay_periods.unwrap_or(e.len);
+                        (from..e.start + e.len)
+                            .filter(|&k| cmd.log.get(k as usize).is_some_and(|p| p.mode == Some(Mode::Running)))
+                            .count() as u64
+                    })
+                    .sum()
+            } else {
+                0
+            };
             let tail = cmd.log.len() - cmd.log.len() / 10;
             let row = FaultRow {
                 expected,
