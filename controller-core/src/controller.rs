@@ -370,7 +370,12 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             self.sensor_seq = frame.seq;
             self.speed_rad_s = frame.speed_rad_s;
             let force = self.force_n(self.cfg.map.viscosity_pa_s(frame.coil_current_a));
-            self.model.observer_step(&mut self.obs, frame.probes_m, force, self.speed_rad_s)
+            let r = self.model.observer_step(&mut self.obs, frame.probes_m, force, self.speed_rad_s);
+            if r.is_ok() {
+                self.sup.on_innovation(&self.obs.innovation_m, &frame.probes_m);
+                self.apply_reset_request();
+            }
+            r
         } else {
             let force = self.force_n(self.cfg.map.viscosity_pa_s(self.last_cmd_a));
             self.model.predict(&mut self.obs, force, self.speed_rad_s)

@@ -67,7 +67,7 @@ pub struct DesignParts<'a> {
 }
 
 /// Largest postcard encoding of a [`DesignConfig`] accepted, bytes (the encoding is about 200).
-const CONFIG_MAX: usize = 320;
+const CONFIG_MAX: usize = 336;
 
 /// Bytes of a reduced-model blob of `n` states and a TS blob of `r` rules (header 6 bytes below 128).
 const fn model_blob_len(n: usize) -> usize {
@@ -278,6 +278,7 @@ pub(crate) mod tests {
         c.supervisor.current_window_periods = u32::MAX;
         c.supervisor.frame_period_us = u32::MAX;
         c.supervisor.resync_frames = u32::MAX;
+        c.supervisor.cross_check_block_periods = u32::MAX;
         let cfg = DesignConfig {
             controller: c,
             probes: ProbeChain { probe_sensitivity_v_per_m: 1.0, current_sense_v_per_a: 1.0 },

@@ -31,6 +31,16 @@ const SPEED_RAD_S: f32 = 104.719_76;
 /// Live frames kept for replays.
 const HISTORY: usize = 16;
 
+/// The configuration the oracle runs: the default with `law`, and the cross-check off. The cross-check judges the
+/// probes against the model, and this sender's orbit is no trajectory of it; the counters and timing are what the
+/// oracle is about. The cross-check's own recovery is the fault campaign's (host-sim `faults`, the full plant:
+/// every class back to `Running` once it ends) and the supervisor's unit tests'.
+pub fn oracle_config(law: crate::law::LawKind) -> crate::ControllerConfig {
+    let mut cfg = crate::ControllerConfig { law, ..Default::default() };
+    cfg.supervisor.cross_check_ratio_max = 0.0;
+    cfg
+}
+
 /// What went wrong, with the period it happened in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Violation {
@@ -298,7 +308,7 @@ mod tests {
     fn controller(law: LawKind) -> Controller<STATES, RULES> {
         let model = ReducedModel::from_data(&DEFAULT_MODEL).unwrap();
         let ts = TsModel::from_data(&DEFAULT_TS).unwrap();
-        Controller::new(model, ts, ControllerConfig { law, ..ControllerConfig::default() }).unwrap()
+        Controller::new(model, ts, oracle_config(law)).unwrap()
     }
 
     /// Live frames until the controller has left `Running` and come back: `(frames to leave, frames to return)`,

@@ -304,13 +304,15 @@ fn unbalance_rotation(speed_rad_s: f32, period_s: f32) -> [f32; 2] {
 pub struct ObserverState<const N: usize> {
     /// The state estimate `x` (scaling as exported).
     pub x: SVector<f32, N>,
+    /// The innovation `y - C x_pred` of the last correction, per probe, m.
+    pub innovation_m: [f32; 4],
     rot_speed_rad_s: f32,
     rot: [f32; 2],
 }
 
 impl<const N: usize> Default for ObserverState<N> {
     fn default() -> Self {
-        ObserverState { x: SVector::zeros(), rot_speed_rad_s: 0.0, rot: [1.0, 0.0] }
+        ObserverState { x: SVector::zeros(), innovation_m: [0.0; 4], rot_speed_rad_s: 0.0, rot: [1.0, 0.0] }
     }
 }
 
@@ -481,6 +483,7 @@ impl<const N: usize> ReducedModel<N> {
             *v -= p;
         }
         gemv_add(&self.l_gain, &innovation, n, x.as_mut_slice());
+        st.innovation_m = innovation;
         Self::accept(st, x)
     }
 

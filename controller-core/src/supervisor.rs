@@ -42,6 +42,18 @@
 //!     `current_window_periods` periods, widened by `current_tracking_a`. A current driver with a monotone lag
 //!     settles inside that range; an open coil, a dead driver or a runaway one leaves it
 //!     ([`Faults::ACTUATOR`]). The check starts once the window has filled after boot.
+//!   - *cross-check*: the four probes must agree with each other through the model. Over blocks of
+//!     `cross_check_block_periods` accepted frames the observer's innovation power (the four channels' squared
+//!     innovations summed) must stay within `cross_check_ratio_max^2` of the probes' own power plus
+//!     `4 cross_check_floor_m^2` per frame (noise). The model has no offset states, so the probes must read zero
+//!     at the model's equilibrium (the bearing centre): a static offset larger than the floor and the ratio allow
+//!     is refused like any other disagreement (the law would otherwise hold a wrong radius). A consistent rotor leaves an innovation of 1-2 % of the orbit
+//!     (the reduced model's error and the noise); a swapped or mis-wired channel, or an offset drifting away,
+//!     leaves one of 30-90 %, which no state of the model explains. The first [`CROSS_CHECK_SETTLE_BLOCKS`] blocks
+//!     after the observer restarts are its convergence and are not judged; [`CROSS_CHECK_BAD_BLOCKS`] bad blocks
+//!     in a row are [`Faults::CROSS_CHECK`], and the law takes over only after a judged block was good, so a
+//!     channel swapped from boot never lets the law drive. A gain error of 10 % on one channel leaves about 5 % and
+//!     stays below the bound: it is not observable against the model's own error.
 //! - An observer divergence (non-finite estimate) is a fault.
 //! - In `Fault` the command is `safe_current_a` (default 1.0 A, passive damping) and the observer is reset.
 //! - Recovery: the first good frame after a fault enters [`Mode::Recovering`] (observer re-converging, safe
@@ -102,7 +114,22 @@ pub struct SupervisorConfig {
     /// Consecutive mutually consistent stale frames that re-synchronise the reference (a restarted sender),
     /// 2..=64. Default 4.
     pub resync_frames: u32,
+    /// Largest RMS innovation of the cross-check as a fraction of the probes' RMS, 0..=1; 0 disables the check.
+    /// Default 0.15 (clean runs stay below 0.03, a swapped channel gives 0.3-0.9).
+    pub cross_check_ratio_max: f32,
+    /// Innovation per probe the cross-check always allows (noise and quantisation), m. Default 5 um (10 sigma of
+    /// 0.5 um RMS probe noise): a stopped rotor, whose probes read only noise, passes.
+    pub cross_check_floor_m: f32,
+    /// Accepted frames per cross-check block, 8..=4096. Default 64: with the two settling blocks the first judged
+    /// block ends at frame 192, inside the default 200-frame recovery.
+    pub cross_check_block_periods: u32,
 }
+
+/// Cross-check blocks after an observer restart that are its convergence, not judged.
+pub const CROSS_CHECK_SETTLE_BLOCKS: u32 = 2;
+/// Judged cross-check blocks in a row over the bound that make the fault (a single one can be a transient the
+/// observer is still following, e.g. a sudden change of unbalance).
+pub const CROSS_CHECK_BAD_BLOCKS: u32 = 2;
 
 /// Capacity of the command window of the actuator check.
 pub const CURRENT_WINDOW_MAX: usize = 32;
@@ -149,6 +176,9 @@ impl Default for SupervisorConfig {
             current_tracking_a: 0.25,
             frame_period_us: 100,
             resync_frames: 4,
+            cross_check_ratio_max: 0.15,
+            cross_check_floor_m: 5e-6,
+            cross_check_block_periods: 64,
         }
     }
 }
@@ -184,6 +214,13 @@ impl SupervisorConfig {
         }
         if !(2..=64).contains(&self.resync_frames) {
             return Err(ParamError { field: "resync_frames", expected: "2..=64" });
+        }
+        if !(0.0..=1.0).contains(&self.cross_check_ratio_max) {
+            return Err(ParamError { field: "cross_check_ratio_max", expected: "0..=1 (0 disables)" });
+        }
+        check_positive("cross_check_floor_m", self.cross_check_floor_m)?;
+        if !(8..=4096).contains(&self.cross_check_block_periods) {
+            return Err(ParamError { field: "cross_check_block_periods", expected: "8..=4096" });
         }
         Ok(())
     }
@@ -221,6 +258,22 @@ pub struct Supervisor {
     /// Held in the safe current by the owner (a design upload): good frames count, but the law does not drive.
     held: bool,
     plaus: Plausibility,
+    cross: CrossCheck,
+}
+
+/// State of the cross-check (see the module doc): the running block and the verdicts since the observer restarted.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct CrossCheck {
+    /// Sums over the running block of the four squared innovations and of the four squared readings.
+    innovation_m2: f32,
+    probes_m2: f32,
+    frames: u32,
+    blocks: u32,
+    bad_in_row: u32,
+    /// A judged block since the restart was good: the law may take over.
+    passed: bool,
+    /// Innovations were fed since the restart (a supervisor used without an observer is not held by the check).
+    fed: bool,
 }
 
 /// Microseconds to seconds through `u32` (saturating at ~71 min): the M4 converts `u32` to `f32` in one
@@ -410,6 +463,7 @@ impl Supervisor {
             reset_request: false,
             held: false,
             plaus: Plausibility::default(),
+            cross: CrossCheck::default(),
         }
     }
 
@@ -456,6 +510,7 @@ impl Supervisor {
         self.latched = if self.mode == Mode::Fault { self.latched | why } else { why };
         if self.mode != Mode::Fault {
             self.reset_request = true;
+            self.cross = CrossCheck::default();
         }
         self.mode = Mode::Fault;
         self.good_run = 0;
@@ -512,7 +567,7 @@ impl Supervisor {
         self.good_run = self.good_run.saturating_add(1);
         self.mode = match self.mode {
             Mode::Running => Mode::Running,
-            _ if self.good_run >= self.cfg.recovery_frames && !self.held => Mode::Running,
+            _ if self.good_run >= self.cfg.recovery_frames && !self.held && self.cross_check_passed() => Mode::Running,
             _ => Mode::Recovering,
         };
         if self.mode == Mode::Running {
@@ -566,6 +621,7 @@ impl Supervisor {
             self.mode = Mode::Recovering;
             self.good_run = 0;
             self.reset_request = true;
+            self.cross = CrossCheck::default();
         }
     }
 
@@ -601,6 +657,43 @@ impl Supervisor {
     /// The observer diverged and was reset.
     pub fn on_estimator_fault(&mut self) {
         self.fault(Faults::ESTIMATOR);
+    }
+
+    /// The observer corrected with an accepted frame's `probes_m` and left `innovation_m`: one frame of the
+    /// cross-check (module doc). A fault it raises asks for the observer reset like any other.
+    pub fn on_innovation(&mut self, innovation_m: &[f32; 4], probes_m: &[f32; 4]) {
+        let c = &self.cfg;
+        if c.cross_check_ratio_max <= 0.0 {
+            return;
+        }
+        let x = &mut self.cross;
+        x.fed = true;
+        x.innovation_m2 += innovation_m.iter().map(|v| v * v).sum::<f32>();
+        x.probes_m2 += probes_m.iter().map(|v| v * v).sum::<f32>();
+        x.frames += 1;
+        if x.frames < c.cross_check_block_periods {
+            return;
+        }
+        let r2 = c.cross_check_ratio_max * c.cross_check_ratio_max;
+        let floor_m2 = 4.0 * c.cross_check_floor_m * c.cross_check_floor_m * x.frames as f32;
+        // a non-finite sum (cannot come from an accepted frame and a finite estimate) counts as bad
+        let bad = !x.innovation_m2.is_finite() || x.innovation_m2 > r2 * x.probes_m2 + floor_m2;
+        x.blocks = x.blocks.saturating_add(1);
+        (x.innovation_m2, x.probes_m2, x.frames) = (0.0, 0.0, 0);
+        if x.blocks <= CROSS_CHECK_SETTLE_BLOCKS {
+            return;
+        }
+        x.bad_in_row = if bad { x.bad_in_row + 1 } else { 0 };
+        x.passed |= !bad;
+        if x.bad_in_row >= CROSS_CHECK_BAD_BLOCKS {
+            self.fault(Faults::CROSS_CHECK);
+        }
+    }
+
+    /// The cross-check lets the law take over: disabled, not fed, or a judged block since the last restart was
+    /// good.
+    fn cross_check_passed(&self) -> bool {
+        self.cfg.cross_check_ratio_max <= 0.0 || !self.cross.fed || self.cross.passed
     }
 }
 
@@ -893,5 +986,75 @@ mod tests {
         assert_eq!(c.validate().unwrap_err().field, "speed_rate_max_rad_s2");
         let c = SupervisorConfig { probe_jump_max_m: -1.0, ..SupervisorConfig::default() };
         assert_eq!(c.validate().unwrap_err().field, "probe_jump_max_m");
+    }
+
+    /// One period as the controller runs it: the frame, then (if accepted) the observer's innovation, here
+    /// `innovation_share` of each reading plus nothing else.
+    fn period(s: &mut Supervisor, seq: u32, innovation_share: f32) -> Mode {
+        let f = frame(seq);
+        if s.on_frame(&f).accept {
+            s.on_innovation(&f.probes_m.map(|p| p * innovation_share), &f.probes_m);
+        }
+        s.mode()
+    }
+
+    /// The cross-check: a consistent rotor runs at the recovery count; probes that disagree through the model
+    /// (from boot) never let the law drive and fault once two judged blocks are bad; one bad block in `Running` is
+    /// a transient, two a fault; consistent probes bring the law back within the recovery rule.
+    #[test]
+    fn the_cross_check_keeps_the_law_off_while_the_probes_disagree_and_lets_it_back() {
+        let cfg = SupervisorConfig::default();
+        let (block, rec) = (cfg.cross_check_block_periods, cfg.recovery_frames);
+        let judged_at = (CROSS_CHECK_SETTLE_BLOCKS + 1) * block;
+        assert!(judged_at <= rec, "the first judged block ends inside the recovery");
+        // consistent: 2 % innovation, Running exactly at the recovery count
+        let mut s = Supervisor::new(cfg);
+        let first_running = (0..1000).find(|&k| period(&mut s, k, 0.02) == Mode::Running).unwrap();
+        assert_eq!(first_running + 1, rec);
+        // in Running: one bad block passes, the second in a row faults (blocks count from the first frame)
+        for k in first_running + 1..16 * block {
+            assert_eq!(period(&mut s, k, 0.02), Mode::Running);
+        }
+        let mut seq = 16 * block;
+        for _ in 0..block {
+            assert_eq!(period(&mut s, seq, 0.5), Mode::Running);
+            seq += 1;
+        }
+        let faulted = (0..block).map(|_| {
+            seq += 1;
+            period(&mut s, seq - 1, 0.5)
+        });
+        assert_eq!(faulted.last(), Some(Mode::Fault));
+        assert!(s.latched().contains(Faults::CROSS_CHECK));
+        // disagreeing from boot: never Running, faulted by the second judged block
+        let mut s = Supervisor::new(cfg);
+        let modes: std::vec::Vec<Mode> = (0..5000).map(|k| period(&mut s, k, 0.4)).collect();
+        assert!(!modes.contains(&Mode::Running));
+        assert_eq!(modes[(judged_at + block - 1) as usize], Mode::Fault);
+        // good input returns: Running within the recovery rule plus the blocks the check needs
+        let back = (5000..10_000).find(|&k| period(&mut s, k, 0.02) == Mode::Running).unwrap() - 5000;
+        assert!(back < rec + (CROSS_CHECK_SETTLE_BLOCKS + 2) * block, "back after {back} frames");
+        // the floor: a stopped rotor's noise-only readings pass
+        let mut s = Supervisor::new(cfg);
+        let f0 = |seq| SensorFrame { probes_m: [1e-6, -1e-6, 0.5e-6, 0.0], speed_rad_s: 0.0, ..frame(seq) };
+        let mut running = false;
+        for k in 0..1000 {
+            if s.on_frame(&f0(k)).accept {
+                s.on_innovation(&[2e-6, -2e-6, 2e-6, 2e-6], &f0(k).probes_m);
+            }
+            running |= s.mode() == Mode::Running;
+        }
+        assert!(running);
+        // disabled: the supervisor alone runs at the recovery count whatever the innovation
+        let mut s = Supervisor::new(SupervisorConfig { cross_check_ratio_max: 0.0, ..cfg });
+        assert_eq!((0..1000).find(|&k| period(&mut s, k, 0.9) == Mode::Running), Some(rec - 1));
+        assert_eq!(
+            SupervisorConfig { cross_check_ratio_max: 1.5, ..cfg }.validate().unwrap_err().field,
+            "cross_check_ratio_max"
+        );
+        assert_eq!(
+            SupervisorConfig { cross_check_block_periods: 4, ..cfg }.validate().unwrap_err().field,
+            "cross_check_block_periods"
+        );
     }
 }

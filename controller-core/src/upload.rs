@@ -188,7 +188,13 @@ mod tests {
     /// Synthetic frames hold the probes still and the current does not follow: stuck-probe and actuator checks off.
     fn config(law: LawKind) -> ControllerConfig {
         let d = ControllerConfig::default();
-        let supervisor = SupervisorConfig { probe_stuck_frames: 0, current_window_periods: 0, ..d.supervisor };
+        // the frames below are a fixed reading, no trajectory of the model: the checks that judge motion are off
+        let supervisor = SupervisorConfig {
+            probe_stuck_frames: 0,
+            current_window_periods: 0,
+            cross_check_ratio_max: 0.0,
+            ..d.supervisor
+        };
         ControllerConfig { law, supervisor, ..d }
     }
 

@@ -16,7 +16,7 @@ use std::sync::OnceLock;
 use controller_core::law::LawKind;
 use controller_core::protocol::decode_actuator;
 use controller_core::supervisor::Faults;
-use host_sim::faults::{recovery_follows_rule, run_campaign, Campaign, CampaignSettings, FaultClass};
+use host_sim::faults::{recovery_follows_rule, run_campaign, Action, Campaign, CampaignSettings, FaultClass};
 
 /// The default campaign for each law (FL first).
 fn campaigns() -> &'static [Campaign] {
@@ -249,8 +249,8 @@ fn the_seed_corpus_covers_every_fuzz_target_with_real_traffic() {
 
 /// Judged by action: every class shows the action its rule names (the safe current with the law off for as long
 /// as a harmful fault lasts, a refusal, the driver's watchdog, or nothing), and the orbit is back within 5 % of the
-/// no-fault run at the end. The one known gap is pinned so that it stays in the table until it is closed: a disc
-/// channel swap is seen at its onset, but once the recovery count has passed the law drives with the swap present.
+/// no-fault run at the end. A disc channel swap, mid-run or from power-on, keeps the law off for as long as it
+/// lasts (the cross-check), and a slow probe offset drift is seen by it before the offset is half the orbit.
 #[test]
 fn every_class_shows_the_action_its_rule_names() {
     for c in campaigns() {
@@ -263,11 +263,6 @@ fn every_class_shows_the_action_its_rule_names() {
                 r.fault,
                 r.radius_end_um
             );
-            if r.fault == FaultClass::ChannelSwap.name() {
-                assert!(!r.as_expected && r.law_with_fault_periods > 0, "{:?} channel-swap: {r:?}", c.settings.law);
-                assert!(c.table().contains("NOT as expected"));
-                continue;
-            }
             assert!(
                 r.as_expected,
                 "{:?} {}: expected {:?}, seen {:?} ({r:?})",
@@ -278,5 +273,14 @@ fn every_class_shows_the_action_its_rule_names() {
         for class in [FaultClass::ProbeGainStep, FaultClass::ProbeGainDrift, FaultClass::ProbeOffsetDrift] {
             assert!(row(c, class).limitation.is_some() && c.table().contains(&class.name()));
         }
+        assert!(!c.table().contains("NOT as expected"), "{}", c.table());
+        for class in [FaultClass::ChannelSwap, FaultClass::ChannelSwapFromBoot, FaultClass::ProbeOffsetDrift] {
+            let r = row(c, class);
+            assert!(r.seen == Action::SafeCurrent && r.law_with_fault_periods == 0, "{:?} {r:?}", c.settings.law);
+        }
+        // the drift (1 mm/s, 0.1 um per period) is seen before the offset reaches half the ~83 um orbit
+        let drift = c.episodes.iter().filter(|e| e.fault == FaultClass::ProbeOffsetDrift.name());
+        let long = drift.max_by_key(|e| e.len).expect("two episodes");
+        assert!(long.detection_delay_periods.is_some_and(|d| d <= 420), "{long:?}");
     }
 }

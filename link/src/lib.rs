@@ -419,28 +419,9 @@ pub fn hex(b: &[u8]) -> String {
     b.iter().map(|x| format!("{x:02x}")).collect()
 }
 
-/// The names of the fault flags, in bit order.
-pub const FAULT_NAMES: [(Faults, &str); 15] = [
-    (Faults::NON_FINITE, "non-finite"),
-    (Faults::PROBE_RANGE, "probe-range"),
-    (Faults::SPEED_RANGE, "speed-range"),
-    (Faults::CURRENT_RANGE, "current-range"),
-    (Faults::STALE, "stale"),
-    (Faults::FRAMES_MISSING, "frames-missing"),
-    (Faults::WATCHDOG, "watchdog"),
-    (Faults::DECODE, "decode"),
-    (Faults::ESTIMATOR, "estimator"),
-    (Faults::CONFIG, "config"),
-    (Faults::PROBE_JUMP, "probe-jump"),
-    (Faults::PROBE_STUCK, "probe-stuck"),
-    (Faults::SPEED_IMPLAUSIBLE, "speed-implausible"),
-    (Faults::ACTUATOR, "actuator"),
-    (Faults::RESYNC, "resync"),
-];
-
 /// Fault flags as `a+b` (`-` for none).
 pub fn fault_names(f: Faults) -> String {
-    let names: Vec<&str> = FAULT_NAMES.iter().filter(|(b, _)| f.contains(*b)).map(|(_, n)| *n).collect();
+    let names: Vec<&str> = f.names().collect();
     if names.is_empty() {
         "-".into()
     } else {

@@ -83,9 +83,37 @@ impl Faults {
     pub const ACTUATOR: Faults = Faults(1 << 13);
     /// The sender's `seq`/`time_us` restarted or jumped; the supervisor re-synchronised to the new counters.
     pub const RESYNC: Faults = Faults(1 << 14);
+    /// The probes disagree with each other through the model: the observer's innovation stays above what noise
+    /// and the reduced model's own error give (a swapped or mis-wired channel, a drifting offset, a wrong design).
+    pub const CROSS_CHECK: Faults = Faults(1 << 15);
 
     /// No fault.
     pub const NONE: Faults = Faults(0);
+
+    /// Every flag with its name in reports (`probe-jump`, ...), lowest bit first.
+    pub const NAMES: [(Faults, &'static str); 16] = [
+        (Faults::NON_FINITE, "non-finite"),
+        (Faults::PROBE_RANGE, "probe-range"),
+        (Faults::SPEED_RANGE, "speed-range"),
+        (Faults::CURRENT_RANGE, "current-range"),
+        (Faults::STALE, "stale"),
+        (Faults::FRAMES_MISSING, "frames-missing"),
+        (Faults::WATCHDOG, "watchdog"),
+        (Faults::DECODE, "decode"),
+        (Faults::ESTIMATOR, "estimator"),
+        (Faults::CONFIG, "config"),
+        (Faults::PROBE_JUMP, "probe-jump"),
+        (Faults::PROBE_STUCK, "probe-stuck"),
+        (Faults::SPEED_IMPLAUSIBLE, "speed-implausible"),
+        (Faults::ACTUATOR, "actuator"),
+        (Faults::RESYNC, "resync"),
+        (Faults::CROSS_CHECK, "cross-check"),
+    ];
+
+    /// The names of the flags set, lowest bit first.
+    pub fn names(self) -> impl Iterator<Item = &'static str> {
+        Faults::NAMES.iter().filter(move |(b, _)| self.contains(*b)).map(|(_, n)| *n)
+    }
 
     /// True when no flag is set.
     pub fn is_empty(self) -> bool {
@@ -141,5 +169,20 @@ pub fn check_non_negative(field: &'static str, value: f32) -> Result<(), ParamEr
         Ok(())
     } else {
         Err(ParamError { field, expected: "finite and >= 0" })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// One name per bit, in bit order, all distinct: a new flag cannot go unnamed in reports.
+    #[test]
+    fn every_fault_bit_has_one_name() {
+        for (k, (f, name)) in Faults::NAMES.iter().enumerate() {
+            assert_eq!(f.0, 1 << k, "{name}");
+            assert_eq!(Faults::NAMES.iter().filter(|(_, n)| n == name).count(), 1, "{name}");
+        }
+        assert_eq!(Faults(0b101).names().collect::<std::vec::Vec<_>>(), ["non-finite", "speed-range"]);
     }
 }

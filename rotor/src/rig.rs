@@ -15,10 +15,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::spec::{
     Num, RotorSpec, SpecError, ADC_BITS, ADC_RANGE, COIL_INDUCTANCE, COIL_LAG, COIL_RESISTANCE, COMMAND_TIMEOUT,
-    CURRENT_NOISE, CURRENT_SENSE, FLUID_LAG, I_MAX, K_MU, PROBE_NOISE, PROBE_RANGE, PROBE_SENSITIVITY,
-    SUP_CURRENT_MARGIN, SUP_CURRENT_TRACKING, SUP_CURRENT_WINDOW, SUP_MAX_MISSING, SUP_PROBE_JUMP, SUP_PROBE_STUCK,
-    SUP_PROBE_STUCK_SPEED, SUP_RECOVERY, SUP_RESYNC, SUP_SAFE_CURRENT_MIN, SUP_SPEED_MAX, SUP_SPEED_RATE,
-    SUP_SPEED_TOLERANCE, SUP_WATCHDOG,
+    CURRENT_NOISE, CURRENT_SENSE, FLUID_LAG, I_MAX, K_MU, PROBE_NOISE, PROBE_RANGE, PROBE_SENSITIVITY, SUP_CROSS_BLOCK,
+    SUP_CROSS_FLOOR, SUP_CROSS_RATIO, SUP_CURRENT_MARGIN, SUP_CURRENT_TRACKING, SUP_CURRENT_WINDOW, SUP_MAX_MISSING,
+    SUP_PROBE_JUMP, SUP_PROBE_STUCK, SUP_PROBE_STUCK_SPEED, SUP_RECOVERY, SUP_RESYNC, SUP_SAFE_CURRENT_MIN,
+    SUP_SPEED_MAX, SUP_SPEED_RATE, SUP_SPEED_TOLERANCE, SUP_WATCHDOG,
 };
 
 /// Probe, ADC and shunt settings (API 670 class eddy-current probes, an AD7606 class ADC in the default rig).
@@ -170,6 +170,25 @@ pub struct SupervisorLimits {
     pub current_window_periods: u32,
     pub current_tracking_a: f32,
     pub resync_frames: u32,
+    /// The cross-check of the probes through the model (optional in a rig file: the core's defaults).
+    #[serde(default = "default_cross_check_ratio_max")]
+    pub cross_check_ratio_max: f32,
+    #[serde(default = "default_cross_check_floor_m")]
+    pub cross_check_floor_m: f32,
+    #[serde(default = "default_cross_check_block_periods")]
+    pub cross_check_block_periods: u32,
+}
+
+fn default_cross_check_ratio_max() -> f32 {
+    SupervisorConfig::default().cross_check_ratio_max
+}
+
+fn default_cross_check_floor_m() -> f32 {
+    SupervisorConfig::default().cross_check_floor_m
+}
+
+fn default_cross_check_block_periods() -> u32 {
+    SupervisorConfig::default().cross_check_block_periods
 }
 
 impl SupervisorLimits {
@@ -187,7 +206,10 @@ impl SupervisorLimits {
         SUP_PROBE_STUCK_SPEED.check(f64::from(self.probe_stuck_min_speed_rad_s))?;
         SUP_CURRENT_WINDOW.check_count(self.current_window_periods as usize)?;
         SUP_CURRENT_TRACKING.check(f64::from(self.current_tracking_a))?;
-        SUP_RESYNC.check_count(self.resync_frames as usize)
+        SUP_RESYNC.check_count(self.resync_frames as usize)?;
+        SUP_CROSS_RATIO.check(f64::from(self.cross_check_ratio_max))?;
+        SUP_CROSS_FLOOR.check(f64::from(self.cross_check_floor_m))?;
+        SUP_CROSS_BLOCK.check_count(self.cross_check_block_periods as usize)
     }
 }
 
@@ -253,6 +275,9 @@ impl ControllerSpec {
                 current_tracking_a: l.current_tracking_a,
                 frame_period_us: self.period_us.round() as u32,
                 resync_frames: l.resync_frames,
+                cross_check_ratio_max: l.cross_check_ratio_max,
+                cross_check_floor_m: l.cross_check_floor_m,
+                cross_check_block_periods: l.cross_check_block_periods,
             },
             // the design step computes the schedule (reduced-model's `schedule`); the rig alone has none
             schedule: SpeedSchedule::default(),

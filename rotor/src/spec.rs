@@ -804,6 +804,10 @@ pub const SUP_PROBE_STUCK_SPEED: Bound = Bound::new(
 pub const SUP_CURRENT_WINDOW: Bound = Bound::new("controller.supervisor.current_window_periods", 1.0, 32.0, "");
 pub const SUP_CURRENT_TRACKING: Bound = Bound::new("controller.supervisor.current_tracking_a", 0.0, 100.0, "A");
 pub const SUP_RESYNC: Bound = Bound::new("controller.supervisor.resync_frames", 2.0, 64.0, "");
+/// 0 disables the cross-check; above 1 it could never trip.
+pub const SUP_CROSS_RATIO: Bound = Bound::new("controller.supervisor.cross_check_ratio_max", 0.0, 1.0, "");
+pub const SUP_CROSS_FLOOR: Bound = Bound::new("controller.supervisor.cross_check_floor_m", 1.0e-9, 0.01, "m");
+pub const SUP_CROSS_BLOCK: Bound = Bound::new("controller.supervisor.cross_check_block_periods", 8.0, 4096.0, "");
 
 /// Every numeric rig bound, for documentation and for the bad-input tests that sample each field at its limits.
 pub const FIELD_BOUNDS: &[Bound] = &[
@@ -861,6 +865,9 @@ pub const FIELD_BOUNDS: &[Bound] = &[
     SUP_CURRENT_WINDOW,
     SUP_CURRENT_TRACKING,
     SUP_RESYNC,
+    SUP_CROSS_RATIO,
+    SUP_CROSS_FLOOR,
+    SUP_CROSS_BLOCK,
 ];
 
 /// Limits of the command-line runs, shared by every command that takes the flag.

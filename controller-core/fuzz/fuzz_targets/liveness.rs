@@ -12,15 +12,14 @@ use controller_core::generated::rotor_default::{DEFAULT_MODEL, STATES};
 use controller_core::generated::ts_default::{DEFAULT_TS, RULES};
 use controller_core::law::LawKind;
 use controller_core::model::ReducedModel;
-use controller_core::{liveness, Controller, ControllerConfig};
+use controller_core::{liveness, Controller};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let Some((&law, script)) = data.split_first() else { return };
     let model = ReducedModel::<STATES>::from_data(&DEFAULT_MODEL).expect("default model");
     let ts = TsModel::<RULES>::from_data(&DEFAULT_TS).expect("default TS model");
-    let cfg =
-        ControllerConfig { law: LawKind::ALL[usize::from(law) % LawKind::ALL.len()], ..ControllerConfig::default() };
+    let cfg = liveness::oracle_config(LawKind::ALL[usize::from(law) % LawKind::ALL.len()]);
     let mut ctl = Controller::new(model, ts, cfg).expect("default configuration");
     if let Err(v) = liveness::check(&mut ctl, script) {
         panic!("liveness violated: {v:?}");

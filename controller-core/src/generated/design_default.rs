@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0x40, 0xe2, 0x01, 0xac, 0xac, 0x0d, 0xb6, 0xed, 0x6a, 0x91, 0xcd, 0x27, 0x02, 0xfd, 0x51, 0xff];
+pub const FINGERPRINT: [u8; 16] = [0x42, 0x36, 0xd1, 0x75, 0x73, 0xce, 0x09, 0x14, 0x86, 0x44, 0x4d, 0x56, 0xdd, 0x8c, 0xe3, 0xf5];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "40e201acac0db6ed6a91cd2702fd51ff",
+  "fingerprint": "4236d17573ce091486444d56dd8ce3f5",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,

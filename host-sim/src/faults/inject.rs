@@ -75,6 +75,9 @@ pub enum FaultClass {
     ProbeGainDrift,
     /// The disc x and y channels are swapped (a miswired connector after service).
     ChannelSwap,
+    /// The disc x and y channels are swapped from power-on until the episode's end (a rig wired wrongly from the
+    /// start): there is no onset to jump at.
+    ChannelSwapFromBoot,
     /// Two keyphasor pulses per revolution (a second mark or a noisy edge): the speed reads twice the true one.
     KeyphasorDoublePulse,
     /// The coil supply browns out: the coil current cannot exceed [`BROWN_OUT_A`] whatever the command.
@@ -86,7 +89,7 @@ pub const BROWN_OUT_A: f64 = 0.6;
 
 impl FaultClass {
     /// Every class, the reference first.
-    pub const ALL: [FaultClass; 28] = [
+    pub const ALL: [FaultClass; 29] = [
         FaultClass::None,
         FaultClass::ProbeDropout,
         FaultClass::StuckProbe,
@@ -113,6 +116,7 @@ impl FaultClass {
         FaultClass::ProbeGainStep,
         FaultClass::ProbeGainDrift,
         FaultClass::ChannelSwap,
+        FaultClass::ChannelSwapFromBoot,
         FaultClass::KeyphasorDoublePulse,
         FaultClass::BrownOut,
     ];
@@ -143,6 +147,8 @@ impl FaultClass {
             FaultClass::SenderRestart => &[1, 1, 1],
             FaultClass::RogueFrame => &[1; ROGUE_KINDS],
             FaultClass::TimeWrap => &[1, 1],
+            // from power-on through the fault window's start and 2000 periods more
+            FaultClass::ChannelSwapFromBoot => &[2000],
             // value faults: a short episode and one of several revolutions (a revolution is 600 periods at
             // 1000 rpm and 100 us)
             _ => &[100, 2000],
@@ -166,9 +172,7 @@ impl FaultClass {
             | FaultClass::CorruptedReplies
             | FaultClass::TruncatedReplies
             | FaultClass::ReplySilence => Action::DriverSafeCurrent,
-            FaultClass::ProbeOffsetDrift | FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => {
-                Action::Undetectable
-            }
+            FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => Action::Undetectable,
             _ => Action::SafeCurrent,
         }
     }
@@ -179,14 +183,20 @@ impl FaultClass {
     pub fn limitation(self) -> Option<&'static str> {
         Some(match self {
             FaultClass::ProbeOffsetDrift => {
-                "a drift slower than the probe-jump bound looks like a moving orbit centre; no second sensor sees the disc"
+                "too slow for the probe-jump bound; the cross-check sees it once the offset is about 15 % of the orbit \
+                 (~40 um at 1 mm/s), so the short episode (10 um) passes as a moved orbit centre"
             }
             FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => {
-                "a scaled reading is a scaled orbit to every check (no redundant channel); the law holds the wrong radius"
+                "a 10 % gain error leaves an observer innovation of ~5 % of the orbit, inside the cross-check's 15 % \
+                 bound (the reduced model's own error and noise give 1-3 %): not observable against the model"
             }
             FaultClass::ChannelSwap => {
-                "seen at its onset (a jump); once re-accepted, or present from boot, a swap mirrors the orbit and only a \
-                 cross-channel model check could see it (not built)"
+                "seen at its onset (a jump); after the recovery count the cross-check keeps the law off while the swap \
+                 lasts (its innovation is 30-90 % of the orbit)"
+            }
+            FaultClass::ChannelSwapFromBoot => {
+                "no onset to see: the cross-check never passes, so the law never takes over; the first judged block \
+                 after each observer restart refuses it"
             }
             FaultClass::BrownOut => {
                 "the safe current is above what the supply gives: the coil sits at the brown-out current, reported as a \
@@ -214,6 +224,11 @@ impl FaultClass {
                     | FaultClass::RogueFrame
                     | FaultClass::TimeWrap
             ))
+    }
+
+    /// The class is present from power-on: its one episode starts at the first period, not in the fault window.
+    pub fn from_boot(self) -> bool {
+        self == FaultClass::ChannelSwapFromBoot
     }
 
     /// The class damages the sensor frames (host -> controller).
@@ -413,7 +428,7 @@ impl SensorFaults {
                 out.probes_m[1] *= GAIN_STEP;
             }
             FaultClass::ProbeGainDrift => out.probes_m[0] *= 1.0 + GAIN_DRIFT_PER_S * t_s,
-            FaultClass::ChannelSwap => out.probes_m.swap(0, 1),
+            FaultClass::ChannelSwap | FaultClass::ChannelSwapFromBoot => out.probes_m.swap(0, 1),
             FaultClass::KeyphasorDoublePulse => {
                 out.speed_rad_s *= 2.0;
                 out.phase_rad = (2.0 * m.phase_rad).rem_euclid(std::f64::consts::TAU);

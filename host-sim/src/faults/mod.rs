@@ -76,7 +76,7 @@ use crate::sil::link::{
 use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
-pub use inject::FaultClass;
+pub use inject::{Action, FaultClass};
 use inject::{LinkInjector, SenderCounters, SensorFaults};
 use rotor::integrate::{Plant, SpeedProfile};
 use rotor::spec::RotorSpec;
@@ -648,7 +648,8 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         .classes
         .par_iter()
         .map(|&class| {
-            let episodes: Vec<(u64, u64)> = class.episodes(gap).into_iter().map(|(s0, l)| (start + s0, l)).collect();
+            let at = |(s0, l): (u64, u64)| if class.from_boot() { (0, start + l) } else { (start + s0, l) };
+            let episodes: Vec<(u64, u64)> = class.episodes(gap).into_iter().map(at).collect();
             let mut plant = prep.plant.clone();
             let mut cmd = FaultCommander::new(class, &scn, s.law, episodes.clone())?;
             let run = run_loop(&mut plant, &mut cmd, &scn.settings, 0.0)?;

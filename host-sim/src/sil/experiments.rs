@@ -112,7 +112,11 @@ pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool
             ),
             None => ("-".into(), "-".into(), "-".into()),
         };
-        let note = if r.law == "limit" {
+        let note = if let Some(off) = r.law_off_pct.filter(|&p| p > 1.0) {
+            // the controller held the safe current: nothing of the row is the law's doing
+            let flags: Vec<&str> = controller_core::supervisor::Faults(r.fault_flags).names().collect();
+            format!("law off {off:.0} % of the window, safe current ({})", flags.join("+"))
+        } else if r.law == "limit" {
             limit_note(r, limit_um, &b)
         } else if r.vs_fixed_current.is_none() {
             "no fixed current up to I_max is this small".into()

@@ -42,6 +42,10 @@ pub struct CompareRow {
     pub vs_fixed_current: Option<FixedCurrentMatch>,
     /// Share of the window's periods commanded at 0 A and at `I_max` (%); `None` where not evaluated.
     pub current_at_bounds_pct: Option<BoundsPct>,
+    /// Share of the window's periods in which the controller was not `Running` (the safe current applied), %,
+    /// and the fault flags it reported in the window; `None` for host-side commanders.
+    pub law_off_pct: Option<f64>,
+    pub fault_flags: u16,
 }
 
 /// The constant current that gives a row's max radius.
@@ -141,8 +145,19 @@ pub fn row_of(law: &str, run: &LoopRun, window: &SteadyWindow, coil_resistance_o
         damper_max: f_max,
         total_max: idx.iter().map(|&i| tr.total_force_n[i]).fold(0.0, f64::max),
     };
+    let modes: Vec<f64> = idx.iter().filter_map(|&i| tr.mode_code.get(i).copied()).filter(|m| m.is_finite()).collect();
+    let running = f64::from(controller_core::supervisor::Mode::Running as u8);
+    let law_off_pct = (!modes.is_empty())
+        .then(|| 100.0 * modes.iter().filter(|&&m| m != running).count() as f64 / modes.len() as f64);
+    let fault_flags = idx
+        .iter()
+        .filter_map(|&i| tr.fault_flags.get(i).copied())
+        .filter(|f| f.is_finite())
+        .fold(0u16, |acc, f| acc | f as u16);
     Some(CompareRow {
         law: law.to_string(),
+        law_off_pct,
+        fault_flags,
         radius_um: radius,
         reduction_max_pct: 0.0,
         reduction_mean_pct: 0.0,
