@@ -270,7 +270,9 @@ fn every_class_shows_the_action_its_rule_names() {
             );
         }
         // what stays invisible is said, with the reason
-        for class in [FaultClass::ProbeGainStep, FaultClass::ProbeGainDrift, FaultClass::ProbeOffsetDrift] {
+        for class in
+            [FaultClass::ProbeGainStep, FaultClass::ProbeGainDrift, FaultClass::ProbeOffsetDrift, FaultClass::CoilShort]
+        {
             assert!(row(c, class).limitation.is_some() && c.table().contains(&class.name()));
         }
         assert!(!c.table().contains("NOT as expected"), "{}", c.table());

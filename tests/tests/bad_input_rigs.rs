@@ -372,8 +372,11 @@ fn modal_ok(spec: &RotorSpec) -> Result<(), String> {
     for m in &res.modes {
         // a real rotor's modes lie between a slow pendulum on soft mounts and the FE mesh's axial-bending limit
         // (the damped frequency of a mode near critical damping may be tiny: the natural frequency may not)
+        // A real (overdamped) pole decays at c/m: the validator's film-damping cap (1e7 N s/m) on a journal node of
+        // ~0.1 kg allows 1e8 1/s, i.e. ~2e7 Hz; only an oscillating mode is held to the mesh's 1e7 Hz.
         let f = m.natural_freq_hz;
-        if !(f.is_finite() && f > 1e-3 && f < 1e7 && m.freq_hz.is_finite() && m.freq_hz >= 0.0) {
+        let f_max = if m.damping_ratio > 0.999 { 1e9 } else { 1e7 };
+        if !(f.is_finite() && f > 1e-3 && f < f_max && m.freq_hz.is_finite() && m.freq_hz >= 0.0) {
             return Err(format!("SILENT NONSENSE: mode {} at {} Hz (natural {f} Hz)", m.index, m.freq_hz));
         }
         if !(m.damping_ratio.is_finite() && m.damping_ratio > -1e-6 && m.damping_ratio <= 1.0) {

@@ -2,7 +2,8 @@
 //!
 //! The firmware image (`firmware/boards/qemu-an386`, release build) runs in `qemu-system-arm -machine mps2-an386
 //! -icount shift=0`; this test plays the sensor side: it selects each law with a config frame, then sends a few
-//! hundred sensor frames of a whirling rotor (plus corrupted and out-of-order ones), and requires the firmware's
+//! hundred sensor frames of the full FE rotor at 1180 rpm, settled and driven by the commands (plus corrupted
+//! ones; the supervisor's cross-check wants readings the model can explain), and requires the firmware's
 //! reply bytes to equal, byte for byte, the encoded reply of a host-side `Controller` with the same configuration
 //! fed the same bytes (a bad frame is answered by `tick()` on both sides): the same sequence numbers, law, mode and
 //! fault flags, the same floats, and in the end the same bytes. Field by field first, so that a failure says which
@@ -66,6 +67,15 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
     let mut host = host_controller();
     let timeout = Duration::from_secs(20);
 
+    // the built-in rig at 1180 rpm, settled open loop at the start current; the frames below drive it closed loop
+    let spec = rotor::spec::RotorSpec::default();
+    let scn = pil::transport::compare_scenario(spec, 1180.0, 0.1, 7, 0.2).expect("scenario");
+    let prep = scn.prepare().expect("settled plant");
+    let mut plant = prep.plant.clone();
+    let period_s = scn.settings.control_period_s;
+    let substeps = scn.settings.plant_substeps;
+    let mut actuator = host_sim::sil::actuator::Actuator::new(scn.settings.actuator, scn.settings.plant_mu_f_pa_s, 0.0)
+        .expect("actuator");
     let mut seq = 0u32;
     let mut rng = Lcg(7);
     let mut compared = 0usize;
@@ -90,23 +100,22 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
         let mut current_a = 0.0f32;
         for k in 0..300u32 {
             seq = seq.wrapping_add(1);
-            let t = seq as f64 * 100e-6;
-            let speed = 1180.0 * std::f64::consts::TAU / 60.0;
-            let phase = (speed * t) % std::f64::consts::TAU;
-            let (c, s) = (phase.cos() as f32, phase.sin() as f32);
+            // the plant follows the coil current the controllers commanded (the coil and fluid lags of the rig)
+            let step = actuator.step(f64::from(current_a), period_s);
+            for _ in 0..substeps {
+                plant.advance(period_s / substeps as f64, step.viscosity_pa_s).expect("plant step");
+            }
+            let t = plant.time_s();
+            let (d, j) = (plant.disc_xy_m(), plant.damper_xy_m());
             let noise = 0.5e-6;
+            let mut probe = |v: f64| v as f32 + noise * rng.next_unit();
             let frame = SensorFrame {
                 seq,
                 time_us: (t * 1e6).round() as u64,
-                probes_m: [
-                    120e-6 * c + noise * rng.next_unit(),
-                    120e-6 * s + noise * rng.next_unit(),
-                    45e-6 * c + noise * rng.next_unit(),
-                    45e-6 * s + noise * rng.next_unit(),
-                ],
-                coil_current_a: current_a,
-                speed_rad_s: speed as f32,
-                keyphasor_phase_rad: phase as f32,
+                probes_m: [probe(d[0]), probe(d[1]), probe(j[0]), probe(j[1])],
+                coil_current_a: step.coil_current_a as f32,
+                speed_rad_s: plant.speed_rad_s() as f32,
+                keyphasor_phase_rad: plant.spin_angle_rad().rem_euclid(std::f64::consts::TAU) as f32,
             };
             let mut buf = [0u8; FRAME_MAX];
             let n = encode_sensor(&frame, &mut buf).unwrap();

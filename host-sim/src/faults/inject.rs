@@ -82,14 +82,21 @@ pub enum FaultClass {
     KeyphasorDoublePulse,
     /// The coil supply browns out: the coil current cannot exceed [`BROWN_OUT_A`] whatever the command.
     BrownOut,
+    /// Shorted turns in the coil: the driver still regulates the current it measures (the current sense reads
+    /// the command), but only [`COIL_SHORT_SHARE`] of the turns carry it to the gap, so the field and the
+    /// viscosity follow half the current.
+    CoilShort,
 }
+
+/// Share of the coil's turns left carrying the current in [`FaultClass::CoilShort`].
+pub const COIL_SHORT_SHARE: f64 = 0.5;
 
 /// The coil current a brown-out allows, A (below the default 1 A safe current).
 pub const BROWN_OUT_A: f64 = 0.6;
 
 impl FaultClass {
     /// Every class, the reference first.
-    pub const ALL: [FaultClass; 29] = [
+    pub const ALL: [FaultClass; 30] = [
         FaultClass::None,
         FaultClass::ProbeDropout,
         FaultClass::StuckProbe,
@@ -119,6 +126,7 @@ impl FaultClass {
         FaultClass::ChannelSwapFromBoot,
         FaultClass::KeyphasorDoublePulse,
         FaultClass::BrownOut,
+        FaultClass::CoilShort,
     ];
 
     /// The name used in reports (`probe-dropout`, ...).
@@ -172,7 +180,7 @@ impl FaultClass {
             | FaultClass::CorruptedReplies
             | FaultClass::TruncatedReplies
             | FaultClass::ReplySilence => Action::DriverSafeCurrent,
-            FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift => Action::Undetectable,
+            FaultClass::ProbeGainStep | FaultClass::ProbeGainDrift | FaultClass::CoilShort => Action::Undetectable,
             _ => Action::SafeCurrent,
         }
     }
@@ -201,6 +209,11 @@ impl FaultClass {
             FaultClass::BrownOut => {
                 "the safe current is above what the supply gives: the coil sits at the brown-out current, reported as a \
                  current fault, not as the highest current available"
+            }
+            FaultClass::CoilShort => {
+                "the driver regulates the current it measures and nothing senses the coil's voltage or flux: half the \
+                 field changes only the damping, whose force error leaves an innovation inside the cross-check's \
+                 bound; the orbit grows while it lasts (a law with orbit feedback, limit, answers with more current)"
             }
             FaultClass::LostFrames => "bursts up to max_missing_frames are tolerated by design",
             FaultClass::CorruptedFrames | FaultClass::TruncatedFrames => {

@@ -243,6 +243,8 @@ struct FaultCommander {
     out_of_range: u64,
     /// A sample of the bytes exchanged (request, reply), for seeding the fuzz corpora.
     traffic: Vec<(Vec<u8>, Vec<u8>)>,
+    /// Share of the coil's turns carrying its current this period ([`FaultClass::CoilShort`]).
+    field_share: f64,
 }
 
 /// The default controller behind the in-process transport.
@@ -303,6 +305,7 @@ impl FaultCommander {
             injector: LinkInjector::new(class, scn.settings.seed),
             counters: SenderCounters::new(class, &starts, period_us),
             traffic: vec![(config_bytes.clone(), answer)],
+            field_share: 1.0,
             config_bytes,
             resend_config: false,
             i_max_a: scn.settings.actuator.i_max_a as f32,
@@ -402,10 +405,15 @@ impl Commander<Plant> for FaultCommander {
             // open coil: the current decays to zero whatever was commanded
             return Ok(Some(0.0));
         }
+        self.field_share = if self.class == FaultClass::CoilShort && active { inject::COIL_SHORT_SHARE } else { 1.0 };
         if self.class == FaultClass::BrownOut && active {
             return Ok(driven.map(|a| f64::from(a.current_cmd_a).min(inject::BROWN_OUT_A)));
         }
         Ok(driven.map(|a| f64::from(a.current_cmd_a)))
+    }
+
+    fn coil_field_share(&self) -> f64 {
+        self.field_share
     }
 }
 

@@ -69,6 +69,8 @@ pub struct Actuator {
     coil_a: f64,
     fluid_a: f64,
     watchdog: CommandWatchdog,
+    /// Share of the coil's turns that carry its current to the gap (1; less with shorted turns).
+    field_share: f64,
 }
 
 /// What the actuator did over one period.
@@ -93,7 +95,7 @@ impl Actuator {
         // the initial current is the command in force when the loop starts (saturated only when applied, by `step`)
         let watchdog =
             CommandWatchdog::new(settings.command_timeout_periods, settings.safe_current_a, initial_current_a);
-        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0, watchdog })
+        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0, watchdog, field_share: 1.0 })
     }
 
     /// What the driver's input stage does with this period's command (`None`: no valid actuator frame arrived):
@@ -115,6 +117,12 @@ impl Actuator {
         self.coil_a
     }
 
+    /// Shorted turns: the driver still regulates the current it measures, but only `share` (0..=1) of the turns
+    /// carry it to the gap, so the field - and the fluid's current-equivalent - follows `share` times the current.
+    pub fn set_field_share(&mut self, share: f64) {
+        self.field_share = if share.is_finite() { share.clamp(0.0, 1.0) } else { 1.0 };
+    }
+
     /// Viscosity the fluid has now (Pa s).
     pub fn viscosity_pa_s(&self) -> f64 {
         self.mu_f_pa_s + self.settings.k_mu_pa_s_per_a * self.fluid_a
@@ -130,7 +138,9 @@ impl Actuator {
         // Mean of I^2 over the period for I(t) = u + d e^{-t/t1}: u^2 + 2 u d m1 + d^2 m2.
         let d = a0 - u;
         let sq_mean = u * u + 2.0 * u * d * coil.mean_decay + d * d * Lag::new(0.5 * t1, dt_s).mean_decay;
-        let (z1, z_mean) = cascade(u, a0, z0, t1, t2, dt_s);
+        // the coil lag is linear, so `share x current` obeys it with `share x u`: the fluid follows that exactly
+        let f = self.field_share;
+        let (z1, z_mean) = cascade(f * u, f * a0, z0, t1, t2, dt_s);
         self.coil_a = a1;
         self.fluid_a = z1;
         ActuatorStep {
@@ -226,6 +236,22 @@ mod tests {
             assert!((r.viscosity_pa_s - (0.061 + 0.25 * zm)).abs() < 1e-9);
             assert!((r.current_sq_mean_a2 - a2).abs() < 1e-8, "{} vs {a2}", r.current_sq_mean_a2);
         }
+    }
+
+    /// Shorted turns: the coil current (what the driver senses) still reaches the command, the fluid settles at
+    /// the map of `share x current`, and the transient equals the cascade fed with the scaled command exactly.
+    #[test]
+    fn shorted_turns_scale_the_field_not_the_current() {
+        let s = ActuatorSettings::default();
+        let (mut short, mut scaled) = (Actuator::new(s, 0.061, 1.0).unwrap(), Actuator::new(s, 0.061, 0.5).unwrap());
+        short.fluid_a = 0.5;
+        short.set_field_share(0.5);
+        for _ in 0..1000 {
+            let (a, b) = (short.step(2.0, 1e-4), scaled.step(1.0, 1e-4));
+            assert!((a.viscosity_pa_s - b.viscosity_pa_s).abs() < 1e-12);
+        }
+        assert!((short.coil_current_a() - 2.0).abs() < 1e-12);
+        assert!((short.viscosity_pa_s() - (0.061 + 0.25 * 1.0)).abs() < 1e-12);
     }
 
     #[test]

@@ -76,6 +76,11 @@ pub trait Commander<P: SilPlant + ?Sized> {
     fn status(&self) -> Option<ControllerStatus> {
         None
     }
+    /// Share of the coil's turns that carry the current to the gap this period (1 unless a fault campaign shorts
+    /// some).
+    fn coil_field_share(&self) -> f64 {
+        1.0
+    }
 }
 
 /// The controller's report in one period, from its actuator frame.
@@ -286,6 +291,7 @@ pub fn run_loop<P: SilPlant + ?Sized, C: Commander<P> + ?Sized>(
         let command = actuator.receive(commander.command_a(&m, plant)?);
         let disc = plant.disc_xy_m();
         let damper = plant.damper_xy_m();
+        actuator.set_field_share(commander.coil_field_share());
         let step = actuator.step(command, t);
         let mut forces = rotor::transmitted::ForceMaxima::default();
         for _ in 0..settings.plant_substeps {
