@@ -14,6 +14,7 @@
 //! clipped probe would feed the observer a wrong, plausible-looking number. Note that +-10 V at 7.87 V/mm covers
 //! only +-1.27 mm of the probes' +-1.5 mm range.
 
+use crate::board::SampleError;
 use embedded_hal::digital::{InputPin, OutputPin};
 use embedded_hal::spi::SpiDevice;
 
@@ -231,6 +232,28 @@ where
     /// Give back the bus and pins.
     pub fn release(self) -> (SPI, CONVST, BUSY) {
         (self.spi, self.convst, self.busy)
+    }
+}
+
+/// The AD7606 as the control task's front end: any driver error is a failed sample (the task counts it; the
+/// controller gets non-finite values).
+impl<SPI, CONVST, BUSY> crate::board::Adc for Ad7606<SPI, CONVST, BUSY>
+where
+    SPI: SpiDevice,
+    CONVST: OutputPin,
+    BUSY: InputPin,
+{
+    fn start_conversion(&mut self) -> Result<(), SampleError> {
+        Ad7606::start_conversion(self).map_err(|_| SampleError::Failed)
+    }
+
+    fn read(&mut self, max_polls: u32) -> Result<Sample, SampleError> {
+        for _ in 0..max_polls {
+            if !self.is_busy().map_err(|_| SampleError::Failed)? {
+                return Ad7606::read(self).map_err(|_| SampleError::Failed);
+            }
+        }
+        Err(SampleError::Failed)
     }
 }
 

@@ -10,12 +10,14 @@
 //! makes the period a tick, so however the counters go wrong the watchdog ends in the safe current.
 
 use crate::ad7606::Ad7606Config;
+use crate::board::SampleError;
 use crate::control::{Command, Measurement, StepController, TaskStats};
 pub use crate::link::TELEMETRY_EVERY;
 use crate::link::{BoardCounters, Link};
+use controller_core::design::DesignError;
 use controller_core::protocol::SensorFrame;
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
-use controller_core::{Controller, ControllerConfig};
+use controller_core::{Controller, ControllerConfig, MaxController, MAX_RULES, MAX_STATES};
 
 /// The controller behind a board's control task.
 pub struct CoreController<const N: usize, const R: usize> {
@@ -30,8 +32,21 @@ impl<const N: usize, const R: usize> CoreController<N, R> {
     }
 }
 
+/// The controller of every board, sized for the largest design the core accepts: the built-in one runs at
+/// start-up, any other arrives by upload.
+pub type FirmwareController = CoreController<MAX_STATES, MAX_RULES>;
+
+impl FirmwareController {
+    /// The built-in design's controller with `cfg` (a real board: [`controller_config`] of its ADC).
+    #[inline(always)]
+    pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
+        Ok(CoreController::new(MaxController::builtin(cfg)?))
+    }
+}
+
 /// The controller's configuration behind the board's ADC: the supervisor's probe range is what this converter
 /// and these probes can represent (the most sensitive channel saturates first).
+#[inline(always)]
 pub fn controller_config(adc: &Ad7606Config, base: ControllerConfig) -> ControllerConfig {
     let abs = |v: f32| if v < 0.0 { -v } else { v };
     let sens = adc.probes.iter().map(|p| abs(p.sensitivity_v_per_m)).fold(0.0, f32::max);
@@ -45,8 +60,8 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
     SensorFrame {
         seq: m.seq,
         time_us: m.time_us,
-        probes_m: if m.sample_ok { m.probes_m } else { [nan; 4] },
-        coil_current_a: if m.sample_ok { m.coil_current_a } else { nan },
+        probes_m: if m.sample.is_ok() { m.probes_m } else { [nan; 4] },
+        coil_current_a: if m.sample.is_ok() { m.coil_current_a } else { nan },
         speed_rad_s: m.shaft.speed_rad_s,
         keyphasor_phase_rad: m.shaft.angle_rad,
     }
@@ -54,10 +69,13 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
 
 impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
     fn step(&mut self, m: &Measurement, stats: &TaskStats, tx: &mut [u8]) -> (Command, usize) {
-        let a = self.ctl.step_period(&sensor_frame(m));
+        let a = match m.sample {
+            Err(SampleError::Missing) => self.ctl.tick(),
+            _ => self.ctl.step_period(&sensor_frame(m)),
+        };
         let board = BoardCounters { periods: stats.steps, overruns: stats.overruns, tx_dropped: stats.tx_dropped };
         let n = self.link.outgoing(&a, m.seq, board, tx);
-        (Command { current_a: a.current_cmd_a, enable: true }, n)
+        (Command { current_a: a.current_cmd_a, enable: true, report: a }, n)
     }
 
     fn receive(&mut self, bytes: &[u8]) {
@@ -80,8 +98,32 @@ mod tests {
             time_us: 100 * u64::from(seq),
             probes_m: [5e-5, -2e-5, 1e-5, 3e-5],
             coil_current_a: 1.0,
-            sample_ok: true,
+            sample: Ok(()),
             shaft: ShaftState { speed_rad_s: 104.7, angle_rad: 0.0, valid: true },
+        }
+    }
+
+    /// A period without a measurement (in PIL, a frame that did not decode) is the controller's tick, and a
+    /// measured one its `step_period` on exactly the measured values: the same answers as a bare controller.
+    #[test]
+    fn a_missing_sample_is_the_tick_and_a_sample_is_the_period_frame() {
+        let mut c = CoreController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
+        let mut bare = MaxController::builtin(ControllerConfig::default()).unwrap();
+        let mut tx = [0u8; FRAME_MAX];
+        let bytes = |a: &controller_core::protocol::ActuatorFrame| {
+            let mut b = [0u8; FRAME_MAX];
+            let n = controller_core::protocol::encode_actuator(a, &mut b).unwrap();
+            b[..n].to_vec()
+        };
+        for seq in 0..50 {
+            let mut m = measurement(seq);
+            if seq % 7 == 3 {
+                m.sample = Err(SampleError::Missing);
+            }
+            let (cmd, _) = c.step(&m, &TaskStats::default(), &mut tx);
+            let want = if m.sample.is_ok() { bare.step_period(&sensor_frame(&m)) } else { bare.tick() };
+            assert_eq!(bytes(&cmd.report), bytes(&want), "period {seq}");
+            assert_eq!(cmd.current_a.to_bits(), want.current_cmd_a.to_bits());
         }
     }
 

@@ -1,15 +1,55 @@
-//! The board abstraction: what the control task needs from a board, reached only through `embedded-hal` 1.0 and
-//! `embedded-io` traits plus two small traits that `embedded-hal` 1.0 does not have (keyphasor capture, watchdog).
+//! The board abstraction: what the control task needs from a board. The board's parts are reached through small
+//! traits of this crate ([`Adc`], [`Coil`], [`Shaft`], [`Watchdog`], [`CycleCounter`]) and `embedded-io` for the
+//! link; the drivers here implement them over `embedded-hal` 1.0 (the AD7606 on an `SpiDevice`, the coil's
+//! H-bridge on `SetDutyCycle` + `OutputPin`, the keyphasor on a timer capture), and a board without those parts
+//! implements them over what it has (the QEMU board: the plant's sensor frame in, the actuator frame out).
 //!
-//! A board (the STM32F446 NUCLEO, or a host fake in tests) implements [`Board`] by handing out mutable access to
-//! its parts at once through [`BoardIo`], so the control task can use several of them in one step.
+//! A board (the STM32F446 NUCLEO, the QEMU board, or a host fake in tests) implements [`Board`] by handing out
+//! mutable access to its parts at once through [`BoardIo`], so the control task can use several of them in one
+//! step.
 
-use crate::ad7606::Ad7606;
-use crate::coil::CoilDriver;
-use crate::keyphasor::Keyphasor;
-use embedded_hal::digital::{InputPin, OutputPin};
-use embedded_hal::pwm::SetDutyCycle;
-use embedded_hal::spi::SpiDevice;
+use crate::ad7606::Sample;
+use crate::control::Command;
+use crate::keyphasor::ShaftState;
+
+/// Why a period has no usable sample.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SampleError {
+    /// The converter failed (bus or pin error, timeout, a clipped or implausible code): the controller gets
+    /// non-finite values, which put the coil in the safe current at once.
+    Failed,
+    /// No measurement came this period (in PIL: the period's frame did not decode): the period runs as the
+    /// controller's tick (prediction only, watchdog), as a lost frame does in the software-in-the-loop.
+    Missing,
+}
+
+/// The period's sampling front end: the probes and the coil current at one instant.
+pub trait Adc {
+    /// Starts this period's conversion (all channels sample together).
+    fn start_conversion(&mut self) -> Result<(), SampleError>;
+    /// The finished conversion in SI units, polling for its end at most `max_polls` times.
+    fn read(&mut self, max_polls: u32) -> Result<Sample, SampleError>;
+    /// `(seq, time_us)` of the period when the front end carries the time base itself: in PIL the simulated
+    /// plant stamps its frames, and the controller must see its stamps to compute what the SIL computes.
+    /// `None` (a real converter): the control task stamps the period with its own counter and cycle clock.
+    fn stamp(&self) -> Option<(u32, u64)> {
+        None
+    }
+}
+
+/// The coil's actuator: the H-bridge and its current loop on a real board.
+pub trait Coil {
+    type Error;
+    /// Drives the coil for this period: `cmd` (the commanded current, or the safe state when not enabled, and
+    /// the controller's whole answer), `measured_a` the period's measured coil current (NaN when unknown).
+    fn apply(&mut self, cmd: &Command, measured_a: f32) -> Result<(), Self::Error>;
+}
+
+/// The shaft's speed and spin angle this period.
+pub trait Shaft {
+    fn shaft(&mut self) -> ShaftState;
+}
 
 /// An independent watchdog: fed only when a control step completed in time.
 pub trait Watchdog {
@@ -23,9 +63,9 @@ pub trait CycleCounter {
 
 /// Mutable access to every part of a board at once.
 pub struct BoardIo<'a, B: Board + ?Sized> {
-    pub adc: &'a mut Ad7606<B::AdcSpi, B::Convst, B::Busy>,
-    pub coil: &'a mut CoilDriver<B::Pwm, B::CoilEnable>,
-    pub keyphasor: &'a mut B::Keyphasor,
+    pub adc: &'a mut B::Adc,
+    pub coil: &'a mut B::Coil,
+    pub shaft: &'a mut B::Shaft,
     pub serial: &'a mut B::Serial,
     pub watchdog: &'a mut B::Watchdog,
     pub cycles: &'a B::Cycles,
@@ -33,15 +73,9 @@ pub struct BoardIo<'a, B: Board + ?Sized> {
 
 /// A control board.
 pub trait Board {
-    /// The ADC's SPI device (chip select included).
-    type AdcSpi: SpiDevice;
-    type Convst: OutputPin;
-    type Busy: InputPin;
-    /// H-bridge PWM input.
-    type Pwm: SetDutyCycle;
-    /// H-bridge enable.
-    type CoilEnable: OutputPin;
-    type Keyphasor: Keyphasor;
+    type Adc: Adc;
+    type Coil: Coil;
+    type Shaft: Shaft;
     /// Frame and telemetry link (non-blocking use through the `*Ready` traits).
     type Serial: embedded_io::Read + embedded_io::ReadReady + embedded_io::Write + embedded_io::WriteReady;
     type Watchdog: Watchdog;

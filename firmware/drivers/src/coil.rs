@@ -140,6 +140,8 @@ impl<PWM: SetDutyCycle, EN: OutputPin> CoilDriver<PWM, EN> {
 
     /// One loop update: drive the coil toward `command_a` given the measured current. Returns the duty applied
     /// (0..1). A non-finite command or measurement is treated as zero command (safe direction: less field).
+    // `f32::clamp` asserts its bounds: a panic path the control interrupt must not have.
+    #[allow(clippy::manual_clamp)]
     pub fn update(&mut self, command_a: f32, measured_a: f32) -> Result<f32, CoilError> {
         if !self.enabled {
             self.enable.set_high().map_err(|_| CoilError::Enable)?;
@@ -164,6 +166,19 @@ impl<PWM: SetDutyCycle, EN: OutputPin> CoilDriver<PWM, EN> {
         let ticks = (duty * max as f32 + 0.5) as u16;
         self.pwm.set_duty_cycle(ticks.min(max)).map_err(|_| CoilError::Pwm)?;
         Ok(duty)
+    }
+}
+
+/// The H-bridge as the control task's actuator: the current loop toward the commanded current, or the safe state.
+impl<PWM: SetDutyCycle, EN: OutputPin> crate::board::Coil for CoilDriver<PWM, EN> {
+    type Error = CoilError;
+
+    fn apply(&mut self, cmd: &crate::control::Command, measured_a: f32) -> Result<(), CoilError> {
+        if cmd.enable {
+            self.update(cmd.current_a, measured_a).map(|_| ())
+        } else {
+            self.disable()
+        }
     }
 }
 

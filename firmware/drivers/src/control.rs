@@ -1,4 +1,5 @@
-//! The control task: one control period on a real board, from the timer interrupt.
+//! The control task: one control period of a board, from its timer interrupt (the NUCLEO) or its period frame
+//! (the QEMU board in PIL).
 //!
 //! Per period: start the ADC conversion (all probes at one instant), read the keyphasor, wait (bounded) for the
 //! conversion, hand the measurement to the controller, drive the coil's current loop with the commanded current,
@@ -9,9 +10,10 @@
 //! The controller itself is behind [`StepController`], so the task is tested here on the host with a fake board
 //! and a fake controller, and the firmware plugs in `controller_core::Controller`.
 
-use crate::ad7606::{Error as AdcError, Sample};
-use crate::board::{Board, CycleCounter, Watchdog};
-use crate::keyphasor::{Keyphasor, ShaftState, SpeedEstimator};
+use crate::ad7606::Sample;
+use crate::board::{Adc, Board, Coil, CycleCounter, SampleError, Shaft, Watchdog};
+use crate::keyphasor::ShaftState;
+use controller_core::protocol::ActuatorFrame;
 use embedded_io::{Read, ReadReady, Write, WriteReady};
 
 /// What the controller is given each period.
@@ -23,12 +25,12 @@ pub struct Measurement {
     /// Microseconds since start, from the board's cycle counter at the start of the step: 64 bits, so it never
     /// wraps in the product's life (584 000 years), and independent of `seq` (a missed period shows as a gap).
     pub time_us: u64,
-    /// [disc x, disc y, damper x, damper y], m; meaningful only when `sample_ok`.
+    /// [disc x, disc y, damper x, damper y], m; meaningful only when `sample` is `Ok`.
     pub probes_m: [f32; 4],
-    /// Measured coil current, A; meaningful only when `sample_ok`.
+    /// Measured coil current, A; meaningful only when `sample` is `Ok`.
     pub coil_current_a: f32,
-    /// False when the ADC reported an error this period (clipped, implausible, bus or timeout).
-    pub sample_ok: bool,
+    /// Why this period has no usable sample, if it has none.
+    pub sample: Result<(), SampleError>,
     pub shaft: ShaftState,
 }
 
@@ -40,6 +42,9 @@ pub struct Command {
     pub current_a: f32,
     /// False: safe state (bridge disabled, zero field = passive damper at the fluid's base viscosity).
     pub enable: bool,
+    /// The controller's whole answer for the period (mode, faults, diagnostics): a board whose actuator is a
+    /// simulated plant (PIL) sends it as the plant's input; a bridge uses only the two fields above.
+    pub report: ActuatorFrame,
 }
 
 /// The per-period controller as the control task sees it.
@@ -59,6 +64,7 @@ pub struct TaskStats {
     pub steps: u32,
     /// Steps that exceeded the cycle budget or saw a missed tick (the watchdog was not fed).
     pub overruns: u32,
+    /// Periods without a usable sample (ADC failures, and in PIL frames that did not decode).
     pub adc_errors: u32,
     pub coil_errors: u32,
     /// Telemetry frames dropped because the serial queue was full.
@@ -169,7 +175,6 @@ impl MicrosClock {
 /// The control task's own state.
 pub struct ControlTask<const TXN: usize> {
     config: TaskConfig,
-    speed: SpeedEstimator,
     stats: TaskStats,
     tx: TxQueue<TXN>,
     seq: u32,
@@ -177,15 +182,8 @@ pub struct ControlTask<const TXN: usize> {
 }
 
 impl<const TXN: usize> ControlTask<TXN> {
-    pub fn new(config: TaskConfig, speed: SpeedEstimator) -> Self {
-        ControlTask {
-            config,
-            speed,
-            stats: TaskStats::default(),
-            tx: TxQueue::new(),
-            seq: 0,
-            clock: MicrosClock::default(),
-        }
+    pub fn new(config: TaskConfig) -> Self {
+        ControlTask { config, stats: TaskStats::default(), tx: TxQueue::new(), seq: 0, clock: MicrosClock::default() }
     }
 
     /// The same task with its period counter starting at `seq` (to run a test across the counter's wrap).
@@ -206,34 +204,30 @@ impl<const TXN: usize> ControlTask<TXN> {
         let t0 = io.cycles.now_cycles();
         let time_us = self.clock.advance(t0, core_clock_hz);
 
-        let started = io.adc.start_conversion().is_ok();
-        let shaft = self.speed.estimate(io.keyphasor.capture());
-        let sample = if started { wait_and_read(io.adc, self.config.adc_max_polls) } else { Err(AdcError::Pin) };
-        let (sample, sample_ok) = match sample {
-            Ok(s) => (s, true),
-            Err(_) => {
+        let started = io.adc.start_conversion();
+        let shaft: ShaftState = io.shaft.shaft();
+        let sample = started.and_then(|()| io.adc.read(self.config.adc_max_polls));
+        let (seq, time_us) = io.adc.stamp().unwrap_or((self.seq, time_us));
+        let (sample, status) = match sample {
+            Ok(s) => (s, Ok(())),
+            Err(e) => {
                 self.stats.adc_errors = self.stats.adc_errors.wrapping_add(1);
-                (Sample { probes_m: [0.0; 4], coil_current_a: f32::NAN }, false)
+                (Sample { probes_m: [0.0; 4], coil_current_a: f32::NAN }, Err(e))
             }
         };
         let m = Measurement {
-            seq: self.seq,
+            seq,
             time_us,
             probes_m: sample.probes_m,
             coil_current_a: sample.coil_current_a,
-            sample_ok,
+            sample: status,
             shaft,
         };
         self.seq = self.seq.wrapping_add(1);
 
         let mut frame = [0u8; controller_core::protocol::FRAME_MAX];
         let (cmd, n) = ctl.step(&m, &self.stats, &mut frame);
-        let coil = if cmd.enable {
-            io.coil.update(cmd.current_a, sample.coil_current_a).map(|_| ())
-        } else {
-            io.coil.disable()
-        };
-        if coil.is_err() {
+        if io.coil.apply(&cmd, sample.coil_current_a).is_err() {
             self.stats.coil_errors = self.stats.coil_errors.wrapping_add(1);
         }
         if n > 0 && !self.tx.push(&frame[..n.min(frame.len())]) {
@@ -260,23 +254,6 @@ impl<const TXN: usize> ControlTask<TXN> {
     }
 }
 
-fn wait_and_read<SPI, CV, BZ>(
-    adc: &mut crate::ad7606::Ad7606<SPI, CV, BZ>,
-    max_polls: u32,
-) -> Result<Sample, AdcError<SPI::Error>>
-where
-    SPI: embedded_hal::spi::SpiDevice,
-    CV: embedded_hal::digital::OutputPin,
-    BZ: embedded_hal::digital::InputPin,
-{
-    for _ in 0..max_polls {
-        if !adc.is_busy()? {
-            return adc.read();
-        }
-    }
-    Err(AdcError::Busy)
-}
-
 #[cfg(test)]
 mod tests {
     extern crate std;
@@ -284,7 +261,7 @@ mod tests {
     use crate::ad7606::{Ad7606, Ad7606Config};
     use crate::board::BoardIo;
     use crate::coil::{CoilConfig, CoilDriver};
-    use crate::keyphasor::KeyCapture;
+    use crate::keyphasor::{CapturedShaft, KeyCapture, Keyphasor, SpeedEstimator};
     use core::cell::Cell;
     use core::convert::Infallible;
     use embedded_hal::digital::{ErrorType as PinErrorType, InputPin, OutputPin};
@@ -439,19 +416,16 @@ mod tests {
     struct Fake {
         adc: Ad7606<FakeSpi, Pin, Busy>,
         coil: CoilDriver<Pwm, Pin>,
-        key: Key,
+        shaft: CapturedShaft<Key>,
         serial: Serial,
         dog: Dog,
         clock: Clock,
         pending: bool,
     }
     impl Board for Fake {
-        type AdcSpi = FakeSpi;
-        type Convst = Pin;
-        type Busy = Busy;
-        type Pwm = Pwm;
-        type CoilEnable = Pin;
-        type Keyphasor = Key;
+        type Adc = Ad7606<FakeSpi, Pin, Busy>;
+        type Coil = CoilDriver<Pwm, Pin>;
+        type Shaft = CapturedShaft<Key>;
         type Serial = Serial;
         type Watchdog = Dog;
         type Cycles = Clock;
@@ -465,7 +439,7 @@ mod tests {
             BoardIo {
                 adc: &mut self.adc,
                 coil: &mut self.coil,
-                keyphasor: &mut self.key,
+                shaft: &mut self.shaft,
                 serial: &mut self.serial,
                 watchdog: &mut self.dog,
                 cycles: &self.clock,
@@ -480,7 +454,7 @@ mod tests {
         Fake {
             adc,
             coil: CoilDriver::new(Pwm { duty: 0 }, Pin, CoilConfig::default()).unwrap(),
-            key: Key,
+            shaft: CapturedShaft { capture: Key, speed: SpeedEstimator::new(1e6, 1.0).unwrap() },
             serial: Serial { room: usize::MAX, ..Default::default() },
             dog: Dog::default(),
             clock: Clock { t: Cell::new(u32::MAX - 3), per_read: cycles_per_step },
@@ -499,7 +473,7 @@ mod tests {
         fn step(&mut self, m: &Measurement, _: &TaskStats, tx: &mut [u8]) -> (Command, usize) {
             self.seen.push(*m);
             tx[..3].copy_from_slice(&[1, 2, 0]);
-            (Command { current_a: 1.0, enable: self.enable }, 3)
+            (Command { current_a: 1.0, enable: self.enable, report: ActuatorFrame::default() }, 3)
         }
         fn receive(&mut self, bytes: &[u8]) {
             self.received.extend_from_slice(bytes);
@@ -509,7 +483,7 @@ mod tests {
     const CFG: TaskConfig = TaskConfig { budget_cycles: 100, adc_max_polls: 8 };
 
     fn task() -> ControlTask<16> {
-        ControlTask::new(CFG, SpeedEstimator::new(1e6, 1.0).unwrap())
+        ControlTask::new(CFG)
     }
 
     #[test]
@@ -521,7 +495,7 @@ mod tests {
         let mut t = task();
         t.step(&mut b, &mut c);
         let m = c.seen[0];
-        assert!(m.sample_ok);
+        assert_eq!(m.sample, Ok(()));
         assert!((m.probes_m[0] - 100e-6).abs() < 1e-7, "{}", m.probes_m[0]);
         assert!((m.coil_current_a - 1.0).abs() < 1e-3);
         assert!(m.shaft.valid && (m.shaft.speed_rad_s - 104.719_76).abs() < 1e-3);
@@ -557,10 +531,10 @@ mod tests {
         let mut c = Recorder::default();
         let mut t = task();
         t.step(&mut b, &mut c);
-        assert!(!c.seen[0].sample_ok);
+        assert_eq!(c.seen[0].sample, Err(SampleError::Failed));
         let mut b = board([i16::MAX, 0, 0, 0, 0], 0, 10);
         t.step(&mut b, &mut c);
-        assert!(!c.seen[1].sample_ok);
+        assert_eq!(c.seen[1].sample, Err(SampleError::Failed));
         assert_eq!(c.seen[1].seq, 1);
         assert_eq!(t.stats().adc_errors, 2);
         assert!(!b.coil.is_enabled(), "controller asked for the safe state");

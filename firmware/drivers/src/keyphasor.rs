@@ -73,6 +73,18 @@ impl SpeedEstimator {
     }
 }
 
+/// A timer capture and its estimator: the shaft as the control task reads it on a board with a keyphasor input.
+pub struct CapturedShaft<K> {
+    pub capture: K,
+    pub speed: SpeedEstimator,
+}
+
+impl<K: Keyphasor> crate::board::Shaft for CapturedShaft<K> {
+    fn shaft(&mut self) -> ShaftState {
+        self.speed.estimate(self.capture.capture())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -26,7 +26,7 @@ use heapless::spsc::{Consumer, Producer, Queue};
 use mrsfd_drivers::ad7606::{Ad7606, Ad7606Config};
 use mrsfd_drivers::board::{Board, BoardIo, CycleCounter, Watchdog};
 use mrsfd_drivers::coil::{CoilConfig, CoilDriver};
-use mrsfd_drivers::keyphasor::{KeyCapture, Keyphasor};
+use mrsfd_drivers::keyphasor::{CapturedShaft, KeyCapture, Keyphasor, SpeedEstimator};
 use stm32f4xx_hal::gpio::{Input, Output, PushPull, PA10, PB5, PB6, PC7};
 use stm32f4xx_hal::pac::{self, interrupt, TIM2, TIM3, USART2};
 use stm32f4xx_hal::prelude::*;
@@ -51,6 +51,7 @@ pub enum InitError {
     Timer,
     Adc(mrsfd_drivers::ad7606::ConfigError),
     Coil(mrsfd_drivers::coil::CoilConfigError),
+    Keyphasor,
 }
 
 /// TIM2 channel 1 capture: the last edge and the period between the last two.
@@ -190,10 +191,13 @@ impl embedded_io::WriteReady for Vcp {
     }
 }
 
+type Adc = Ad7606<AdcSpi, PA10<Output<PushPull>>, PB5<Input>>;
+type Coil = CoilDriver<PwmChannel<pac::TIM1, 0>, PC7<Output<PushPull>>>;
+
 pub struct Nucleo {
-    adc: Ad7606<AdcSpi, PA10<Output<PushPull>>, PB5<Input>>,
-    coil: CoilDriver<PwmChannel<pac::TIM1, 0>, PC7<Output<PushPull>>>,
-    keyphasor: KeyphasorCapture,
+    adc: Adc,
+    coil: Coil,
+    shaft: CapturedShaft<KeyphasorCapture>,
     serial: Vcp,
     watchdog: Iwdg,
     cycles: Cycles,
@@ -202,7 +206,13 @@ pub struct Nucleo {
 }
 
 impl Nucleo {
-    pub fn init(dp: pac::Peripherals, mut cp: cortex_m::Peripherals, control_hz: u32) -> Result<Self, InitError> {
+    /// `min_speed_rad_s`: keyphasor speeds below it read as stopped.
+    pub fn init(
+        dp: pac::Peripherals,
+        mut cp: cortex_m::Peripherals,
+        control_hz: u32,
+        min_speed_rad_s: f32,
+    ) -> Result<Self, InitError> {
         let mut rcc = dp.RCC.freeze(Config::hse(8.MHz()).bypass_hse_oscillator().sysclk(180.MHz()));
         let core_clock_hz = rcc.clocks.sysclk().raw();
         if core_clock_hz != 180_000_000 {
@@ -241,7 +251,8 @@ impl Nucleo {
         let mut ch = ch.with(gpioa.pa0);
         ch.set_polarity(CapturePolarity::ActiveHigh);
         ch.enable();
-        let keyphasor = KeyphasorCapture { timer, ch, last: KeyCapture::default(), seen: 0 };
+        let capture = KeyphasorCapture { timer, ch, last: KeyCapture::default(), seen: 0 };
+        let speed = SpeedEstimator::new(KEYPHASOR_TICK_HZ as f32, min_speed_rad_s).ok_or(InitError::Keyphasor)?;
 
         let serial = dp
             .USART2
@@ -268,7 +279,7 @@ impl Nucleo {
         Ok(Nucleo {
             adc,
             coil,
-            keyphasor,
+            shaft: CapturedShaft { capture, speed },
             serial: Vcp { _pins: pins, tx, rx },
             watchdog: Iwdg(iwdg),
             cycles: Cycles,
@@ -288,12 +299,9 @@ impl Nucleo {
 }
 
 impl Board for Nucleo {
-    type AdcSpi = AdcSpi;
-    type Convst = PA10<Output<PushPull>>;
-    type Busy = PB5<Input>;
-    type Pwm = PwmChannel<pac::TIM1, 0>;
-    type CoilEnable = PC7<Output<PushPull>>;
-    type Keyphasor = KeyphasorCapture;
+    type Adc = Adc;
+    type Coil = Coil;
+    type Shaft = CapturedShaft<KeyphasorCapture>;
     type Serial = Vcp;
     type Watchdog = Iwdg;
     type Cycles = Cycles;
@@ -306,7 +314,7 @@ impl Board for Nucleo {
         BoardIo {
             adc: &mut self.adc,
             coil: &mut self.coil,
-            keyphasor: &mut self.keyphasor,
+            shaft: &mut self.shaft,
             serial: &mut self.serial,
             watchdog: &mut self.watchdog,
             cycles: &self.cycles,

@@ -11,12 +11,14 @@
 mod board;
 
 use board::Nucleo;
+use controller_core::ControllerConfig;
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 use core::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use defmt_rtt as _;
+use mrsfd_drivers::ad7606::Ad7606Config;
+use mrsfd_drivers::app::{controller_config, FirmwareController};
 use mrsfd_drivers::control::{ControlTask, TaskConfig};
-use mrsfd_drivers::keyphasor::SpeedEstimator;
 #[cfg(not(feature = "panic-never"))]
 use panic_probe as _;
 use stm32f4xx_hal::pac::{self, interrupt};
@@ -26,12 +28,10 @@ pub const CONTROL_HZ: u32 = 10_000;
 /// Keyphasor speeds below this read as stopped (60 rpm).
 const MIN_SPEED_RAD_S: f32 = core::f32::consts::TAU;
 
-mod ctl;
-
 struct App {
     board: Nucleo,
     task: ControlTask<256>,
-    ctl: ctl::FirmwareController,
+    ctl: FirmwareController,
 }
 
 /// Written once by `main` before TIM3's interrupt is unmasked, then used only by the TIM3 handler.
@@ -50,7 +50,7 @@ fn main() -> ! {
         // Unreachable on a fresh boot (nothing took them before); halt rather than panic.
         halt()
     };
-    let board = match Nucleo::init(dp, cp, CONTROL_HZ) {
+    let board = match Nucleo::init(dp, cp, CONTROL_HZ, MIN_SPEED_RAD_S) {
         Ok(b) => b,
         Err(e) => {
             defmt::error!("board init failed: {}", e);
@@ -58,18 +58,19 @@ fn main() -> ! {
         }
     };
     let period_cycles = board.core_clock_hz_value() / CONTROL_HZ;
-    let Some(speed) = SpeedEstimator::new(board::KEYPHASOR_TICK_HZ as f32, MIN_SPEED_RAD_S) else { halt() };
     // 90 % of the period: the rest covers interrupt entry/exit and the main loop's defmt output.
     let config = TaskConfig { budget_cycles: period_cycles / 10 * 9, adc_max_polls: 400 };
-    let ctl = match ctl::firmware_controller() {
-        Ok(c) => c,
-        Err(()) => {
-            defmt::error!("controller parameters rejected");
-            halt()
-        }
-    };
+    // the supervisor's probe range is what this board's ADC and probes can represent
+    let ctl =
+        match FirmwareController::builtin(controller_config(&Ad7606Config::default(), ControllerConfig::default())) {
+            Ok(c) => c,
+            Err(_) => {
+                defmt::error!("controller parameters rejected");
+                halt()
+            }
+        };
     // SAFETY: the TIM3 interrupt is still masked, so nothing else can reach APP while it is written.
-    unsafe { (*addr_of_mut!(APP)).write(App { board, task: ControlTask::new(config, speed), ctl }) };
+    unsafe { (*addr_of_mut!(APP)).write(App { board, task: ControlTask::new(config), ctl }) };
     APP_READY.store(true, Ordering::Release);
     defmt::info!("control loop at {} Hz, budget {} cycles", CONTROL_HZ, config.budget_cycles);
     // SAFETY: APP is initialised; the handler is the only user from here on. The link's USART2 interrupt runs

@@ -152,11 +152,20 @@ impl embedded_io::ReadReady for CmsdkUart {
 }
 
 impl embedded_io::Write for CmsdkUart {
+    /// Waits for the first byte only, then writes while the transmit buffer takes bytes: the link's queue is
+    /// pumped without waiting for the host (`write_all` still writes everything).
     fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
-        for &b in buf {
-            self.write_byte(b);
+        let Some((&first, rest)) = buf.split_first() else { return Ok(0) };
+        self.write_byte(first);
+        let mut n = 1;
+        for &b in rest {
+            if !self.tx_ready() {
+                break;
+            }
+            self.write_reg(DATA, b as u32);
+            n += 1;
         }
-        Ok(buf.len())
+        Ok(n)
     }
 
     fn flush(&mut self) -> Result<(), Infallible> {

@@ -1,48 +1,83 @@
 #![no_std]
 #![no_main]
-//! MRSFD firmware on QEMU mps2-an386: processor-in-the-loop.
+//! MRSFD firmware on QEMU mps2-an386: processor-in-the-loop on the control path of the NUCLEO.
 //!
-//! Sensor frames arrive on UART0; each complete frame goes through the same `controller_core::Controller` the
-//! host's software-in-the-loop uses (decode, supervisor, observer, law, actuator map, encode) and the reply goes
-//! back on UART0, followed by the step's cost record (instructions, from SysTick). Each sensor frame is one period
-//! (`Controller::step_period`); a period whose bytes are not a good frame, or whose frame the supervisor finds
-//! stale, is answered by the controller's tick (watchdog, prediction only), as on the real board where the timer
-//! interrupt hands each period's measurement over the same way. With one frame per period this is what host-sim's
-//! in-process transport does, so a PIL run and a SIL run see the same controller behaviour.
+//! Sensor frames arrive on UART0; each one is a control period, run by the same `ControlTask` and
+//! `CoreController` as the NUCLEO's timer interrupt runs (`mrsfd_drivers`): the frame is the board's measurement
+//! and the controller's actuator frame its coil command, sent back on UART0, followed by the step's cost record
+//! (instructions, from SysTick). The board is `board::PilBoard`. A period whose bytes are not a good frame has no
+//! measurement: the controller ticks (watchdog, prediction only), as host-sim's in-process transport does, so a
+//! PIL run and a SIL run see the same controller behaviour. Config, design and status frames on UART0 are
+//! answered between periods, as the in-process transport answers them.
 //!
 //! UART1 carries the host link, as the NUCLEO's USART2 does (`mrsfd_drivers::link`: config, design and status
 //! frames in, their answers and every tenth period's actuator frame out; the host tool is `cargo run -p link`).
-//! It is served below the control step: only when no UART0 byte waits, one byte at a time, never inside a step,
-//! and its output goes through a transmit queue that never blocks (a full queue drops the telemetry frame and
-//! counts it). A link frame is applied between two periods.
+//! Its bytes are moved below the control step (only while no UART0 byte waits) between the UART and the queues
+//! the step reads and writes; the answers go out in the periods' telemetry slots, so the link answers while PIL
+//! frames arrive.
+//!
+//! Everything lives in one `StaticCell` (static RAM, counted by `cargo xtask size`), owned by the main loop: no
+//! `static mut`, no interrupt handler (the UART interrupts only wake the core from WFI).
 
+mod board;
 mod cmsdk_uart;
 mod log;
 mod step_cost;
 mod vectors;
 
+use board::{PilBoard, SYSCLK_HZ};
 use cmsdk_uart::{CmsdkUart, Irq, UART0_BASE, UART1_BASE};
-use controller_core::protocol::FRAME_MAX;
-use controller_core::{ControllerConfig, MaxController, Reply, MAX_RULES, MAX_STATES};
-use core::mem::MaybeUninit;
-use core::ptr::addr_of_mut;
+use controller_core::protocol::{decode_to_controller, Frame, FRAME_MAX};
+use controller_core::{ControllerConfig, MAX_RULES, MAX_STATES};
 use cortex_m_rt::entry;
 use embedded_io::Write;
-use mrsfd_drivers::control::TxQueue;
-use mrsfd_drivers::link::{BoardCounters, Link};
+use mrsfd_drivers::app::FirmwareController;
+use mrsfd_drivers::control::{ControlTask, TaskConfig};
+use static_cell::StaticCell;
 use step_cost::{CostStats, StepTimer};
-
-/// System clock of mps2-an386 (UART baud divider and SysTick source).
-const SYSCLK_HZ: u32 = 25_000_000;
-
-/// Sized for the largest design the core accepts: the built-in one runs at start-up, any other arrives by upload.
-type DefaultController = MaxController;
-
-/// The controller lives in static RAM (counted by `cargo xtask size`), not on the stack.
-static mut CONTROLLER: MaybeUninit<DefaultController> = MaybeUninit::uninit();
 
 /// Link baud rate (QEMU ignores it; the NUCLEO's USART2 runs at this rate).
 const LINK_BAUD: u32 = 921_600;
+/// The control period the built-in design was discretised for, in the board's cycles.
+const PERIOD_CYCLES: u32 = SYSCLK_HZ / 10_000;
+
+/// The bytes of one frame on UART0, up to its terminator.
+struct FrameBytes {
+    /// One byte more than the longest frame: a frame that fills it is refused as too long by the decoder, as the
+    /// controller's own receiver refuses it.
+    buf: [u8; FRAME_MAX + 1],
+    len: usize,
+}
+
+impl FrameBytes {
+    /// Feeds one byte; returns the frame's bytes when the byte ends a non-empty frame.
+    fn push(&mut self, byte: u8) -> Option<&[u8]> {
+        if byte != 0 {
+            if let Some(slot) = self.buf.get_mut(self.len) {
+                *slot = byte;
+                self.len += 1;
+            }
+            return None;
+        }
+        // back-to-back terminators are idle line, not frames
+        let n = core::mem::take(&mut self.len);
+        if n == 0 {
+            None
+        } else {
+            self.buf.get(..n)
+        }
+    }
+}
+
+struct App {
+    board: PilBoard,
+    task: ControlTask<256>,
+    ctl: FirmwareController,
+    rx: FrameBytes,
+    out: [u8; FRAME_MAX],
+}
+
+static APP: StaticCell<App> = StaticCell::new();
 
 #[entry]
 fn main() -> ! {
@@ -52,63 +87,69 @@ fn main() -> ! {
     let mut uart = unsafe { CmsdkUart::new(UART0_BASE, SYSCLK_HZ, 115_200, Irq::Uart0Rx, None) };
     // SAFETY: UART1 is used by nothing else in this program.
     let mut link_uart = unsafe { CmsdkUart::new(UART1_BASE, SYSCLK_HZ, LINK_BAUD, Irq::Uart1Rx, Some(Irq::Uart1Tx)) };
-    let Ok(controller) = DefaultController::builtin(ControllerConfig::default()) else {
+    // The SIL's controller configuration: the plant's frames are not limited by an ADC's range.
+    let Ok(ctl) = FirmwareController::builtin(ControllerConfig::default()) else {
         defmt::error!("built-in design rejected");
         fail()
     };
-    // SAFETY: written once here, before the only other use below; single-threaded, no interrupt handlers.
-    let ctl = unsafe { (*addr_of_mut!(CONTROLLER)).write(controller) };
+    let config = TaskConfig { budget_cycles: PERIOD_CYCLES / 10 * 9, adc_max_polls: 1 };
+    let app = APP.init(App {
+        board: PilBoard::new(),
+        task: ControlTask::new(config),
+        ctl,
+        rx: FrameBytes { buf: [0; FRAME_MAX + 1], len: 0 },
+        out: [0; FRAME_MAX],
+    });
+    let App { board, task, ctl, rx, out } = app;
     let mut cost = CostStats::default();
-    let mut out = [0u8; FRAME_MAX];
-    let mut link = Link::new();
-    let mut link_tx: TxQueue<512> = TxQueue::new();
-    let mut board = BoardCounters::default();
     defmt::info!(
         "qemu-an386: built-in design of {} states (capacity {} states, {} rules); PIL frames on UART0, link on UART1",
-        ctl.model().states(),
+        ctl.ctl.model().states(),
         MAX_STATES,
         MAX_RULES
     );
     loop {
         let Some(byte) = uart.try_read_byte() else {
-            // Below the control step: the link, one byte per pass, only while no measurement byte waits.
-            if let Some(b) = link_uart.try_read_byte() {
-                link.receive(ctl, &[b]);
-                let n = link.take_reply(board, &mut out);
-                queue(&mut link_tx, out.get(..n).unwrap_or_default(), &mut board);
-            }
-            link_tx.pump(&mut link_uart);
-            sleep_until_io(&mut uart, &mut link_uart, !link_tx.is_empty());
+            // Below the control step: the link's bytes, only while no measurement byte waits.
+            board.link.service(&mut link_uart);
+            sleep_until_io(&mut uart, &mut link_uart, board.link.tx_waiting());
             continue;
         };
         let t0 = timer.now();
-        let Some(result) = ctl.push_byte_period(byte) else { continue };
-        let reply = match result {
-            Ok(r) => r,
-            // Not a good frame: this period's answer is the tick, as host-sim's in-process transport does.
-            Err(_) => Reply::Actuator(ctl.tick()),
+        let Some(bytes) = rx.push(byte) else { continue };
+        let period = match decode_to_controller(bytes) {
+            Ok(Frame::Sensor(f)) => Some(f),
+            // Not a sensor frame: the controller answers it (config, design, status) or refuses it and notes the
+            // decode fault, as its own receiver would; a refused frame leaves the period without its measurement.
+            _ => match ctl.ctl.handle_bytes(bytes) {
+                Ok(reply) => {
+                    let n = controller_core::MaxController::encode_reply(&reply, out).unwrap_or(0);
+                    let t1 = timer.now();
+                    cost.record(StepTimer::instructions_between(t0, t1));
+                    let _ = uart.write_all(out.get(..n).unwrap_or_default());
+                    let _ = uart.write_all(&step_cost::cost_record(cost.last));
+                    continue;
+                }
+                Err(_) => None,
+            },
         };
-        let n = DefaultController::encode_reply(&reply, &mut out).unwrap_or(0);
+        board.set_period(period);
+        task.step(board, ctl);
         let t1 = timer.now();
         cost.record(StepTimer::instructions_between(t0, t1));
-        let _ = uart.write_all(out.get(..n).unwrap_or_default());
+        board.watchdog.end_period();
+        let _ = uart.write_all(board.actuator_reply());
         let _ = uart.write_all(&step_cost::cost_record(cost.last));
-        if let Reply::Actuator(a) = reply {
-            // one period: its telemetry slot on the link
-            let n = link.outgoing(&a, board.periods, board, &mut out);
-            board.periods = board.periods.wrapping_add(1);
-            queue(&mut link_tx, out.get(..n).unwrap_or_default(), &mut board);
-        }
         if cost.steps % 10_000 == 0 {
-            defmt::info!("{} steps: mean {} max {} instructions per step", cost.steps, cost.mean(), cost.max);
+            let s = task.stats();
+            defmt::info!(
+                "{} steps: mean {} max {} instructions per step; overruns {}",
+                cost.steps,
+                cost.mean(),
+                cost.max,
+                s.overruns
+            );
         }
-    }
-}
-
-/// Queues one link frame whole, or counts it dropped.
-fn queue<const Q: usize>(tx: &mut TxQueue<Q>, frame: &[u8], board: &mut BoardCounters) {
-    if !frame.is_empty() && !tx.push(frame) {
-        board.tx_dropped = board.tx_dropped.wrapping_add(1);
     }
 }
 

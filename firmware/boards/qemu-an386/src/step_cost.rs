@@ -9,7 +9,8 @@ use cortex_m::peripheral::SYST;
 
 /// Instructions per SysTick tick under `-icount shift=0` (25 MHz clock, 1 ns per instruction).
 pub const INSTRUCTIONS_PER_TICK: u32 = 40;
-const RELOAD: u32 = 0x00FF_FFFF;
+/// SysTick reload value: the full 24-bit range.
+pub const RELOAD: u32 = 0x00FF_FFFF;
 
 /// Free-running 24-bit down-counter.
 pub struct StepTimer {
