@@ -27,7 +27,22 @@ pub fn firmware_cargo(repo_root: &Path) -> Command {
     c
 }
 
-/// Build a board's release firmware and return its ELF. `opt_level` overrides the release profile's (for the
+/// A board's target directory, as its `.cargo/config.toml` sets it: one per board, because the boards' configs
+/// differ (the NUCLEO's linker), and cargo would otherwise rebuild every shared crate each time the other board
+/// is built.
+pub fn board_target_dir(repo_root: &Path, board: &str) -> PathBuf {
+    repo_root.join("firmware/target").join(board)
+}
+
+/// A `cargo` in a board's own directory (`<repo>/firmware/boards/<board>`), where cargo reads that board's
+/// `.cargo/config.toml` (its linker, e.g. flip-link for the NUCLEO, and its runner) on top of the workspace's.
+pub fn board_cargo(repo_root: &Path, board: &str) -> Command {
+    let mut c = firmware_cargo(repo_root);
+    c.current_dir(repo_root.join("firmware/boards").join(board));
+    c
+}
+
+/// Build a board's release firmware (in its own directory: [`board_cargo`]) and return its ELF. `opt_level` overrides the release profile's (for the
 /// step-cost study); such builds go to their own target dir so the default build stays untouched.
 pub fn build_firmware(
     repo_root: &Path,
@@ -35,12 +50,12 @@ pub fn build_firmware(
     features: &[&str],
     opt_level: Option<&str>,
 ) -> io::Result<PathBuf> {
-    let mut c = firmware_cargo(repo_root);
+    let mut c = board_cargo(repo_root, board);
     c.args(["build", "--release", "-p", board]);
     if !features.is_empty() {
         c.arg("--features").arg(features.join(","));
     }
-    let mut target_dir = repo_root.join("firmware/target");
+    let mut target_dir = board_target_dir(repo_root, board);
     if let Some(o) = opt_level {
         c.env("CARGO_PROFILE_RELEASE_OPT_LEVEL", o);
         target_dir = target_dir.join(format!("opt-{o}"));
@@ -48,7 +63,8 @@ pub fn build_firmware(
     }
     let args: Vec<String> = c.get_args().map(|a| a.to_string_lossy().into_owned()).collect();
     let env = opt_level.map(|o| format!("CARGO_PROFILE_RELEASE_OPT_LEVEL={o} ")).unwrap_or_default();
-    eprintln!("xtask: $ (cd {} && {env}cargo {})", repo_root.join("firmware").display(), args.join(" "));
+    let dir = repo_root.join("firmware/boards").join(board);
+    eprintln!("xtask: $ (cd {} && {env}cargo {})", dir.display(), args.join(" "));
     let status = c.status()?;
     if !status.success() {
         return Err(io::Error::other(format!("firmware build of {board} failed ({status})")));

@@ -12,7 +12,7 @@
 //! site at all (its `panic-never` build links); the NUCLEO keeps the HAL's configuration checks in start-up code
 //! and defmt-rtt's re-entrancy guard in the main loop's logger, none of them reachable from the interrupt.
 
-use crate::xtask::{ensure_thumb_target, repo_root};
+use crate::xtask::{ensure_cargo_install, ensure_thumb_target, repo_root};
 use anyhow::{bail, Context, Result};
 use pil::qemu::{build_firmware, THUMB_TARGET};
 use std::path::{Path, PathBuf};
@@ -47,12 +47,16 @@ pub struct Sizes {
 
 /// Path of a board's release ELF (default profile).
 pub fn elf_path(board: &str) -> PathBuf {
-    repo_root().join("firmware/target").join(THUMB_TARGET).join("release").join(board)
+    pil::qemu::board_target_dir(&repo_root(), board).join(THUMB_TARGET).join("release").join(board)
 }
 
 /// Build a board's release firmware (installing the rustup target first if missing).
 pub fn build_board(board: &str) -> Result<PathBuf> {
     ensure_thumb_target()?;
+    if board == "nucleo-f446" {
+        // its linker (firmware/boards/nucleo-f446/.cargo/config.toml)
+        ensure_cargo_install("flip-link", "flip-link")?;
+    }
     Ok(build_firmware(&repo_root(), board, &[], None)?)
 }
 

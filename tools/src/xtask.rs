@@ -80,6 +80,16 @@ pub fn ensure_apt(binary: &str, package: &str) -> Result<()> {
     run(&mut apt(&["install", "-y", "-q", "--no-install-recommends", package]))
 }
 
+/// Install a cargo tool from crates.io if `binary` is not on PATH.
+pub fn ensure_cargo_install(binary: &str, krate: &str) -> Result<()> {
+    if have_command(binary) {
+        return Ok(());
+    }
+    eprintln!("xtask: `{binary}` not found; installing it from crates.io (cargo install --locked {krate})");
+    let mut c = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()));
+    run(c.args(["install", "--locked", krate]))
+}
+
 pub fn have_command(binary: &str) -> bool {
     Command::new("sh")
         .args(["-c", &format!("command -v {binary} >/dev/null")])
@@ -128,10 +138,15 @@ pub fn test(args: &TestArgs) -> Result<()> {
     if !args.quick {
         // `size --panic-sites` disassembles the images to prove no panic is reachable from the control interrupt.
         ensure_apt("llvm-objdump", "llvm")?;
-        step("firmware: the panic-never link check (QEMU board) and host tests of the drivers");
+        // the NUCLEO's linker (firmware/boards/nucleo-f446/.cargo/config.toml)
+        ensure_cargo_install("flip-link", "flip-link")?;
+        step("firmware: the panic-never link check (QEMU board), host tests of the drivers, rustfmt and clippy");
         let fw = || pil::qemu::firmware_cargo(&repo_root());
-        run(fw().args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
+        let board = |b| pil::qemu::board_cargo(&repo_root(), b);
+        run(board("qemu-an386").args(["build", "--release", "-p", "qemu-an386", "--features", "panic-never"]))?;
         run(fw().args(["test", "-p", "mrsfd-drivers", "--target", "x86_64-unknown-linux-gnu"]))?;
+        run(fw().args(["fmt", "--all", "--check"]))?;
+        run(fw().args(["clippy", "--release", "--all-targets", "--", "-D", "warnings"]))?;
         step("firmware: both boards as shipped, size against the budgets, panic reachability from the control entry");
         crate::size::size(&crate::size::SizeArgs { json: false, no_build: false, panic_sites: true })?;
     }

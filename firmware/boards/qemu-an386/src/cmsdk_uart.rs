@@ -118,6 +118,14 @@ impl CmsdkUart {
         while self.read_reg(STATE) & STATE_TX_FULL != 0 {}
         self.write_reg(DATA, b as u32);
     }
+
+    /// Writes every byte, waiting as the transmit buffer frees (`embedded_io::Write::write_all` would check the
+    /// lengths its `write` returns, a panic path).
+    pub fn write_bytes(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.write_byte(b);
+        }
+    }
 }
 
 impl embedded_io::ErrorType for CmsdkUart {
@@ -153,7 +161,7 @@ impl embedded_io::ReadReady for CmsdkUart {
 
 impl embedded_io::Write for CmsdkUart {
     /// Waits for the first byte only, then writes while the transmit buffer takes bytes: the link's queue is
-    /// pumped without waiting for the host (`write_all` still writes everything).
+    /// pumped without waiting for the host ([`Self::write_bytes`] writes everything).
     fn write(&mut self, buf: &[u8]) -> Result<usize, Infallible> {
         let Some((&first, rest)) = buf.split_first() else { return Ok(0) };
         self.write_byte(first);

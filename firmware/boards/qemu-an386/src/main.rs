@@ -30,7 +30,6 @@ use cmsdk_uart::{CmsdkUart, Irq, UART0_BASE, UART1_BASE};
 use controller_core::protocol::{decode_to_controller, Frame, FRAME_MAX};
 use controller_core::{ControllerConfig, MAX_RULES, MAX_STATES};
 use cortex_m_rt::entry;
-use embedded_io::Write;
 use mrsfd_drivers::app::FirmwareController;
 use mrsfd_drivers::control::{ControlTask, TaskConfig};
 use static_cell::StaticCell;
@@ -93,13 +92,15 @@ fn main() -> ! {
         fail()
     };
     let config = TaskConfig { budget_cycles: PERIOD_CYCLES / 10 * 9, adc_max_polls: 1 };
-    let app = APP.init(App {
+    let Some(app) = APP.try_init(App {
         board: PilBoard::new(),
         task: ControlTask::new(config),
         ctl,
         rx: FrameBytes { buf: [0; FRAME_MAX + 1], len: 0 },
         out: [0; FRAME_MAX],
-    });
+    }) else {
+        fail()
+    };
     let App { board, task, ctl, rx, out } = app;
     let mut cost = CostStats::default();
     defmt::info!(
@@ -126,8 +127,8 @@ fn main() -> ! {
                     let n = controller_core::MaxController::encode_reply(&reply, out).unwrap_or(0);
                     let t1 = timer.now();
                     cost.record(StepTimer::instructions_between(t0, t1));
-                    let _ = uart.write_all(out.get(..n).unwrap_or_default());
-                    let _ = uart.write_all(&step_cost::cost_record(cost.last));
+                    uart.write_bytes(out.get(..n).unwrap_or_default());
+                    uart.write_bytes(&step_cost::cost_record(cost.last));
                     continue;
                 }
                 Err(_) => None,
@@ -138,8 +139,8 @@ fn main() -> ! {
         let t1 = timer.now();
         cost.record(StepTimer::instructions_between(t0, t1));
         board.watchdog.end_period();
-        let _ = uart.write_all(board.actuator_reply());
-        let _ = uart.write_all(&step_cost::cost_record(cost.last));
+        uart.write_bytes(board.actuator_reply());
+        uart.write_bytes(&step_cost::cost_record(cost.last));
         if cost.steps % 10_000 == 0 {
             let s = task.stats();
             defmt::info!(
