@@ -19,7 +19,6 @@
 //! full baud rate without the control step ever waiting for the UART.
 
 use core::convert::Infallible;
-use core::ptr::addr_of_mut;
 use cortex_m::peripheral::DWT;
 use embedded_hal_bus::spi::ExclusiveDevice;
 use heapless::spsc::{Consumer, Producer, Queue};
@@ -28,7 +27,7 @@ use mrsfd_drivers::board::{Board, BoardIo, CycleCounter, Watchdog};
 use mrsfd_drivers::coil::{CoilConfig, CoilDriver};
 use mrsfd_drivers::keyphasor::{CapturedShaft, KeyCapture, Keyphasor, SpeedEstimator};
 use stm32f4xx_hal::gpio::{Input, Output, PushPull, PA10, PB5, PB6, PC7};
-use stm32f4xx_hal::pac::{self, interrupt, TIM2, TIM3, USART2};
+use stm32f4xx_hal::pac::{self, TIM2, TIM3, USART2};
 use stm32f4xx_hal::prelude::*;
 use stm32f4xx_hal::rcc::Config;
 use stm32f4xx_hal::serial::{self, Rx, Tx};
@@ -95,12 +94,18 @@ impl CycleCounter for Cycles {
     }
 }
 
-/// Bytes waiting to go out on USART2: the control step fills it, USART2's interrupt empties it.
-static mut TX_BYTES: Queue<u8, 256> = Queue::new();
-/// Bytes received on USART2: USART2's interrupt fills it, the control step empties it.
-static mut RX_BYTES: Queue<u8, 128> = Queue::new();
-/// The interrupt's ends of both queues: written once in `Nucleo::init`, before USART2's interrupt is unmasked.
-static mut ISR_ENDS: Option<(Consumer<'static, u8>, Producer<'static, u8>)> = None;
+/// The link's two byte queues: the control step fills `tx` and empties `rx`, USART2's interrupt the other ends.
+/// The application owns them (RTIC's `init` locals, `'static`); [`Nucleo::init`] splits them.
+pub struct LinkQueues {
+    pub tx: Queue<u8, 256>,
+    pub rx: Queue<u8, 128>,
+}
+
+impl LinkQueues {
+    pub const fn new() -> Self {
+        LinkQueues { tx: Queue::new(), rx: Queue::new() }
+    }
+}
 
 fn usart2() -> &'static pac::usart1::RegisterBlock {
     // SAFETY: the register block of USART2; its users (the port below and USART2's interrupt) touch disjoint
@@ -108,28 +113,34 @@ fn usart2() -> &'static pac::usart1::RegisterBlock {
     unsafe { &*USART2::ptr() }
 }
 
-/// USART2 received a byte or can take one: move bytes between the data register and the queues.
-#[interrupt]
-fn USART2() {
-    // SAFETY: after init wrote ISR_ENDS (before this interrupt was unmasked) only this handler uses it.
-    let Some((tx, rx)) = (unsafe { (*addr_of_mut!(ISR_ENDS)).as_mut() }) else { return };
-    let u = usart2();
-    let sr = u.sr().read();
-    if sr.rxne().bit_is_set() || sr.ore().bit_is_set() {
-        // reading DR after SR clears RXNE and ORE; a full queue drops the byte (the frame's CRC shows it)
-        let _ = rx.enqueue(u.dr().read().dr().bits() as u8);
-    }
-    if sr.txe().bit_is_set() && u.cr1().read().txeie().bit_is_set() {
-        match tx.dequeue() {
-            Some(b) => {
-                u.dr().write(|w| w.dr().set(u16::from(b)));
-            }
-            // nothing left: stop the TXE interrupt, unless the control step queued a byte meanwhile
-            None => cortex_m::interrupt::free(|_| {
-                if tx.peek().is_none() {
-                    u.cr1().modify(|_, w| w.txeie().clear_bit());
+/// USART2's interrupt's ends of the link queues.
+pub struct UsartIsr {
+    tx: Consumer<'static, u8>,
+    rx: Producer<'static, u8>,
+}
+
+impl UsartIsr {
+    /// USART2 received a byte or can take one: move bytes between the data register and the queues.
+    pub fn serve(&mut self) {
+        let (tx, rx) = (&mut self.tx, &mut self.rx);
+        let u = usart2();
+        let sr = u.sr().read();
+        if sr.rxne().bit_is_set() || sr.ore().bit_is_set() {
+            // reading DR after SR clears RXNE and ORE; a full queue drops the byte (the frame's CRC shows it)
+            let _ = rx.enqueue(u.dr().read().dr().bits() as u8);
+        }
+        if sr.txe().bit_is_set() && u.cr1().read().txeie().bit_is_set() {
+            match tx.dequeue() {
+                Some(b) => {
+                    u.dr().write(|w| w.dr().set(u16::from(b)));
                 }
-            }),
+                // nothing left: stop the TXE interrupt, unless the control step queued a byte meanwhile
+                None => cortex_m::interrupt::free(|_| {
+                    if tx.peek().is_none() {
+                        u.cr1().modify(|_, w| w.txeie().clear_bit());
+                    }
+                }),
+            }
         }
     }
 }
@@ -207,12 +218,14 @@ pub struct Nucleo {
 
 impl Nucleo {
     /// `min_speed_rad_s`: keyphasor speeds below it read as stopped.
+    /// Returns the board and USART2's interrupt's side of the link, `queues` split between them.
     pub fn init(
         dp: pac::Peripherals,
         mut cp: cortex_m::Peripherals,
         control_hz: u32,
         min_speed_rad_s: f32,
-    ) -> Result<Self, InitError> {
+        queues: &'static mut LinkQueues,
+    ) -> Result<(Self, UsartIsr), InitError> {
         let mut rcc = dp.RCC.freeze(Config::hse(8.MHz()).bypass_hse_oscillator().sysclk(180.MHz()));
         let core_clock_hz = rcc.clocks.sysclk().raw();
         if core_clock_hz != 180_000_000 {
@@ -259,13 +272,8 @@ impl Nucleo {
             .serial((gpioa.pa2, gpioa.pa3), serial::Config::default().baudrate(921_600.bps()), &mut rcc)
             .map_err(|_| InitError::Serial)?;
         let pins = serial.split();
-        // SAFETY: init runs once, before USART2's interrupt is unmasked; from here on each queue end has one user.
-        let (tx, rx) = unsafe {
-            let (tx_in, tx_out) = (*addr_of_mut!(TX_BYTES)).split();
-            let (rx_in, rx_out) = (*addr_of_mut!(RX_BYTES)).split();
-            *addr_of_mut!(ISR_ENDS) = Some((tx_out, rx_in));
-            (tx_in, rx_out)
-        };
+        let (tx, tx_out) = queues.tx.split();
+        let (rx_in, rx) = queues.rx.split();
         usart2().cr1().modify(|_, w| w.rxneie().set_bit());
 
         let mut iwdg = IndependentWatchdog::new(dp.IWDG);
@@ -276,7 +284,7 @@ impl Nucleo {
         tick.start(control_hz.Hz()).map_err(|_| InitError::Timer)?;
         tick.listen(Event::Update);
 
-        Ok(Nucleo {
+        let board = Nucleo {
             adc,
             coil,
             shaft: CapturedShaft { capture, speed },
@@ -285,7 +293,8 @@ impl Nucleo {
             cycles: Cycles,
             tick,
             core_clock_hz,
-        })
+        };
+        Ok((board, UsartIsr { tx: tx_out, rx: rx_in }))
     }
 
     pub fn core_clock_hz_value(&self) -> u32 {

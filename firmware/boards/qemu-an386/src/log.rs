@@ -6,7 +6,7 @@
 //! firmware runs with interrupts masked) drops the inner message, and a host write error drops the bytes.
 //! Bytes are batched so that one message costs about one semihosting call, not one per field.
 
-use core::ptr::addr_of_mut;
+use core::cell::UnsafeCell;
 use core::sync::atomic::{AtomicBool, Ordering};
 use cortex_m_semihosting::hio::{self, HostStream};
 
@@ -48,12 +48,24 @@ struct State {
 }
 
 static TAKEN: AtomicBool = AtomicBool::new(false);
-/// Only touched between a successful `acquire` (TAKEN false -> true) and the matching `release`.
-static mut STATE: State = State { encoder: defmt::Encoder::new(), out: Output { host: None, buf: [0; BUF], len: 0 } };
 
+/// The logger's state, only touched between a successful `acquire` (TAKEN false -> true) and the matching
+/// `release`.
+struct LoggerState(UnsafeCell<State>);
+
+// SAFETY: every access goes through `state()`, whose callers hold TAKEN; the firmware is single-threaded and never
+// logs from an interrupt.
+unsafe impl Sync for LoggerState {}
+
+static STATE: LoggerState = LoggerState(UnsafeCell::new(State {
+    encoder: defmt::Encoder::new(),
+    out: Output { host: None, buf: [0; BUF], len: 0 },
+}));
+
+#[allow(clippy::mut_from_ref)] // exclusive by the TAKEN protocol, see LoggerState
 fn state() -> &'static mut State {
     // SAFETY: callers hold TAKEN (see `acquire`), so there is exactly one live reference at a time.
-    unsafe { &mut *addr_of_mut!(STATE) }
+    unsafe { &mut *STATE.0.get() }
 }
 
 #[defmt::global_logger]
