@@ -33,6 +33,9 @@ pub const WATCHDOG_PERIODS: u32 = 10;
 #[derive(Default)]
 pub struct PlantSensors {
     frame: Option<SensorFrame>,
+    /// Test builds (feature `overrun-test`): the next this many conversions each take 1.5 control periods.
+    #[cfg(feature = "overrun-test")]
+    pub slow_conversions: u32,
 }
 
 impl Adc for PlantSensors {
@@ -41,6 +44,11 @@ impl Adc for PlantSensors {
     }
 
     fn read(&mut self, _max_polls: u32) -> Result<Sample, SampleError> {
+        #[cfg(feature = "overrun-test")]
+        if self.slow_conversions > 0 {
+            self.slow_conversions -= 1;
+            burn_cycles(crate::PERIOD_CYCLES * 3 / 2);
+        }
         let f = self.frame.as_ref().ok_or(SampleError::Missing)?;
         Ok(Sample { probes_m: f.probes_m, coil_current_a: f.coil_current_a })
     }
@@ -165,6 +173,13 @@ impl PeriodWatchdog {
             cortex_m::peripheral::SCB::sys_reset();
         }
     }
+}
+
+/// Spins for `cycles` SysTick ticks (below 2^24): a step that overruns its period, for the overrun test.
+#[cfg(feature = "overrun-test")]
+fn burn_cycles(cycles: u32) {
+    let start = SYST::get_current();
+    while start.wrapping_sub(SYST::get_current()) & RELOAD < cycles {}
 }
 
 /// SysTick (24 bits, counting down at [`SYSCLK_HZ`]) extended to a wrapping 32-bit up-counter: exact while it is

@@ -28,17 +28,22 @@ mod vectors;
 use board::{PilBoard, SYSCLK_HZ};
 use cmsdk_uart::{CmsdkUart, Irq, UART0_BASE, UART1_BASE};
 use controller_core::protocol::{decode_to_controller, Frame, FRAME_MAX};
-use controller_core::{ControllerConfig, MAX_RULES, MAX_STATES};
+use controller_core::{ControllerConfig, Reply, MAX_RULES, MAX_STATES};
 use cortex_m_rt::entry;
 use mrsfd_drivers::app::FirmwareController;
 use mrsfd_drivers::control::{ControlTask, TaskConfig};
+use mrsfd_drivers::link::BoardCounters;
 use static_cell::StaticCell;
 use step_cost::{CostStats, StepTimer};
 
 /// Link baud rate (QEMU ignores it; the NUCLEO's USART2 runs at this rate).
 const LINK_BAUD: u32 = 921_600;
 /// The control period the built-in design was discretised for, in the board's cycles.
-const PERIOD_CYCLES: u32 = SYSCLK_HZ / 10_000;
+pub(crate) const PERIOD_CYCLES: u32 = SYSCLK_HZ / 10_000;
+/// Test builds (feature `overrun-test`): a UART0 frame of these three bytes and a count `n` makes the next `n`
+/// periods overrun (their conversions take 1.5 periods); it is answered with the cost record alone.
+#[cfg(feature = "overrun-test")]
+const SLOW_COMMAND: &[u8] = b"OVR";
 
 /// The bytes of one frame on UART0, up to its terminator.
 struct FrameBytes {
@@ -118,12 +123,25 @@ fn main() -> ! {
         };
         let t0 = timer.now();
         let Some(bytes) = rx.push(byte) else { continue };
+        #[cfg(feature = "overrun-test")]
+        if let Some((&n, SLOW_COMMAND)) = bytes.split_last() {
+            board.sensors.slow_conversions = u32::from(n);
+            uart.write_bytes(&step_cost::cost_record(0));
+            continue;
+        }
         let period = match decode_to_controller(bytes) {
             Ok(Frame::Sensor(f)) => Some(f),
             // Not a sensor frame: the controller answers it (config, design, status) or refuses it and notes the
             // decode fault, as its own receiver would; a refused frame leaves the period without its measurement.
             _ => match ctl.ctl.handle_bytes(bytes) {
-                Ok(reply) => {
+                Ok(mut reply) => {
+                    // the board's counters, as the link's status reply carries them
+                    if let Reply::Status(st) = &mut reply {
+                        let s = task.stats();
+                        let counters =
+                            BoardCounters { periods: s.steps, overruns: s.overruns, tx_dropped: s.tx_dropped };
+                        st.counters = ctl.link.counters(counters);
+                    }
                     let n = controller_core::MaxController::encode_reply(&reply, out).unwrap_or(0);
                     let t1 = timer.now();
                     cost.record(StepTimer::instructions_between(t0, t1));
@@ -138,9 +156,10 @@ fn main() -> ! {
         task.step(board, ctl);
         let t1 = timer.now();
         cost.record(StepTimer::instructions_between(t0, t1));
-        board.watchdog.end_period();
         uart.write_bytes(board.actuator_reply());
         uart.write_bytes(&step_cost::cost_record(cost.last));
+        // after the period's answer is out: a reset by the watchdog rule loses no reply the host waits for
+        board.watchdog.end_period();
         if cost.steps % 10_000 == 0 {
             let s = task.stats();
             defmt::info!(
