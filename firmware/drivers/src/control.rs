@@ -113,12 +113,17 @@ impl<const N: usize> TxQueue<N> {
         if frame.len() > N - self.len {
             return false;
         }
-        for &b in frame {
-            if let Some(slot) = self.buf.get_mut((self.head + self.len) % N) {
-                *slot = b;
-                self.len += 1;
-            }
+        // two block copies (up to the ring's end, then from its start) rather than a byte loop: a telemetry
+        // frame is queued every tenth period
+        let tail = (self.head + self.len) % N;
+        let (first, rest) = frame.split_at(frame.len().min(N - tail));
+        if let Some(dst) = self.buf.get_mut(tail..tail + first.len()) {
+            dst.copy_from_slice(first);
         }
+        if let Some(dst) = self.buf.get_mut(..rest.len()) {
+            dst.copy_from_slice(rest);
+        }
+        self.len += frame.len();
         true
     }
 
