@@ -146,7 +146,7 @@ impl embedded_io::WriteReady for LinkPort {
     }
 }
 
-/// QEMU models no independent watchdog on this board, so the firmware keeps the NUCLEO's rule itself:
+/// The firmware uses no hardware watchdog on this board; it keeps the NUCLEO's rule itself:
 /// [`WATCHDOG_PERIODS`] periods in a row without a feed reset the MCU (QEMU reboots the image: the controller
 /// comes up in start-up at the safe current, as the NUCLEO does with its bridge disabled).
 #[derive(Default)]
