@@ -7,6 +7,7 @@
 //! uncontrolled host run from the same settled plant) plus the firmware's instructions per control step.
 
 pub mod qemu;
+pub mod stimulus;
 pub mod transport;
 
 use std::path::Path;

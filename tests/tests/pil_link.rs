@@ -17,9 +17,7 @@
 use pil::qemu;
 
 use controller_core::law::{LawGains, LawKind};
-use controller_core::protocol::{
-    decode_actuator, encode_config, encode_sensor, ConfigFrame, ConfigOp, SensorFrame, FRAME_MAX,
-};
+use controller_core::protocol::{decode_actuator, encode_config, encode_sensor, ConfigFrame, ConfigOp, FRAME_MAX};
 use controller_core::supervisor::SupervisorConfig;
 use controller_core::{ControllerConfig, MaxController, Reply};
 use std::path::Path;
@@ -43,15 +41,6 @@ fn host_reply(ctl: &mut Ctl, frame: &[u8]) -> Vec<u8> {
     out[..n].to_vec()
 }
 
-/// A small deterministic generator for probe noise (the same sequence on every run).
-struct Lcg(u64);
-impl Lcg {
-    fn next_unit(&mut self) -> f32 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        ((self.0 >> 40) as f32 / (1u64 << 24) as f32) - 0.5
-    }
-}
-
 #[test]
 fn firmware_in_qemu_answers_like_the_host_controller() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("repo root").to_path_buf();
@@ -67,17 +56,9 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
     let mut host = host_controller();
     let timeout = Duration::from_secs(20);
 
-    // the built-in rig at 1180 rpm, settled open loop at the start current; the frames below drive it closed loop
-    let spec = rotor::spec::RotorSpec::default();
-    let scn = pil::transport::compare_scenario(spec, 1180.0, 0.1, 7, 0.2).expect("scenario");
-    let prep = scn.prepare().expect("settled plant");
-    let mut plant = prep.plant.clone();
-    let period_s = scn.settings.control_period_s;
-    let substeps = scn.settings.plant_substeps;
-    let mut actuator = host_sim::sil::actuator::Actuator::new(scn.settings.actuator, scn.settings.plant_mu_f_pa_s, 0.0)
-        .expect("actuator");
+    // the built-in rig at 1180 rpm, settled open loop; the frames below drive it closed loop
+    let mut rotor = pil::stimulus::SettledRotor::builtin(1180.0, 7).expect("settled rotor");
     let mut seq = 0u32;
-    let mut rng = Lcg(7);
     let mut compared = 0usize;
     let mut steps = Vec::new();
     let mut saw_running = false;
@@ -100,23 +81,7 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
         let mut current_a = 0.0f32;
         for k in 0..300u32 {
             seq = seq.wrapping_add(1);
-            // the plant follows the coil current the controllers commanded (the coil and fluid lags of the rig)
-            let step = actuator.step(f64::from(current_a), period_s);
-            for _ in 0..substeps {
-                plant.advance(period_s / substeps as f64, step.viscosity_pa_s).expect("plant step");
-            }
-            let t = plant.time_s();
-            let (d, j) = (plant.disc_xy_m(), plant.damper_xy_m());
-            let noise = 0.5e-6;
-            let mut probe = |v: f64| v as f32 + noise * rng.next_unit();
-            let frame = SensorFrame {
-                seq,
-                time_us: (t * 1e6).round() as u64,
-                probes_m: [probe(d[0]), probe(d[1]), probe(j[0]), probe(j[1])],
-                coil_current_a: step.coil_current_a as f32,
-                speed_rad_s: plant.speed_rad_s() as f32,
-                keyphasor_phase_rad: plant.spin_angle_rad().rem_euclid(std::f64::consts::TAU) as f32,
-            };
+            let frame = rotor.next_frame(seq, current_a).expect("plant step");
             let mut buf = [0u8; FRAME_MAX];
             let n = encode_sensor(&frame, &mut buf).unwrap();
             let mut bytes = buf[..n].to_vec();

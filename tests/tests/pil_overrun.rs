@@ -11,11 +11,12 @@
 //! Needs `qemu-system-arm` and the `thumbv7em-none-eabihf` rustup target (`cargo xtask test` installs both).
 
 use controller_core::protocol::{
-    decode_actuator, decode_status_reply, encode_sensor, encode_status_query, ActuatorFrame, LinkCounters, SensorFrame,
-    StatusQuery, FRAME_MAX,
+    decode_actuator, decode_status_reply, encode_sensor, encode_status_query, ActuatorFrame, LinkCounters, StatusQuery,
+    FRAME_MAX,
 };
 use controller_core::supervisor::{Mode, SupervisorConfig};
 use pil::qemu::{self, QemuLink};
+use pil::stimulus::SettledRotor;
 use std::path::Path;
 use std::time::Duration;
 
@@ -23,29 +24,20 @@ const TIMEOUT: Duration = Duration::from_secs(20);
 /// One control period of the built-in design in QEMU's instructions (`-icount shift=0`: 1 ns each).
 const PERIOD_INSTRUCTIONS: u32 = 100_000;
 
-/// The sensor side: a rotor whirling at 1180 rpm with a 120 um disc orbit, one frame per 100 us period.
+/// The sensor side: the built-in rig's full rotor at 1180 rpm driven by the firmware's commands, one frame per
+/// 100 us period.
 struct Plant {
     seq: u32,
-    /// The coil current: the last command (the supervisor checks that the coil follows it).
+    /// The coil command in force (the last answer's).
     current_a: f32,
+    rotor: SettledRotor,
 }
 
 impl Plant {
     /// One period; returns the firmware's answer and the step's instructions.
     fn step(&mut self, link: &mut QemuLink) -> (ActuatorFrame, u32) {
         self.seq += 1;
-        let t = f64::from(self.seq) * 100e-6;
-        let speed = 1180.0 * std::f64::consts::TAU / 60.0;
-        let phase = (speed * t) % std::f64::consts::TAU;
-        let (c, s) = (phase.cos() as f32, phase.sin() as f32);
-        let frame = SensorFrame {
-            seq: self.seq,
-            time_us: (t * 1e6).round() as u64,
-            probes_m: [120e-6 * c, 120e-6 * s, 45e-6 * c, 45e-6 * s],
-            coil_current_a: self.current_a,
-            speed_rad_s: speed as f32,
-            keyphasor_phase_rad: phase as f32,
-        };
+        let frame = self.rotor.next_frame(self.seq, self.current_a).expect("plant step");
         let mut buf = [0u8; FRAME_MAX];
         let n = encode_sensor(&frame, &mut buf).unwrap();
         let mut reply = Vec::new();
@@ -76,7 +68,7 @@ fn overruns_are_counted_and_ten_in_a_row_reset_the_board() {
     let elf = qemu::build_firmware(&root, "qemu-an386", &["overrun-test"], None).expect("firmware build");
     let log = std::env::temp_dir().join(format!("pil-overrun-{}.defmt", std::process::id()));
     let mut link = QemuLink::spawn(&elf, &log).expect("QEMU starts");
-    let mut plant = Plant { seq: 0, current_a: 0.0 };
+    let mut plant = Plant { seq: 0, current_a: 0.0, rotor: SettledRotor::builtin(1180.0, 7).expect("settled rotor") };
 
     let mut last = None;
     for _ in 0..250 {
