@@ -1,6 +1,9 @@
 //! Tidy CSV: the time series of `simulate` and of the SIL traces share the column names and units (`time_s`,
 //! `speed_rpm`, `disc_x_um`, ...), carry the law as a column, and the values agree with each other (radius from
-//! x and y); the unbalance CSV is long format with the location as a column.
+//! x and y); the unbalance CSV is long format with the location as a column. Beyond the tables: the run-up's 1x
+//! tracking against its envelope (a circular synchronous orbit's 1x amplitude is its radius) and its phase through
+//! the critical speed; the steady spectrum's running-speed line against the orbit radius; the fault campaign's CSVs
+//! and supervisor timelines against its JSON.
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -79,4 +82,88 @@ fn time_series_share_names_units_and_carry_the_law() {
     let c: f64 = ru[0][col(&hu, "damper_c_ns_m")].parse().unwrap();
     assert!((c - 17.857516359758787).abs() < 1e-9, "{c}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn num(s: &str) -> f64 {
+    s.parse().unwrap_or_else(|_| panic!("not a number: {s}"))
+}
+
+#[test]
+fn runup_tracking_and_spectrum_agree_with_the_orbit() {
+    let dir = std::env::temp_dir().join(format!("host-sim-outputs-{}", std::process::id()));
+    let d = dir.to_str().unwrap();
+    host_sim(&["runup", "--from-rpm", "1000", "--to-rpm", "1600", "--rate-rpm-s", "300", "--out", &format!("{d}/ru")]);
+    // the uncontrolled rotor: 1x amplitude per revolution = its per-revolution max radius (isotropic, circular)
+    let (h, rows) = read(&dir.join("ru/runup_1x.csv"));
+    let (law, rpm, amp, lag) =
+        (col(&h, "law"), col(&h, "speed_rpm"), col(&h, "amplitude_um"), col(&h, "phase_lag_deg"));
+    let none: Vec<&Vec<String>> = rows.iter().filter(|r| r[law] == "none").collect();
+    assert!(none.len() > 30, "{} revolutions", none.len());
+    let (hs, summary) = read(&dir.join("ru/runup.csv"));
+    let s0 = summary.iter().find(|r| r[col(&hs, "law")] == "none").expect("none row");
+    let (peak_um, peak_rpm) = (num(&s0[col(&hs, "peak_radius_um")]), num(&s0[col(&hs, "peak_speed_rpm")]));
+    let (best, at) =
+        none.iter().map(|r| (num(&r[amp]), num(&r[rpm]))).fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a });
+    assert!((best - peak_um).abs() < 0.03 * peak_um, "1x peak {best} um vs envelope peak {peak_um} um");
+    assert!((at - peak_rpm).abs() < 30.0, "1x peak at {at} rpm vs envelope at {peak_rpm} rpm");
+    // through the critical speed the lag rises by about 90 degrees or more (a lightly damped mode: towards 180)
+    // (the zero of the angle is the trace's first sample, so only the change is physical: unwrapped)
+    let lags: Vec<f64> = none.iter().map(|r| num(&r[lag])).collect();
+    let change: f64 = lags.windows(2).map(|w| (w[1] - w[0] + 540.0).rem_euclid(360.0) - 180.0).sum();
+    assert!(change > 60.0 && change < 180.0, "phase lag change {change} deg through the critical speed");
+
+    host_sim(&["compare", "--laws", "limit", "--duration-s", "1", "--out", &format!("{d}/cmp")]);
+    let (h, rows) = read(&dir.join("cmp/spectrum.csv"));
+    let (law, hz, a) = (col(&h, "law"), col(&h, "frequency_hz"), col(&h, "disc_x_um"));
+    let cmp: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("cmp/compare.json")).unwrap()).unwrap();
+    for name in ["none", "limit"] {
+        let line: Vec<(f64, f64)> = rows.iter().filter(|r| r[law] == name).map(|r| (num(&r[hz]), num(&r[a]))).collect();
+        let (f, peak) = line.iter().copied().fold((0.0, 0.0), |m, b| if b.1 > m.1 { b } else { m });
+        // 1000 rpm is 16.67 Hz; the x amplitude of the (near-circular) orbit is its mean radius
+        assert!((f - 1000.0 / 60.0).abs() < 1.0, "{name}: spectrum peak at {f} Hz");
+        let row = cmp["rows"].as_array().unwrap().iter().find(|r| r["law"] == name).unwrap();
+        let mean = row["radius_um"]["mean"].as_f64().unwrap();
+        assert!((peak - mean).abs() < 0.05 * mean, "{name}: 1x line {peak} um vs mean radius {mean} um");
+    }
+    assert!(dir.join("cmp/observer_limit.png").is_file() && !dir.join("cmp/observer_none.png").exists());
+}
+
+#[test]
+fn fault_campaign_files_match_its_json() {
+    let dir = std::env::temp_dir().join(format!("host-sim-fault-files-{}", std::process::id()));
+    let d = format!("{}/f", dir.to_str().unwrap());
+    host_sim(&["faults", "--classes", "probe-dropout,channel-swap-from-boot", "--out", &d]);
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("f/faults.json")).unwrap()).unwrap();
+    let (h, rows) = read(&dir.join("f/faults.csv"));
+    let jrows = json["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), jrows.len());
+    for (r, j) in rows.iter().zip(jrows) {
+        assert_eq!(r[col(&h, "fault")], j["fault"].as_str().unwrap());
+        assert_eq!(r[col(&h, "seen")], j["seen"].as_str().unwrap());
+        assert_eq!(num(&r[col(&h, "law_with_fault_periods")]), j["law_with_fault_periods"].as_f64().unwrap());
+    }
+    let (he, eps) = read(&dir.join("f/episodes.csv"));
+    assert_eq!(eps.len(), json["episodes"].as_array().unwrap().len());
+    // the dropout's episodes flag the jump; the timeline shows the safe current and Fault while each lasts
+    assert!(eps
+        .iter()
+        .filter(|e| e[col(&he, "fault")] == "probe-dropout")
+        .all(|e| e[col(&he, "flags")].contains("probe-jump")));
+    let (ht, tl) = read(&dir.join("f/timeline_channel-swap-from-boot.csv"));
+    let (mode, flags) = (col(&ht, "mode_code"), col(&ht, "fault_flags"));
+    let period_s = json["control_period_s"].as_f64().unwrap();
+    let swap_end =
+        (json["episodes"].as_array().unwrap().iter().find(|e| e["fault"] == "channel-swap-from-boot").unwrap()["len"])
+            .as_u64()
+            .unwrap() as usize;
+    assert!((swap_end as f64 * period_s) > 0.1);
+    // the law never ran while the swap lasted, and the cross-check said why
+    assert!(tl[..swap_end].iter().all(|r| num(&r[mode]) != 1.0));
+    assert!(tl[..swap_end].iter().any(|r| (num(&r[flags]) as u16) & (1 << 15) != 0));
+    assert!(tl[tl.len() - 1][mode] == "1", "running again at the end");
+    for class in ["none", "probe-dropout", "channel-swap-from-boot"] {
+        assert!(dir.join(format!("f/timeline_{class}.png")).is_file(), "{class}");
+    }
 }

@@ -664,13 +664,6 @@ pub fn write_csv_labelled(
             return Err(PlotError::RaggedColumns { name: name.to_string(), got: c.len(), expected: rows });
         }
     }
-    let quote = |v: &str| {
-        if v.contains([',', '"', '\n']) {
-            format!("\"{}\"", v.replace('"', "\"\""))
-        } else {
-            v.to_string()
-        }
-    };
     let prefix: String = labels.iter().map(|(_, v)| format!("{},", quote(v))).collect();
     let mut out = String::with_capacity(rows * (columns.len() * 12 + prefix.len()) + 64);
     let names: Vec<&str> = labels.iter().map(|(n, _)| *n).chain(header.iter().copied()).collect();
@@ -684,6 +677,30 @@ pub fn write_csv_labelled(
             }
             out.push_str(&format!("{}", c[r]));
         }
+        out.push('\n');
+    }
+    write_text(path, &out)
+}
+
+/// A CSV field: quoted when it holds a comma, a quote or a newline.
+fn quote(v: &str) -> String {
+    if v.contains([',', '"', '\n']) {
+        format!("\"{}\"", v.replace('"', "\"\""))
+    } else {
+        v.to_string()
+    }
+}
+
+/// A table of text cells as CSV (rows of a summary: names, verdicts and numbers formatted by the caller), every row
+/// as long as the header.
+pub fn write_table_csv(path: &Path, header: &[&str], rows: &[Vec<String>]) -> Result<(), PlotError> {
+    let mut out = header.join(",");
+    out.push('\n');
+    for (i, r) in rows.iter().enumerate() {
+        if r.len() != header.len() {
+            return Err(PlotError::RaggedColumns { name: format!("row {i}"), got: r.len(), expected: header.len() });
+        }
+        out.push_str(&r.iter().map(|v| quote(v)).collect::<Vec<_>>().join(","));
         out.push('\n');
     }
     write_text(path, &out)

@@ -71,6 +71,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         let path = dir.join("faults.json");
         std::fs::write(&path, serde_json::to_string_pretty(&res)?)
             .with_context(|| format!("writing {}", path.display()))?;
+        res.write_outputs(dir).with_context(|| format!("writing the campaign's files to {}", dir.display()))?;
     }
     if let Some(dir) = &a.seed_corpus {
         let (files, bytes) = host_sim::faults::corpus::write_seed_corpus(&res, dir)

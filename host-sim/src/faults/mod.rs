@@ -59,6 +59,7 @@
 
 pub mod corpus;
 pub mod inject;
+pub mod outputs;
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 
@@ -202,6 +203,9 @@ pub struct Campaign {
     /// Sampled link traffic `(request, reply)` of every class (not reported; seeds the fuzz corpora).
     #[serde(skip)]
     pub traffic: Vec<(Vec<u8>, Vec<u8>)>,
+    /// Each class's run period by period (`--out`'s timelines).
+    #[serde(skip)]
+    pub timelines: Vec<outputs::Timeline>,
 }
 
 /// The controller's answer in one period, as the host decoded it.
@@ -651,7 +655,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
     let start = (s.window_start_s / period).round() as u64;
     let gap = (s.episode_gap_s / period).round() as u64;
     let sup = SupervisorConfig { i_max_a: scn.settings.actuator.i_max_a as f32, ..supervisor_config(&scn) };
-    type ClassResult = (FaultRow, Vec<Episode>, Vec<(Vec<u8>, Vec<u8>)>);
+    type ClassResult = (FaultRow, Vec<Episode>, Vec<(Vec<u8>, Vec<u8>)>, outputs::Timeline);
     let results: Vec<Result<ClassResult, SilError>> = s
         .classes
         .par_iter()
@@ -721,17 +725,29 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
                     && cmd.log.last().and_then(|p| p.mode) == Some(Mode::Running),
                 radius_um_max: cmd.log.iter().skip(start as usize).map(|p| p.radius_m).fold(0.0, f64::max) * 1e6,
             };
-            Ok((row, judged, std::mem::take(&mut cmd.traffic)))
+            let n = cmd.log.len().min(run.trace.len());
+            let timeline = outputs::Timeline {
+                class: class.name(),
+                time_s: (0..n).map(|k| k as f64 * period).collect(),
+                radius_um: cmd.log[..n].iter().map(|p| p.radius_m * 1e6).collect(),
+                command_a: run.trace.command_a[..n].to_vec(),
+                mode_code: cmd.log[..n].iter().map(|p| p.mode.map_or(f64::NAN, |m| f64::from(m as u8))).collect(),
+                fault_flags: cmd.log[..n].iter().map(|p| p.faults.0).collect(),
+                episodes_s: episodes.iter().map(|&(s0, l)| (s0 as f64 * period, (s0 + l) as f64 * period)).collect(),
+            };
+            Ok((row, judged, std::mem::take(&mut cmd.traffic), timeline))
         })
         .collect();
     let mut rows = Vec::new();
     let mut episodes = Vec::new();
     let mut traffic = Vec::new();
+    let mut timelines = Vec::new();
     for r in results {
-        let (row, e, t) = r?;
+        let (row, e, t, tl) = r?;
         rows.push(row);
         episodes.extend(e);
         traffic.extend(t);
+        timelines.push(tl);
     }
     // recovered also means the orbit is back: within 5 % of the no-fault run's at the end
     if let Some(r0) = rows.iter().find(|r| r.fault == FaultClass::None.name()).map(|r| r.radius_end_um) {
@@ -753,6 +769,7 @@ pub fn run_campaign(s: &CampaignSettings) -> Result<Campaign, SilError> {
         episodes,
         design: scn.design.summary.clone(),
         traffic,
+        timelines,
     })
 }
 

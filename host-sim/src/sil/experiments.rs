@@ -16,7 +16,7 @@ use super::table::{
     SteadyWindow,
 };
 use super::SilError;
-use plots::{line_chart, orbit_plot, write_text, Chart, PlotError, Series};
+use plots::{line_chart, orbit_plot, stacked_charts, write_table_csv, write_text, Chart, Mark, PlotError, Series};
 use rotor::spec::RotorSpec;
 
 /// The fixed currents of the sweep (A).
@@ -250,6 +250,13 @@ impl CompareResult {
             .map(|(row, run)| write_case(dir, &row.law, run, none, &self.steady_window))
             .collect::<Result<Vec<()>, PlotError>>()?;
         write_summary(dir, &self.rows, &self.sweep_labels)?;
+        // the spectra of the laws and the two baselines (the sweep's constant currents would crowd them)
+        let spectra: Vec<(&str, &LoopRun)> = items
+            .iter()
+            .filter(|(r, _)| !self.sweep_labels.contains(&r.law))
+            .map(|(r, run)| (r.law.as_str(), *run))
+            .collect();
+        super::plots::write_spectra(dir, &spectra, &self.steady_window)?;
         let json = serde_json::to_string_pretty(self)
             .map_err(|e| PlotError::Io { path: "compare.json".into(), msg: e.to_string() })?;
         write_text(&dir.join("compare.json"), &json)
@@ -474,6 +481,16 @@ impl RobustnessResult {
             }
             orbit_plot(&dir.join(format!("orbit_{}.png", slug(&row.law))), &chart)?;
         }
+        // every row of every alpha, the parameter and alpha as columns
+        let mut csv = format!("parameter,alpha,law,{}\n", CompareRow::CSV_COLUMNS.join(","));
+        let param = format!("{:?}", self.param).to_lowercase();
+        for a in &self.results {
+            for r in &a.rows {
+                let v: Vec<String> = r.values().iter().map(|x| x.to_string()).collect();
+                csv.push_str(&format!("{param},{},{},{}\n", a.alpha, r.law, v.join(",")));
+            }
+        }
+        write_text(&dir.join("robustness.csv"), &csv)?;
         let json = serde_json::to_string_pretty(self)
             .map_err(|e| PlotError::Io { path: "robustness.json".into(), msg: e.to_string() })?;
         write_text(&dir.join("robustness.json"), &json)
@@ -590,6 +607,33 @@ pub fn runup(scn: &Scenario, ramp_start_s: f64, progress: bool) -> Result<RunupR
 }
 
 impl RunupResult {
+    /// 1x tracking through the ramp: the synchronous amplitude and phase lag per revolution against speed, every
+    /// law (`runup_1x.png`, stacked amplitude over phase) and as tidy CSV (`runup_1x.csv`).
+    fn write_one_x(&self, dir: &Path) -> Result<(), PlotError> {
+        let mut amp = Chart::new("Run-up, 1x tracking: synchronous amplitude", "speed (rpm)", "1x amplitude (um)");
+        let mut phase =
+            Chart::new("1x phase lag behind the spin angle", "speed (rpm)", "phase lag (deg)").y_range(0.0, 360.0);
+        let mut csv = String::from("law,speed_rpm,amplitude_um,phase_lag_deg\n");
+        for (i, (row, run)) in self.rows.iter().zip(&self.runs).enumerate() {
+            let ramp: Vec<super::tracking::OneX> = super::tracking::one_x_per_revolution(&run.trace)
+                .into_iter()
+                .filter(|o| o.speed_rpm >= self.from_rpm.min(self.to_rpm) - 1.0)
+                .collect();
+            for o in &ramp {
+                csv.push_str(&format!("{},{},{},{}\n", row.law, o.speed_rpm, o.amplitude_um, o.phase_lag_deg));
+            }
+            let rpm: Vec<f64> = ramp.iter().map(|o| o.speed_rpm).collect();
+            amp.push(
+                Series::line(row.law.clone(), rpm.clone(), ramp.iter().map(|o| o.amplitude_um).collect()).with_color(i),
+            );
+            phase.push(
+                Series::points(row.law.clone(), rpm, ramp.iter().map(|o| o.phase_lag_deg).collect()).with_color(i),
+            );
+        }
+        stacked_charts(&dir.join("runup_1x.png"), &[amp, phase], &[1, 1])?;
+        write_text(&dir.join("runup_1x.csv"), &csv)
+    }
+
     pub fn table(&self) -> String {
         let mut s = format!(
             "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s, each law settled closed loop at the start speed; rows over \
@@ -629,7 +673,48 @@ impl RunupResult {
             chart.push(Series::line(format!("{} ({:.1} J)", row.law, row.coil_energy_j), rpm, r));
             write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &[("law", &row.law)], &run.trace)?;
         }
+        if let Some(none) = self.rows.first() {
+            // the uncontrolled run's peak is where this ramp crosses the critical speed
+            chart = chart.mark(Mark::VLine {
+                x: none.peak_speed_rpm,
+                label: format!("I = 0 peak {:.0} rpm", none.peak_speed_rpm),
+                color: None,
+            });
+        }
         line_chart(&dir.join("runup_amplitude.png"), &chart)?;
+        self.write_one_x(dir)?;
+        let rows: Vec<Vec<String>> = self
+            .rows
+            .iter()
+            .map(|r| {
+                vec![
+                    r.law.clone(),
+                    format!("{}", self.from_rpm),
+                    format!("{}", self.to_rpm),
+                    format!("{}", self.rate_rpm_s),
+                    format!("{:.4}", r.peak_radius_um),
+                    format!("{:.2}", r.peak_speed_rpm),
+                    format!("{:.3}", r.peak_reduction_pct),
+                    format!("{:.5}", r.mean_coil_power_w),
+                    format!("{:.4}", r.coil_energy_j),
+                ]
+            })
+            .collect();
+        write_table_csv(
+            &dir.join("runup.csv"),
+            &[
+                "law",
+                "from_rpm",
+                "to_rpm",
+                "rate_rpm_s",
+                "peak_radius_um",
+                "peak_speed_rpm",
+                "peak_reduction_pct",
+                "mean_coil_power_w",
+                "coil_energy_j",
+            ],
+            &rows,
+        )?;
         let json = serde_json::to_string_pretty(self)
             .map_err(|e| PlotError::Io { path: "runup.json".into(), msg: e.to_string() })?;
         write_text(&dir.join("runup.json"), &json)

@@ -25,6 +25,7 @@ pub mod sensors;
 pub mod stats;
 pub mod step;
 pub mod table;
+pub mod tracking;
 pub mod transport;
 
 /// A bad SIL setting or a failure of the loop.

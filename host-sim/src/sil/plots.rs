@@ -6,7 +6,10 @@ use std::path::Path;
 
 use super::run::{LoopRun, Trace};
 use super::table::{CompareRow, SteadyWindow};
-use plots::{bar_chart, line_chart, orbit_plot, write_csv_labelled, write_text, BarChart, Chart, PlotError, Series};
+use plots::{
+    bar_chart, line_chart, orbit_plot, stacked_charts, write_csv_labelled, write_text, BarChart, Chart, PlotError,
+    Series,
+};
 
 /// File-name-safe form of a label.
 pub fn slug(label: &str) -> String {
@@ -94,6 +97,7 @@ pub fn write_case(
         .with(Series::dashed("command", run.trace.time_s.clone(), run.trace.command_a.clone()))
         .with(Series::line("coil", run.trace.time_s.clone(), run.trace.coil_current_a.clone()));
     line_chart(&dir.join(format!("current_{s}.png")), &current)?;
+    write_observer(dir, label, &run.trace)?;
     // seconds of switching fill the whole-run plot: the last two revolutions show the switching itself
     let t = &run.trace.time_s;
     let (Some(&end), Some(&w)) = (t.last(), run.trace.speed_rad_s.last()) else { return Ok(()) };
@@ -104,6 +108,53 @@ pub fn write_case(
         .with(Series::dashed("command", pick(t), pick(&run.trace.command_a)))
         .with(Series::line("coil", pick(t), pick(&run.trace.coil_current_a)));
     line_chart(&dir.join(format!("current_zoom_{s}.png")), &zoom)
+}
+
+/// The observer's disc radius against the plant's, over the whole run and the last two revolutions (a controller
+/// that reports no estimate - the host-side rows - has no such plot).
+fn write_observer(dir: &Path, label: &str, trace: &Trace) -> Result<(), PlotError> {
+    let est: Vec<f64> = trace.radius_est_m.iter().map(|r| r * 1e6).collect();
+    if !est.iter().any(|r| r.is_finite()) {
+        return Ok(());
+    }
+    let t = &trace.time_s;
+    let truth = radius_um(trace);
+    let (Some(&end), Some(&w)) = (t.last(), trace.speed_rad_s.last()) else { return Ok(()) };
+    let from = if w > 0.0 { end - 2.0 * std::f64::consts::TAU / w } else { t[0] };
+    let last: Vec<usize> = (0..t.len()).filter(|&i| t[i] >= from).collect();
+    let pick = |v: &[f64]| last.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let whole = Chart::new(format!("Observer: disc radius, estimate vs plant: {label}"), "time (s)", "radius (um)")
+        .with(Series::line("plant", t.clone(), truth.clone()))
+        .with(Series::dashed("observer", t.clone(), est.clone()));
+    let zoom = Chart::new("Last 2 revolutions", "time (s)", "radius (um)")
+        .with(Series::line("plant", pick(t), pick(&truth)))
+        .with(Series::dashed("observer", pick(t), pick(&est)));
+    stacked_charts(&dir.join(format!("observer_{}.png", slug(label))), &[whole, zoom], &[1, 1]).map(|_| ())
+}
+
+/// Amplitude spectra of the disc-x probe over the steady window, every run on one chart (log amplitude) up to ten
+/// times the running speed, and the same as tidy CSV (`law, frequency_hz, disc_x_um`).
+pub fn write_spectra(dir: &Path, runs: &[(&str, &LoopRun)], window: &SteadyWindow) -> Result<(), PlotError> {
+    let mut chart = Chart::new("Disc x spectrum, steady window", "frequency (Hz)", "amplitude (um)").log_y();
+    let mut csv = String::from("law,frequency_hz,disc_x_um\n");
+    for (i, (label, run)) in runs.iter().enumerate() {
+        let tr = &run.trace;
+        let Some(&w) = tr.speed_rad_s.last() else { continue };
+        let max_hz = 10.0 * w / std::f64::consts::TAU;
+        let (hz, amp) = super::tracking::amplitude_spectrum(&tr.time_s, &tr.disc_x_m, window.from_s, max_hz);
+        let um: Vec<f64> = amp.iter().map(|a| (a * 1e6).max(1e-6)).collect();
+        for (f, a) in hz.iter().zip(&um) {
+            csv.push_str(&format!("{label},{f},{a}\n"));
+        }
+        if !hz.is_empty() {
+            chart.push(Series::line(*label, hz, um).with_color(i));
+        }
+    }
+    if chart.series.is_empty() {
+        return Ok(());
+    }
+    line_chart(&dir.join("spectrum.png"), &chart)?;
+    write_text(&dir.join("spectrum.csv"), &csv)
 }
 
 /// Summary bar chart (max and mean radius per law), the amplitude-vs-power chart with the fixed-current curve, and
