@@ -183,6 +183,9 @@ pub struct Controller<const N: usize, const R: usize> {
     config_seq: Option<u32>,
     /// What became of the last `Apply` frame: result, its `seq`, the refused field.
     last_config: (ConfigResult, u32, &'static str),
+    /// With `signed-config`: the pre-shared key once required, and the last accepted frame's timestamp.
+    #[cfg(feature = "signed-config")]
+    config_key: Option<([u8; mrsfd_protocol::signing::KEY_LEN], Option<u64>)>,
     rx: FrameReceiver,
     /// The design in force (all zero: built by [`Self::new`] without one).
     fingerprint: Fingerprint,
@@ -231,6 +234,8 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             last_reply: None,
             config_seq: None,
             last_config: (ConfigResult::None, 0, ""),
+            #[cfg(feature = "signed-config")]
+            config_key: None,
             rx: FrameReceiver::new(),
             fingerprint: [0; crate::protocol::FINGERPRINT_LEN],
             probes: None,
@@ -325,6 +330,10 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         fresh.seq = self.seq;
         fresh.config_seq = self.config_seq;
         fresh.last_config = self.last_config;
+        #[cfg(feature = "signed-config")]
+        {
+            fresh.config_key = self.config_key;
+        }
         *self = fresh;
         Ok(())
     }
@@ -446,17 +455,19 @@ impl<const N: usize, const R: usize> Controller<N, R> {
                 ..self.cfg
             };
             let fresh = self.config_seq.is_none_or(|last| (1..=u32::MAX / 2).contains(&c.seq.wrapping_sub(last)));
-            let result = match new_cfg.validate() {
-                Ok(()) if fresh => {
+            let result = match (self.authentic(c), new_cfg.validate()) {
+                (Err(field), _) => (ConfigResult::Unauthenticated, field),
+                (Ok(()), Ok(())) if fresh => {
                     self.cfg = new_cfg;
                     self.sup.cfg.safe_current_a = c.safe_current_a;
                     self.laws = LawSet::new(&c.gains, self.cfg.map, self.laws.fuzzy.ts, self.cfg.schedule);
                     self.config_seq = Some(c.seq);
                     self.sup.restart_recovery();
+                    self.accept_auth(c);
                     (ConfigResult::Applied, "")
                 }
-                Ok(()) => (ConfigResult::Replayed, ""),
-                Err(e) => (ConfigResult::Invalid, e.field),
+                (Ok(()), Ok(())) => (ConfigResult::Replayed, ""),
+                (Ok(()), Err(e)) => (ConfigResult::Invalid, e.field),
             };
             if result.0 != ConfigResult::Applied {
                 self.sup.note(Faults::CONFIG);
@@ -465,6 +476,42 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         }
         self.config_frame()
     }
+
+    /// From now on, `Apply` frames must be signed under `key` ([`crate::signing`]) with growing
+    /// timestamps; unsigned, forged and replayed ones are refused as [`ConfigResult::Unauthenticated`]. A board
+    /// calls this at start-up with its build's key, before the link is served.
+    #[cfg(feature = "signed-config")]
+    pub fn require_signed_config(&mut self, key: [u8; mrsfd_protocol::signing::KEY_LEN]) {
+        self.config_key = Some((key, None));
+    }
+
+    /// `Ok` when no signature is required or `c` carries a valid one; else the refused field's name.
+    #[cfg(feature = "signed-config")]
+    fn authentic(&self, c: &ConfigFrame) -> Result<(), &'static str> {
+        use mrsfd_protocol::signing::{verify, AuthError};
+        let Some((key, last)) = &self.config_key else { return Ok(()) };
+        match verify(key, c, *last) {
+            Ok(_) => Ok(()),
+            Err(AuthError::Signature) => Err("auth.signature"),
+            Err(AuthError::Timestamp) => Err("auth.timestamp"),
+        }
+    }
+
+    #[cfg(not(feature = "signed-config"))]
+    fn authentic(&self, _: &ConfigFrame) -> Result<(), &'static str> {
+        Ok(())
+    }
+
+    /// An applied frame's timestamp becomes the one the next must exceed.
+    #[cfg(feature = "signed-config")]
+    fn accept_auth(&mut self, c: &ConfigFrame) {
+        if let Some((_, last)) = &mut self.config_key {
+            *last = Some(c.auth.timestamp);
+        }
+    }
+
+    #[cfg(not(feature = "signed-config"))]
+    fn accept_auth(&mut self, _: &ConfigFrame) {}
 
     /// The status: mode, latched fault cause, law, design, configuration results. The link counters stay zero:
     /// they belong to the board (see `mrsfd-drivers`' link), which fills them in before sending.
@@ -511,6 +558,7 @@ impl<const N: usize, const R: usize> Controller<N, R> {
             law: self.cfg.law,
             gains: self.cfg.gains,
             safe_current_a: self.sup.cfg.safe_current_a,
+            auth: Default::default(),
         }
     }
 
@@ -849,6 +897,7 @@ mod tests {
             law: LawKind::SlidingMode,
             gains: LawGains { smc_boundary_m: 1e-5, ..LawGains::default() },
             safe_current_a: 0.8,
+            auth: Default::default(),
         };
         let n = encode_config(&good, &mut buf).unwrap();
         match ctl.handle_bytes(&buf[..n]).unwrap() {
@@ -887,6 +936,7 @@ mod tests {
             law: LawKind::SlidingMode,
             gains: LawGains::default(),
             safe_current_a: safe,
+            auth: Default::default(),
         };
         ctl.configure(&apply(5, 1.0));
         let s = ctl.status(&q);
@@ -921,6 +971,7 @@ mod tests {
             law,
             gains: LawGains::default(),
             safe_current_a: safe,
+            auth: Default::default(),
         };
         // a safe current below the build's floor (0 A: an undamped "safe" state) is refused; so is a passive
         // current above I_max

@@ -38,6 +38,9 @@ pub mod liveness;
 pub mod model;
 #[cfg(test)]
 mod numerics;
+/// Signatures of config frames (feature `signed-config`).
+#[cfg(feature = "signed-config")]
+pub use mrsfd_protocol::signing;
 /// The frames (the `mrsfd-protocol` crate's wire layer, shared with the firmware and the host tools).
 pub use mrsfd_protocol::wire as protocol;
 pub mod supervisor;

@@ -42,6 +42,7 @@ fn frames_are_lossless_sil_equals_calling_the_core_directly() {
             law: kind,
             gains: scn.gains,
             safe_current_a: SupervisorConfig::default().safe_current_a,
+            auth: Default::default(),
         });
         let a = run_loop(&mut prep.plant.clone(), &mut linked, &scn.settings, 0.0).unwrap();
         let b = run_loop(&mut prep.plant.clone(), &mut direct, &scn.settings, 0.0).unwrap();

@@ -296,6 +296,7 @@ impl Board {
             law: LawKind::Passive,
             gains: LawGains::default(),
             safe_current_a: 1.0,
+            auth: Default::default(),
         };
         let bytes = encoded(|b| protocol::encode_config(&hello, b))?;
         self.request(&bytes, "a config hello", ANSWER_TIMEOUT, Some(Duration::from_millis(500)), |f| match f {
@@ -316,7 +317,7 @@ impl Board {
         let before = self.status(FIRST_CONTACT)?;
         // the controller takes a config frame only if its seq follows the last applied one
         let seq = if before.config_applied { before.config_seq.wrapping_add(1) } else { 1 };
-        let frame = ConfigFrame { seq, op: ConfigOp::Apply, law, gains, safe_current_a };
+        let frame = ConfigFrame { seq, op: ConfigOp::Apply, law, gains, safe_current_a, auth: Default::default() };
         let bytes = encoded(|b| protocol::encode_config(&frame, b))?;
         // not resent: a repeated apply would be refused as a replay
         self.request(&bytes, "the config frame", ANSWER_TIMEOUT, None, |f| match f {
@@ -337,6 +338,11 @@ impl Board {
             ConfigResult::Invalid => bail!(
                 "refused by the controller: invalid `{}` (the controller's own limits, e.g. the safe current \
                  within its floor and I_max, the passive current <= I_max)",
+                field_name(&after.refused_field)
+            ),
+            ConfigResult::Unauthenticated => bail!(
+                "refused by the controller: it requires signed config frames (`{}`: missing or wrong signature, or \
+                 a timestamp that does not grow); this tool does not sign",
                 field_name(&after.refused_field)
             ),
             ConfigResult::None => bail!("the board reports no config frame"),
@@ -456,6 +462,9 @@ impl fmt::Display for StatusText<'_> {
             ConfigResult::Replayed => format!("seq {} refused (replay)", s.last_config_seq),
             ConfigResult::Invalid => {
                 format!("seq {} refused (invalid `{}`)", s.last_config_seq, field_name(&s.refused_field))
+            }
+            ConfigResult::Unauthenticated => {
+                format!("seq {} refused (not authentic: `{}`)", s.last_config_seq, field_name(&s.refused_field))
             }
         };
         writeln!(f, "last config     {last}")?;

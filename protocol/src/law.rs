@@ -152,6 +152,15 @@ impl Default for LawGains {
     }
 }
 
+/// `Ok` when `value` is finite, not negative and at most `max`; else an error naming `field` with `expected`.
+fn at_most(field: &'static str, value: f32, max: f32, expected: &'static str) -> Result<(), ParamError> {
+    check_non_negative(field, value)?;
+    if value > max {
+        return Err(ParamError { field, expected });
+    }
+    Ok(())
+}
+
 /// Largest accepted limit setpoint, m: far beyond any squeeze-film clearance, so only a unit mistake hits it.
 pub const LIMIT_R_SET_MAX_M: f32 = 0.01;
 /// Largest accepted limit gain: with the one-revolution delay of the envelope the loop is unstable well before it.
@@ -160,20 +169,25 @@ pub const LIMIT_GAIN_MAX: f32 = 4.0;
 impl LawGains {
     /// Checks signs and finiteness of every gain; names the first bad field.
     pub fn validate(&self) -> Result<(), ParamError> {
-        check_non_negative("fl_k1", self.fl_k1)?;
-        check_non_negative("fl_k2", self.fl_k2)?;
-        check_non_negative("fl_r_c_m", self.fl_r_c_m)?;
+        // Upper ends: far beyond any useful setting, so that only a unit or sign mistake (or a hostile frame) hits
+        // them, and every product the laws form stays finite in f32.
+        at_most("fl_k1", self.fl_k1, 1.0e9, "0..=1e9 1/s^2 (a natural frequency beyond any sampled loop's)")?;
+        at_most("fl_k2", self.fl_k2, 1.0e5, "0..=1e5 1/s")?;
+        at_most("fl_r_c_m", self.fl_r_c_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
         check_positive("fl_q_min", self.fl_q_min)?;
-        check_non_negative("smc_k", self.smc_k)?;
-        check_non_negative("smc_eta", self.smc_eta)?;
-        check_non_negative("smc_r_c_m", self.smc_r_c_m)?;
-        check_non_negative("smc_boundary_m", self.smc_boundary_m)?;
-        check_non_negative("fuzzy_k", self.fuzzy_k)?;
-        check_non_negative("fuzzy_r_c_m", self.fuzzy_r_c_m)?;
+        at_most("fl_q_min", self.fl_q_min, 1.0e6, "> 0 and <= 1e6")?;
+        at_most("smc_k", self.smc_k, 1.0e4, "0..=1e4")?;
+        at_most("smc_eta", self.smc_eta, 1.0e6, "0..=1e6")?;
+        at_most("smc_r_c_m", self.smc_r_c_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
+        at_most("smc_boundary_m", self.smc_boundary_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
+        at_most("fuzzy_k", self.fuzzy_k, 1.0e4, "0..=1e4")?;
+        at_most("fuzzy_r_c_m", self.fuzzy_r_c_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
         check_positive("y_q_min", self.y_q_min)?;
+        at_most("y_q_min", self.y_q_min, 1.0e6, "> 0 and <= 1e6")?;
+        // the upper end of the passive current is the actuator's I_max, checked where it is known
         check_non_negative("passive_current_a", self.passive_current_a)?;
-        check_non_negative("onoff_low_m", self.onoff_low_m)?;
-        check_non_negative("onoff_high_m", self.onoff_high_m)?;
+        at_most("onoff_low_m", self.onoff_low_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
+        at_most("onoff_high_m", self.onoff_high_m, LIMIT_R_SET_MAX_M, "0..=0.01 m")?;
         if self.onoff_low_m > self.onoff_high_m {
             return Err(ParamError { field: "onoff_low_m", expected: "<= onoff_high_m" });
         }
@@ -190,6 +204,7 @@ impl LawGains {
             return Err(ParamError { field: "limit_release_gain", expected: "<= limit_attack_gain" });
         }
         check_positive("limit_base_viscosity_pa_s", self.limit_base_viscosity_pa_s)?;
+        at_most("limit_base_viscosity_pa_s", self.limit_base_viscosity_pa_s, 100.0, "> 0 and <= 100 Pa s")?;
         Ok(())
     }
 }

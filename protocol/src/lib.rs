@@ -14,6 +14,8 @@ use postcard::experimental::max_size::MaxSize;
 use serde::{Deserialize, Serialize};
 
 pub mod law;
+#[cfg(feature = "signing")]
+pub mod signing;
 pub mod wire;
 
 pub use law::{LawGains, LawKind};
@@ -184,5 +186,45 @@ mod tests {
             assert_eq!(Faults::NAMES.iter().filter(|(_, n)| n == name).count(), 1, "{name}");
         }
         assert_eq!(Faults(0b101).names().collect::<std::vec::Vec<_>>(), ["non-finite", "speed-range"]);
+    }
+
+    /// Every gain has an upper end: just above it the field is named, at it the gains pass, and NaN or a negative
+    /// value is refused too.
+    #[test]
+    fn every_gain_is_bounded_above_and_named() {
+        type Set = fn(&mut LawGains, f32);
+        let cases: [(&str, f32, Set); 16] = [
+            ("fl_k1", 1.0e9, |g, v| g.fl_k1 = v),
+            ("fl_k2", 1.0e5, |g, v| g.fl_k2 = v),
+            ("fl_r_c_m", 0.01, |g, v| g.fl_r_c_m = v),
+            ("fl_q_min", 1.0e6, |g, v| g.fl_q_min = v),
+            ("smc_k", 1.0e4, |g, v| g.smc_k = v),
+            ("smc_eta", 1.0e6, |g, v| g.smc_eta = v),
+            ("smc_r_c_m", 0.01, |g, v| g.smc_r_c_m = v),
+            ("smc_boundary_m", 0.01, |g, v| g.smc_boundary_m = v),
+            ("fuzzy_k", 1.0e4, |g, v| g.fuzzy_k = v),
+            ("fuzzy_r_c_m", 0.01, |g, v| g.fuzzy_r_c_m = v),
+            ("y_q_min", 1.0e6, |g, v| g.y_q_min = v),
+            ("onoff_high_m", 0.01, |g, v| g.onoff_high_m = v),
+            ("limit_r_set_m", 0.01, |g, v| g.limit_r_set_m = v),
+            ("limit_attack_gain", 4.0, |g, v| g.limit_attack_gain = v),
+            ("limit_base_viscosity_pa_s", 100.0, |g, v| g.limit_base_viscosity_pa_s = v),
+            ("passive_current_a", f32::INFINITY, |g, v| g.passive_current_a = v),
+        ];
+        assert!(LawGains::default().validate().is_ok());
+        for (field, max, set) in cases {
+            let mut g = LawGains::default();
+            if max.is_finite() {
+                set(&mut g, max);
+                assert!(g.validate().is_ok(), "{field} at its maximum {max}");
+                set(&mut g, max * 1.01);
+                assert_eq!(g.validate().unwrap_err().field, field, "{field} above {max}");
+            }
+            for bad in [f32::NAN, -1.0, f32::INFINITY] {
+                let mut g = LawGains::default();
+                set(&mut g, bad);
+                assert_eq!(g.validate().unwrap_err().field, field, "{field} = {bad}");
+            }
+        }
     }
 }

@@ -145,6 +145,20 @@ pub struct ConfigFrame {
     pub gains: LawGains,
     /// Current applied on any fault, A.
     pub safe_current_a: f32,
+    /// Authentication trailer (all zero when unsigned; see [`crate::signing`]).
+    pub auth: ConfigAuth,
+}
+
+/// The signature trailer of a config frame, after MAVLink 2's: the sender's link id, a 48-bit timestamp that must
+/// grow from frame to frame, and the first 6 bytes of SHA-256 over the pre-shared key and the frame with these 6
+/// bytes zeroed. A controller built to require it refuses unsigned, forged and replayed frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ConfigAuth {
+    pub link_id: u8,
+    /// Microseconds on the sender's clock (any epoch), below 2^48.
+    pub timestamp: u64,
+    pub signature: [u8; 6],
 }
 
 /// Telemetry decimation of the boards' host link: one actuator frame out of this many control periods goes out
@@ -251,6 +265,9 @@ pub enum ConfigResult {
     Replayed = 2,
     /// Refused: a value out of range (`StatusReply::refused_field` names it).
     Invalid = 3,
+    /// Refused: the controller requires signed config frames and this one's signature is missing, wrong, or its
+    /// timestamp does not grow (`refused_field` says which: `auth.signature` or `auth.timestamp`).
+    Unauthenticated = 4,
 }
 
 /// Length of the refused field's name in a status reply, bytes (zero padded, truncated).
@@ -664,6 +681,7 @@ mod tests {
             law: LawKind::Fuzzy,
             gains: LawGains::default(),
             safe_current_a: 1.0,
+            auth: Default::default(),
         }
     }
 
@@ -675,8 +693,8 @@ mod tests {
         assert_eq!((SCHEMA_KEY, PROTOCOL_VERSION), (PINNED_KEY, PINNED_VERSION), "{SCHEMA_KEY:02x?}");
     }
 
-    const PINNED_KEY: [u8; 8] = [0xef, 0xe1, 0x34, 0xb1, 0x0b, 0xfe, 0x9b, 0xfd];
-    const PINNED_VERSION: u8 = 24;
+    const PINNED_KEY: [u8; 8] = [0x3c, 0x79, 0x0d, 0xbc, 0xa6, 0x6a, 0x1c, 0x9c];
+    const PINNED_VERSION: u8 = 184;
 
     /// The key sees a field's type, its name and the field order, not just the byte layout.
     #[test]

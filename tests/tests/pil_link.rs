@@ -71,6 +71,7 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
             law,
             gains: LawGains::default(),
             safe_current_a: SupervisorConfig::default().safe_current_a,
+            auth: Default::default(),
         };
         let mut buf = [0u8; FRAME_MAX];
         let n = encode_config(&cfg, &mut buf).unwrap();

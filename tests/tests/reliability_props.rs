@@ -231,7 +231,7 @@ proptest! {
                     }
                 }
                 Op::Config { law, gains, safe_current_a } => {
-                    let cf = ConfigFrame { seq: 1, op: ConfigOp::Apply, law: LawKind::ALL[law], gains: gains_of(&gains), safe_current_a };
+                    let cf = ConfigFrame { seq: 1, op: ConfigOp::Apply, law: LawKind::ALL[law], gains: gains_of(&gains), safe_current_a, auth: Default::default() };
                     let answer = c.configure(&cf);
                     let now = ControllerConfig { law: answer.law, gains: answer.gains, ..*c.config() };
                     prop_assert!(now.validate().is_ok(), "an invalid configuration was taken: {:?}", answer);

@@ -134,6 +134,16 @@ pub fn test(args: &TestArgs) -> Result<()> {
     step("controller-core for the MCU (thumbv7em-none-eabihf, with and without defmt)");
     run(cargo().args(["build", "-p", "controller-core", "--release", "--target", THUMB]))?;
     run(cargo().args(["build", "-p", "controller-core", "--release", "--target", THUMB, "--features", "defmt"]))?;
+    run(cargo().args([
+        "build",
+        "-p",
+        "controller-core",
+        "--release",
+        "--target",
+        THUMB,
+        "--features",
+        "signed-config",
+    ]))?;
 
     if !args.quick {
         // `size --panic-sites` disassembles the images to prove no panic is reachable from the control interrupt.

@@ -147,6 +147,7 @@ fuzz_target!(|data: &[u8]| {
                     law: LawKind::ALL[usize::from(inp.byte()) % LawKind::ALL.len()],
                     gains: gains(&mut inp),
                     safe_current_a: if inp.byte() & 1 == 0 { inp.f32() } else { 1.0 },
+                    auth: Default::default(),
                 };
                 let bytes = encoded(FRAME_MAX, |b| encode_config(&cf, b));
                 if let Ok(r) = c.handle_bytes(&bytes) {

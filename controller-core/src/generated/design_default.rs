@@ -4,11 +4,11 @@
 #![cfg_attr(rustfmt, rustfmt::skip)]
 
 /// First 16 bytes of the SHA-256 of the protocol schema key, the canonical rig and the design settings.
-pub const FINGERPRINT: [u8; 16] = [0x42, 0x36, 0xd1, 0x75, 0x73, 0xce, 0x09, 0x14, 0x86, 0x44, 0x4d, 0x56, 0xdd, 0x8c, 0xe3, 0xf5];
+pub const FINGERPRINT: [u8; 16] = [0x06, 0xf9, 0xa8, 0xea, 0x34, 0x6f, 0x25, 0x06, 0x5e, 0x9d, 0x35, 0x26, 0x32, 0x11, 0xf2, 0x38];
 
 /// `design.json` of the built-in design.
 pub const SUMMARY_JSON: &str = r#"{
-  "fingerprint": "4236d17573ce091486444d56dd8ce3f5",
+  "fingerprint": "06f9a8ea346f25065e9d35263211f238",
   "states": 10,
   "retained_freq_hz": [
     21.347950608486236,

@@ -590,11 +590,15 @@ mod tests {
             Ad7606::new(FakeSpi { codes, orbit: Some(0) }, Pin, Busy { polls_high: busy }, Ad7606Config::default())
                 .unwrap()
         };
-        // passive at 1 A: the fake's current sense reads 1 A, so the actuator check sees a coil that follows
+        // passive at 1 A: the fake's current sense reads 1 A, so the actuator check sees a coil that follows; the
+        // fake's orbit is no trajectory of the model, so the cross-check (which would rightly refuse it) is off:
+        // this test is about the counters and the dead ADC
+        let base = crate::app::controller_config(&Ad7606Config::default(), ControllerConfig::default());
         let cfg = ControllerConfig {
             law: LawKind::Passive,
             gains: LawGains { passive_current_a: 1.0, ..LawGains::default() },
-            ..crate::app::controller_config(&Ad7606Config::default(), ControllerConfig::default())
+            supervisor: controller_core::supervisor::SupervisorConfig { cross_check_ratio_max: 0.0, ..base.supervisor },
+            ..base
         };
         let mut c = CoreController::new(MaxController::builtin(cfg).unwrap());
         let sup = c.ctl.config().supervisor;

@@ -156,6 +156,7 @@ mod tests {
             law: LawKind::SlidingMode,
             gains: Default::default(),
             safe_current_a: 1.0,
+            auth: Default::default(),
         };
         let (c, k) = encoded(|b| encode_config(&apply, b));
         link.receive(&mut ctl, &c[..k]);

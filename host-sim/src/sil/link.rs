@@ -257,6 +257,7 @@ pub fn config_frame_bytes(scn: &Scenario, law: LawKind) -> Result<Vec<u8>, SilEr
         law,
         gains: scn.gains,
         safe_current_a: scn.settings.actuator.safe_current_a as f32,
+        auth: Default::default(),
     };
     let mut buf = [0u8; FRAME_MAX];
     let n = encode_config(&cfg, &mut buf).map_err(|e| SilError::Transport(format!("config frame: {e:?}")))?;
