@@ -13,8 +13,8 @@
 //!   The reduced side is the exported discrete model *after rounding to f32*, so the metric also covers the export.
 
 use crate::reduce::{design, DesignOptions, ReduceError, ReducedDesign, ResidualCorrection};
-use crate::rotor::{LinearRotor, RotorError};
 use nalgebra::{Complex, DMatrix};
+use rotor::analysis::{LinearError, LinearRotor};
 use std::f64::consts::PI;
 
 /// Fidelity targets of the reduction.
@@ -28,7 +28,7 @@ pub const MAX_STATES: usize = 16;
 #[derive(Debug, thiserror::Error)]
 pub enum FidelityError {
     #[error(transparent)]
-    Rotor(#[from] RotorError),
+    Rotor(#[from] LinearError),
     #[error(transparent)]
     Reduce(#[from] ReduceError),
     #[error(transparent)]
@@ -109,9 +109,15 @@ fn pairs() -> Vec<FrfPair> {
 }
 
 fn dof_of(rotor: &LinearRotor, pair: FrfPair) -> (usize, usize) {
-    let out = if pair.output == 0 { rotor.disc[pair.plane] } else { rotor.damper[pair.plane] };
-    let inp = if pair.input == 0 { rotor.damper[pair.plane] } else { rotor.unbalance[pair.plane] };
+    let out = if pair.output == 0 { rotor.disc_probe_dofs() } else { rotor.damper_dofs() }[pair.plane];
+    let inp = if pair.input == 0 { rotor.damper_dofs() } else { rotor.unbalance_dofs() }[pair.plane];
     (out, inp)
+}
+
+/// Force DOFs of the receptances, `[damper x, unbalance x, damper y, unbalance y]`.
+fn frf_inputs(rotor: &LinearRotor) -> [usize; 4] {
+    let ([jx, jy], [ux, uy]) = (rotor.damper_dofs(), rotor.unbalance_dofs());
+    [jx, ux, jy, uy]
 }
 
 impl FullReference {
@@ -127,7 +133,7 @@ impl FullReference {
         let n = ((options.band_hz[1] - options.band_hz[0]) / options.step_hz).round() as usize;
         let f_hz: Vec<f64> = (0..=n).map(|k| options.band_hz[0] + k as f64 * options.step_hz).collect();
         let pairs = pairs();
-        let inputs = [rotor.damper[0], rotor.unbalance[0], rotor.damper[1], rotor.unbalance[1]];
+        let inputs = frf_inputs(rotor);
         let outputs = rotor.probe_dofs();
         let mut frf = vec![Vec::with_capacity(f_hz.len()); pairs.len()];
         for &f in &f_hz {
@@ -139,7 +145,8 @@ impl FullReference {
                 frf[p].push(h[(ro, ci)]);
             }
         }
-        let u = rotor.unbalance_response(design_speed_rad_s, &rotor.disc)?;
+        let q = rotor.unbalance_response(design_speed_rad_s)?;
+        let u = rotor.disc_probe_dofs().map(|i| q[i]);
         Ok(FullReference {
             options: options.clone(),
             design_speed_rad_s,
@@ -253,7 +260,7 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
     }
 
     let mut frf_reduced = vec![Vec::with_capacity(full.f_hz.len()); full.pairs.len()];
-    let inputs = [rotor.damper[0], rotor.unbalance[0], rotor.damper[1], rotor.unbalance[1]];
+    let inputs = frf_inputs(rotor);
     let outputs = rotor.probe_dofs();
     let mut frf_err: f64 = 0.0;
     let mut worst = (String::new(), 0.0);
@@ -273,7 +280,7 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
 
     let a32 = f32_rounded(&d.a_d);
     let c32 = f32_rounded(&d.disc_pos);
-    let red = d.discrete_unbalance_response(&a32, &c32, rotor.unbalance_force(d.options.design_speed_rad_s));
+    let red = d.discrete_unbalance_response(&a32, &c32, rotor.unbalance_force_xy(d.options.design_speed_rad_s));
     let pf = orbit_points(full.orbit);
     let pr = orbit_points([red[0], red[1]]);
     let rmax = |p: &[[f64; 2]]| p.iter().map(|q| q[0].hypot(q[1])).fold(0.0, f64::max);
@@ -388,11 +395,11 @@ pub fn choose(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rotor::tests::chain_rotor;
+    use crate::testkit::small_rotor;
 
     #[test]
     fn complete_basis_has_zero_error_and_truncation_does_not() {
-        let rotor = chain_rotor(6);
+        let rotor = small_rotor();
         let opts = FidelityOptions { speeds_rpm: vec![0.0, 3000.0], band_hz: [0.0, 60.0], step_hz: 1.0 };
         let base = DesignOptions { design_speed_rad_s: 3000.0 * PI / 30.0, ..Default::default() };
         let full = FullReference::compute(&rotor, base.design_speed_rad_s, &opts).unwrap();

@@ -1,6 +1,6 @@
 //! Reduced model of the MRSFD rotor for the controller core.
 //!
-//! Full FE model (host-sim) at the design speed, with the damper linearised at the field-off viscosity
+//! Full FE model (the `rotor` crate's `LinearRotor`) at the design speed, with the damper linearised at the field-off viscosity
 //! -> pseudo-modal reduction (real undamped planar modes, damping and gyroscopics projected)
 //! -> state layout with unbalance disturbance states -> exact ZOH discretisation at the control period
 //! -> steady-state Kalman gain -> export as generated Rust for `controller-core` and as a postcard blob,
@@ -15,8 +15,9 @@ pub mod kalman;
 pub mod modes;
 pub mod plots;
 pub mod reduce;
-pub mod rotor;
 pub mod schedule;
+#[cfg(test)]
+mod testkit;
 pub mod zoh;
 
 use ::rotor::spec::{Num, RotorSpec};
@@ -28,14 +29,12 @@ pub const MAX_ELEMENTS: usize = 100;
 /// The field most likely at fault when the full model has fewer oscillatory modes than the reduction needs:
 /// the larger of the support damping and the damper's small-motion damping over-damps the rest.
 fn overdamping_hint(spec: &RotorSpec) -> String {
-    let b = &spec.bearings;
+    let (i, b) = spec.bearing_where(|b| b.cx_ns_m.max(b.cy_ns_m));
     let c0 = spec.sfd.small_motion_damping_ns_m(spec.sfd.mu_f_pa_s);
     if b.cx_ns_m.max(b.cy_ns_m) >= c0 {
         format!(
-            "the bearing damping over-damps the others; most likely `bearings.cx_ns_m` = {} / `bearings.cy_ns_m` = {} \
-             N s/m",
-            Num(b.cx_ns_m),
-            Num(b.cy_ns_m)
+            "the bearing damping over-damps the others; most likely {} N s/m",
+            spec.bearing_pair_text(i, ["cx_ns_m", "cy_ns_m"])
         )
     } else {
         format!(
@@ -50,7 +49,7 @@ fn overdamping_hint(spec: &RotorSpec) -> String {
 /// Everything one run of the generator computes for a rotor spec.
 #[derive(Debug, Clone)]
 pub struct Pipeline {
-    pub rotor: rotor::LinearRotor,
+    pub rotor: ::rotor::analysis::LinearRotor,
     pub full: fidelity::FullReference,
     pub design: reduce::ReducedDesign,
     pub report: fidelity::FidelityReport,
@@ -80,7 +79,8 @@ pub fn run(
             expected: format!("an integer in 1..={MAX_ELEMENTS} for the reduced-model generator"),
         });
     }
-    let rotor = rotor::LinearRotor::from_spec(spec)?;
+    // the damper enters at its small-motion damping at the field-off viscosity (its tangent at the centre)
+    let rotor = ::rotor::analysis::LinearRotor::new(spec, Some(spec.sfd.mu_f_pa_s))?;
     let base = options_for(spec);
     let full =
         fidelity::FullReference::compute(&rotor, base.design_speed_rad_s, &fidelity::FidelityOptions::default())?;

@@ -5,12 +5,12 @@
 //! - `time_response.png`: disc x from rest under the unbalance at the design speed, full linear FE model
 //!   (Newmark average acceleration, one control period per step) against the exported f32 discrete model.
 
-use crate::dense::BandLu;
 use crate::fidelity::{f32_rounded, FidelityReport, FullReference};
 use crate::reduce::ReducedDesign;
-use crate::rotor::LinearRotor;
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DVector;
 use plots::{bar_chart, line_chart, BarChart, Chart, PlotError, Series};
+use rotor::analysis::LinearRotor;
+use rotor::band_lu::BandLu;
 use std::path::Path;
 
 /// Probe displacements `[disc x, disc y, damper x, damper y]` from rest under the unbalance, full linear model:
@@ -18,36 +18,45 @@ use std::path::Path;
 /// mode at 100 us). One entry per step, starting with `t = 0`.
 pub fn full_time_response(rotor: &LinearRotor, spin_rad_s: f64, dt_s: f64, steps: usize) -> Vec<[f64; 4]> {
     let n = rotor.ndof();
-    let bw = rotor.bandwidth;
-    let cg = &rotor.c + &rotor.g * spin_rad_s;
+    let m = &rotor.model.m;
+    let mut cg = rotor.c.clone();
+    cg.axpy(spin_rad_s, &rotor.model.g).expect("C and G share the model's band");
     let a0 = 4.0 / (dt_s * dt_s);
     let a1 = 2.0 / dt_s;
-    let keff: DMatrix<f64> = &rotor.k + &rotor.m * a0 + &cg * a1;
-    let lu = BandLu::new(keff, bw, bw).expect("Newmark effective stiffness is regular");
+    let mut keff = rotor.model.k.clone();
+    keff.axpy(a0, m).expect("K and M share the model's band");
+    keff.axpy(a1, &cg).expect("K and C share the model's band");
+    // the plant's banded solver: the symmetric part of K_eff is positive definite, so no pivoting is needed
+    let mut lu = BandLu::factor(&keff).expect("Newmark effective stiffness is regular");
+    let (udofs, (_, mr, phase)) = (rotor.unbalance_dofs(), rotor.unbalance);
     let force = |t: f64| {
-        let mut f = DVector::zeros(n);
-        let fu = rotor.unbalance_kg_m * spin_rad_s * spin_rad_s;
-        let th = spin_rad_s * t + rotor.unbalance_phase_rad;
-        f[rotor.unbalance[0]] = fu * th.cos();
-        f[rotor.unbalance[1]] = fu * th.sin();
+        let mut f = vec![0.0; n];
+        let fu = mr * spin_rad_s * spin_rad_s;
+        let th = spin_rad_s * t + phase;
+        f[udofs[0]] = fu * th.cos();
+        f[udofs[1]] = fu * th.sin();
         f
     };
-    let mut q = DVector::zeros(n);
-    let mut v = DVector::zeros(n);
+    let mut q = vec![0.0; n];
+    let mut v = vec![0.0; n];
     // Initial acceleration from M a = f(0) (q = v = 0).
-    let mut a = rotor.m.clone().cholesky().expect("M is positive definite").solve(&force(0.0));
+    let mut a = BandLu::factor(m).and_then(|mut l| l.solve(&force(0.0))).expect("M is positive definite");
     let probes = rotor.probe_dofs();
     let mut out = Vec::with_capacity(steps + 1);
     out.push([0.0; 4]);
     for k in 1..=steps {
-        let rhs = force(k as f64 * dt_s) + &rotor.m * (&q * a0 + &v * (2.0 * a1) + &a) + &cg * (&q * a1 + &v);
-        let mut qn = rhs;
-        lu.solve_mut(&mut qn);
-        let vn = (&qn - &q) * a1 - &v;
-        let an = (&qn - &q) * a0 - &v * (2.0 * a1) - &a;
-        q = qn;
-        v = vn;
-        a = an;
+        let mut rhs = force(k as f64 * dt_s);
+        let mv: Vec<f64> = (0..n).map(|i| q[i] * a0 + v[i] * (2.0 * a1) + a[i]).collect();
+        let cv: Vec<f64> = (0..n).map(|i| q[i] * a1 + v[i]).collect();
+        m.mul_add(1.0, &mv, &mut rhs);
+        cg.mul_add(1.0, &cv, &mut rhs);
+        lu.solve_in_place(&mut rhs).expect("vector of the model's size");
+        for i in 0..n {
+            let vn = (rhs[i] - q[i]) * a1 - v[i];
+            a[i] = (rhs[i] - q[i]) * a0 - v[i] * (2.0 * a1) - a[i];
+            v[i] = vn;
+        }
+        q = rhs;
         out.push(probes.map(|d| q[d]));
     }
     out
@@ -59,7 +68,7 @@ pub fn reduced_time_response(rotor: &LinearRotor, d: &ReducedDesign, steps: usiz
     let c = f32_rounded(&d.disc_pos);
     let nst = d.states();
     let mut x = DVector::zeros(nst);
-    let f = rotor.unbalance_force(d.options.design_speed_rad_s);
+    let f = rotor.unbalance_force_xy(d.options.design_speed_rad_s);
     x[nst - 2] = f[0].re;
     x[nst - 1] = f[1].re;
     let mut out = Vec::with_capacity(steps + 1);

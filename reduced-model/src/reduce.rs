@@ -36,9 +36,9 @@
 
 use crate::kalman::{steady_state_filter, KalmanDesign, KalmanError};
 use crate::modes::{planar_modes, undamped_modes, Modes, ModesError};
-use crate::rotor::LinearRotor;
 use crate::zoh::zoh;
 use nalgebra::{Complex, DMatrix, DVector};
+use rotor::analysis::LinearRotor;
 
 /// Error of the reduction or the observer design.
 #[derive(Debug, thiserror::Error)]
@@ -210,7 +210,7 @@ pub struct ReducedDesign {
 /// Reduces `rotor` and designs the observer.
 pub fn design(rotor: &LinearRotor, opts: &DesignOptions) -> Result<ReducedDesign, ReduceError> {
     opts.validate(rotor.ndof())?;
-    let all = planar_modes(&rotor.m, &rotor.k, &rotor.planes)?;
+    let all = planar_modes(&rotor.dense.m, &rotor.dense.k, &rotor.planes())?;
     let (basis, omega, plane, is_mode) = ritz_basis(rotor, &all, opts.modes, opts.residual)?;
     let r = basis.ncols();
     let nst = 2 * r + 2;
@@ -232,16 +232,17 @@ pub fn design(rotor: &LinearRotor, opts: &DesignOptions) -> Result<ReducedDesign
     let w = DMatrix::from_diagonal(&DVector::from_vec(omega.clone()));
     let sw_inv = DMatrix::from_diagonal(&DVector::from_iterator(r, (0..r).map(|i| 1.0 / (scale[i] * omega[i]))));
 
-    let kr = basis.transpose() * &rotor.k * &basis;
-    let dr = basis.transpose() * (&rotor.c + &rotor.g * opts.design_speed_rad_s) * &basis;
+    let dm = &rotor.dense;
+    let kr = basis.transpose() * &dm.k * &basis;
+    let dr = basis.transpose() * (&dm.c + &dm.g * opts.design_speed_rad_s) * &basis;
     let col = |dofs: [usize; 2]| {
         let mut b = DMatrix::zeros(rotor.ndof(), 2);
         b[(dofs[0], 0)] = 1.0;
         b[(dofs[1], 1)] = 1.0;
         b
     };
-    let bf = basis.transpose() * col(rotor.damper);
-    let bu = basis.transpose() * col(rotor.unbalance);
+    let bf = basis.transpose() * col(rotor.damper_dofs());
+    let bu = basis.transpose() * col(rotor.unbalance_dofs());
 
     let mut a_c = DMatrix::zeros(nst, nst);
     a_c.view_mut((iz, iv), (r, r)).copy_from(&w);
@@ -265,13 +266,14 @@ pub fn design(rotor: &LinearRotor, opts: &DesignOptions) -> Result<ReducedDesign
         c
     };
     let c_meas = pos(&probe_dofs);
-    let disc_pos = pos(&rotor.disc);
-    let damper_pos = pos(&rotor.damper);
-    let disc_vel = vel(&rotor.disc);
-    let damper_vel = vel(&rotor.damper);
+    let (disc, damper) = (rotor.disc_probe_dofs(), rotor.damper_dofs());
+    let disc_pos = pos(&disc);
+    let damper_pos = pos(&damper);
+    let disc_vel = vel(&disc);
+    let damper_vel = vel(&damper);
     // q'' at the disc = Phi eta'' = Phi S W v'; v' with zero damper force is the v-row block of A.
-    let disc_acc = rows(&rotor.disc) * &s * &w * a_c.view((iv, 0), (r, nst));
-    let disc_acc_per_force = rows(&rotor.disc) * &bf;
+    let disc_acc = rows(&disc) * &s * &w * a_c.view((iv, 0), (r, nst));
+    let disc_acc_per_force = rows(&disc) * &bf;
 
     let (a_d, b_d) = zoh(&a_c, &b_c, opts.period_s);
 
@@ -319,8 +321,8 @@ fn ritz_basis(
 ) -> Result<Basis, ReduceError> {
     let force_dofs: Vec<[usize; 2]> = match residual {
         ResidualCorrection::None => vec![],
-        ResidualCorrection::Damper => vec![rotor.damper],
-        ResidualCorrection::DamperAndDisc => vec![rotor.damper, rotor.disc],
+        ResidualCorrection::Damper => vec![rotor.damper_dofs()],
+        ResidualCorrection::DamperAndDisc => vec![rotor.damper_dofs(), rotor.disc_probe_dofs()],
     };
     let mut cols = Vec::new();
     let mut omega = Vec::new();
@@ -335,8 +337,9 @@ fn ritz_basis(
     if force_dofs.is_empty() {
         return Ok((DMatrix::from_columns(&cols), omega, plane, is_mode));
     }
-    let kchol = rotor.k.clone().cholesky().ok_or(ReduceError::SingularStiffness)?;
-    for p in 0..rotor.planes.len() {
+    let (m, k) = (&rotor.dense.m, &rotor.dense.k);
+    let kchol = k.clone().cholesky().ok_or(ReduceError::SingularStiffness)?;
+    for p in 0..rotor.planes().len() {
         let mut v: Vec<DVector<f64>> = (0..n_modes).filter(|&i| all.plane[i] == p).map(|i| cols[i].clone()).collect();
         let n_kept = v.len();
         for dofs in &force_dofs {
@@ -344,13 +347,13 @@ fn ritz_basis(
             e[dofs[p]] = 1.0;
             let mut res = kchol.solve(&e);
             for phi in v.iter().take(n_kept) {
-                let w2 = phi.dot(&(&rotor.k * phi));
+                let w2 = phi.dot(&(k * phi));
                 res -= phi * (phi[dofs[p]] / w2);
             }
             v.push(res);
         }
         let vm = DMatrix::from_columns(&v);
-        let ritz = undamped_modes(&(vm.transpose() * &rotor.m * &vm), &(vm.transpose() * &rotor.k * &vm))?;
+        let ritz = undamped_modes(&(vm.transpose() * m * &vm), &(vm.transpose() * k * &vm))?;
         let shapes = &vm * &ritz.phi;
         // The first n_kept Ritz vectors are the retained modes (unchanged up to round-off); the rest are the
         // residual shapes made M- and K-orthogonal to them.
@@ -413,20 +416,21 @@ impl ReducedDesign {
     /// Damped frequencies (Hz) of the modal part of the exported continuous model (design speed), ascending.
     pub fn damped_frequencies_hz(&self) -> Vec<f64> {
         let m = 2 * self.dofs();
-        crate::rotor::damped_frequencies_hz(&self.a_c.view((0, 0), (m, m)).into_owned())
+        crate::dense::damped_frequencies_hz(&self.a_c.view((0, 0), (m, m)).into_owned())
     }
 
     /// Damped frequencies (Hz) of the same basis with `Omega G` re-projected at `spin_rad_s` (basis quality alone,
     /// without the frozen-gyroscopics error of the exported model).
     pub fn reprojected_frequencies_hz(&self, rotor: &LinearRotor, spin_rad_s: f64) -> Vec<f64> {
-        let dr = self.basis.transpose() * (&rotor.c + &rotor.g * spin_rad_s) * &self.basis;
-        let kr = self.basis.transpose() * &rotor.k * &self.basis;
+        let dm = &rotor.dense;
+        let dr = self.basis.transpose() * (&dm.c + &dm.g * spin_rad_s) * &self.basis;
+        let kr = self.basis.transpose() * &dm.k * &self.basis;
         let r = self.dofs();
         let mut a = DMatrix::zeros(2 * r, 2 * r);
         a.view_mut((0, r), (r, r)).fill_with_identity();
         a.view_mut((r, 0), (r, r)).copy_from(&(-kr));
         a.view_mut((r, r), (r, r)).copy_from(&(-dr));
-        crate::rotor::damped_frequencies_hz(&a)
+        crate::dense::damped_frequencies_hz(&a)
     }
 
     /// Steady synchronous response of the discrete model `a_d` (e.g. the f32-rounded export) to its own unbalance
@@ -457,18 +461,19 @@ impl ReducedDesign {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::rotor::tests::chain_rotor;
+    use crate::testkit::small_rotor;
 
     /// Keeping every mode, the pseudo-modal model is an exact change of coordinates: same FRF, same eigenvalues.
     #[test]
     fn all_modes_reproduce_the_full_model() {
-        let rotor = chain_rotor(6);
+        let rotor = small_rotor();
         let opts = DesignOptions { modes: rotor.ndof(), design_speed_rad_s: 300.0, ..Default::default() };
         let d = design(&rotor, &opts).unwrap();
-        assert_eq!(d.states(), 2 * 12 + 2);
+        assert_eq!(d.states(), 2 * rotor.ndof() + 2);
+        let inputs = [rotor.damper_dofs()[0], rotor.disc_probe_dofs()[1]];
         for &w in &[0.0, 50.0, 317.0, 700.0] {
-            let hf = rotor.receptance(w, 300.0, &[rotor.damper[0], rotor.disc[1]], &rotor.probe_dofs()).unwrap();
-            let hr = d.receptance(w, &[rotor.damper[0], rotor.disc[1]], &rotor.probe_dofs());
+            let hf = rotor.receptance(w, 300.0, &inputs, &rotor.probe_dofs()).unwrap();
+            let hr = d.receptance(w, &inputs, &rotor.probe_dofs());
             assert!((&hf - &hr).norm() < 1e-9 * hf.norm(), "w={w}: {hf} vs {hr}");
         }
         let ff = rotor.damped_frequencies_hz(300.0).unwrap();
@@ -478,8 +483,9 @@ mod tests {
         }
         // Unbalance steady state of the discrete model equals the full continuous solution (ZOH is exact for the
         // rotating force because the rotation generator is part of A).
-        let full = rotor.unbalance_response(300.0, &rotor.probe_dofs()).unwrap();
-        let red = d.discrete_unbalance_response(&d.a_d, &d.c_meas, rotor.unbalance_force(300.0));
+        let q = rotor.unbalance_response(300.0).unwrap();
+        let full = rotor.probe_dofs().map(|i| q[i]);
+        let red = d.discrete_unbalance_response(&d.a_d, &d.c_meas, rotor.unbalance_force_xy(300.0));
         for (a, b) in full.iter().zip(&red) {
             assert!((a - b).norm() < 1e-8 * a.norm(), "{a} vs {b}");
         }
@@ -488,9 +494,9 @@ mod tests {
     /// Residual shapes recover the truncated static flexibility exactly at their force DOF.
     #[test]
     fn residual_shapes_restore_static_flexibility() {
-        let rotor = chain_rotor(8);
-        let inputs = [rotor.damper[0]];
-        let outs = [rotor.damper[0], rotor.disc[0]];
+        let rotor = small_rotor();
+        let inputs = [rotor.damper_dofs()[0]];
+        let outs = [rotor.damper_dofs()[0], rotor.disc_probe_dofs()[0]];
         let full = rotor.receptance(0.0, 0.0, &inputs, &outs).unwrap();
         let mk = |res| {
             design(&rotor, &DesignOptions { modes: 2, residual: res, design_speed_rad_s: 0.0, ..Default::default() })
@@ -514,7 +520,7 @@ mod tests {
 
     #[test]
     fn observer_is_stable_and_options_are_checked() {
-        let rotor = chain_rotor(6);
+        let rotor = small_rotor();
         let d = design(&rotor, &DesignOptions { modes: 4, ..Default::default() }).unwrap();
         assert!(d.observer_spectral_radius < 1.0);
         let bad = DesignOptions { period_s: -1.0, ..Default::default() };

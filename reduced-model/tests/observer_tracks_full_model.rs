@@ -54,7 +54,7 @@ fn observer_converges(name: &str, spec: &RotorSpec) {
     let mut x = DVector::zeros(n);
     let (mut err2, mut count) = (0.0, 0);
     let mut unb_err: f64 = 0.0;
-    let f_true = p.rotor.unbalance_kg_m * w * w;
+    let f_true = p.rotor.unbalance.1 * w * w;
     for (k, y_true) in truth.iter().enumerate().skip(1) {
         let y = DVector::from_iterator(
             4,
@@ -66,7 +66,7 @@ fn observer_converges(name: &str, spec: &RotorSpec) {
             let est = &dp * &x;
             err2 += (est[0] - y_true[0]).powi(2) + (est[1] - y_true[1]).powi(2);
             count += 2;
-            let th = w * k as f64 * t + p.rotor.unbalance_phase_rad;
+            let th = w * k as f64 * t + p.rotor.unbalance.2;
             let e = (x[n - 2] - f_true * th.cos()).hypot(x[n - 1] - f_true * th.sin());
             unb_err = unb_err.max(e / f_true);
         }

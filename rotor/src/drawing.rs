@@ -49,16 +49,25 @@ impl RotorLayout {
                 _ => sections.push((z0, z1, d)),
             }
         }
+        // the charts draw and label the first disc and the first bearing's coefficients (one legend entry each)
+        let disc = spec.first_disc();
+        let first_bearing = spec.bearings.each().first().copied().unwrap_or(crate::spec::Bearing {
+            node: 0,
+            kx_n_m: f64::NAN,
+            ky_n_m: f64::NAN,
+            cx_ns_m: f64::NAN,
+            cy_ns_m: f64::NAN,
+        });
         RotorLayout {
             node_z_m,
             sections,
-            disc_node: spec.disc.node,
-            disc_outer_diameter_m: spec.disc.outer_diameter_m,
-            disc_thickness_m: spec.disc.thickness_m,
+            disc_node: disc.map_or(0, |d| d.node),
+            disc_outer_diameter_m: disc.map_or(f64::NAN, |d| d.outer_diameter_m),
+            disc_thickness_m: disc.map_or(f64::NAN, |d| d.thickness_m),
             disc_mass_kg: spec.disc_properties().map_or(f64::NAN, |p| p.0),
-            bearing_nodes: spec.bearings.nodes.clone(),
-            bearing_k_n_m: (spec.bearings.kx_n_m, spec.bearings.ky_n_m),
-            bearing_c_ns_m: (spec.bearings.cx_ns_m, spec.bearings.cy_ns_m),
+            bearing_nodes: spec.bearings.nodes(),
+            bearing_k_n_m: (first_bearing.kx_n_m, first_bearing.ky_n_m),
+            bearing_c_ns_m: (first_bearing.cx_ns_m, first_bearing.cy_ns_m),
             damper_node: spec.sfd.node,
             damper_length_m: spec.sfd.length_m,
             damper_radius_m: spec.sfd.radius_m,
@@ -295,9 +304,10 @@ mod tests {
         // the five sections of the built-in shaft, covering it end to end
         assert_eq!(l.sections.len(), spec.shaft.segments.len());
         assert!(l.sections[0].0.abs() < 1e-12 && (l.sections.last().unwrap().1 - spec.shaft.length_m).abs() < 1e-9);
-        assert!((l.z_mm(spec.disc.node) - 1e3 * (spec.disc.node - 1) as f64 * spec.element_length_m()).abs() < 1e-9);
+        let dn = spec.first_disc().unwrap().node;
+        assert!((l.z_mm(dn) - 1e3 * (dn - 1) as f64 * spec.element_length_m()).abs() < 1e-9);
         let st = l.stations();
-        assert_eq!(st.len(), spec.bearings.nodes.len() + 2);
+        assert_eq!(st.len(), spec.bearings.nodes().len() + 2);
         // one line per station; the damper (node 40) and the disc (node 48) 78 mm apart have their own labels, at
         // node 44 (39 mm) they share one
         let labels = |l: &RotorLayout| -> Vec<String> {
@@ -310,7 +320,7 @@ mod tests {
         };
         assert_eq!(labels(&l), ["B1", "MRSFD", "disc", "B2"]);
         let mut near = spec.clone();
-        near.disc.node = 44;
+        near.disc.as_mut().unwrap().node = 44;
         assert_eq!(labels(&RotorLayout::of(&near)), ["B1", "MRSFD | disc", "", "B2"]);
         let chart = l.geometry_chart("rotor");
         // shaft sections + disc + damper + 2 rects per bearing, and a text per station

@@ -196,6 +196,18 @@ pub struct BearingElement {
     pub cy_ns_m: f64,
 }
 
+/// Add the damper's linear (small-motion) damping `c_ns_m` in x and y at `node` to a damping matrix: the one place
+/// the linearised MRSFD enters a `C` (linear analyses, the plant's linear start, the design step).
+pub fn add_damper_damping(c: &mut BandMatrix, node: usize, c_ns_m: f64) -> Result<(), BandError> {
+    if c_ns_m != 0.0 {
+        for d in [Dof::Ux, Dof::Uy] {
+            let i = dof(node, d);
+            c.add(i, i, c_ns_m)?;
+        }
+    }
+    Ok(())
+}
+
 /// Dense copies of the four global matrices, for the reduced-model generator and the dense eigen-analyses.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DenseMatrices {
@@ -253,28 +265,31 @@ impl FeModel {
                 gyroscopic: spec.shaft.gyroscopic,
             });
         }
-        let (mass_kg, id, ip) = spec
-            .disc_properties()
-            .ok_or_else(|| SpecError::invalid("disc.node", spec.disc.node, "a node with a shaft diameter"))?;
-        let disc = DiscElement {
-            node: spec.disc.node,
-            mass_kg,
-            diametral_inertia_kg_m2: id,
-            polar_inertia_kg_m2: if spec.shaft.gyroscopic { ip } else { 0.0 },
-        };
-        let b = &spec.bearings;
-        let bearings: Vec<BearingElement> = b
-            .nodes
+        let mut discs = Vec::new();
+        for d in spec.all_discs() {
+            let (mass_kg, id, ip) = spec
+                .disc_properties_of(d)
+                .ok_or_else(|| SpecError::invalid("disc.node", d.node, "a node with a shaft diameter"))?;
+            discs.push(DiscElement {
+                node: d.node,
+                mass_kg,
+                diametral_inertia_kg_m2: id,
+                polar_inertia_kg_m2: if spec.shaft.gyroscopic { ip } else { 0.0 },
+            });
+        }
+        let bearings: Vec<BearingElement> = spec
+            .bearings
+            .each()
             .iter()
-            .map(|&node| BearingElement {
-                node,
+            .map(|b| BearingElement {
+                node: b.node,
                 kx_n_m: b.kx_n_m,
                 ky_n_m: b.ky_n_m,
                 cx_ns_m: b.cx_ns_m,
                 cy_ns_m: b.cy_ns_m,
             })
             .collect();
-        Self::from_elements(elements, vec![disc], bearings)
+        Self::from_elements(elements, discs, bearings)
     }
 
     /// Assemble from element lists (nodes 1-based; shaft element `i` joins nodes `i` and `i + 1`). The number of
@@ -511,7 +526,7 @@ mod tests {
             rx[dof(n, Dof::Ux)] = 1.0;
         }
         let total = (rx.transpose() * &d.m * &rx)[(0, 0)];
-        let disc = spec.disc.mass_kg.unwrap();
+        let disc = spec.first_disc().unwrap().mass_kg.unwrap();
         assert!((total - shaft - disc).abs() < 1e-12 * total, "{total} vs {}", shaft + disc);
         assert!((model.shaft_mass_kg() - shaft).abs() < 1e-13);
         assert!((model.disc_mass_kg() - disc).abs() < 1e-15);
@@ -543,8 +558,9 @@ mod tests {
             let (z0, z1) = (model.node_z_m[e.node - 1], model.node_z_m[e.node]);
             exact += RHO * e.area_m2() * (z1.powi(3) - z0.powi(3)) / 3.0 + RHO * e.second_moment_m4() * e.length_m;
         }
-        let zd = model.node_z_m[spec.disc.node - 1];
-        exact += spec.disc.mass_kg.unwrap() * zd * zd + spec.disc.diametral_inertia_kg_m2.unwrap();
+        let sd = spec.first_disc().unwrap();
+        let zd = model.node_z_m[sd.node - 1];
+        exact += sd.mass_kg.unwrap() * zd * zd + sd.diametral_inertia_kg_m2.unwrap();
         assert!((fe - exact).abs() < 1e-12 * exact, "{fe} vs {exact}");
         // and the same rotation costs no strain energy in the free shaft
         let free = FeModel::from_elements(model.elements.clone(), vec![], vec![]).unwrap();
@@ -557,11 +573,12 @@ mod tests {
         let spec = RotorSpec::default();
         let model = default_model();
         let (m, id, ip) = spec.disc_properties().unwrap();
-        assert!((m - spec.disc.mass_kg.unwrap()).abs() < 1e-15);
-        assert!((id - spec.disc.diametral_inertia_kg_m2.unwrap()).abs() < 1e-18);
-        assert!((ip - spec.disc.polar_inertia_kg_m2.unwrap()).abs() < 1e-18);
+        let sd = spec.first_disc().unwrap();
+        assert!((m - sd.mass_kg.unwrap()).abs() < 1e-15);
+        assert!((id - sd.diametral_inertia_kg_m2.unwrap()).abs() < 1e-18);
+        assert!((ip - sd.polar_inertia_kg_m2.unwrap()).abs() < 1e-18);
         let shaft_only = FeModel::from_elements(model.elements.clone(), vec![], vec![]).unwrap();
-        let n = spec.disc.node;
+        let n = sd.node;
         let dm = |a: usize, b: usize| model.m.get(a, b).unwrap() - shaft_only.m.get(a, b).unwrap();
         let dg = |a: usize, b: usize| model.g.get(a, b).unwrap() - shaft_only.g.get(a, b).unwrap();
         assert!((dm(dof(n, Dof::Ux), dof(n, Dof::Ux)) - m).abs() < 1e-13);
@@ -569,7 +586,7 @@ mod tests {
         assert!((dm(dof(n, Dof::Ty), dof(n, Dof::Ty)) - id).abs() < 1e-16);
         assert!((dg(dof(n, Dof::Tx), dof(n, Dof::Ty)) - ip).abs() < 1e-16);
         assert!((dg(dof(n, Dof::Ty), dof(n, Dof::Tx)) + ip).abs() < 1e-16);
-        for &b in &spec.bearings.nodes {
+        for b in spec.bearings.nodes() {
             let kx = model.k.get(dof(b, Dof::Ux), dof(b, Dof::Ux)).unwrap()
                 - shaft_only.k.get(dof(b, Dof::Ux), dof(b, Dof::Ux)).unwrap();
             let ky = model.k.get(dof(b, Dof::Uy), dof(b, Dof::Uy)).unwrap()

@@ -445,10 +445,6 @@ impl Plant {
         Ok(plant)
     }
 
-    fn viscous_damper_ns_m(&self, mu_pa_s: f64) -> f64 {
-        self.forces.damper.map_or(0.0, |d| d.geometry.centred_damping_ns_m(mu_pa_s))
-    }
-
     /// Local nonlinear forces `f` at local displacements `x` with local velocities `v`, and `jf = df/dx` given
     /// `dv/dx = dvdx` (quasi-Newton: the damper's position derivative is omitted, see the module doc).
     #[inline(always)]
@@ -754,11 +750,8 @@ impl Plant {
     ) -> Result<Vec<Complex<f64>>, PlantError> {
         let w = speed_rad_s;
         let mut c = self.model.c.clone();
-        if self.damper_loc.is_some() {
-            let c0 = self.viscous_damper_ns_m(viscosity_pa_s);
-            for &g in &self.damper_dofs {
-                c.add(g, g, c0)?;
-            }
+        if let (Some(_), Some(d)) = (self.damper_loc, &self.forces.damper) {
+            crate::fe::add_damper_damping(&mut c, d.node, d.geometry.centred_damping_ns_m(viscosity_pa_s))?;
         }
         let ub = &self.forces.unbalance;
         let f = if self.opts.unbalance {

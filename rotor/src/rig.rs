@@ -39,7 +39,7 @@ pub struct SensorSettings {
     pub current_sense_v_per_a: f64,
     /// White current-sense noise, RMS, A.
     pub current_noise_rms_a: f64,
-    /// Node (1-based) of the disc probe pair; absent: `disc.node`.
+    /// Node (1-based) of the disc probe pair; absent: the first disc's node (`[disc]` or the first `[[discs]]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disc_probe_node: Option<usize>,
 }

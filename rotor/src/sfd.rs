@@ -83,9 +83,11 @@ impl SfdGeometry {
         self.radius_m * (self.length_m / self.clearance_m).powi(3)
     }
 
-    /// Small-motion (centred) damping `pi mu R l^3 / (2 c^3)` in N s/m.
+    /// Small-motion (centred, eps -> 0) damping `pi mu R l^3 / (2 c^3)` in N s/m: the one definition of the
+    /// damper's c0, used by the spec check, the linear analyses, the plant's linear start and the design step.
     pub fn centred_damping_ns_m(&self, mu_pa_s: f64) -> f64 {
-        0.5 * PI * mu_pa_s * self.k_per_viscosity_m()
+        // this operation order is the one the committed design was generated with; reordering moves its last bits
+        PI * mu_pa_s * self.radius_m * self.length_m.powi(3) / (2.0 * self.clearance_m.powi(3))
     }
 }
 

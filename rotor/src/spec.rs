@@ -11,6 +11,12 @@
 //! not trip a stale `disc.mass_kg`.
 //!
 //! Node and element numbers are 1-based, as in the paper and the CLI.
+//!
+//! Element lists, as ROSS takes them: the discs are one `[disc]` table or several `[[discs]]` entries (each with
+//! the keys of `[disc]`), the supports one `[bearings]` table (one set of coefficients at `nodes`) or several
+//! `[[bearings]]` entries (`node`, `kx_n_m`, `ky_n_m`, `cx_ns_m`, `cy_ns_m` each). A one-entry list is the single
+//! table exactly. The controller reads one disc probe pair: at `sensors.disc_probe_node` when given, else at the
+//! first disc (the `[disc]` table or the first `[[discs]]` entry); charts draw and label that first disc.
 
 use serde::{Deserialize, Serialize};
 
@@ -141,7 +147,7 @@ pub struct Disc {
     pub polar_inertia_kg_m2: Option<f64>,
 }
 
-/// Linear isotropic-in-type, orthotropic-in-value bearings, the same at every listed node.
+/// Linear isotropic-in-type, orthotropic-in-value bearings, the same at every listed node (the `[bearings]` form).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Bearings {
@@ -150,6 +156,96 @@ pub struct Bearings {
     pub ky_n_m: f64,
     pub cx_ns_m: f64,
     pub cy_ns_m: f64,
+}
+
+/// One linear bearing with its own coefficients (an entry of the `[[bearings]]` form).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Bearing {
+    pub node: usize,
+    pub kx_n_m: f64,
+    pub ky_n_m: f64,
+    pub cx_ns_m: f64,
+    pub cy_ns_m: f64,
+}
+
+/// The supports: `[bearings]` (one set of coefficients at several nodes, the original form) or `[[bearings]]`
+/// (one entry per bearing, each with its own node and coefficients, as ROSS lists bearing elements).
+#[derive(Debug, Clone, PartialEq)]
+pub enum BearingSet {
+    Shared(Bearings),
+    List(Vec<Bearing>),
+}
+
+impl BearingSet {
+    /// Every bearing with its own coefficients, in the order of the file.
+    pub fn each(&self) -> Vec<Bearing> {
+        match self {
+            BearingSet::Shared(b) => b
+                .nodes
+                .iter()
+                .map(|&node| Bearing {
+                    node,
+                    kx_n_m: b.kx_n_m,
+                    ky_n_m: b.ky_n_m,
+                    cx_ns_m: b.cx_ns_m,
+                    cy_ns_m: b.cy_ns_m,
+                })
+                .collect(),
+            BearingSet::List(v) => v.clone(),
+        }
+    }
+
+    /// The nodes of the bearings, in the order of the file.
+    pub fn nodes(&self) -> Vec<usize> {
+        self.each().iter().map(|b| b.node).collect()
+    }
+
+    /// The spec path of coefficient `key` of bearing `i`, as an error message or a hint names it.
+    pub fn field(&self, i: usize, key: &str) -> String {
+        match self {
+            BearingSet::Shared(_) => format!("bearings.{key}"),
+            BearingSet::List(_) => format!("bearings[{i}].{key}"),
+        }
+    }
+
+    /// The spec path of the node of bearing `i`.
+    fn node_field(&self, i: usize) -> String {
+        match self {
+            BearingSet::Shared(_) => format!("bearings.nodes[{i}]"),
+            BearingSet::List(_) => format!("bearings[{i}].node"),
+        }
+    }
+}
+
+impl Serialize for BearingSet {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            BearingSet::Shared(b) => b.serialize(s),
+            BearingSet::List(v) => v.serialize(s),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for BearingSet {
+    // by hand rather than `untagged`, so that an unknown key or a bad type inside either form keeps the parser's
+    // message naming it
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Form;
+        impl<'de> serde::de::Visitor<'de> for Form {
+            type Value = BearingSet;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a [bearings] table or a list of [[bearings]] entries")
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, a: A) -> Result<BearingSet, A::Error> {
+                Bearings::deserialize(serde::de::value::MapAccessDeserializer::new(a)).map(BearingSet::Shared)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, a: A) -> Result<BearingSet, A::Error> {
+                Vec::<Bearing>::deserialize(serde::de::value::SeqAccessDeserializer::new(a)).map(BearingSet::List)
+            }
+        }
+        d.deserialize_any(Form)
+    }
 }
 
 /// Cubic (restoring) foundation stiffness in parallel with the linear bearings.
@@ -186,7 +282,12 @@ pub struct Sfd {
 impl Sfd {
     /// Small-motion (centred, eps -> 0) damping coefficient of the pi-film at viscosity `mu_pa_s`.
     pub fn small_motion_damping_ns_m(&self, mu_pa_s: f64) -> f64 {
-        std::f64::consts::PI * mu_pa_s * self.radius_m * self.length_m.powi(3) / (2.0 * self.clearance_m.powi(3))
+        self.geometry().centred_damping_ns_m(mu_pa_s)
+    }
+
+    /// The land geometry as the film model takes it (unchecked: [`RotorSpec::validate`] checks the ranges).
+    pub fn geometry(&self) -> crate::sfd::SfdGeometry {
+        crate::sfd::SfdGeometry { radius_m: self.radius_m, length_m: self.length_m, clearance_m: self.clearance_m }
     }
 }
 
@@ -229,8 +330,10 @@ pub struct RotorSpec {
     pub meta: Meta,
     pub shaft: Shaft,
     pub material: Material,
-    pub disc: Disc,
-    pub bearings: Bearings,
+    /// The single-disc form `[disc]`; absent when the discs are given as `[[discs]]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub disc: Option<Disc>,
+    pub bearings: BearingSet,
     pub foundation: Foundation,
     pub sfd: Sfd,
     pub unbalance: Unbalance,
@@ -239,6 +342,9 @@ pub struct RotorSpec {
     pub sensors: SensorSettings,
     pub actuator: ActuatorSettings,
     pub controller: ControllerSpec,
+    /// The list form `[[discs]]`, one entry per rigid disc (each as `[disc]`); exclusive with `[disc]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub discs: Vec<Disc>,
 }
 
 /// Revolutions per minute to rad/s.
@@ -304,6 +410,10 @@ impl RotorSpec {
                 }
             }
         }
+        // the list form replaces the default's single disc (a file giving both is refused by `validate`)
+        if over.contains_key("discs") && !over.contains_key("disc") {
+            base.remove("disc");
+        }
         merge(&mut base, over);
         let spec: RotorSpec =
             toml::Value::Table(base).try_into().map_err(|e: toml::de::Error| SpecError::Parse(e.to_string()))?;
@@ -354,24 +464,77 @@ impl RotorSpec {
         }
     }
 
-    /// Disc bore diameter in metres.
-    pub fn disc_bore_m(&self) -> Option<f64> {
-        if self.disc.bore_equals_local_shaft_diameter {
-            self.node_shaft_diameter_m(self.disc.node)
+    /// The bearing (index, coefficients) with the largest `score`, for hints that name one field (the first
+    /// bearing of a valid spec when all score alike; a zero bearing when there is none).
+    pub fn bearing_where(&self, score: impl Fn(&Bearing) -> f64) -> (usize, Bearing) {
+        let all = self.bearings.each();
+        let mut best = (
+            0,
+            all.first().copied().unwrap_or(Bearing { node: 0, kx_n_m: 0.0, ky_n_m: 0.0, cx_ns_m: 0.0, cy_ns_m: 0.0 }),
+        );
+        for (i, b) in all.iter().enumerate() {
+            if score(b) > score(&best.1) {
+                best = (i, *b);
+            }
+        }
+        best
+    }
+
+    /// "`bearings.kx_n_m` = 5e7 / `bearings.ky_n_m` = 7e7" for bearing `i` and two coefficient keys, as a hint
+    /// names them.
+    pub fn bearing_pair_text(&self, i: usize, keys: [&str; 2]) -> String {
+        let b = self.bearings.each().get(i).copied();
+        let value = |key: &str| {
+            b.map_or(f64::NAN, |b| match key {
+                "kx_n_m" => b.kx_n_m,
+                "ky_n_m" => b.ky_n_m,
+                "cx_ns_m" => b.cx_ns_m,
+                _ => b.cy_ns_m,
+            })
+        };
+        let [a, c] = keys.map(|k| format!("`{}` = {}", self.bearings.field(i, k), Num(value(k))));
+        format!("{a} / {c}")
+    }
+
+    /// Every disc: the `[disc]` table or the `[[discs]]` entries, in the order of the file.
+    pub fn all_discs(&self) -> Vec<&Disc> {
+        self.disc.iter().chain(&self.discs).collect()
+    }
+
+    /// The first disc: the one the disc probes sit at unless `sensors.disc_probe_node` says otherwise, and the one
+    /// the charts draw and label (`None` only for a spec that fails [`RotorSpec::validate`]).
+    pub fn first_disc(&self) -> Option<&Disc> {
+        self.disc.as_ref().or(self.discs.first())
+    }
+
+    /// Bore diameter of disc `d` in metres.
+    pub fn disc_bore_of_m(&self, d: &Disc) -> Option<f64> {
+        if d.bore_equals_local_shaft_diameter {
+            self.node_shaft_diameter_m(d.node)
         } else {
-            self.disc.bore_diameter_m
+            d.bore_diameter_m
         }
     }
 
-    /// Rigid annular disc properties `(mass_kg, diametral_inertia_kg_m2, polar_inertia_kg_m2)`.
-    pub fn disc_properties(&self) -> Option<(f64, f64, f64)> {
-        let ri = self.disc_bore_m()? / 2.0;
-        let ro = self.disc.outer_diameter_m / 2.0;
-        let t = self.disc.thickness_m;
-        let m = self.disc.density_kg_m3 * std::f64::consts::PI * (ro * ro - ri * ri) * t;
+    /// Bore diameter of the first disc in metres.
+    pub fn disc_bore_m(&self) -> Option<f64> {
+        self.disc_bore_of_m(self.first_disc()?)
+    }
+
+    /// Rigid annular disc properties `(mass_kg, diametral_inertia_kg_m2, polar_inertia_kg_m2)` of disc `d`.
+    pub fn disc_properties_of(&self, d: &Disc) -> Option<(f64, f64, f64)> {
+        let ri = self.disc_bore_of_m(d)? / 2.0;
+        let ro = d.outer_diameter_m / 2.0;
+        let t = d.thickness_m;
+        let m = d.density_kg_m3 * std::f64::consts::PI * (ro * ro - ri * ri) * t;
         let id = m * (3.0 * (ro * ro + ri * ri) + t * t) / 12.0;
         let ip = m * (ro * ro + ri * ri) / 2.0;
         Some((m, id, ip))
+    }
+
+    /// [`RotorSpec::disc_properties_of`] the first disc.
+    pub fn disc_properties(&self) -> Option<(f64, f64, f64)> {
+        self.disc_properties_of(self.first_disc()?)
     }
 
     /// Shaft plus disc mass, kg.
@@ -381,7 +544,7 @@ impl RotorSpec {
             .filter_map(|e| self.element_diameter_m(e))
             .map(|d| self.material.density_kg_m3 * std::f64::consts::PI * d * d / 4.0 * le)
             .sum();
-        shaft + self.disc_properties().map_or(0.0, |p| p.0)
+        shaft + self.all_discs().iter().filter_map(|d| self.disc_properties_of(d)).map(|p| p.0).sum::<f64>()
     }
 
     /// Check every value against its physical range (the [`FIELD_BOUNDS`] table) and the cross-field rules. The
@@ -435,77 +598,61 @@ impl RotorSpec {
         SHEAR_MODULUS.check(m.shear_modulus_pa)?;
         POISSON_RATIO.check(m.poisson_ratio)?;
 
-        let d = &self.disc;
-        node_in_range("disc.node", d.node, n_nodes)?;
-        DISC_OUTER_DIAMETER.check(d.outer_diameter_m)?;
-        DISC_THICKNESS.check(d.thickness_m)?;
-        DISC_DENSITY.check(d.density_kg_m3)?;
-        // checked even when the local shaft sets the bore: a bad number in a file is a mistake either way
-        if let Some(b) = d.bore_diameter_m {
-            DISC_BORE.check(b)?;
-        }
-        let bore = if d.bore_equals_local_shaft_diameter {
-            self.node_shaft_diameter_m(d.node).unwrap_or(0.0)
-        } else {
-            d.bore_diameter_m.ok_or_else(|| {
-                SpecError::invalid(
-                    "disc.bore_diameter_m",
-                    "(missing)",
-                    "a bore diameter in metres when bore_equals_local_shaft_diameter = false",
-                )
-            })?
+        let forms: Vec<(String, &Disc)> = match (&self.disc, self.discs.as_slice()) {
+            (Some(d), []) => vec![("disc".into(), d)],
+            (None, list) if !list.is_empty() => {
+                list.iter().enumerate().map(|(i, d)| (format!("discs[{i}]"), d)).collect()
+            }
+            (Some(_), _) => {
+                return Err(SpecError::invalid(
+                    "discs",
+                    "(given with [disc])",
+                    "either one [disc] table or [[discs]] entries",
+                ))
+            }
+            (None, _) => {
+                return Err(SpecError::invalid("disc", "(missing)", "a [disc] table or at least one [[discs]] entry"))
+            }
         };
-        if d.outer_diameter_m <= bore {
-            return Err(SpecError::invalid(
-                "disc.outer_diameter_m",
-                Num(d.outer_diameter_m),
-                format!("a diameter larger than the bore ({} m)", Num(bore)),
-            ));
-        }
-        // a thin or slender disc is fine, a "disc" wider than any real one is a typo in a unit
-        let local_m = self.node_shaft_diameter_m(d.node).unwrap_or(0.0);
-        at_most("disc.outer_diameter_m", d.outer_diameter_m, DISC_MAX_DIAMETER_RATIO * local_m, || {
-            format!(
-                "{} x the local shaft diameter ({} m at node {})",
-                Num(DISC_MAX_DIAMETER_RATIO),
-                Num(local_m),
-                d.node
-            )
-        })?;
-        at_most("disc.thickness_m", d.thickness_m, s.length_m, || "the shaft length, shaft.length_m".into())?;
-        if let Some((mass, id, ip)) = self.disc_properties() {
-            if let Some(v) = d.mass_kg {
-                derived("disc.mass_kg", v, mass)?;
-            }
-            if let Some(v) = d.diametral_inertia_kg_m2 {
-                derived("disc.diametral_inertia_kg_m2", v, id)?;
-            }
-            if let Some(v) = d.polar_inertia_kg_m2 {
-                derived("disc.polar_inertia_kg_m2", v, ip)?;
+        for (i, (prefix, d)) in forms.iter().enumerate() {
+            self.validate_disc(prefix, d)?;
+            if forms[..i].iter().any(|(_, e)| e.node == d.node) {
+                return Err(SpecError::invalid(format!("{prefix}.node"), d.node, "a node without another disc"));
             }
         }
 
-        let b = &self.bearings;
-        if b.nodes.is_empty() {
-            return Err(SpecError::invalid("bearings.nodes", "[]", "at least one node"));
+        let bearings = self.bearings.each();
+        if bearings.is_empty() {
+            let field = match self.bearings {
+                BearingSet::Shared(_) => "bearings.nodes",
+                BearingSet::List(_) => "bearings",
+            };
+            return Err(SpecError::invalid(field, "[]", "at least one bearing"));
         }
-        for (i, &n) in b.nodes.iter().enumerate() {
-            node_in_range(&format!("bearings.nodes[{i}]"), n, n_nodes)?;
-            if b.nodes[..i].contains(&n) {
-                return Err(SpecError::invalid(format!("bearings.nodes[{i}]"), n, "a node not listed twice"));
+        for (i, b) in bearings.iter().enumerate() {
+            let field = self.bearings.node_field(i);
+            node_in_range(&field, b.node, n_nodes)?;
+            if bearings[..i].iter().any(|e| e.node == b.node) {
+                return Err(SpecError::invalid(field, b.node, "a node without another bearing"));
             }
-            if n == self.sfd.node {
+            if b.node == self.sfd.node {
                 return Err(SpecError::invalid(
-                    format!("bearings.nodes[{i}]"),
-                    n,
+                    field,
+                    b.node,
                     format!("a node other than the damper node sfd.node = {}", self.sfd.node),
                 ));
             }
         }
-        BEARING_KX.check(b.kx_n_m)?;
-        BEARING_KY.check(b.ky_n_m)?;
-        BEARING_CX.check(b.cx_ns_m)?;
-        BEARING_CY.check(b.cy_ns_m)?;
+        // the shared form has one set of coefficients: checked once, named without an index
+        let sets = if matches!(self.bearings, BearingSet::Shared(_)) { 1 } else { bearings.len() };
+        for (i, b) in bearings.iter().take(sets).enumerate() {
+            for (bound, v) in
+                [(BEARING_KX, b.kx_n_m), (BEARING_KY, b.ky_n_m), (BEARING_CX, b.cx_ns_m), (BEARING_CY, b.cy_ns_m)]
+            {
+                let key = bound.name.trim_start_matches("bearings.");
+                bound.check_as(&self.bearings.field(i, key), v)?;
+            }
+        }
 
         let f = &self.foundation;
         for (i, &n) in f.nodes.iter().enumerate() {
@@ -579,7 +726,62 @@ impl RotorSpec {
 
     /// Node (1-based) of the disc probe pair: `sensors.disc_probe_node`, else the disc's node.
     pub fn disc_probe_node(&self) -> usize {
-        self.sensors.disc_probe_node.unwrap_or(self.disc.node)
+        self.sensors.disc_probe_node.or(self.first_disc().map(|d| d.node)).unwrap_or(1)
+    }
+
+    /// The checks of one disc, its fields named `{prefix}.key` (`disc.node`, `discs[1].node`).
+    fn validate_disc(&self, prefix: &str, d: &Disc) -> Result<(), SpecError> {
+        let f = |key: &str| format!("{prefix}.{key}");
+        node_in_range(&f("node"), d.node, self.n_nodes())?;
+        DISC_OUTER_DIAMETER.check_as(&f("outer_diameter_m"), d.outer_diameter_m)?;
+        DISC_THICKNESS.check_as(&f("thickness_m"), d.thickness_m)?;
+        DISC_DENSITY.check_as(&f("density_kg_m3"), d.density_kg_m3)?;
+        // checked even when the local shaft sets the bore: a bad number in a file is a mistake either way
+        if let Some(b) = d.bore_diameter_m {
+            DISC_BORE.check_as(&f("bore_diameter_m"), b)?;
+        }
+        let bore = if d.bore_equals_local_shaft_diameter {
+            self.node_shaft_diameter_m(d.node).unwrap_or(0.0)
+        } else {
+            d.bore_diameter_m.ok_or_else(|| {
+                SpecError::invalid(
+                    f("bore_diameter_m"),
+                    "(missing)",
+                    "a bore diameter in metres when bore_equals_local_shaft_diameter = false",
+                )
+            })?
+        };
+        if d.outer_diameter_m <= bore {
+            return Err(SpecError::invalid(
+                f("outer_diameter_m"),
+                Num(d.outer_diameter_m),
+                format!("a diameter larger than the bore ({} m)", Num(bore)),
+            ));
+        }
+        // a thin or slender disc is fine, a "disc" wider than any real one is a typo in a unit
+        let local_m = self.node_shaft_diameter_m(d.node).unwrap_or(0.0);
+        at_most(&f("outer_diameter_m"), d.outer_diameter_m, DISC_MAX_DIAMETER_RATIO * local_m, || {
+            format!(
+                "{} x the local shaft diameter ({} m at node {})",
+                Num(DISC_MAX_DIAMETER_RATIO),
+                Num(local_m),
+                d.node
+            )
+        })?;
+        at_most(&f("thickness_m"), d.thickness_m, self.shaft.length_m, || "the shaft length, shaft.length_m".into())?;
+        if let Some((mass, id, ip)) = self.disc_properties_of(d) {
+            if let Some(v) = d.mass_kg {
+                derived(&f("mass_kg"), v, mass)?;
+            }
+            if let Some(v) = d.diametral_inertia_kg_m2 {
+                derived(&f("diametral_inertia_kg_m2"), v, id)?;
+            }
+            if let Some(v) = d.polar_inertia_kg_m2 {
+                derived(&f("polar_inertia_kg_m2"), v, ip)?;
+            }
+        }
+
+        Ok(())
     }
 
     /// Segments must cover elements `1..=n_elements` exactly once, in order, with positive diameters.
@@ -964,19 +1166,23 @@ pub fn plant_failure_hint(spec: &RotorSpec, e: &crate::integrate::PlantError) ->
             Num(spec.foundation.knb_x_n_m3),
             Num(spec.foundation.knb_y_n_m3)
         ),
-        PlantError::SteadyState { .. } => format!(
-            "an undamped resonance: most likely `bearings.cx_ns_m` = {} / `bearings.cy_ns_m` = {} N s/m and \
-             `sfd.mu_f_pa_s` = {} Pa s leave a mode at the running speed without damping",
-            Num(spec.bearings.cx_ns_m),
-            Num(spec.bearings.cy_ns_m),
-            Num(spec.sfd.mu_f_pa_s)
-        ),
-        PlantError::Factor(_) | PlantError::Band(_) => format!(
-            "the effective stiffness is singular: most likely `bearings.kx_n_m` = {} / `bearings.ky_n_m` = {} N/m or \
-             the step",
-            Num(spec.bearings.kx_n_m),
-            Num(spec.bearings.ky_n_m)
-        ),
+        PlantError::SteadyState { .. } => {
+            // the least damped bearing is the one to name
+            let (i, _) = spec.bearing_where(|b| -b.cx_ns_m.min(b.cy_ns_m));
+            format!(
+                "an undamped resonance: most likely {} N s/m and `sfd.mu_f_pa_s` = {} Pa s leave a mode at the \
+                 running speed without damping",
+                spec.bearing_pair_text(i, ["cx_ns_m", "cy_ns_m"]),
+                Num(spec.sfd.mu_f_pa_s)
+            )
+        }
+        PlantError::Factor(_) | PlantError::Band(_) => {
+            let (i, _) = spec.bearing_where(|b| -b.kx_n_m.min(b.ky_n_m));
+            format!(
+                "the effective stiffness is singular: most likely {} N/m or the step",
+                spec.bearing_pair_text(i, ["kx_n_m", "ky_n_m"])
+            )
+        }
         PlantError::Spec(_) | PlantError::Input { .. } => String::from("see the field named above"),
     }
 }
@@ -1045,10 +1251,12 @@ mod tests {
         let s = RotorSpec::from_toml_full(DEFAULT_TOML).unwrap();
         assert_eq!(s, RotorSpec::default());
         assert_eq!(s.n_nodes(), 81);
-        assert_eq!(s.disc.node, 48);
-        assert_eq!(s.bearings.nodes, vec![6, 72]);
+        assert_eq!(s.first_disc().unwrap().node, 48);
+        assert_eq!(s.bearings.nodes(), vec![6, 72]);
         // the derived values were present and passed the cross-check
-        assert!(s.disc.mass_kg.is_some() && s.sfd.c0_ns_m.is_some() && s.shaft.element_length_m.is_some());
+        assert!(
+            s.first_disc().unwrap().mass_kg.is_some() && s.sfd.c0_ns_m.is_some() && s.shaft.element_length_m.is_some()
+        );
         assert_eq!(RotorSpec::from_toml_overrides("").unwrap(), s);
     }
 
@@ -1066,11 +1274,12 @@ mod tests {
     fn partial_override_merges_and_drops_stale_derived_values() {
         let s =
             RotorSpec::from_toml_overrides("[disc]\nthickness_m = 0.02\n[operation]\nspeed_rpm = 1180.0\n").unwrap();
-        assert_eq!(s.disc.thickness_m, 0.02);
-        assert_eq!(s.disc.outer_diameter_m, 0.100);
+        let d = s.first_disc().unwrap();
+        assert_eq!(d.thickness_m, 0.02);
+        assert_eq!(d.outer_diameter_m, 0.100);
         assert_eq!(s.operation.speed_rpm, 1180.0);
-        assert_eq!(s.disc.mass_kg, None);
-        assert_eq!(s.bearings.kx_n_m, 5.0e7);
+        assert_eq!(d.mass_kg, None);
+        assert_eq!(s.bearings.each()[0].kx_n_m, 5.0e7);
         // arrays replace whole
         let s = RotorSpec::from_toml_overrides(
             "[shaft]\nn_elements = 10\nsegments = [{first_element = 1, last_element = 10, diameter_mm = 10.0}]\n\

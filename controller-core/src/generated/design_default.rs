@@ -26,9 +26,9 @@ pub const SUMMARY_JSON: &str = r#"{
       2000.0
     ],
     "freq_error_max_pct": [
-      0.14886571189499653,
-      0.0004234863669072553,
-      0.1538335416756853
+      0.1488669051397551,
+      0.0004223564490146714,
+      0.1538324087369869
     ],
     "frf_error_max_pct": 0.4116607852906462,
     "orbit_error_pct": 0.03289956766231514,
@@ -52,313 +52,313 @@ pub const SUMMARY_JSON: &str = r#"{
       {
         "speed_rpm": 99.99999999999999,
         "current_a": 0.0,
-        "radius_um": 0.5345782184726259,
+        "radius_um": 0.5345782184689272,
         "reachable": true
       },
       {
         "speed_rpm": 199.99999999999997,
         "current_a": 0.0,
-        "radius_um": 2.1773996937116538,
+        "radius_um": 2.177399693697058,
         "reachable": true
       },
       {
         "speed_rpm": 299.99999999999994,
         "current_a": 0.0,
-        "radius_um": 5.052713768864507,
+        "radius_um": 5.052713768838217,
         "reachable": true
       },
       {
         "speed_rpm": 399.99999999999994,
         "current_a": 0.0,
-        "radius_um": 9.393578734565962,
+        "radius_um": 9.393578734536671,
         "reachable": true
       },
       {
         "speed_rpm": 499.9999999999999,
         "current_a": 0.0,
-        "radius_um": 15.590977782499994,
+        "radius_um": 15.590977782656367,
         "reachable": true
       },
       {
         "speed_rpm": 599.9999999999999,
         "current_a": 0.0,
-        "radius_um": 24.288753356871723,
+        "radius_um": 24.288753356863978,
         "reachable": true
       },
       {
         "speed_rpm": 699.9999999999999,
         "current_a": 0.0,
-        "radius_um": 36.570343605677714,
+        "radius_um": 36.570343605579005,
         "reachable": true
       },
       {
         "speed_rpm": 799.9999999999999,
         "current_a": 0.0,
-        "radius_um": 54.3417467013516,
+        "radius_um": 54.34174670202957,
         "reachable": true
       },
       {
         "speed_rpm": 849.9999999999999,
         "current_a": 0.0,
-        "radius_um": 66.30095865556679,
+        "radius_um": 66.3009586558216,
         "reachable": true
       },
       {
         "speed_rpm": 874.9999999999998,
         "current_a": 0.0,
-        "radius_um": 73.32125501459433,
+        "radius_um": 73.32125501517972,
         "reachable": true
       },
       {
         "speed_rpm": 887.4999999999999,
         "current_a": 0.0,
-        "radius_um": 77.1391533728341,
+        "radius_um": 77.13915337182372,
         "reachable": true
       },
       {
         "speed_rpm": 899.9999999999999,
-        "current_a": 0.16206425789998624,
-        "radius_um": 78.35099595410075,
+        "current_a": 0.16206425788525913,
+        "radius_um": 78.35099595462029,
         "reachable": true
       },
       {
         "speed_rpm": 912.4999999999997,
-        "current_a": 0.32224057650730736,
-        "radius_um": 78.39994480807046,
+        "current_a": 0.32224057649160526,
+        "radius_um": 78.39994480875339,
         "reachable": true
       },
       {
         "speed_rpm": 924.9999999999998,
-        "current_a": 0.45095781408643015,
-        "radius_um": 78.39992595903061,
+        "current_a": 0.45095781406044644,
+        "radius_um": 78.39992595919493,
         "reachable": true
       },
       {
         "speed_rpm": 937.4999999999998,
-        "current_a": 0.5597402501916332,
-        "radius_um": 78.39994560499905,
+        "current_a": 0.5597402502299136,
+        "radius_um": 78.39994560331914,
         "reachable": true
       },
       {
         "speed_rpm": 949.9999999999998,
-        "current_a": 0.6549222501254742,
-        "radius_um": 78.39996863307105,
+        "current_a": 0.6549222501055797,
+        "radius_um": 78.39996863366198,
         "reachable": true
       },
       {
         "speed_rpm": 962.4999999999998,
-        "current_a": 0.7400292289899278,
-        "radius_um": 78.3999837055863,
+        "current_a": 0.7400292289808255,
+        "radius_um": 78.39998370578944,
         "reachable": true
       },
       {
         "speed_rpm": 974.9999999999998,
-        "current_a": 0.8172729285204869,
-        "radius_um": 78.3999915437773,
+        "current_a": 0.8172729285346753,
+        "radius_um": 78.39999154361072,
         "reachable": true
       },
       {
         "speed_rpm": 987.4999999999998,
-        "current_a": 0.8881534663645398,
-        "radius_um": 78.39999523891511,
+        "current_a": 0.8881534663678805,
+        "radius_um": 78.39999523862382,
         "reachable": true
       },
       {
         "speed_rpm": 999.9999999999998,
-        "current_a": 0.953747918709805,
-        "radius_um": 78.39999687483723,
+        "current_a": 0.9537479186926104,
+        "radius_um": 78.39999687539527,
         "reachable": true
       },
       {
         "speed_rpm": 1012.5,
-        "current_a": 1.02400526234865,
-        "radius_um": 78.04954768714327,
+        "current_a": 1.0240052623545013,
+        "radius_um": 78.0495476870538,
         "reachable": true
       },
       {
         "speed_rpm": 1025.0,
-        "current_a": 1.0794455384800747,
-        "radius_um": 78.11540723174333,
+        "current_a": 1.0794455384931942,
+        "radius_um": 78.11540723116838,
         "reachable": true
       },
       {
         "speed_rpm": 1037.5,
-        "current_a": 1.1318108755502632,
-        "radius_um": 78.17245287583484,
+        "current_a": 1.1318108755452105,
+        "radius_um": 78.17245287573678,
         "reachable": true
       },
       {
         "speed_rpm": 1050.0,
-        "current_a": 1.1814822472075046,
-        "radius_um": 78.22049381360253,
+        "current_a": 1.1814822472002093,
+        "radius_um": 78.22049381391885,
         "reachable": true
       },
       {
         "speed_rpm": 1075.0,
-        "current_a": 1.2738845453767842,
-        "radius_um": 78.29206594806993,
+        "current_a": 1.2738845453624268,
+        "radius_um": 78.29206594885497,
         "reachable": true
       },
       {
         "speed_rpm": 1100.0,
-        "current_a": 1.3584133574371515,
-        "radius_um": 78.33903651985787,
+        "current_a": 1.3584133574295891,
+        "radius_um": 78.33903652031384,
         "reachable": true
       },
       {
         "speed_rpm": 1125.0,
-        "current_a": 1.43640363863065,
-        "radius_um": 78.36708225811397,
+        "current_a": 1.4364036386363497,
+        "radius_um": 78.36708225793694,
         "reachable": true
       },
       {
         "speed_rpm": 1150.0,
-        "current_a": 1.5088244323528193,
-        "radius_um": 78.38278659421587,
+        "current_a": 1.5088244323498683,
+        "radius_um": 78.3827865942535,
         "reachable": true
       },
       {
         "speed_rpm": 1175.0,
-        "current_a": 1.5764374565118457,
-        "radius_um": 78.39129782247711,
+        "current_a": 1.5764374565080193,
+        "radius_um": 78.39129782251753,
         "reachable": true
       },
       {
         "speed_rpm": 1199.9999999999998,
-        "current_a": 1.6398764327083286,
-        "radius_um": 78.39576615467867,
+        "current_a": 1.6398764327161035,
+        "radius_um": 78.39576615433434,
         "reachable": true
       },
       {
         "speed_rpm": 1224.9999999999998,
-        "current_a": 1.6996753070712594,
-        "radius_um": 78.39802093839504,
+        "current_a": 1.6996753070635637,
+        "radius_um": 78.39802093850692,
         "reachable": true
       },
       {
         "speed_rpm": 1249.9999999999998,
-        "current_a": 1.756286586844389,
-        "radius_um": 78.39911882973186,
+        "current_a": 1.7562865868491715,
+        "radius_um": 78.39911882927903,
         "reachable": true
       },
       {
         "speed_rpm": 1274.9999999999998,
-        "current_a": 1.8100965779657032,
-        "radius_um": 78.39963424308745,
+        "current_a": 1.8100965779693383,
+        "radius_um": 78.39963424282307,
         "reachable": true
       },
       {
         "speed_rpm": 1299.9999999999998,
-        "current_a": 1.861436932356305,
-        "radius_um": 78.39986383057712,
+        "current_a": 1.8614369323605813,
+        "radius_um": 78.39986383046629,
         "reachable": true
       },
       {
         "speed_rpm": 1349.9999999999998,
-        "current_a": 1.9578162115242215,
-        "radius_um": 78.39998998041804,
+        "current_a": 1.9578162115299154,
+        "radius_um": 78.3999899803356,
         "reachable": true
       },
       {
         "speed_rpm": 1399.9999999999998,
         "current_a": 2.0,
-        "radius_um": 79.66946488651827,
+        "radius_um": 79.66946488651988,
         "reachable": false
       },
       {
         "speed_rpm": 1499.9999999999998,
         "current_a": 2.0,
-        "radius_um": 85.0988430292663,
+        "radius_um": 85.09884302918337,
         "reachable": false
       },
       {
         "speed_rpm": 1599.9999999999998,
         "current_a": 2.0,
-        "radius_um": 89.63532417641726,
+        "radius_um": 89.63532417650714,
         "reachable": false
       },
       {
         "speed_rpm": 1699.9999999999998,
         "current_a": 2.0,
-        "radius_um": 93.32484202754414,
+        "radius_um": 93.32484202764003,
         "reachable": false
       },
       {
         "speed_rpm": 1799.9999999999998,
         "current_a": 2.0,
-        "radius_um": 96.24994335023783,
+        "radius_um": 96.24994335010584,
         "reachable": false
       },
       {
         "speed_rpm": 1899.9999999999998,
         "current_a": 2.0,
-        "radius_um": 98.51243432877332,
+        "radius_um": 98.51243432883626,
         "reachable": false
       },
       {
         "speed_rpm": 1999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 100.21923534348706,
+        "radius_um": 100.21923534366466,
         "reachable": false
       },
       {
         "speed_rpm": 2099.9999999999995,
         "current_a": 2.0,
-        "radius_um": 101.47246911173525,
+        "radius_um": 101.47246911166216,
         "reachable": false
       },
       {
         "speed_rpm": 2200.0,
         "current_a": 2.0,
-        "radius_um": 102.3635524702678,
+        "radius_um": 102.36355247060754,
         "reachable": false
       },
       {
         "speed_rpm": 2299.9999999999995,
         "current_a": 2.0,
-        "radius_um": 102.97073308881068,
+        "radius_um": 102.97073308886581,
         "reachable": false
       },
       {
         "speed_rpm": 2399.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.35859626188149,
+        "radius_um": 103.35859626200207,
         "reachable": false
       },
       {
         "speed_rpm": 2500.0,
         "current_a": 2.0,
-        "radius_um": 103.5792917901481,
+        "radius_um": 103.5792917900145,
         "reachable": false
       },
       {
         "speed_rpm": 2599.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67400700409391,
+        "radius_um": 103.67400700424953,
         "reachable": false
       },
       {
         "speed_rpm": 2699.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67495033925466,
+        "radius_um": 103.67495033938009,
         "reachable": false
       },
       {
         "speed_rpm": 2799.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.6070165835707,
+        "radius_um": 103.60701658377933,
         "reachable": false
       },
       {
         "speed_rpm": 2900.0,
         "current_a": 2.0,
-        "radius_um": 103.48928961479673,
+        "radius_um": 103.4892896150029,
         "reachable": false
       },
       {
         "speed_rpm": 2999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.33632724193195,
+        "radius_um": 103.33632724175989,
         "reachable": false
       }
     ],
@@ -369,55 +369,55 @@ pub const SUMMARY_JSON: &str = r#"{
       ],
       [
         887.4999999999999,
-        0.0009439696463310887
+        0.0009439696394550334
       ],
       [
         912.4999999999997,
-        0.32318454615363845
+        0.3231845461310603
       ],
       [
         924.9999999999998,
-        0.45775803217211114
+        0.4577580322073469
       ],
       [
         949.9999999999998,
-        0.662253998835262
+        0.6622539988397279
       ],
       [
         974.9999999999998,
-        0.8194198652965216
+        0.8194198652903548
       ],
       [
         1012.5,
-        1.027903156412312
+        1.0279031564270262
       ],
       [
         1050.0,
-        1.1837647351192389
+        1.1837647351043026
       ],
       [
         1075.0,
-        1.2771538108102185
+        1.2771538107926277
       ],
       [
         1125.0,
-        1.4404421561289384
+        1.440442156129134
       ],
       [
         1175.0,
-        1.5786421334610492
+        1.5786421334696232
       ],
       [
         1224.9999999999998,
-        1.7017936638393418
+        1.7017936638457944
       ],
       [
         1274.9999999999998,
-        1.8124246984647099
+        1.8124246984681256
       ],
       [
         1349.9999999999998,
-        1.959461400139495
+        1.9594614001454924
       ],
       [
         1399.9999999999998,

@@ -162,7 +162,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         let turn: Vec<f64> = (0..=180).map(|i| f64::from(i) * std::f64::consts::TAU / 180.0).collect();
         let orbit = Chart::new(title, "x (um)", "y (um)")
             .with(Series::line(
-                format!("disc (node {})", spec.disc.node),
+                format!("disc (node {})", spec.disc_probe_node()),
                 rec[1][first..].to_vec(),
                 rec[2][first..].to_vec(),
             ))

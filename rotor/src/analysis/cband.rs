@@ -65,9 +65,11 @@ impl ComplexBandLu {
             let last_row = (k + kl).min(n - 1);
             let last_col = (k + kl + ku).min(n - 1);
             let mut p = k;
-            let mut best = self.a[self.at(k, k)].norm_sqr();
+            // |z| (not |z|^2) and a division per multiplier below: the operations of the dense-stored band LU the
+            // committed design was generated with, so its receptances stay bit-identical
+            let mut best = self.a[self.at(k, k)].norm();
             for i in k + 1..=last_row {
-                let v = self.a[self.at(i, k)].norm_sqr();
+                let v = self.a[self.at(i, k)].norm();
                 if v > best {
                     best = v;
                     p = i;
@@ -83,10 +85,10 @@ impl ComplexBandLu {
                     self.a.swap(ik, ip);
                 }
             }
-            let inv = C64::new(1.0, 0.0) / self.a[self.at(k, k)];
+            let pivot = self.a[self.at(k, k)];
             for i in k + 1..=last_row {
                 let ik = self.at(i, k);
-                let m = self.a[ik] * inv;
+                let m = self.a[ik] / pivot;
                 self.a[ik] = C64::new(0.0, 0.0);
                 self.l[k * kl + (i - k - 1)] = m;
                 if m != C64::new(0.0, 0.0) {

@@ -30,7 +30,7 @@ pub use modal::{ModalResult, Mode, Whirl};
 pub use unbalance::{unbalance_response, UnbalanceSweep};
 
 use crate::band::BandMatrix;
-use crate::fe::{dof, Dof, FeModel};
+use crate::fe::{add_damper_damping, dof, DenseMatrices, Dof, FeModel};
 use crate::spec::{RotorSpec, SpecError};
 use nalgebra::{Cholesky, DMatrix, DVector, Dyn, SymmetricEigen};
 use plots::PlotError;
@@ -66,12 +66,16 @@ pub struct LinearRotor {
     pub damper_c_ns_m: f64,
     pub damper_node: usize,
     pub disc_node: usize,
+    /// Node of the disc probe pair the controller reads (`sensors.disc_probe_node`, else the disc's node).
+    pub disc_probe_node: usize,
     /// `(node, m_u r_u in kg m, phase in rad)` of the spec's unbalance.
     pub unbalance: (usize, f64, f64),
     /// Undamped mass-normalised modes (columns), ascending frequency: `Phi^T M Phi = I`, `Phi^T K Phi = W^2`.
     pub phi: DMatrix<f64>,
     /// Undamped natural frequencies `W` (rad/s), ascending (0 for rigid-body modes of an unsupported shaft).
     pub omega_rad_s: DVector<f64>,
+    /// Dense copies of `M`, `K`, `C` (with the damper) and `G`, for the design step's projections.
+    pub dense: DenseMatrices,
     /// `Phi^T C Phi` and `Phi^T G Phi`.
     c_modal: DMatrix<f64>,
     g_modal: DMatrix<f64>,
@@ -94,10 +98,11 @@ impl LinearRotor {
             model,
             spec.sfd.node,
             damper_c_ns_m,
-            spec.disc.node,
+            spec.first_disc().map_or(spec.disc_probe_node(), |d| d.node),
             (u.node, u.mass_radius_kg_m, u.phase_rad),
         )?;
         lr.layout = Some(crate::drawing::RotorLayout::of(spec));
+        lr.disc_probe_node = spec.disc_probe_node();
         Ok(lr)
     }
 
@@ -115,17 +120,15 @@ impl LinearRotor {
             }
         }
         let mut c = model.c.clone();
-        if damper_c_ns_m != 0.0 {
-            for d in [Dof::Ux, Dof::Uy] {
-                let i = dof(damper_node, d);
-                c.add(i, i, damper_c_ns_m).map_err(|e| arg_err("damper node", e, "a node of the model"))?;
-            }
-        }
-        let chol = Cholesky::<f64, Dyn>::new(model.m.to_dense()).ok_or(LinearError::MassNotDefinite)?;
+        add_damper_damping(&mut c, damper_node, damper_c_ns_m)
+            .map_err(|e| arg_err("damper node", e, "a node of the model"))?;
+        let dense =
+            DenseMatrices { m: model.m.to_dense(), k: model.k.to_dense(), c: c.to_dense(), g: model.g.to_dense() };
+        let chol = Cholesky::<f64, Dyn>::new(dense.m.clone()).ok_or(LinearError::MassNotDefinite)?;
         let l = chol.l();
         let n = model.ndof;
         let linv = l.solve_lower_triangular(&DMatrix::identity(n, n)).ok_or(LinearError::MassNotDefinite)?;
-        let kt = &linv * model.k.to_dense() * linv.transpose();
+        let kt = &linv * &dense.k * linv.transpose();
         let kt = (&kt + kt.transpose()) * 0.5;
         let eig = SymmetricEigen::new(kt);
         let mut order: Vec<usize> = (0..n).collect();
@@ -133,17 +136,19 @@ impl LinearRotor {
         let v = DMatrix::from_fn(n, n, |i, j| eig.eigenvectors[(i, order[j])]);
         let omega_rad_s = DVector::from_fn(n, |j, _| eig.eigenvalues[order[j]].max(0.0).sqrt());
         let phi = linv.transpose() * v;
-        let c_modal = phi.transpose() * c.to_dense() * &phi;
-        let g_modal = phi.transpose() * model.g.to_dense() * &phi;
+        let c_modal = phi.transpose() * &dense.c * &phi;
+        let g_modal = phi.transpose() * &dense.g * &phi;
         Ok(LinearRotor {
             model,
             c,
             damper_c_ns_m,
             damper_node,
             disc_node,
+            disc_probe_node: disc_node,
             unbalance,
             phi,
             omega_rad_s,
+            dense,
             c_modal,
             g_modal,
             layout: None,
@@ -152,6 +157,71 @@ impl LinearRotor {
 
     pub fn ndof(&self) -> usize {
         self.model.ndof
+    }
+
+    /// `[u_x, u_y]` DOF indices of the damper journal (probe and control-force node).
+    pub fn damper_dofs(&self) -> [usize; 2] {
+        xy_dofs(self.damper_node)
+    }
+
+    /// `[u_x, u_y]` DOF indices of the disc probe pair (what the laws call the disc).
+    pub fn disc_probe_dofs(&self) -> [usize; 2] {
+        xy_dofs(self.disc_probe_node)
+    }
+
+    /// `[u_x, u_y]` DOF indices where the unbalance force acts.
+    pub fn unbalance_dofs(&self) -> [usize; 2] {
+        xy_dofs(self.unbalance.0)
+    }
+
+    /// The four probe DOFs in the controller's order `[disc x, disc y, damper x, damper y]`.
+    pub fn probe_dofs(&self) -> [usize; 4] {
+        let ([dx, dy], [jx, jy]) = (self.disc_probe_dofs(), self.damper_dofs());
+        [dx, dy, jx, jy]
+    }
+
+    /// DOFs of the two bending planes, `[x-plane (u_x, theta_y), y-plane (u_y, theta_x)]`: `M` and `K` couple no
+    /// DOF of one plane with one of the other (only `G` and cross-coupled supports would).
+    pub fn planes(&self) -> [Vec<usize>; 2] {
+        let nodes = 1..=self.model.n_nodes;
+        [
+            nodes.clone().flat_map(|n| [dof(n, Dof::Ux), dof(n, Dof::Ty)]).collect(),
+            nodes.flat_map(|n| [dof(n, Dof::Uy), dof(n, Dof::Tx)]).collect(),
+        ]
+    }
+
+    /// Complex amplitudes `[F_x, F_y]` of the spec's unbalance force at spin `speed_rad_s`.
+    pub fn unbalance_force_xy(&self, speed_rad_s: f64) -> [C64; 2] {
+        unbalance::unbalance_force_xy(self.unbalance.1, self.unbalance.2, speed_rad_s)
+    }
+
+    /// Receptance `H[o][i]` (m/N) from a unit harmonic force at DOF `inputs[i]` to the displacement of DOF
+    /// `outputs[o]`, at excitation `w_rad_s` and spin `spin_rad_s`: one banded solve per input, nothing truncated.
+    pub fn receptance(
+        &self,
+        w_rad_s: f64,
+        spin_rad_s: f64,
+        inputs: &[usize],
+        outputs: &[usize],
+    ) -> Result<DMatrix<C64>, LinearError> {
+        let n = self.ndof();
+        for &d in inputs.iter().chain(outputs) {
+            if d >= n {
+                return Err(arg_err("receptance DOF", d, format!("a DOF index in 0..{n}")));
+            }
+        }
+        let m = &self.model;
+        let lu = unbalance::dynamic_stiffness(&m.m, &self.c, &m.k, &m.g, w_rad_s, spin_rad_s)?;
+        let mut h = DMatrix::from_element(outputs.len(), inputs.len(), C64::new(0.0, 0.0));
+        for (ci, &d) in inputs.iter().enumerate() {
+            let mut x = DVector::from_element(n, C64::new(0.0, 0.0));
+            x[d] = C64::new(1.0, 0.0);
+            lu.solve_in_place(&mut x);
+            for (ro, &o) in outputs.iter().enumerate() {
+                h[(ro, ci)] = x[o];
+            }
+        }
+        Ok(h)
     }
 
     /// First-order state matrix in the modal state `z = [W eta, eta']`, `q = Phi eta`, at spin `speed_rad_s`:
@@ -180,6 +250,10 @@ impl LinearRotor {
     pub(crate) fn pencil_derivative(&self, s: C64, speed_rad_s: f64) -> [(C64, &BandMatrix); 3] {
         [(2.0 * s, &self.model.m), (C64::new(1.0, 0.0), &self.c), (C64::new(speed_rad_s, 0.0), &self.model.g)]
     }
+}
+
+fn xy_dofs(node: usize) -> [usize; 2] {
+    [dof(node, Dof::Ux), dof(node, Dof::Uy)]
 }
 
 /// Orbit ellipse of one node from its complex amplitudes `(a, b)` in x and y, for motion `Re([a, b] e^{i w t})`

@@ -182,13 +182,7 @@ impl LinearRotor {
         if n_modes == 0 || n_modes > n {
             return Err(arg_err("number of modes", n_modes, format!("an integer in 1..={n}")));
         }
-        let a = self.modal_state_matrix(speed_rad_s);
-        let fa = faer::Mat::<f64>::from_fn(2 * n, 2 * n, |i, j| a[(i, j)]);
-        // eigenvalues only (about half the cost of the full decomposition); the few eigenvectors needed come
-        // from inverse iteration on the banded pencil at the (already accurate) eigenvalue
-        let ev = fa.eigenvalues().map_err(|e| LinearError::Eigen(format!("{e:?}")))?;
-        let mut cand: Vec<C64> = ev.iter().filter(|s| s.im > 1e-9 * s.norm()).map(|s| C64::new(s.re, s.im)).collect();
-        cand.sort_by(|p, q| p.im.total_cmp(&q.im));
+        let mut cand = self.oscillatory_eigenvalues(speed_rad_s)?;
         cand.truncate(n_modes);
         let mut vectors: Vec<(C64, DVector<C64>)> = Vec::with_capacity(cand.len());
         let mut modes = Vec::with_capacity(cand.len());
@@ -212,6 +206,24 @@ impl LinearRotor {
             node_z_m: self.model.node_z_m.clone(),
             layout: self.layout.clone(),
         })
+    }
+
+    /// The eigenvalues with `Im > 0` (oscillatory modes) at `speed_rad_s`, ascending in `Im`, from the modal state
+    /// matrix. Eigenvalues only (about half the cost of the full decomposition); the few eigenvectors a modal
+    /// analysis needs come from inverse iteration on the banded pencil at the (already accurate) eigenvalue.
+    pub fn oscillatory_eigenvalues(&self, speed_rad_s: f64) -> Result<Vec<C64>, LinearError> {
+        let n = self.ndof();
+        let a = self.modal_state_matrix(speed_rad_s);
+        let fa = faer::Mat::<f64>::from_fn(2 * n, 2 * n, |i, j| a[(i, j)]);
+        let ev = fa.eigenvalues().map_err(|e| LinearError::Eigen(format!("{e:?}")))?;
+        let mut cand: Vec<C64> = ev.iter().filter(|s| s.im > 1e-9 * s.norm()).map(|s| C64::new(s.re, s.im)).collect();
+        cand.sort_by(|p, q| p.im.total_cmp(&q.im));
+        Ok(cand)
+    }
+
+    /// Damped natural frequencies `Im(s) / 2 pi` (Hz) of every oscillatory mode at `speed_rad_s`, ascending.
+    pub fn damped_frequencies_hz(&self, speed_rad_s: f64) -> Result<Vec<f64>, LinearError> {
+        Ok(self.oscillatory_eigenvalues(speed_rad_s)?.iter().map(|s| s.im / (2.0 * std::f64::consts::PI)).collect())
     }
 
     /// [`LinearRotor::damped_modes`] with the speed in rpm.

@@ -388,7 +388,8 @@ fn tracked_curves_keep_their_whirl_where_a_forward_and_a_backward_mode_cross() {
 fn signed_shapes_show_the_node_of_the_second_bending_pair() {
     let rotor = default_rotor(None);
     let spec = RotorSpec::default();
-    let (b1, b2) = (spec.bearings.nodes[0], spec.bearings.nodes[1]);
+    let nodes = spec.bearings.nodes();
+    let (b1, b2) = (nodes[0], nodes[1]);
     let m = rotor.damped_modes_rpm(1000.0, 4).unwrap();
     // first pair: one bow between the bearings; second pair: a node between them (S shape)
     for k in 0..2 {

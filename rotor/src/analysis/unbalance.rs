@@ -14,6 +14,13 @@ use nalgebra::DVector;
 use plots::{self as plot, Chart, Mark, Series};
 use std::path::Path;
 
+/// Complex amplitudes `[F_x, F_y]` of the unbalance force `m_u r_u Omega^2 [cos(Omega t + phi), sin(Omega t + phi)]`,
+/// `f(t) = Re(F e^{i Omega t})`.
+pub fn unbalance_force_xy(mass_radius_kg_m: f64, phase_rad: f64, speed_rad_s: f64) -> [C64; 2] {
+    let a = C64::from_polar(mass_radius_kg_m * speed_rad_s * speed_rad_s, phase_rad);
+    [a, C64::new(0.0, -1.0) * a]
+}
+
 /// Complex unbalance force vector `F` (all DOFs) at spin `speed_rad_s`.
 pub fn unbalance_force(
     ndof: usize,
@@ -23,10 +30,27 @@ pub fn unbalance_force(
     speed_rad_s: f64,
 ) -> DVector<C64> {
     let mut f = DVector::from_element(ndof, C64::new(0.0, 0.0));
-    let a = C64::from_polar(mass_radius_kg_m * speed_rad_s * speed_rad_s, phase_rad);
-    f[dof(node, Dof::Ux)] = a;
-    f[dof(node, Dof::Uy)] = C64::new(0.0, -1.0) * a;
+    let [fx, fy] = unbalance_force_xy(mass_radius_kg_m, phase_rad, speed_rad_s);
+    f[dof(node, Dof::Ux)] = fx;
+    f[dof(node, Dof::Uy)] = fy;
     f
+}
+
+/// Banded LU of the dynamic stiffness `K - w^2 M + i w (C + spin G)` at excitation `w_rad_s` and spin `spin_rad_s`.
+pub fn dynamic_stiffness(
+    m: &BandMatrix,
+    c: &BandMatrix,
+    k: &BandMatrix,
+    g: &BandMatrix,
+    w_rad_s: f64,
+    spin_rad_s: f64,
+) -> Result<ComplexBandLu, LinearError> {
+    let singular = || LinearError::Singular { speed_rpm: rad_s_to_rpm(spin_rad_s) };
+    // `i w (C + spin G)` as one real matrix times `i w`: the product order the committed design was generated with
+    let mut cg = c.clone();
+    cg.axpy(spin_rad_s, g).map_err(|e| arg_err("damping and gyroscopic matrices", e, "the same band shape"))?;
+    let iw = C64::new(0.0, w_rad_s);
+    ComplexBandLu::factor_combination(&[(iw * iw, m), (iw, &cg), (C64::new(1.0, 0.0), k)]).map_err(|_| singular())
 }
 
 /// `(K - Omega^2 M + i Omega (C + Omega G)) Q = F` by the banded complex LU: the one steady-state solve of the
@@ -39,10 +63,7 @@ pub fn solve_steady(
     f: &DVector<C64>,
     speed_rad_s: f64,
 ) -> Result<DVector<C64>, LinearError> {
-    let iw = C64::new(0.0, speed_rad_s);
-    let terms = [(iw * iw, m), (iw, c), (iw * speed_rad_s, g), (C64::new(1.0, 0.0), k)];
-    let lu = ComplexBandLu::factor_combination(&terms)
-        .map_err(|_| LinearError::Singular { speed_rpm: rad_s_to_rpm(speed_rad_s) })?;
+    let lu = dynamic_stiffness(m, c, k, g, speed_rad_s, speed_rad_s)?;
     let q = lu.solve(f);
     if q.iter().all(|v| v.re.is_finite() && v.im.is_finite()) {
         Ok(q)
