@@ -16,6 +16,7 @@ pub fn small_rotor() -> LinearRotor {
             youngs_modulus_pa: 2.0e11,
             rotary_inertia: true,
             gyroscopic: true,
+            shear: None,
         })
         .collect();
     let disc = DiscElement { node: 3, mass_kg: 0.5, diametral_inertia_kg_m2: 3e-4, polar_inertia_kg_m2: 6e-4 };

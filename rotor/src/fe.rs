@@ -1,4 +1,5 @@
-//! Finite-element assembly of the lateral rotor model (Euler-Bernoulli shaft, rigid disc, linear bearings).
+//! Finite-element assembly of the lateral rotor model (Euler-Bernoulli or Timoshenko shaft, rigid discs, linear
+//! bearings).
 //!
 //! Elements are assembled into a rotor the way ROSS does it: a list of shaft elements, discs and bearings, each
 //! giving its own small matrices, scattered into banded global matrices ([`BandMatrix`], 7 sub/super-diagonals).
@@ -44,7 +45,23 @@ const XZ: [usize; 4] = [0, 3, 4, 7];
 const YZ: [usize; 4] = [1, 2, 5, 6];
 const YZ_SIGN: [f64; 4] = [1.0, -1.0, 1.0, -1.0];
 
-/// Solid circular Euler-Bernoulli shaft element between two consecutive nodes.
+/// Shear deformation of a Timoshenko element: the shear modulus and the section's shear coefficient `kappa`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Shear {
+    pub shear_modulus_pa: f64,
+    pub coefficient: f64,
+}
+
+impl Shear {
+    /// Cowper's shear coefficient of a solid circular section, `6 (1 + nu) / (7 + 6 nu)` (0.886 for steel).
+    pub fn solid_circle(shear_modulus_pa: f64, poisson_ratio: f64) -> Shear {
+        Shear { shear_modulus_pa, coefficient: 6.0 * (1.0 + poisson_ratio) / (7.0 + 6.0 * poisson_ratio) }
+    }
+}
+
+/// Solid circular shaft element between two consecutive nodes: Euler-Bernoulli, or Timoshenko when `shear` is
+/// given (Nelson's element as Friswell et al. write it, with `Phi = 12 E I / (kappa G A L^2)`; `Phi = 0` is the
+/// Euler-Bernoulli element exactly).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeamElement {
     /// Left node, 1-based; the right node is `node + 1`.
@@ -57,6 +74,8 @@ pub struct BeamElement {
     pub rotary_inertia: bool,
     /// Include the gyroscopic matrix.
     pub gyroscopic: bool,
+    /// Shear deformation (Timoshenko); `None`: Euler-Bernoulli.
+    pub shear: Option<Shear>,
 }
 
 type Mat8 = [[f64; 8]; 8];
@@ -74,40 +93,92 @@ impl BeamElement {
         self.density_kg_m3 * self.area_m2() * self.length_m
     }
 
-    /// `int_0^L N'^T N' dz` of the cubic Hermite shape functions (rotary inertia and gyroscopic shape).
+    /// Shear-deformation parameter `Phi = 12 E I / (kappa G A L^2)` (0 without shear).
+    pub fn shear_parameter(&self) -> f64 {
+        self.shear.map_or(0.0, |s| {
+            12.0 * self.youngs_modulus_pa * self.second_moment_m4()
+                / (s.coefficient * s.shear_modulus_pa * self.area_m2() * self.length_m.powi(2))
+        })
+    }
+
+    /// Rotary-inertia (and gyroscopic) shape: `int_0^L N_theta^T N_theta dz` of the section rotations, which for
+    /// `Phi = 0` is the slope Gram matrix of the cubic Hermite functions `1/(30 L) [36, 3L, ...]`.
     fn slope_gram(&self) -> Mat4 {
-        let l = self.length_m;
-        let c = 1.0 / (30.0 * l);
+        let (l, p) = (self.length_m, self.shear_parameter());
+        if p == 0.0 {
+            // the Euler-Bernoulli matrix as it was always written, so its bits do not move
+            let c = 1.0 / (30.0 * l);
+            return [
+                [36.0 * c, 3.0 * l * c, -36.0 * c, 3.0 * l * c],
+                [3.0 * l * c, 4.0 * l * l * c, -3.0 * l * c, -l * l * c],
+                [-36.0 * c, -3.0 * l * c, 36.0 * c, -3.0 * l * c],
+                [3.0 * l * c, -l * l * c, -3.0 * l * c, 4.0 * l * l * c],
+            ];
+        }
+        let c = 1.0 / (30.0 * (1.0 + p).powi(2) * l);
+        let (m7, m8, m9, m10) = (36.0, 3.0 - 15.0 * p, 4.0 + 5.0 * p + 10.0 * p * p, 1.0 + 5.0 * p - 5.0 * p * p);
         [
-            [36.0 * c, 3.0 * l * c, -36.0 * c, 3.0 * l * c],
-            [3.0 * l * c, 4.0 * l * l * c, -3.0 * l * c, -l * l * c],
-            [-36.0 * c, -3.0 * l * c, 36.0 * c, -3.0 * l * c],
-            [3.0 * l * c, -l * l * c, -3.0 * l * c, 4.0 * l * l * c],
+            [m7 * c, m8 * l * c, -m7 * c, m8 * l * c],
+            [m8 * l * c, m9 * l * l * c, -m8 * l * c, -m10 * l * l * c],
+            [-m7 * c, -m8 * l * c, m7 * c, -m8 * l * c],
+            [m8 * l * c, -m10 * l * l * c, -m8 * l * c, m9 * l * l * c],
         ]
     }
 
-    /// Planar bending stiffness `EI/L^3 [...]`.
+    /// Planar bending stiffness `EI / ((1 + Phi) L^3) [...]`.
     fn planar_stiffness(&self) -> Mat4 {
-        let l = self.length_m;
-        let c = self.youngs_modulus_pa * self.second_moment_m4() / l.powi(3);
+        let (l, p) = (self.length_m, self.shear_parameter());
+        if p == 0.0 {
+            let c = self.youngs_modulus_pa * self.second_moment_m4() / l.powi(3);
+            return [
+                [12.0 * c, 6.0 * l * c, -12.0 * c, 6.0 * l * c],
+                [6.0 * l * c, 4.0 * l * l * c, -6.0 * l * c, 2.0 * l * l * c],
+                [-12.0 * c, -6.0 * l * c, 12.0 * c, -6.0 * l * c],
+                [6.0 * l * c, 2.0 * l * l * c, -6.0 * l * c, 4.0 * l * l * c],
+            ];
+        }
+        let c = self.youngs_modulus_pa * self.second_moment_m4() / ((1.0 + p) * l.powi(3));
+        let (d, o) = ((4.0 + p) * l * l * c, (2.0 - p) * l * l * c);
         [
             [12.0 * c, 6.0 * l * c, -12.0 * c, 6.0 * l * c],
-            [6.0 * l * c, 4.0 * l * l * c, -6.0 * l * c, 2.0 * l * l * c],
+            [6.0 * l * c, d, -6.0 * l * c, o],
             [-12.0 * c, -6.0 * l * c, 12.0 * c, -6.0 * l * c],
-            [6.0 * l * c, 2.0 * l * l * c, -6.0 * l * c, 4.0 * l * l * c],
+            [6.0 * l * c, o, -6.0 * l * c, d],
         ]
     }
 
-    /// Planar consistent mass: translational `rho A L / 420 [...]` plus rotary `rho I int N'^T N'`.
+    /// Planar consistent translational mass `rho A L / (840 (1 + Phi)^2) [...]` (`rho A L / 420 [156, ...]` at
+    /// `Phi = 0`).
+    fn planar_translational_mass(&self) -> Mat4 {
+        let (l, p) = (self.length_m, self.shear_parameter());
+        if p == 0.0 {
+            let c = self.density_kg_m3 * self.area_m2() * l / 420.0;
+            return [
+                [156.0 * c, 22.0 * l * c, 54.0 * c, -13.0 * l * c],
+                [22.0 * l * c, 4.0 * l * l * c, 13.0 * l * c, -3.0 * l * l * c],
+                [54.0 * c, 13.0 * l * c, 156.0 * c, -22.0 * l * c],
+                [-13.0 * l * c, -3.0 * l * l * c, -22.0 * l * c, 4.0 * l * l * c],
+            ];
+        }
+        let c = self.density_kg_m3 * self.area_m2() * l / (840.0 * (1.0 + p).powi(2));
+        let p2 = p * p;
+        let m1 = 312.0 + 588.0 * p + 280.0 * p2;
+        let m2 = 44.0 + 77.0 * p + 35.0 * p2;
+        let m3 = 108.0 + 252.0 * p + 140.0 * p2;
+        let m4 = 26.0 + 63.0 * p + 35.0 * p2;
+        let m5 = 8.0 + 14.0 * p + 7.0 * p2;
+        let m6 = 6.0 + 14.0 * p + 7.0 * p2;
+        [
+            [m1 * c, m2 * l * c, m3 * c, -m4 * l * c],
+            [m2 * l * c, m5 * l * l * c, m4 * l * c, -m6 * l * l * c],
+            [m3 * c, m4 * l * c, m1 * c, -m2 * l * c],
+            [-m4 * l * c, -m6 * l * l * c, -m2 * l * c, m5 * l * l * c],
+        ]
+    }
+
+    /// Planar consistent mass: translational plus, when asked for, rotary `rho I int N_theta^T N_theta`.
     fn planar_mass(&self) -> Mat4 {
-        let l = self.length_m;
-        let c = self.density_kg_m3 * self.area_m2() * l / 420.0;
-        let mut m = [
-            [156.0 * c, 22.0 * l * c, 54.0 * c, -13.0 * l * c],
-            [22.0 * l * c, 4.0 * l * l * c, 13.0 * l * c, -3.0 * l * l * c],
-            [54.0 * c, 13.0 * l * c, 156.0 * c, -22.0 * l * c],
-            [-13.0 * l * c, -3.0 * l * l * c, -22.0 * l * c, 4.0 * l * l * c],
-        ];
+        let mut m = self.planar_translational_mass();
         if self.rotary_inertia {
             let s = self.slope_gram();
             let ri = self.density_kg_m3 * self.second_moment_m4();
@@ -263,6 +334,7 @@ impl FeModel {
                 youngs_modulus_pa: spec.material.youngs_modulus_pa,
                 rotary_inertia: spec.shaft.rotary_inertia,
                 gyroscopic: spec.shaft.gyroscopic,
+                shear: spec.shaft_shear(),
             });
         }
         let mut discs = Vec::new();
@@ -389,6 +461,7 @@ mod tests {
                 youngs_modulus_pa: E,
                 rotary_inertia: rotary,
                 gyroscopic: true,
+                shear: None,
             })
             .collect()
     }
@@ -466,6 +539,7 @@ mod tests {
                 youngs_modulus_pa: E,
                 rotary_inertia: true,
                 gyroscopic: true,
+                shear: None,
             })
             .collect();
         let model = FeModel::from_elements(els, vec![], vec![]).unwrap();
@@ -621,6 +695,131 @@ mod tests {
             assert!((ex - ey).abs() < 1e-12 * ex.abs());
             assert!((qx.transpose() * a * &qy)[(0, 0)].abs() < 1e-12 * ex.abs());
         }
+    }
+
+    fn timoshenko_beam(n: usize, length_m: f64, diameter_m: f64, shear: Option<Shear>) -> Vec<BeamElement> {
+        (1..=n)
+            .map(|node| BeamElement {
+                node,
+                length_m: length_m / n as f64,
+                diameter_m,
+                density_kg_m3: RHO,
+                youngs_modulus_pa: E,
+                rotary_inertia: true,
+                gyroscopic: true,
+                shear,
+            })
+            .collect()
+    }
+
+    const G_STEEL: f64 = 7.69e10;
+    const NU_STEEL: f64 = 0.3;
+
+    #[test]
+    fn timoshenko_cantilever_tip_deflection_includes_the_shear_term() {
+        // a short thick cantilever (L = 2 d) where shear adds ~14 % to the bending deflection
+        let (ll, dd, p): (f64, f64, f64) = (0.1, 0.05, 1.0e3);
+        let shear = Shear::solid_circle(G_STEEL, NU_STEEL);
+        let (a, i) = (std::f64::consts::PI * dd * dd / 4.0, std::f64::consts::PI * dd.powi(4) / 64.0);
+        let bending = p * ll.powi(3) / (3.0 * E * i);
+        let exact = bending + p * ll / (shear.coefficient * G_STEEL * a);
+        assert!((exact - bending) / exact > 0.05, "the case must be one where shear matters");
+        let tip = |els: Vec<BeamElement>| {
+            let model = FeModel::from_elements(els, vec![], vec![]).unwrap();
+            // xz plane, node 1 clamped: keep (u_x, theta_y) of nodes 2..
+            let keep: Vec<usize> = (2..=model.n_nodes).flat_map(|n| [dof(n, Dof::Ux), dof(n, Dof::Ty)]).collect();
+            let k = model.k.to_dense();
+            let kr = DMatrix::from_fn(keep.len(), keep.len(), |r, c| k[(keep[r], keep[c])]);
+            let mut f = nalgebra::DVector::zeros(keep.len());
+            f[keep.len() - 2] = p;
+            kr.lu().solve(&f).unwrap()[keep.len() - 2]
+        };
+        for n in [1, 4] {
+            let t = tip(timoshenko_beam(n, ll, dd, Some(shear)));
+            assert!(((t - exact) / exact).abs() < 1e-10, "{n} elements: {t} vs {exact}");
+        }
+        let eb = tip(timoshenko_beam(4, ll, dd, None));
+        assert!(((eb - bending) / bending).abs() < 1e-10 && (exact - eb) / exact > 0.05, "{eb} vs {bending}");
+        assert!((shear.coefficient - 6.0 * 1.3 / 8.8).abs() < 1e-15);
+    }
+
+    #[test]
+    fn timoshenko_pinned_pinned_frequencies_match_the_closed_form() {
+        // rho A w_tt = kappa G A (w'' - psi'), rho I psi_tt = E I psi'' + kappa G A (w' - psi); with
+        // w = W sin(k z), psi = Psi cos(k z), k = n pi / L:
+        // (kappa G A k^2 - rho A w^2)(E I k^2 + kappa G A - rho I w^2) = (kappa G A k)^2, lower root
+        let (ll, dd) = (0.3f64, 0.05f64);
+        let shear = Shear::solid_circle(G_STEEL, NU_STEEL);
+        let (a, i) = (std::f64::consts::PI * dd * dd / 4.0, std::f64::consts::PI * dd.powi(4) / 64.0);
+        let kga = shear.coefficient * G_STEEL * a;
+        let k = |m: usize| (m + 1) as f64 * std::f64::consts::PI / ll;
+        let exact = |m: usize| {
+            let k = k(m);
+            let (qa, qb, qc) = (
+                RHO * a * RHO * i,
+                -(RHO * a * (E * i * k * k + kga) + RHO * i * kga * k * k),
+                kga * E * i * k.powi(4),
+            );
+            ((-qb - (qb * qb - 4.0 * qa * qc).sqrt()) / (2.0 * qa)).sqrt()
+        };
+        let errors = |n: usize| {
+            let model = FeModel::from_elements(timoshenko_beam(n, ll, dd, Some(shear)), vec![], vec![]).unwrap();
+            let w = planar_frequencies(&model, &[0, 4 * n]);
+            (0..3).map(|m| (w[m] - exact(m)) / exact(m)).collect::<Vec<f64>>()
+        };
+        // the consistent Timoshenko element converges as h^2 here (the errors quarter per halving)
+        let (e40, e80) = (errors(40), errors(80));
+        for m in 0..3 {
+            assert!(e80[m].abs() < 2e-4, "mode {m}: 80 elements {:e} from the closed form", e80[m]);
+            assert!(e80[m].abs() < e40[m].abs() / 3.0, "mode {m}: {:e} -> {:e} does not converge", e40[m], e80[m]);
+        }
+        // mode 3 is one where shear matters: the Rayleigh beam (rotary inertia, no shear) is > 5 % stiffer
+        let rayleigh = (E * i * k(2).powi(4) / (RHO * a + RHO * i * k(2) * k(2))).sqrt();
+        assert!((rayleigh - exact(2)) / exact(2) > 0.05, "{rayleigh} vs {}", exact(2));
+    }
+
+    #[test]
+    fn timoshenko_without_shear_flexibility_is_the_euler_bernoulli_element() {
+        // a huge shear modulus: Phi -> 0 through the Timoshenko formulas, not through the Phi = 0 shortcut
+        let stiff = Shear { shear_modulus_pa: 1e30, coefficient: 0.886 };
+        let (t, e) = (timoshenko_beam(1, 0.2, 0.02, Some(stiff))[0], timoshenko_beam(1, 0.2, 0.02, None)[0]);
+        assert!(t.shear_parameter() > 0.0 && t.shear_parameter() < 1e-15);
+        for (a, b) in
+            [(t.stiffness(), e.stiffness()), (t.mass(), e.mass()), (t.gyroscopic_matrix(), e.gyroscopic_matrix())]
+        {
+            let scale = b.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (ra, rb) in a.iter().zip(&b) {
+                for (x, y) in ra.iter().zip(rb) {
+                    assert!((x - y).abs() <= 1e-12 * scale, "{x} vs {y}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_spec_selects_the_timoshenko_element() {
+        let eb = RotorSpec::default();
+        let ti =
+            RotorSpec::from_toml_overrides("[shaft]\nbeam_theory = \"timoshenko\"\nshear_effects = true\n").unwrap();
+        let (me, mt) = (FeModel::assemble(&eb).unwrap(), FeModel::assemble(&ti).unwrap());
+        assert!(me.elements.iter().all(|e| e.shear.is_none()));
+        let kappa = 6.0 * 1.3 / 8.8;
+        assert!(mt.elements.iter().all(|e| e.shear == Some(Shear { shear_modulus_pa: 7.69e10, coefficient: kappa })));
+        // the slender shaft (L / d ~ 80) barely shears: the same rigid-translation mass, a stiffness a fraction of
+        // a percent lower
+        let mut rx = nalgebra::DVector::zeros(me.ndof);
+        for n in 1..=me.n_nodes {
+            rx[dof(n, Dof::Ux)] = 1.0;
+        }
+        let mass = |m: &FeModel| (rx.transpose() * m.m.to_dense() * &rx)[(0, 0)];
+        assert!((mass(&me) - mass(&mt)).abs() < 1e-12 * mass(&me));
+        let first = |m: FeModel| {
+            let lr = crate::analysis::LinearRotor::from_model(m, 40, 0.0, 48, (48, 0.0, 0.0)).unwrap();
+            lr.omega_rad_s[0]
+        };
+        let (we, wt) = (first(me), first(mt));
+        assert!(wt < we && (we - wt) / we < 1e-2, "first mode {we} (Euler-Bernoulli) vs {wt} (Timoshenko)");
+        assert!(RotorSpec::from_toml_overrides("[shaft]\nshear_effects = true\n").is_err());
     }
 
     #[test]

@@ -88,10 +88,11 @@ pub struct Shaft {
     /// Derived: `length_m / n_elements` (checked when given).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub element_length_m: Option<f64>,
-    /// Only `"euler-bernoulli"` is implemented.
+    /// `"euler-bernoulli"` (the default) or `"timoshenko"` (shear deformation with the solid circular section's
+    /// shear coefficient `6 (1 + nu) / (7 + 6 nu)` and `material.shear_modulus_pa`, rotary inertia as below).
     #[serde(default = "default_beam_theory")]
     pub beam_theory: String,
-    /// Shear deformation (Timoshenko) is not implemented; must be false.
+    /// Shear deformation: true only with `beam_theory = "timoshenko"` (which implies it).
     #[serde(default)]
     pub shear_effects: bool,
     /// Rotary inertia of the shaft sections (consistent rotary-inertia matrix).
@@ -118,7 +119,7 @@ fn default_true() -> bool {
 pub struct Material {
     pub density_kg_m3: f64,
     pub youngs_modulus_pa: f64,
-    /// Not used by Euler-Bernoulli elements; kept for a later shear-deformable element.
+    /// The shear stiffness of Timoshenko elements (not used by Euler-Bernoulli ones).
     pub shear_modulus_pa: f64,
     pub poisson_ratio: f64,
 }
@@ -496,6 +497,12 @@ impl RotorSpec {
         format!("{a} / {c}")
     }
 
+    /// Shear deformation of the shaft elements: `Some` for `beam_theory = "timoshenko"`.
+    pub fn shaft_shear(&self) -> Option<crate::fe::Shear> {
+        (self.shaft.beam_theory == "timoshenko")
+            .then(|| crate::fe::Shear::solid_circle(self.material.shear_modulus_pa, self.material.poisson_ratio))
+    }
+
     /// Every disc: the `[disc]` table or the `[[discs]]` entries, in the order of the file.
     pub fn all_discs(&self) -> Vec<&Disc> {
         self.disc.iter().chain(&self.discs).collect()
@@ -562,18 +569,18 @@ impl RotorSpec {
         if let Some(le) = s.element_length_m {
             derived("shaft.element_length_m", le, self.element_length_m())?;
         }
-        if s.beam_theory != "euler-bernoulli" {
-            return Err(SpecError::invalid(
-                "shaft.beam_theory",
-                &s.beam_theory,
-                "\"euler-bernoulli\" (the only implemented theory)",
-            ));
-        }
-        if s.shear_effects {
+        let timoshenko = match s.beam_theory.as_str() {
+            "euler-bernoulli" => false,
+            "timoshenko" => true,
+            other => {
+                return Err(SpecError::invalid("shaft.beam_theory", other, "\"euler-bernoulli\" or \"timoshenko\""))
+            }
+        };
+        if s.shear_effects && !timoshenko {
             return Err(SpecError::invalid(
                 "shaft.shear_effects",
                 true,
-                "false (shear deformation is not implemented)",
+                "false with beam_theory = \"euler-bernoulli\" (shear deformation is beam_theory = \"timoshenko\")",
             ));
         }
         if s.internal_damping {

@@ -228,7 +228,7 @@ fn generate() -> Vec<Rig> {
     for (path, v) in [
         ("shaft.shear_effects", Value::Boolean(true)),
         ("shaft.internal_damping", Value::Boolean(true)),
-        ("shaft.beam_theory", Value::String("timoshenko".into())),
+        ("shaft.beam_theory", Value::String("rayleigh".into())),
         ("meta.gravity", Value::Boolean(true)),
         ("shaft.n_nodes", Value::Integer(99)),
         ("shaft.element_length_m", Value::Float(0.5)),

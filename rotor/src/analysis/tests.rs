@@ -20,6 +20,7 @@ fn spinning_pinned_beam(c_mid_ns_m: f64) -> (LinearRotor, f64, f64, f64) {
             youngs_modulus_pa: e,
             rotary_inertia: true,
             gyroscopic: true,
+            shear: None,
         })
         .collect();
     let pen = 1.0e14;
