@@ -66,7 +66,7 @@ pub struct LinearRotor {
     pub damper_c_ns_m: f64,
     pub damper_node: usize,
     pub disc_node: usize,
-    /// Node of the disc probe pair the controller reads (`sensors.disc_probe_node`, else the disc's node).
+    /// Node of the disc probe pair the controller reads (`sensors.disc_probe_node`, else the first disc's node).
     pub disc_probe_node: usize,
     /// `(node, m_u r_u in kg m, phase in rad)` of the spec's unbalance.
     pub unbalance: (usize, f64, f64),

@@ -451,3 +451,36 @@ fn transmitted_force_is_the_unbalance_force_at_low_speed_and_peaks_at_the_critic
     let w2 = rpm_to_rad_s(3000.0);
     assert!(sweep.force[2].total_n < 1.5 * mr * w2 * w2, "{:?}", sweep.force[2]);
 }
+
+/// The receptance is the inverse of the dense dynamic stiffness `K - w^2 M + i w (C + spin G)`; it is reciprocal
+/// within a plane, and across the planes (coupled only by the gyroscopics) antisymmetric: mirroring y reverses the
+/// spin, so `H_xy(Omega) = H_yx(-Omega) = -H_yx(Omega)`.
+#[test]
+fn receptance_is_the_inverse_dynamic_stiffness_and_reciprocal_within_a_plane() {
+    let (r, ..) = spinning_pinned_beam(30.0);
+    let dofs = [dof(11, Dof::Ux), dof(31, Dof::Ux), dof(31, Dof::Uy)];
+    let w = 900.0;
+    let d = &r.dense;
+    for spin in [0.0, 3000.0] {
+        let z = DMatrix::from_fn(r.ndof(), r.ndof(), |a, b| {
+            C64::new(d.k[(a, b)] - w * w * d.m[(a, b)], w * (d.c[(a, b)] + spin * d.g[(a, b)]))
+        });
+        let zi = z.try_inverse().unwrap();
+        let h = r.receptance(w, spin, &dofs, &dofs).unwrap();
+        let scale = h.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+        for a in 0..3 {
+            for b in 0..3 {
+                assert!((h[(a, b)] - zi[(dofs[a], dofs[b])]).norm() < 1e-9 * scale, "spin {spin}: H[{a}{b}]");
+            }
+        }
+        assert!((h[(0, 1)] - h[(1, 0)]).norm() < 1e-10 * h[(0, 1)].norm(), "spin {spin}: x-x reciprocity");
+        let (xy, yx) = (h[(0, 2)], h[(2, 0)]);
+        if spin == 0.0 {
+            assert!(xy.norm() < 1e-12 * scale && yx.norm() < 1e-12 * scale, "planes uncoupled at rest");
+        } else {
+            assert!(xy.norm() > 1e-6 * scale, "gyroscopic coupling {xy}");
+            assert!((xy + yx).norm() < 1e-9 * xy.norm(), "cross-plane antisymmetry: {xy} vs {yx}");
+        }
+    }
+    assert!(r.receptance(w, 0.0, &[r.ndof()], &[0]).is_err());
+}
