@@ -20,6 +20,7 @@ fn spinning_pinned_beam(c_mid_ns_m: f64) -> (LinearRotor, f64, f64, f64) {
             youngs_modulus_pa: e,
             rotary_inertia: true,
             gyroscopic: true,
+            shear: None,
         })
         .collect();
     let pen = 1.0e14;
@@ -388,7 +389,8 @@ fn tracked_curves_keep_their_whirl_where_a_forward_and_a_backward_mode_cross() {
 fn signed_shapes_show_the_node_of_the_second_bending_pair() {
     let rotor = default_rotor(None);
     let spec = RotorSpec::default();
-    let (b1, b2) = (spec.bearings.nodes[0], spec.bearings.nodes[1]);
+    let nodes = spec.bearings.nodes();
+    let (b1, b2) = (nodes[0], nodes[1]);
     let m = rotor.damped_modes_rpm(1000.0, 4).unwrap();
     // first pair: one bow between the bearings; second pair: a node between them (S shape)
     for k in 0..2 {
@@ -448,4 +450,37 @@ fn transmitted_force_is_the_unbalance_force_at_low_speed_and_peaks_at_the_critic
     assert!(sweep.force[1].total_n > 3.0 * mr * w1 * w1, "{:?}", sweep.force[1]);
     let w2 = rpm_to_rad_s(3000.0);
     assert!(sweep.force[2].total_n < 1.5 * mr * w2 * w2, "{:?}", sweep.force[2]);
+}
+
+/// The receptance is the inverse of the dense dynamic stiffness `K - w^2 M + i w (C + spin G)`; it is reciprocal
+/// within a plane, and across the planes (coupled only by the gyroscopics) antisymmetric: mirroring y reverses the
+/// spin, so `H_xy(Omega) = H_yx(-Omega) = -H_yx(Omega)`.
+#[test]
+fn receptance_is_the_inverse_dynamic_stiffness_and_reciprocal_within_a_plane() {
+    let (r, ..) = spinning_pinned_beam(30.0);
+    let dofs = [dof(11, Dof::Ux), dof(31, Dof::Ux), dof(31, Dof::Uy)];
+    let w = 900.0;
+    let d = &r.dense;
+    for spin in [0.0, 3000.0] {
+        let z = DMatrix::from_fn(r.ndof(), r.ndof(), |a, b| {
+            C64::new(d.k[(a, b)] - w * w * d.m[(a, b)], w * (d.c[(a, b)] + spin * d.g[(a, b)]))
+        });
+        let zi = z.try_inverse().unwrap();
+        let h = r.receptance(w, spin, &dofs, &dofs).unwrap();
+        let scale = h.iter().fold(0.0f64, |m, v| m.max(v.norm()));
+        for a in 0..3 {
+            for b in 0..3 {
+                assert!((h[(a, b)] - zi[(dofs[a], dofs[b])]).norm() < 1e-9 * scale, "spin {spin}: H[{a}{b}]");
+            }
+        }
+        assert!((h[(0, 1)] - h[(1, 0)]).norm() < 1e-10 * h[(0, 1)].norm(), "spin {spin}: x-x reciprocity");
+        let (xy, yx) = (h[(0, 2)], h[(2, 0)]);
+        if spin == 0.0 {
+            assert!(xy.norm() < 1e-12 * scale && yx.norm() < 1e-12 * scale, "planes uncoupled at rest");
+        } else {
+            assert!(xy.norm() > 1e-6 * scale, "gyroscopic coupling {xy}");
+            assert!((xy + yx).norm() < 1e-9 * xy.norm(), "cross-plane antisymmetry: {xy} vs {yx}");
+        }
+    }
+    assert!(r.receptance(w, 0.0, &[r.ndof()], &[0]).is_err());
 }
