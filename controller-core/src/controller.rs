@@ -18,10 +18,7 @@ use crate::actuator::ViscosityMap;
 use crate::damper::SfdGeometry;
 use crate::design::{DecodedDesign, DesignError, Fingerprint, ProbeChain};
 use crate::fuzzy::TsModel;
-use crate::law::{
-    semi_active_current_a, ControlLaw, Demand, FeedbackLinearization, FuzzyLaw, LawGains, LawInput, LawKind, Limit,
-    OnOff, Passive, Schedule, ScheduleLimit, SlidingMode, SpeedSchedule,
-};
+use crate::law::{semi_active_current_a, LawGains, LawInput, LawKind, LawSet, SpeedSchedule};
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
     decode_to_controller, encode_actuator, encode_config, encode_design_reply, encode_status_reply, ActuatorFrame,
@@ -73,64 +70,6 @@ impl ControllerConfig {
             return Err(ParamError { field: "law", expected: "a design with a speed schedule for the schedule laws" });
         }
         SupervisorConfig { i_max_a: self.map.i_max_a, ..self.supervisor }.validate()
-    }
-}
-
-/// All laws, each with its own state, so switching law never reuses another law's state.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LawSet<const R: usize> {
-    pub fl: FeedbackLinearization,
-    pub smc: SlidingMode,
-    pub fuzzy: FuzzyLaw<R>,
-    pub passive: Passive,
-    pub onoff: OnOff,
-    pub limit: Limit,
-    pub schedule: Schedule,
-    pub schedule_limit: ScheduleLimit,
-}
-
-impl<const R: usize> LawSet<R> {
-    pub fn new(g: &LawGains, map: ViscosityMap, ts: TsModel<R>, table: SpeedSchedule) -> Self {
-        LawSet {
-            fl: FeedbackLinearization::new(g),
-            smc: SlidingMode::new(g),
-            fuzzy: FuzzyLaw::new(g, ts),
-            passive: Passive::new(g, map),
-            onoff: OnOff::new(g, map),
-            limit: Limit::new(g, map),
-            schedule: Schedule::new(table, map),
-            schedule_limit: ScheduleLimit::new(g, table, map),
-        }
-    }
-
-    fn law(&mut self, kind: LawKind) -> &mut dyn ControlLaw {
-        match kind {
-            LawKind::Passive => &mut self.passive,
-            LawKind::OnOff => &mut self.onoff,
-            LawKind::FeedbackLinearization => &mut self.fl,
-            LawKind::SlidingMode => &mut self.smc,
-            LawKind::Fuzzy => &mut self.fuzzy,
-            LawKind::Limit => &mut self.limit,
-            LawKind::Schedule => &mut self.schedule,
-            LawKind::ScheduleLimit => &mut self.schedule_limit,
-        }
-    }
-
-    /// The demand of law `kind`.
-    pub fn demand(&mut self, kind: LawKind, input: &LawInput) -> Demand {
-        self.law(kind).viscosity_demand(input)
-    }
-
-    /// Resets every law's state.
-    pub fn reset(&mut self) {
-        self.fl.reset();
-        self.smc.reset();
-        self.fuzzy.reset();
-        self.passive.reset();
-        self.onoff.reset();
-        self.limit.reset();
-        self.schedule.reset();
-        self.schedule_limit.reset();
     }
 }
 

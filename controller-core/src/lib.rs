@@ -49,7 +49,8 @@ mod testkit;
 pub mod upload;
 
 pub use blob::BlobError;
-pub use controller::{Controller, ControllerConfig, LawSet, Reply};
+pub use controller::{Controller, ControllerConfig, Reply};
+pub use law::LawSet;
 
 /// Most reduced-model states a controller of this build runs ([`Controller`] at [`MAX_STATES`], [`MAX_RULES`]
 /// runs any design up to these sizes without recompiling).

@@ -21,6 +21,8 @@ pub use passive::Passive;
 pub use schedule::{Schedule, ScheduleLimit, SpeedSchedule, SCHEDULE_MAX_POINTS};
 pub use smc::SlidingMode;
 
+use crate::fuzzy::TsModel;
+
 use crate::actuator::ViscosityMap;
 use crate::damper::{self, Kinematics, SfdGeometry};
 use crate::model::{Estimate, ReducedModel};
@@ -187,6 +189,66 @@ impl DiscTerms {
 pub(crate) fn finite_demand(viscosity_pa_s: f32, s: f32, q: f32) -> Demand {
     let f = |v: f32| if v.is_finite() { v } else { 0.0 };
     Demand { viscosity_pa_s: f(viscosity_pa_s), s: f(s), q: f(q) }
+}
+
+/// The registry's dispatch: every law, each with its own state, so switching law never reuses another law's
+/// state. A new law is a variant of [`LawKind`] (its name there), a file here, and a field and an arm below; the
+/// compiler points at each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawSet<const R: usize> {
+    pub fl: FeedbackLinearization,
+    pub smc: SlidingMode,
+    pub fuzzy: FuzzyLaw<R>,
+    pub passive: Passive,
+    pub onoff: OnOff,
+    pub limit: Limit,
+    pub schedule: Schedule,
+    pub schedule_limit: ScheduleLimit,
+}
+
+impl<const R: usize> LawSet<R> {
+    pub fn new(g: &LawGains, map: ViscosityMap, ts: TsModel<R>, table: SpeedSchedule) -> Self {
+        LawSet {
+            fl: FeedbackLinearization::new(g),
+            smc: SlidingMode::new(g),
+            fuzzy: FuzzyLaw::new(g, ts),
+            passive: Passive::new(g, map),
+            onoff: OnOff::new(g, map),
+            limit: Limit::new(g, map),
+            schedule: Schedule::new(table, map),
+            schedule_limit: ScheduleLimit::new(g, table, map),
+        }
+    }
+
+    fn law(&mut self, kind: LawKind) -> &mut dyn ControlLaw {
+        match kind {
+            LawKind::Passive => &mut self.passive,
+            LawKind::OnOff => &mut self.onoff,
+            LawKind::FeedbackLinearization => &mut self.fl,
+            LawKind::SlidingMode => &mut self.smc,
+            LawKind::Fuzzy => &mut self.fuzzy,
+            LawKind::Limit => &mut self.limit,
+            LawKind::Schedule => &mut self.schedule,
+            LawKind::ScheduleLimit => &mut self.schedule_limit,
+        }
+    }
+
+    /// The demand of law `kind`.
+    pub fn demand(&mut self, kind: LawKind, input: &LawInput) -> Demand {
+        self.law(kind).viscosity_demand(input)
+    }
+
+    /// Resets every law's state.
+    pub fn reset(&mut self) {
+        self.fl.reset();
+        self.smc.reset();
+        self.fuzzy.reset();
+        self.passive.reset();
+        self.onoff.reset();
+        self.limit.reset();
+        self.schedule.reset();
+        self.schedule_limit.reset();
+    }
 }
 
 #[cfg(test)]

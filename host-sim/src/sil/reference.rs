@@ -196,7 +196,8 @@ impl ReferenceLaw {
     }
 
     /// The full-state twin of a core law with the core's gains, and the core's authority threshold `q_min` for it;
-    /// `None` for the laws that have no full-state form (passive, on-off, limit).
+    /// `None` for every other law: only the paper's three have a full-state form, so a new core law needs no edit
+    /// here.
     pub fn from_core(kind: LawKind, g: &LawGains) -> Option<(Self, f64)> {
         let f = |v: f32| v as f64;
         match kind {
@@ -214,7 +215,7 @@ impl ReferenceLaw {
                 f(g.y_q_min),
             )),
             LawKind::Fuzzy => Some((ReferenceLaw::Fuzzy { k: f(g.fuzzy_k), r_c_m: f(g.fuzzy_r_c_m) }, f(g.y_q_min))),
-            LawKind::Passive | LawKind::OnOff | LawKind::Limit | LawKind::Schedule | LawKind::ScheduleLimit => None,
+            _ => None,
         }
     }
 
