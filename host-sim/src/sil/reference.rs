@@ -399,6 +399,73 @@ fn sgn(s: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// The reference laws are the core's formulas in f64 on the true state: fed the same kinematics, the core's FL
+    /// and SMC (f32, regularised authority division) give the reference's demand to f32 precision wherever the
+    /// authority is well above `q_min`, and both give nothing where it is zero.
+    #[test]
+    fn reference_laws_equal_the_core_laws_on_the_same_inputs() {
+        use controller_core::law::{ControlLaw, FeedbackLinearization, LawInput, SlidingMode};
+        use controller_core::model::Estimate;
+        let g = LawGains::default();
+        let mut seed = 11u64;
+        let mut u = || {
+            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let mut compared = 0;
+        for _ in 0..400 {
+            let (r, th, w) = (80e-6 + 80e-6 * u(), 6.3 * u(), 104.7 * (1.0 + 0.5 * u()));
+            let pos = [r * th.cos(), r * th.sin()];
+            let vel = [-w * pos[1] + 5e-3 * u(), w * pos[0] + 5e-3 * u()];
+            let acc = [-w * w * pos[0] + 2.0 * u(), -w * w * pos[1] + 2.0 * u()];
+            let gf = [[-20.0 + 4.0 * u(), 3.0 * u()], [3.0 * u(), -20.0 + 4.0 * u()]];
+            let b = [-vel[0] * 200.0 * (1.0 + 0.3 * u()), -vel[1] * 200.0 * (1.0 + 0.3 * u())];
+            let f32x2 = |v: [f64; 2]| [v[0] as f32, v[1] as f32];
+            let input = LawInput {
+                est: Estimate {
+                    disc_pos_m: f32x2(pos),
+                    disc_vel_m_s: f32x2(vel),
+                    disc_acc_m_s2: f32x2(acc),
+                    disc_acc_per_force: [f32x2(gf[0]), f32x2(gf[1])],
+                    ..Estimate::default()
+                },
+                b_mrsfd_n_per_pa_s: f32x2(b),
+                ..LawInput::default()
+            };
+            // the reference from the f32-rounded values, so only the arithmetic differs
+            let back = |v: [f32; 2]| [f64::from(v[0]), f64::from(v[1])];
+            let (gb, bb) = (input.est.disc_acc_per_force, back(input.b_mrsfd_n_per_pa_s));
+            let gb = [back(gb[0]), back(gb[1])];
+            let kin = DiscKinematics {
+                pos_m: back(input.est.disc_pos_m),
+                vel_m_s: back(input.est.disc_vel_m_s),
+                acc0_m_s2: back(input.est.disc_acc_m_s2),
+                acc_per_mu: [gb[0][0] * bb[0] + gb[0][1] * bb[1], gb[1][0] * bb[0] + gb[1][1] * bb[1]],
+            };
+            for kind in [LawKind::FeedbackLinearization, LawKind::SlidingMode] {
+                let (reference, q_min) = ReferenceLaw::from_core(kind, &g).expect("a full-state twin");
+                let core = match kind {
+                    LawKind::FeedbackLinearization => FeedbackLinearization::new(&g).viscosity_demand(&input),
+                    _ => SlidingMode::new(&g).viscosity_demand(&input),
+                };
+                let Some(want) = reference.viscosity_demand(&kin, q_min) else { continue };
+                if f64::from(core.q).abs() < 100.0 * q_min {
+                    continue;
+                }
+                let got = f64::from(core.viscosity_pa_s);
+                assert!((got - want).abs() <= 2e-3 * want.abs().max(1e-3), "{kind:?}: core {got} vs reference {want}");
+                compared += 1;
+            }
+        }
+        assert!(compared > 500, "{compared} comparisons with authority");
+        // no authority: the core fades to nothing, the reference refuses
+        let none = LawInput::default();
+        assert_eq!(FeedbackLinearization::new(&g).viscosity_demand(&none).viscosity_pa_s, 0.0);
+        let (fl, q_min) = ReferenceLaw::from_core(LawKind::FeedbackLinearization, &g).unwrap();
+        let zero = DiscKinematics { pos_m: [0.0; 2], vel_m_s: [0.0; 2], acc0_m_s2: [0.0; 2], acc_per_mu: [0.0; 2] };
+        assert_eq!(fl.viscosity_demand(&zero, q_min), None);
+    }
+
     fn spd(n: usize, seed: u64) -> DMatrix<f64> {
         let mut s = seed;
         let mut r = || {
