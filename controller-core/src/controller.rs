@@ -58,6 +58,8 @@ impl Default for ControllerConfig {
 
 impl ControllerConfig {
     /// Checks every part; names the first bad field.
+    #[inline(never)]
+    #[cold]
     pub fn validate(&self) -> Result<(), ParamError> {
         self.geom.validate()?;
         self.map.validate()?;

@@ -185,6 +185,8 @@ impl Default for SupervisorConfig {
 
 impl SupervisorConfig {
     /// Checks every limit; names the first bad field.
+    #[inline(never)]
+    #[cold]
     pub fn validate(&self) -> Result<(), ParamError> {
         check_positive("probe_range_m", self.probe_range_m)?;
         check_positive("speed_max_rad_s", self.speed_max_rad_s)?;

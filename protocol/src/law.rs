@@ -153,6 +153,7 @@ impl Default for LawGains {
 }
 
 /// `Ok` when `value` is finite, not negative and at most `max`; else an error naming `field` with `expected`.
+#[inline(never)]
 fn at_most(field: &'static str, value: f32, max: f32, expected: &'static str) -> Result<(), ParamError> {
     check_non_negative(field, value)?;
     if value > max {
@@ -168,6 +169,8 @@ pub const LIMIT_GAIN_MAX: f32 = 4.0;
 
 impl LawGains {
     /// Checks signs and finiteness of every gain; names the first bad field.
+    #[inline(never)]
+    #[cold]
     pub fn validate(&self) -> Result<(), ParamError> {
         // Upper ends: far beyond any useful setting, so that only a unit or sign mistake (or a hostile frame) hits
         // them, and every product the laws form stays finite in f32.

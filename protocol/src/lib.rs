@@ -157,6 +157,8 @@ impl core::fmt::Display for ParamError {
 }
 
 /// `Ok(())` when `value` is finite and strictly positive, else an error naming `field`.
+// never inlined: the validations call it dozens of times in cold code, and flash is what it costs there
+#[inline(never)]
 pub fn check_positive(field: &'static str, value: f32) -> Result<(), ParamError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
@@ -166,6 +168,7 @@ pub fn check_positive(field: &'static str, value: f32) -> Result<(), ParamError>
 }
 
 /// `Ok(())` when `value` is finite and not negative, else an error naming `field`.
+#[inline(never)]
 pub fn check_non_negative(field: &'static str, value: f32) -> Result<(), ParamError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())

@@ -12,7 +12,7 @@ use anyhow::{bail, Context, Result};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use crate::xtask::{have_command, repo_root, run};
+use crate::shell::{have_command, repo_root, run};
 
 #[derive(clap::Args)]
 pub struct FuzzArgs {

@@ -4,6 +4,7 @@
 //! prints first, so a user can rerun any step by hand.
 
 mod fuzz;
+mod shell;
 mod size;
 mod xtask;
 

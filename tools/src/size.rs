@@ -12,7 +12,7 @@
 //! site at all (its `panic-never` build links); the NUCLEO keeps the HAL's configuration checks in start-up code
 //! and defmt-rtt's re-entrancy guard in the main loop's logger, none of them reachable from the interrupt.
 
-use crate::xtask::{ensure_cargo_install, ensure_thumb_target, repo_root};
+use crate::shell::{ensure_cargo_install, ensure_thumb_target, repo_root};
 use anyhow::{bail, Context, Result};
 use pil::qemu::{build_firmware, THUMB_TARGET};
 use std::path::{Path, PathBuf};

@@ -8,19 +8,16 @@
 
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
-use reduced_model::design::Design;
 use serde::Serialize;
-use std::sync::Arc;
 
 use super::reference::{DiscRows, FuzzyDamper, NominalActuator, ReferenceCommander, ReferenceLaw};
-use super::run::{run_loop, Commander, ConstantCurrent, LoopRun, LoopSettings};
+use super::run::{run_loop, Commander, ConstantCurrent, LoopRun};
 use super::SilError;
 use controller_core::damper::SfdGeometry as CoreGeometry;
-use controller_core::law::{LawGains, LawKind};
+use controller_core::law::LawKind;
 use rotor::forces::RotorForces;
-use rotor::integrate::{Plant, SpeedProfile};
+use rotor::integrate::Plant;
 use rotor::sfd::SfdGeometry;
-use rotor::spec::RotorSpec;
 
 /// Who commands the coil in a case.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -70,24 +67,7 @@ pub fn controlled_cases() -> Vec<Case> {
         .collect()
 }
 
-/// Everything a set of cases shares.
-#[derive(Debug, Clone)]
-pub struct Scenario {
-    /// The plant (possibly perturbed).
-    pub plant_spec: RotorSpec,
-    /// What the controller believes (the nominal rotor).
-    pub nominal_spec: RotorSpec,
-    pub profile: SpeedProfile,
-    /// Open-loop settling before the cases start (s).
-    pub settle_s: f64,
-    pub settings: LoopSettings,
-    pub gains: LawGains,
-    /// Modes kept in the full-state laws' disc-acceleration rows (`None`: the exact `M^-1`); see
-    /// [`DiscRows::from_dense`].
-    pub full_modes: Option<usize>,
-    /// The controller's design: that of `nominal_spec` (checked where the controller is built).
-    pub design: Arc<Design>,
-}
+pub use super::scenario::Scenario;
 
 /// A scenario made ready: the settled plant and the nominal model's pieces the host-side laws need.
 #[derive(Debug, Clone)]

@@ -11,8 +11,8 @@
 //! reply drives the coil too, as it would on the board); `rejected` frames refused by either end: a sensor frame the
 //! controller did not accept (its reply does not echo our `seq`) or a reply the host could not decode.
 
-use super::cases::Scenario;
 use super::run::{Commander, Measurement, SilPlant};
+use super::scenario::Scenario;
 use super::stats::FrameCounters;
 use super::transport::{LinkFaults, Transport};
 use super::SilError;

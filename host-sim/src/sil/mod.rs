@@ -21,6 +21,7 @@ pub mod link;
 pub mod plots;
 pub mod reference;
 pub mod run;
+pub mod scenario;
 pub mod sensors;
 pub mod stats;
 pub mod step;
