@@ -14,11 +14,10 @@
 //! see [`crate::model`]; `c0(mu_f) = mu_f pi R l^3 / (2 c^3)` from this controller's geometry and actuator map). The law's clipped command,
 //! not its raw demand, is what reaches the plant and the observer, so nothing winds up.
 
-use crate::actuator::ViscosityMap;
-use crate::damper::SfdGeometry;
+use crate::config::ControllerConfig;
 use crate::design::{DecodedDesign, DesignError, Fingerprint, ProbeChain};
 use crate::fuzzy::TsModel;
-use crate::law::{semi_active_current_a, LawGains, LawInput, LawKind, LawSet, SpeedSchedule};
+use crate::law::{semi_active_current_a, LawInput, LawSet};
 use crate::model::{Estimate, ObserverState, ReducedModel};
 use crate::protocol::{
     decode_to_controller, encode_actuator, encode_config, encode_design_reply, encode_status_reply, ActuatorFrame,
@@ -28,52 +27,6 @@ use crate::protocol::{
 use crate::supervisor::{Faults, Mode, Supervisor, SupervisorConfig, Verdict};
 use crate::upload::{Step, Upload};
 use crate::ParamError;
-
-/// Everything configurable about the controller besides the model data.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ControllerConfig {
-    pub geom: SfdGeometry,
-    pub map: ViscosityMap,
-    pub law: LawKind,
-    pub gains: LawGains,
-    /// `supervisor.i_max_a` is overwritten with `map.i_max_a`.
-    pub supervisor: SupervisorConfig,
-    /// The design's current schedule over speed (the `schedule` laws; empty: those laws are refused).
-    pub schedule: SpeedSchedule,
-}
-
-impl Default for ControllerConfig {
-    fn default() -> Self {
-        ControllerConfig {
-            geom: SfdGeometry::PAPER,
-            map: ViscosityMap::default(),
-            law: LawKind::default(),
-            gains: LawGains::default(),
-            supervisor: SupervisorConfig::default(),
-            schedule: crate::generated::schedule_default::SCHEDULE,
-        }
-    }
-}
-
-impl ControllerConfig {
-    /// Checks every part; names the first bad field.
-    #[inline(never)]
-    #[cold]
-    pub fn validate(&self) -> Result<(), ParamError> {
-        self.geom.validate()?;
-        self.map.validate()?;
-        self.gains.validate()?;
-        if self.gains.passive_current_a > self.map.i_max_a {
-            return Err(ParamError { field: "passive_current_a", expected: "<= i_max_a" });
-        }
-        self.schedule.validate(self.map.i_max_a)?;
-        if self.law.needs_schedule() && self.schedule.is_empty() {
-            return Err(ParamError { field: "law", expected: "a design with a speed schedule for the schedule laws" });
-        }
-        SupervisorConfig { i_max_a: self.map.i_max_a, ..self.supervisor }.validate()
-    }
-}
 
 /// The model's period in whole microseconds (the supervisor's `frame_period_us`).
 fn model_period_us(period_s: f32) -> Result<u32, ParamError> {
@@ -617,6 +570,8 @@ impl<const N: usize, const R: usize> Controller<N, R> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::damper::SfdGeometry;
+    use crate::law::{LawGains, LawKind};
     use crate::protocol::{decode_actuator, encode_config, encode_sensor, FRAME_MAX};
     use crate::testkit::{self, Jeffcott};
     use proptest::prelude::*;

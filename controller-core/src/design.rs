@@ -15,7 +15,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::blob::{check_crc, BlobError, CRC32, CRC_LEN};
-use crate::controller::ControllerConfig;
+use crate::config::ControllerConfig;
 use crate::fuzzy::{TsError, TsModel};
 use crate::model::{ModelError, ReducedModel};
 use crate::protocol::FINGERPRINT_LEN;

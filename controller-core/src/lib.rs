@@ -26,6 +26,7 @@ extern crate std;
 
 pub mod actuator;
 mod blob;
+mod config;
 mod controller;
 pub mod damper;
 pub mod design;
@@ -49,7 +50,8 @@ mod testkit;
 pub mod upload;
 
 pub use blob::BlobError;
-pub use controller::{Controller, ControllerConfig, Reply};
+pub use config::ControllerConfig;
+pub use controller::{Controller, Reply};
 pub use law::LawSet;
 
 /// Most reduced-model states a controller of this build runs ([`Controller`] at [`MAX_STATES`], [`MAX_RULES`]

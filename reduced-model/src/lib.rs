@@ -7,6 +7,7 @@
 //! plus a fidelity report against the full model.
 
 pub mod builtin;
+pub mod cache;
 pub mod dense;
 pub mod design;
 pub mod export;

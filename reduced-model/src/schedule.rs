@@ -17,7 +17,19 @@ use rotor::integrate::{Plant, PlantOptions, SpeedProfile};
 use rotor::spec::RotorSpec;
 use serde::{Deserialize, Serialize};
 
-use crate::design::DesignError;
+/// A schedule that cannot be made, naming the setting or rig quantity at fault (the design step reports it as
+/// its `Setting` error).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ScheduleError {
+    Setting { field: &'static str, value: String, expected: String },
+    Spec(rotor::spec::SpecError),
+}
+
+impl From<rotor::spec::SpecError> for ScheduleError {
+    fn from(e: rotor::spec::SpecError) -> Self {
+        ScheduleError::Spec(e)
+    }
+}
 
 /// Settings of the schedule computation (part of the design settings, so of the fingerprint).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -73,10 +85,10 @@ pub struct ScheduleDesign {
 
 impl ScheduleDesign {
     /// The core's table of these knots.
-    pub fn table(&self, i_max_a: f32) -> Result<SpeedSchedule, DesignError> {
+    pub fn table(&self, i_max_a: f32) -> Result<SpeedSchedule, ScheduleError> {
         let knots: Vec<(f32, f32)> =
             self.knots.iter().map(|&(rpm, i)| ((rpm * std::f64::consts::PI / 30.0) as f32, i as f32)).collect();
-        SpeedSchedule::from_points(&knots, i_max_a).map_err(|e| DesignError::Setting {
+        SpeedSchedule::from_points(&knots, i_max_a).map_err(|e| ScheduleError::Setting {
             field: "schedule",
             value: format!("{} knots", knots.len()),
             expected: e.to_string(),
@@ -92,8 +104,8 @@ fn steady_radius_m(
     speed_rad_s: f64,
     mu_pa_s: f64,
     dt_s: f64,
-) -> Result<f64, DesignError> {
-    let plant_err = |e: rotor::integrate::PlantError| DesignError::Setting {
+) -> Result<f64, ScheduleError> {
+    let plant_err = |e: rotor::integrate::PlantError| ScheduleError::Setting {
         field: "schedule",
         value: format!("{:.1} rpm", speed_rad_s * 30.0 / std::f64::consts::PI),
         expected: format!("a steady orbit of the full plant: {e}"),
@@ -121,11 +133,11 @@ fn steady_radius_m(
 
 /// The least current (A) whose steady radius is at most `target_m` at `speed_rad_s`, and that radius.
 fn least_current(
-    radius: &dyn Fn(f64) -> Result<f64, DesignError>,
+    radius: &dyn Fn(f64) -> Result<f64, ScheduleError>,
     i_max_a: f64,
     target_m: f64,
     tol_a: f64,
-) -> Result<SchedulePoint, DesignError> {
+) -> Result<SchedulePoint, ScheduleError> {
     let r0 = radius(0.0)?;
     if r0 <= target_m {
         return Ok(SchedulePoint { speed_rpm: 0.0, current_a: 0.0, radius_um: r0 * 1e6, reachable: true });
@@ -214,7 +226,7 @@ fn knots_of(grid: &[(f64, f64)]) -> Vec<(f64, f64)> {
 }
 
 /// The schedule of `spec` for its `limit_r_set_m` with the actuator map `map`.
-pub fn compute(spec: &RotorSpec, map: &ViscosityMap, s: &ScheduleSettings) -> Result<ScheduleDesign, DesignError> {
+pub fn compute(spec: &RotorSpec, map: &ViscosityMap, s: &ScheduleSettings) -> Result<ScheduleDesign, ScheduleError> {
     let model = FeModel::assemble(spec)?;
     let forces = RotorForces::from_spec(spec)?;
     let node = spec.disc_probe_node();
@@ -226,14 +238,14 @@ pub fn compute(spec: &RotorSpec, map: &ViscosityMap, s: &ScheduleSettings) -> Re
     let n = s.grid_intervals.max(1);
     let speeds: Vec<f64> = (0..=n).map(|k| s.max_speed_factor * w_op * k as f64 / n as f64).collect();
     let mu = |i: f64| map.mu_f_pa_s as f64 + map.k_mu_pa_s_per_a as f64 * i.clamp(0.0, i_max_a);
-    let point = |w: f64| -> Result<SchedulePoint, DesignError> {
+    let point = |w: f64| -> Result<SchedulePoint, ScheduleError> {
         let radius = |i: f64| steady_radius_m(&model, &forces, node, w, mu(i), dt_s);
         let p = least_current(&radius, i_max_a, target_m, s.current_tol_a)?;
         // margin on the current too: the tolerance of the search, never above I_max
         let current_a = (p.current_a + if p.current_a > 0.0 { s.current_tol_a } else { 0.0 }).min(i_max_a);
         Ok(SchedulePoint { speed_rpm: w * 30.0 / std::f64::consts::PI, current_a, ..p })
     };
-    let mut grid: Vec<SchedulePoint> = speeds.par_iter().map(|&w| point(w)).collect::<Result<_, DesignError>>()?;
+    let mut grid: Vec<SchedulePoint> = speeds.par_iter().map(|&w| point(w)).collect::<Result<_, ScheduleError>>()?;
     for _ in 0..s.refine_rounds {
         let mids: Vec<f64> = grid
             .windows(2)
@@ -243,7 +255,7 @@ pub fn compute(spec: &RotorSpec, map: &ViscosityMap, s: &ScheduleSettings) -> Re
         if mids.is_empty() {
             break;
         }
-        let new: Vec<SchedulePoint> = mids.par_iter().map(|&w| point(w)).collect::<Result<_, DesignError>>()?;
+        let new: Vec<SchedulePoint> = mids.par_iter().map(|&w| point(w)).collect::<Result<_, ScheduleError>>()?;
         grid.extend(new);
         grid.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm));
     }
@@ -260,7 +272,7 @@ mod tests {
     fn the_search_finds_the_current_of_a_closed_form_radius() {
         // r(I) = k / (I + a): the current of a target radius is k / target - a
         let (k, a) = (100e-6, 0.7);
-        let radius = |i: f64| -> Result<f64, DesignError> { Ok(k / (i + a)) };
+        let radius = |i: f64| -> Result<f64, ScheduleError> { Ok(k / (i + a)) };
         for target_um in [40.0, 60.0, 80.0, 120.0] {
             let target = target_um * 1e-6;
             let p = least_current(&radius, 2.0, target, 1e-4).unwrap();

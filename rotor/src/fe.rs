@@ -334,7 +334,7 @@ impl FeModel {
                 youngs_modulus_pa: spec.material.youngs_modulus_pa,
                 rotary_inertia: spec.shaft.rotary_inertia,
                 gyroscopic: spec.shaft.gyroscopic,
-                shear: spec.shaft_shear(),
+                shear: shaft_shear(spec),
             });
         }
         let mut discs = Vec::new();
@@ -439,6 +439,12 @@ impl FeModel {
     pub fn dense(&self) -> DenseMatrices {
         DenseMatrices { m: self.m.to_dense(), k: self.k.to_dense(), c: self.c.to_dense(), g: self.g.to_dense() }
     }
+}
+
+/// Shear deformation of the shaft elements: `Some` for `shaft.beam_theory = "timoshenko"`.
+pub fn shaft_shear(spec: &RotorSpec) -> Option<Shear> {
+    (spec.shaft.beam_theory == "timoshenko")
+        .then(|| Shear::solid_circle(spec.material.shear_modulus_pa, spec.material.poisson_ratio))
 }
 
 #[cfg(test)]

@@ -497,12 +497,6 @@ impl RotorSpec {
         format!("{a} / {c}")
     }
 
-    /// Shear deformation of the shaft elements: `Some` for `beam_theory = "timoshenko"`.
-    pub fn shaft_shear(&self) -> Option<crate::fe::Shear> {
-        (self.shaft.beam_theory == "timoshenko")
-            .then(|| crate::fe::Shear::solid_circle(self.material.shear_modulus_pa, self.material.poisson_ratio))
-    }
-
     /// Every disc: the `[disc]` table or the `[[discs]]` entries, in the order of the file.
     pub fn all_discs(&self) -> Vec<&Disc> {
         self.disc.iter().chain(&self.discs).collect()
@@ -1160,45 +1154,6 @@ pub mod run_limits {
         LIMIT_RELEASE_GAIN,
         LIMIT_BASE_VISCOSITY_PA_S,
     ];
-}
-
-/// The spec field (or step) most likely at fault when a time integration of a valid rig fails, in words for the
-/// error message: the failure itself names only the solver's quantity.
-pub fn plant_failure_hint(spec: &RotorSpec, e: &crate::integrate::PlantError) -> String {
-    use crate::integrate::PlantError;
-    match e {
-        PlantError::Damper { .. } => format!(
-            "the damper journal reached its clearance: most likely `unbalance.mass_radius_kg_m` = {} kg m (too large \
-             an orbit) or `sfd.clearance_m` = {} m (too small a clearance)",
-            Num(spec.unbalance.mass_radius_kg_m),
-            Num(spec.sfd.clearance_m)
-        ),
-        PlantError::NoConvergence { .. } => format!(
-            "most likely the step (`--dt-us` or `integration.steps_per_revolution` = {}) is too long for the \
-             nonlinear supports (`foundation.knb_x_n_m3` = {}, `foundation.knb_y_n_m3` = {})",
-            spec.integration.steps_per_revolution,
-            Num(spec.foundation.knb_x_n_m3),
-            Num(spec.foundation.knb_y_n_m3)
-        ),
-        PlantError::SteadyState { .. } => {
-            // the least damped bearing is the one to name
-            let (i, _) = spec.bearing_where(|b| -b.cx_ns_m.min(b.cy_ns_m));
-            format!(
-                "an undamped resonance: most likely {} N s/m and `sfd.mu_f_pa_s` = {} Pa s leave a mode at the \
-                 running speed without damping",
-                spec.bearing_pair_text(i, ["cx_ns_m", "cy_ns_m"]),
-                Num(spec.sfd.mu_f_pa_s)
-            )
-        }
-        PlantError::Factor(_) | PlantError::Band(_) => {
-            let (i, _) = spec.bearing_where(|b| -b.kx_n_m.min(b.ky_n_m));
-            format!(
-                "the effective stiffness is singular: most likely {} N/m or the step",
-                spec.bearing_pair_text(i, ["kx_n_m", "ky_n_m"])
-            )
-        }
-        PlantError::Spec(_) | PlantError::Input { .. } => String::from("see the field named above"),
-    }
 }
 
 /// The text of a config file, read only when `path` is a regular file of at most

@@ -395,7 +395,7 @@ fn simulate_ok(spec: &RotorSpec) -> Result<(), String> {
         // what the CLI refuses, naming integration.steps_per_revolution
         return Err("`integration.steps_per_revolution`: step below the minimum".into());
     }
-    let explain = |e: rotor::integrate::PlantError| format!("{e}; {}", rotor::spec::plant_failure_hint(spec, &e));
+    let explain = |e: rotor::integrate::PlantError| format!("{e}; {}", rotor::integrate::plant_failure_hint(spec, &e));
     let mu = spec.sfd.mu_f_pa_s;
     let mut plant = Plant::new(spec, SpeedProfile::constant_rpm(rpm).map_err(explain)?).map_err(explain)?;
     plant.start_from_linear_steady_state(mu).map_err(explain)?;

@@ -8,8 +8,8 @@
 
 use super::{check_step, load_spec, prepare_out_dir};
 use plots::{line_chart, orbit_plot, write_csv, Chart, Series};
+use rotor::integrate::plant_failure_hint;
 use rotor::integrate::{Plant, SpeedProfile};
-use rotor::spec::plant_failure_hint;
 use rotor::spec::run_limits::{DT_US, DURATION_S, RUN_RPM, VISCOSITY_PA_S};
 use serde_json::json;
 use std::path::PathBuf;

@@ -42,7 +42,7 @@ pub enum SilError {
 
 /// The design of `spec`: the built-in one for the built-in rig, else cached or made now (progress on stderr).
 pub fn design_for(spec: &rotor::spec::RotorSpec) -> Result<std::sync::Arc<reduced_model::design::Design>, SilError> {
-    reduced_model::design::for_rig(spec, &mut |m| eprintln!("{m}"))
+    reduced_model::cache::for_rig(spec, &mut |m| eprintln!("{m}"))
         .map(std::sync::Arc::new)
         .map_err(|e| SilError::Plant(format!("designing the rig: {e}")))
 }
