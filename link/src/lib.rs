@@ -657,8 +657,9 @@ mod tests {
 
     /// The figures of the README's link budget, and the rules that keep the link unsaturated: the telemetry takes
     /// at most half the UART; an answer takes a telemetry slot, and the answers that come one a slot for long (a
-    /// design upload's replies, config answers) fit in the bytes the UART moves in a slot; a status reply, larger
-    /// than a slot, is a one-off that the transmit queue (256 bytes on the NUCLEO) holds with the telemetry.
+    /// design upload's replies) fit in the bytes the UART moves in a slot; a status reply or a config answer (one
+    /// per `status` or `set`; the config frame carries its signature trailer), larger than a slot, is a one-off
+    /// that the transmit queue (256 bytes on both boards) holds with the telemetry.
     #[test]
     fn the_telemetry_decimation_keeps_the_link_unsaturated() {
         let mut buf = [0u8; FRAME_MAX];
@@ -680,8 +681,9 @@ mod tests {
         );
         println!("{b:?}");
         assert!(b.telemetry_share <= 0.5, "{b:?}");
-        assert!(DESIGN_REPLY_MAX.max(CONFIG_FRAME_MAX) as f64 <= b.slot_bytes, "{b:?}");
+        assert!(DESIGN_REPLY_MAX as f64 <= b.slot_bytes, "{b:?}");
         const { assert!(STATUS_REPLY_MAX + 2 * ACTUATOR_FRAME_MAX <= 256) };
+        const { assert!(CONFIG_FRAME_MAX + 2 * ACTUATOR_FRAME_MAX <= 256) };
         // at a tenth of the decimation the telemetry alone would not fit
         assert!(ACTUATOR_FRAME_MAX as f64 * 10_000.0 > b.uart_bytes_s);
     }
