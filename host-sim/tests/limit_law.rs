@@ -4,24 +4,13 @@
 use controller_core::law::LawGains;
 use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
-use host_sim::sil::run::LoopSettings;
 use host_sim::sil::table::CompareRow;
-use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 fn compare(rpm: f64, limit_um: f64) -> CompareResult {
     let spec = RotorSpec::default();
     let gains = LawGains { limit_r_set_m: (limit_um * 1e-6) as f32, ..LawGains::default() };
-    let scn = Scenario {
-        plant_spec: spec.clone(),
-        nominal_spec: spec.clone(),
-        profile: SpeedProfile::constant_rpm(rpm).unwrap(),
-        settle_s: 0.5,
-        settings: LoopSettings::new(&spec, 2.0, 3),
-        gains,
-        full_modes: Some(4),
-        design: host_sim::sil::design_for(&spec).unwrap(),
-    };
+    let scn = Scenario { gains, ..Scenario::constant_speed(spec, rpm, 2.0, 3, 0.5).unwrap() };
     experiments::compare(&scn, 10.0, Some(&["limit".to_string()]), false).unwrap()
 }
 

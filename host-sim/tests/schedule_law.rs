@@ -5,23 +5,12 @@
 
 use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
-use host_sim::sil::run::LoopSettings;
 use host_sim::sil::table::CompareRow;
-use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 fn compare(rpm: f64, laws: &[&str]) -> CompareResult {
     let spec = RotorSpec::default();
-    let scn = Scenario {
-        plant_spec: spec.clone(),
-        nominal_spec: spec.clone(),
-        profile: SpeedProfile::constant_rpm(rpm).unwrap(),
-        settle_s: 0.5,
-        settings: LoopSettings::new(&spec, 2.0, 5),
-        gains: spec.controller.gains,
-        full_modes: Some(4),
-        design: host_sim::sil::design_for(&spec).unwrap(),
-    };
+    let scn = Scenario::constant_speed(spec, rpm, 2.0, 5, 0.5).unwrap();
     let laws: Vec<String> = laws.iter().map(|s| s.to_string()).collect();
     experiments::compare(&scn, 10.0, Some(&laws), false).unwrap()
 }

@@ -8,23 +8,15 @@ use controller_core::supervisor::{Faults, Mode, SupervisorConfig};
 use host_sim::sil::cases::{Case, LawSpec, Scenario};
 use host_sim::sil::experiments;
 use host_sim::sil::link::{default_controller, sensor_frame, DirectCommander, InProcess, LinkCommander};
-use host_sim::sil::run::{run_loop, LoopSettings, Measurement};
+use host_sim::sil::run::{run_loop, Measurement};
 use host_sim::sil::transport::{LinkFaults, Transport};
-use rotor::integrate::{Plant, SpeedProfile};
+use rotor::integrate::Plant;
 use rotor::spec::RotorSpec;
 
 fn scenario(rpm: f64, duration_s: f64, settle_s: f64) -> Scenario {
     let spec = RotorSpec::default();
-    Scenario {
-        plant_spec: spec.clone(),
-        nominal_spec: spec.clone(),
-        profile: SpeedProfile::constant_rpm(rpm).unwrap(),
-        settle_s,
-        settings: LoopSettings::new(&spec, duration_s, 7),
-        gains: LawGains::default(),
-        full_modes: Some(4),
-        design: host_sim::sil::design_for(&spec).unwrap(),
-    }
+    let scn = Scenario::constant_speed(spec, rpm, duration_s, 7, settle_s).unwrap();
+    Scenario { gains: LawGains::default(), ..scn }
 }
 
 #[test]

@@ -4,22 +4,12 @@
 
 use controller_core::law::LawGains;
 use host_sim::sil::cases::Scenario;
-use host_sim::sil::run::LoopSettings;
-use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 fn step_case(rpm: f64, limit_um: f64, factor: f64) -> host_sim::sil::step::StepRow {
     let spec = RotorSpec::default();
-    let scn = Scenario {
-        plant_spec: spec.clone(),
-        nominal_spec: spec.clone(),
-        profile: SpeedProfile::constant_rpm(rpm).unwrap(),
-        settle_s: 0.5,
-        settings: LoopSettings::new(&spec, 5.0, 7),
-        gains: LawGains { limit_r_set_m: (limit_um * 1e-6) as f32, ..spec.controller.gains },
-        full_modes: None,
-        design: host_sim::sil::design_for(&spec).unwrap(),
-    };
+    let gains = LawGains { limit_r_set_m: (limit_um * 1e-6) as f32, ..spec.controller.gains };
+    let scn = Scenario { gains, full_modes: None, ..Scenario::constant_speed(spec, rpm, 5.0, 7, 0.5).unwrap() };
     let res = host_sim::sil::step::step(&scn, factor, 2.5, 10.0, Some(&["limit".to_string()]), false).unwrap();
     res.rows.into_iter().find(|r| r.law == "limit").unwrap()
 }

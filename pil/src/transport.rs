@@ -10,10 +10,9 @@ use crate::qemu::{QemuLink, StepCost};
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Prepared, Scenario};
 use host_sim::sil::link::{design_blob, upload_design, LinkCommander};
-use host_sim::sil::run::{run_loop, LoopRun, LoopSettings};
+use host_sim::sil::run::{run_loop, LoopRun};
 use host_sim::sil::transport::{LinkFaults, Transport};
 use host_sim::sil::SilError;
-use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 /// The firmware in QEMU behind host-sim's byte transport.
@@ -124,18 +123,5 @@ pub fn compare_scenario(
     seed: u64,
     settle_s: f64,
 ) -> Result<Scenario, SilError> {
-    let settings = LoopSettings::new(&spec, duration_s, seed);
-    settings.validate()?;
-    let profile = SpeedProfile::constant_rpm(rpm).map_err(|e| SilError::Plant(e.to_string()))?;
-    Ok(Scenario {
-        plant_spec: spec.clone(),
-        gains: spec.controller.gains,
-        design: host_sim::sil::design_for(&spec)?,
-        nominal_spec: spec,
-        profile,
-        settle_s,
-        settings,
-
-        full_modes: Some(4),
-    })
+    Scenario::constant_speed(spec, rpm, duration_s, seed, settle_s)
 }

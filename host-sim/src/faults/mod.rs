@@ -74,12 +74,12 @@ use crate::sil::cases::Scenario;
 use crate::sil::link::{
     config_frame_bytes, default_controller, sensor_frame, supervisor_config, DefaultController, InProcess,
 };
-use crate::sil::run::{run_loop, Commander, LoopSettings, Measurement, Trace};
+use crate::sil::run::{run_loop, Commander, Measurement, Trace};
 use crate::sil::transport::Transport;
 use crate::sil::SilError;
 pub use inject::{Action, FaultClass};
 use inject::{LinkInjector, SenderCounters, SensorFaults};
-use rotor::integrate::{Plant, SpeedProfile};
+use rotor::integrate::Plant;
 use rotor::spec::RotorSpec;
 
 /// Campaign settings.
@@ -423,23 +423,10 @@ impl Commander<Plant> for FaultCommander {
 
 /// The campaign's scenario: the rig at `speed_rpm` with its sensors, actuator, period and design.
 pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
-    let spec = s.rig.clone();
-    let profile = SpeedProfile::constant_rpm(s.speed_rpm).map_err(|e| SilError::Plant(e.to_string()))?;
-    // every period recorded (`LoopSettings::new`): the judges index the trace by period
-    let settings = LoopSettings::new(&spec, s.duration_s, s.seed);
-    settings.validate()?;
-    Ok(Scenario {
-        plant_spec: spec.clone(),
-        gains: spec.controller.gains,
-        design: crate::sil::design_for(&spec)?,
-        nominal_spec: spec,
-        profile,
-        settle_s: s.settle_s,
-        settings,
-
-        // the full-state laws are not run here
-        full_modes: None,
-    })
+    // every period recorded (`LoopSettings::new`): the judges index the trace by period; the full-state laws are
+    // not run here
+    let scn = Scenario::constant_speed(s.rig.clone(), s.speed_rpm, s.duration_s, s.seed, s.settle_s)?;
+    Ok(Scenario { full_modes: None, ..scn })
 }
 
 /// The period in which the controller could first know about episode `(start, len)` of `class`; `detected_at`:

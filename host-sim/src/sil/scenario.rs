@@ -10,6 +10,7 @@ use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
 
 use super::run::LoopSettings;
+use super::SilError;
 
 /// Everything a set of cases shares.
 #[derive(Debug, Clone)]
@@ -28,4 +29,30 @@ pub struct Scenario {
     pub full_modes: Option<usize>,
     /// The controller's design: that of `nominal_spec` (checked where the controller is built).
     pub design: Arc<Design>,
+}
+
+impl Scenario {
+    /// `spec` as plant and as the controller's belief at a constant `rpm`, with the rig's sensors, actuator, period
+    /// and gains, its design, every period recorded, and 4 modes in the full-state laws' rows (what `compare` uses).
+    pub fn constant_speed(
+        spec: RotorSpec,
+        rpm: f64,
+        duration_s: f64,
+        seed: u64,
+        settle_s: f64,
+    ) -> Result<Self, SilError> {
+        let settings = LoopSettings::new(&spec, duration_s, seed);
+        settings.validate()?;
+        let profile = SpeedProfile::constant_rpm(rpm).map_err(|e| SilError::Plant(e.to_string()))?;
+        Ok(Scenario {
+            plant_spec: spec.clone(),
+            gains: spec.controller.gains,
+            design: super::design_for(&spec)?,
+            nominal_spec: spec,
+            profile,
+            settle_s,
+            settings,
+            full_modes: Some(4),
+        })
+    }
 }
