@@ -1,7 +1,7 @@
-//! The rotor's layout for charts and reports: the shaft sections, the disc, the bearings and the MRSFD at their
+//! The rotor's layout for charts and reports: the shaft sections, every disc, every bearing and the MRSFD at their
 //! axial positions, drawn as a geometry chart (`rotor_geometry.png`) and as station markers over shape plots.
 
-use crate::spec::RotorSpec;
+use crate::spec::{Bearing, RotorSpec};
 use plots::{Chart, Legend, Mark, Series};
 
 /// Palette indices of the stations, the same on every chart.
@@ -9,19 +9,25 @@ pub const BEARING_COLOR: usize = 0;
 pub const DISC_COLOR: usize = 2;
 pub const DAMPER_COLOR: usize = 3;
 
+/// One disc as the charts draw it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DiscStation {
+    pub node: usize,
+    pub outer_diameter_m: f64,
+    pub thickness_m: f64,
+    pub mass_kg: f64,
+}
+
 /// Where everything sits along the shaft (1-based nodes, metres).
 #[derive(Debug, Clone, PartialEq)]
 pub struct RotorLayout {
     pub node_z_m: Vec<f64>,
     /// `(z_start_m, z_end_m, diameter_m)` of each shaft section (consecutive elements of one diameter merged).
     pub sections: Vec<(f64, f64, f64)>,
-    pub disc_node: usize,
-    pub disc_outer_diameter_m: f64,
-    pub disc_thickness_m: f64,
-    pub disc_mass_kg: f64,
-    pub bearing_nodes: Vec<usize>,
-    pub bearing_k_n_m: (f64, f64),
-    pub bearing_c_ns_m: (f64, f64),
+    /// Every disc of the rig, in the order of the rig file.
+    pub discs: Vec<DiscStation>,
+    /// Every bearing with its own coefficients, in the order of the rig file.
+    pub bearings: Vec<Bearing>,
     pub damper_node: usize,
     pub damper_length_m: f64,
     pub damper_radius_m: f64,
@@ -49,25 +55,21 @@ impl RotorLayout {
                 _ => sections.push((z0, z1, d)),
             }
         }
-        // the charts draw and label the first disc and the first bearing's coefficients (one legend entry each)
-        let disc = spec.first_disc();
-        let first_bearing = spec.bearings.each().first().copied().unwrap_or(crate::spec::Bearing {
-            node: 0,
-            kx_n_m: f64::NAN,
-            ky_n_m: f64::NAN,
-            cx_ns_m: f64::NAN,
-            cy_ns_m: f64::NAN,
-        });
+        let discs = spec
+            .all_discs()
+            .iter()
+            .map(|d| DiscStation {
+                node: d.node,
+                outer_diameter_m: d.outer_diameter_m,
+                thickness_m: d.thickness_m,
+                mass_kg: spec.disc_properties_of(d).map_or(f64::NAN, |p| p.0),
+            })
+            .collect();
         RotorLayout {
             node_z_m,
             sections,
-            disc_node: disc.map_or(0, |d| d.node),
-            disc_outer_diameter_m: disc.map_or(f64::NAN, |d| d.outer_diameter_m),
-            disc_thickness_m: disc.map_or(f64::NAN, |d| d.thickness_m),
-            disc_mass_kg: spec.disc_properties().map_or(f64::NAN, |p| p.0),
-            bearing_nodes: spec.bearings.nodes(),
-            bearing_k_n_m: (first_bearing.kx_n_m, first_bearing.ky_n_m),
-            bearing_c_ns_m: (first_bearing.cx_ns_m, first_bearing.cy_ns_m),
+            discs,
+            bearings: spec.bearings.each(),
             damper_node: spec.sfd.node,
             damper_length_m: spec.sfd.length_m,
             damper_radius_m: spec.sfd.radius_m,
@@ -96,11 +98,20 @@ impl RotorLayout {
         self.sections.iter().filter(|s| s.0 - 1e-12 <= z_m && z_m <= s.1 + 1e-12).map(|s| s.2).fold(f64::NAN, f64::max)
     }
 
-    /// The stations (bearings, disc, damper) as `(node, short label, palette index)`.
+    /// Short label of disc `i` (0-based): "disc" when the rig has one, "D1", "D2", ... when it has several.
+    fn disc_label(&self, i: usize) -> String {
+        if self.discs.len() == 1 {
+            "disc".into()
+        } else {
+            format!("D{}", i + 1)
+        }
+    }
+
+    /// The stations (bearings, discs, damper) as `(node, short label, palette index)`.
     pub fn stations(&self) -> Vec<(usize, String, usize)> {
         let mut v: Vec<(usize, String, usize)> =
-            self.bearing_nodes.iter().enumerate().map(|(i, &n)| (n, format!("B{}", i + 1), BEARING_COLOR)).collect();
-        v.push((self.disc_node, "disc".into(), DISC_COLOR));
+            self.bearings.iter().enumerate().map(|(i, b)| (b.node, format!("B{}", i + 1), BEARING_COLOR)).collect();
+        v.extend(self.discs.iter().enumerate().map(|(i, d)| (d.node, self.disc_label(i), DISC_COLOR)));
         v.push((self.damper_node, "MRSFD".into(), DAMPER_COLOR));
         v
     }
@@ -131,11 +142,12 @@ impl RotorLayout {
         marks
     }
 
-    /// The rotor drawn in its axial plane: shaft sections, disc, damper journal (radius, land length) and
+    /// The rotor drawn in its axial plane: shaft sections, every disc, damper journal (radius, land length) and
     /// bearings, radial position against axial position in mm, each station labelled with its node.
     pub fn geometry_chart(&self, title: impl Into<String>) -> Chart {
         let mm = 1e3;
-        let r_max = (0.5 * self.disc_outer_diameter_m).max(self.damper_radius_m) * mm;
+        let r_disc = self.discs.iter().map(|d| 0.5 * d.outer_diameter_m).fold(0.0, f64::max);
+        let r_max = r_disc.max(self.damper_radius_m) * mm;
         let mut c = Chart::new(title, "axial position z [mm]", "radial position [mm]")
             .x_range(-0.02 * self.shaft_length_m * mm, 1.02 * self.shaft_length_m * mm)
             .y_range(-1.45 * r_max, 1.45 * r_max)
@@ -162,25 +174,27 @@ impl RotorLayout {
                 filled: true,
             });
         }
-        let zd = self.z_mm(self.disc_node);
-        let (rd, td) = (0.5 * self.disc_outer_diameter_m * mm, 0.5 * self.disc_thickness_m * mm);
-        c.marks.push(Mark::Rect {
-            x0: zd - td,
-            y0: -rd,
-            x1: zd + td,
-            y1: rd,
-            color: Some(DISC_COLOR),
-            grey: None,
-            filled: true,
-        });
-        c.marks.push(Mark::Text {
-            x: zd,
-            y: rd,
-            text: format!("disc, node {} ({:.2} kg)", self.disc_node, self.disc_mass_kg),
-            offset_px: (-60, -22),
-            dot: false,
-            color: Some(DISC_COLOR),
-        });
+        for (i, d) in self.discs.iter().enumerate() {
+            let zd = self.z_mm(d.node);
+            let (rd, td) = (0.5 * d.outer_diameter_m * mm, 0.5 * d.thickness_m * mm);
+            c.marks.push(Mark::Rect {
+                x0: zd - td,
+                y0: -rd,
+                x1: zd + td,
+                y1: rd,
+                color: Some(DISC_COLOR),
+                grey: None,
+                filled: true,
+            });
+            c.marks.push(Mark::Text {
+                x: zd,
+                y: rd,
+                text: format!("{}, node {} ({:.2} kg)", self.disc_label(i), d.node, d.mass_kg),
+                offset_px: (-60, -22),
+                dot: false,
+                color: Some(DISC_COLOR),
+            });
+        }
         let zs = self.z_mm(self.damper_node);
         let (rs, ls) = (self.damper_radius_m * mm, 0.5 * self.damper_length_m * mm);
         c.marks.push(Mark::Rect {
@@ -200,7 +214,8 @@ impl RotorLayout {
             dot: false,
             color: Some(DAMPER_COLOR),
         });
-        for (i, &n) in self.bearing_nodes.iter().enumerate() {
+        for (i, b) in self.bearings.iter().enumerate() {
+            let n = b.node;
             let zb = self.z_mm(n);
             let rb = 0.5 * self.shaft_diameter_at_m(zb / mm) * mm;
             let (w, h) = (0.012 * self.shaft_length_m * mm, 0.25 * r_max);
@@ -236,36 +251,44 @@ impl RotorLayout {
 
     /// `(quantity, value)` rows describing the rotor, for reports.
     pub fn data_rows(&self) -> Vec<(String, String)> {
-        let bearings: Vec<String> =
-            self.bearing_nodes.iter().map(|&n| format!("node {n} (z = {:.1} mm)", self.z_mm(n))).collect();
         let sections: Vec<String> = self
             .sections
             .iter()
             .map(|s| format!("{:.1}-{:.1} mm: {:.1} mm", s.0 * 1e3, s.1 * 1e3, s.2 * 1e3))
             .collect();
-        vec![
+        let mut rows = vec![
             ("shaft length".into(), format!("{:.1} mm, {} nodes", self.shaft_length_m * 1e3, self.node_z_m.len())),
             ("shaft sections (z range: diameter)".into(), sections.join("; ")),
-            ("rotor mass (shaft + disc)".into(), format!("{:.3} kg", self.rotor_mass_kg)),
-            (
-                "disc".into(),
+            ("rotor mass (shaft + discs)".into(), format!("{:.3} kg", self.rotor_mass_kg)),
+        ];
+        for (i, d) in self.discs.iter().enumerate() {
+            rows.push((
+                self.disc_label(i),
                 format!(
                     "node {} (z = {:.1} mm), OD {:.1} mm, thickness {:.1} mm, {:.3} kg",
-                    self.disc_node,
-                    self.z_mm(self.disc_node),
-                    self.disc_outer_diameter_m * 1e3,
-                    self.disc_thickness_m * 1e3,
-                    self.disc_mass_kg
+                    d.node,
+                    self.z_mm(d.node),
+                    d.outer_diameter_m * 1e3,
+                    d.thickness_m * 1e3,
+                    d.mass_kg
                 ),
-            ),
-            ("bearings".into(), bearings.join(", ")),
-            (
-                "bearing stiffness kx / ky, damping cx / cy".into(),
+            ));
+        }
+        for (i, b) in self.bearings.iter().enumerate() {
+            rows.push((
+                format!("bearing B{}", i + 1),
                 format!(
-                    "{:.3e} / {:.3e} N/m, {:.0} / {:.0} N s/m",
-                    self.bearing_k_n_m.0, self.bearing_k_n_m.1, self.bearing_c_ns_m.0, self.bearing_c_ns_m.1
+                    "node {} (z = {:.1} mm), kx / ky {:.3e} / {:.3e} N/m, cx / cy {:.0} / {:.0} N s/m",
+                    b.node,
+                    self.z_mm(b.node),
+                    b.kx_n_m,
+                    b.ky_n_m,
+                    b.cx_ns_m,
+                    b.cy_ns_m
                 ),
-            ),
+            ));
+        }
+        rows.extend([
             (
                 "MRSFD".into(),
                 format!(
@@ -288,7 +311,8 @@ impl RotorLayout {
                 ),
             ),
             ("operating speed".into(), format!("{:.0} rpm", self.operating_rpm)),
-        ]
+        ]);
+        rows
     }
 }
 
@@ -307,7 +331,7 @@ mod tests {
         let dn = spec.first_disc().unwrap().node;
         assert!((l.z_mm(dn) - 1e3 * (dn - 1) as f64 * spec.element_length_m()).abs() < 1e-9);
         let st = l.stations();
-        assert_eq!(st.len(), spec.bearings.nodes().len() + 2);
+        assert_eq!(st.len(), spec.bearings.nodes().len() + spec.all_discs().len() + 1);
         // one line per station; the damper (node 40) and the disc (node 48) 78 mm apart have their own labels, at
         // node 44 (39 mm) they share one
         let labels = |l: &RotorLayout| -> Vec<String> {
@@ -325,7 +349,7 @@ mod tests {
         let chart = l.geometry_chart("rotor");
         // shaft sections + disc + damper + 2 rects per bearing, and a text per station
         let rects = chart.marks.iter().filter(|m| matches!(m, Mark::Rect { .. })).count();
-        assert_eq!(rects, l.sections.len() + 2 + 2 * l.bearing_nodes.len());
+        assert_eq!(rects, l.sections.len() + l.discs.len() + 1 + 2 * l.bearings.len());
         let p = std::env::temp_dir().join(format!("rotor-geometry-{}.png", std::process::id()));
         plots::line_chart(&p, &chart.size(1100, 420)).unwrap();
     }

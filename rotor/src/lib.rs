@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod band;
 pub mod band_lu;
+pub mod bounds;
 pub mod drawing;
 pub mod fe;
 pub mod forces;

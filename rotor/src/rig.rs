@@ -7,15 +7,13 @@
 //! actuator sections for its models of the probes, ADC, driver and fluid.
 
 use controller_core::actuator::ViscosityMap;
-use controller_core::damper::SfdGeometry;
-use controller_core::law::{LawGains, LawKind, SpeedSchedule};
+use controller_core::law::{LawGains, LawKind};
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
-use controller_core::ControllerConfig;
 use serde::{Deserialize, Serialize};
 
-use crate::spec::{
-    Num, RotorSpec, SpecError, ADC_BITS, ADC_RANGE, COIL_INDUCTANCE, COIL_LAG, COIL_RESISTANCE, COMMAND_TIMEOUT,
-    CURRENT_NOISE, CURRENT_SENSE, FLUID_LAG, I_MAX, K_MU, PROBE_NOISE, PROBE_RANGE, PROBE_SENSITIVITY, SUP_CROSS_BLOCK,
+use crate::bounds::{
+    Num, SpecError, ADC_BITS, ADC_RANGE, COIL_INDUCTANCE, COIL_LAG, COIL_RESISTANCE, COMMAND_TIMEOUT, CURRENT_NOISE,
+    CURRENT_SENSE, FLUID_LAG, I_MAX, K_MU, PROBE_NOISE, PROBE_RANGE, PROBE_SENSITIVITY, SUP_CROSS_BLOCK,
     SUP_CROSS_FLOOR, SUP_CROSS_RATIO, SUP_CURRENT_MARGIN, SUP_CURRENT_TRACKING, SUP_CURRENT_WINDOW, SUP_MAX_MISSING,
     SUP_PROBE_JUMP, SUP_PROBE_STUCK, SUP_PROBE_STUCK_SPEED, SUP_RECOVERY, SUP_RESYNC, SUP_SAFE_CURRENT_MIN,
     SUP_SPEED_MAX, SUP_SPEED_RATE, SUP_SPEED_TOLERANCE, SUP_WATCHDOG,
@@ -42,13 +40,6 @@ pub struct SensorSettings {
     /// Node (1-based) of the disc probe pair; absent: the first disc's node (`[disc]` or the first `[[discs]]`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub disc_probe_node: Option<usize>,
-}
-
-impl Default for SensorSettings {
-    /// The default rig's chain.
-    fn default() -> Self {
-        RotorSpec::default().sensors
-    }
 }
 
 impl SensorSettings {
@@ -106,13 +97,6 @@ pub struct ActuatorSettings {
     /// Current of the safe state, A, within `[0, i_max_a]`: the driver's after its watchdog trips and the
     /// controller's supervisor's on a fault, so a dead reply path and a controller fault leave the damper alike.
     pub safe_current_a: f64,
-}
-
-impl Default for ActuatorSettings {
-    /// The default rig's actuator.
-    fn default() -> Self {
-        RotorSpec::default().actuator
-    }
 }
 
 impl ActuatorSettings {
@@ -239,103 +223,5 @@ impl ControllerSpec {
 
     pub fn period_s(&self) -> f64 {
         self.period_us / 1e6
-    }
-
-    /// The controller configuration of this rig: damper geometry from `[sfd]`, the actuator map from `[actuator]`
-    /// and `sfd.mu_f_pa_s`, the supervisor from `[controller.supervisor]` completed by the sensor chain, actuator
-    /// and period. Checked as the controller checks it, with the failing field named in rig-file terms.
-    pub fn controller_config(&self, spec: &RotorSpec) -> Result<ControllerConfig, SpecError> {
-        let s = &spec.sfd;
-        let l = &self.supervisor;
-        let cfg = ControllerConfig {
-            geom: SfdGeometry {
-                radius_m: s.radius_m as f32,
-                length_m: s.length_m as f32,
-                clearance_m: s.clearance_m as f32,
-            },
-            map: spec.actuator.viscosity_map(s.mu_f_pa_s),
-            law: self.law_kind()?,
-            gains: self.gains,
-            supervisor: SupervisorConfig {
-                probe_range_m: spec.sensors.supervisor_probe_range_m() as f32,
-                speed_max_rad_s: l.speed_max_rad_s,
-                i_max_a: spec.actuator.i_max_a as f32,
-                current_margin_a: l.current_margin_a,
-                safe_current_a: spec.actuator.safe_current_a as f32,
-                safe_current_min_a: l.safe_current_min_a,
-                watchdog_periods: l.watchdog_periods,
-                max_missing_frames: l.max_missing_frames,
-                recovery_frames: l.recovery_frames,
-                speed_rate_max_rad_s2: l.speed_rate_max_rad_s2,
-                speed_tolerance_rad_s: l.speed_tolerance_rad_s,
-                probe_jump_max_m: l.probe_jump_max_m,
-                probe_stuck_frames: l.probe_stuck_frames,
-                probe_stuck_min_speed_rad_s: l.probe_stuck_min_speed_rad_s,
-                current_window_periods: l.current_window_periods,
-                current_tracking_a: l.current_tracking_a,
-                frame_period_us: self.period_us.round() as u32,
-                resync_frames: l.resync_frames,
-                cross_check_ratio_max: l.cross_check_ratio_max,
-                cross_check_floor_m: l.cross_check_floor_m,
-                cross_check_block_periods: l.cross_check_block_periods,
-            },
-            // the design step computes the schedule (reduced-model's `schedule`); the rig alone has none
-            schedule: SpeedSchedule::default(),
-        };
-        // a schedule law is checked against its table once the design has made one
-        let law = if cfg.law.needs_schedule() { LawKind::Passive } else { cfg.law };
-        ControllerConfig { law, ..cfg }.validate().map_err(|e| {
-            let section = match e.field {
-                f if f.starts_with("passive") || f.starts_with("fl_") || f.starts_with("smc_") => "controller.gains",
-                f if f.starts_with("fuzzy") || f.starts_with("onoff") || f.starts_with("limit") => "controller.gains",
-                f if f.starts_with("y_q") => "controller.gains",
-                "mu_f_pa_s" => "sfd",
-                "k_mu_pa_s_per_a" | "i_max_a" | "safe_current_a" => "actuator",
-                "radius_m" | "length_m" | "clearance_m" => "sfd",
-                "probe_range_m" => "sensors",
-                _ => "controller.supervisor",
-            };
-            let value = toml::Value::try_from(spec)
-                .ok()
-                .and_then(|v| section.split('.').try_fold(v, |v, k| v.get(k).cloned()))
-                .and_then(|v| v.get(e.field).map(ToString::to_string))
-                .unwrap_or_else(|| "(derived)".into());
-            SpecError::invalid(format!("{section}.{}", e.field), value, e.expected)
-        })?;
-        Ok(cfg)
-    }
-
-    pub fn validate(&self, spec: &RotorSpec) -> Result<(), SpecError> {
-        self.supervisor.validate()?;
-        let floor_a = f64::from(self.supervisor.safe_current_min_a);
-        if spec.actuator.safe_current_a < floor_a {
-            return Err(SpecError::invalid(
-                "actuator.safe_current_a",
-                Num(spec.actuator.safe_current_a),
-                format!(
-                    "at least controller.supervisor.safe_current_min_a = {} A (the build's floor for the safe current)",
-                    Num(floor_a)
-                ),
-            ));
-        }
-        let (lo, hi) = PERIOD_US_RANGE;
-        if !(self.period_us.is_finite() && (lo..=hi).contains(&self.period_us)) {
-            return Err(SpecError::invalid(
-                "controller.period_us",
-                Num(self.period_us),
-                format!("a finite number in [{}, {}] us", Num(lo), Num(hi)),
-            ));
-        }
-        if (self.period_us - self.period_us.round()).abs() > 1e-9 {
-            return Err(SpecError::invalid("controller.period_us", Num(self.period_us), "a whole number of us"));
-        }
-        self.controller_config(spec).map(|_| ())
-    }
-}
-
-impl Default for ControllerSpec {
-    /// The default rig's controller.
-    fn default() -> Self {
-        RotorSpec::default().controller
     }
 }

@@ -160,3 +160,31 @@ fn bad_lists_name_the_entry() {
     let e = RotorSpec::from_toml_overrides("[[bearings]]\nnode = 6\nkxx = 1.0\n").unwrap_err();
     assert!(matches!(e, SpecError::Parse(ref m) if m.contains("kxx")), "{e}");
 }
+
+#[test]
+fn the_layout_draws_every_disc_and_every_bearing_with_its_own_coefficients() {
+    use rotor::drawing::RotorLayout;
+    let mut s = symmetric_shaft([6, 16]);
+    s.bearings = rotor::spec::BearingSet::List(vec![
+        rotor::spec::Bearing { node: 1, kx_n_m: 1.0e6, ky_n_m: 1.5e6, cx_ns_m: 10.0, cy_ns_m: 20.0 },
+        rotor::spec::Bearing { node: 21, kx_n_m: 3.0e6, ky_n_m: 4.0e6, cx_ns_m: 30.0, cy_ns_m: 40.0 },
+    ]);
+    let l = RotorLayout::of(&s);
+    assert_eq!(l.discs.iter().map(|d| d.node).collect::<Vec<_>>(), [6, 16]);
+    // each disc's mass from its own annulus: 0.08 m OD, 10 mm bore (the shaft), 20 mm thick, steel
+    let m = 7800.0 * std::f64::consts::PI * (0.04f64.powi(2) - 0.005f64.powi(2)) * 0.02;
+    assert!(l.discs.iter().all(|d| (d.mass_kg - m).abs() < 1e-12 * m), "{:?}", l.discs);
+    let labels: Vec<String> = l.stations().into_iter().map(|s| s.1).collect();
+    assert_eq!(labels, ["B1", "B2", "D1", "D2", "MRSFD"]);
+    let rows = l.data_rows();
+    let row = |k: &str| rows.iter().find(|r| r.0 == k).map(|r| r.1.clone()).unwrap_or_default();
+    assert!(row("D2").starts_with("node 16 "), "{rows:?}");
+    assert!(row("bearing B2").contains("3.000e6 / 4.000e6 N/m") && row("bearing B2").contains("30 / 40 N s/m"));
+    let chart = l.geometry_chart("two discs");
+    let texts: Vec<String> = chart
+        .marks
+        .iter()
+        .filter_map(|m| if let plots::Mark::Text { text, .. } = m { Some(text.clone()) } else { None })
+        .collect();
+    assert!(texts.iter().any(|t| t.starts_with("D1, node 6")) && texts.iter().any(|t| t.starts_with("D2, node 16")));
+}

@@ -14,6 +14,7 @@
 //! clipped probe would feed the observer a wrong, plausible-looking number. Note that +-10 V at 7.87 V/mm covers
 //! only +-1.27 mm of the probes' +-1.5 mm range.
 
+pub use crate::board::Sample;
 use crate::board::SampleError;
 use embedded_hal::digital::{InputPin, OutputPin};
 use embedded_hal::spi::SpiDevice;
@@ -138,16 +139,6 @@ impl Ad7606Config {
         }
         Ok(())
     }
-}
-
-/// One simultaneous sample in SI units.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Sample {
-    /// [disc x, disc y, damper x, damper y], m.
-    pub probes_m: [f32; 4],
-    /// Coil current, A.
-    pub coil_current_a: f32,
 }
 
 /// Driver errors. `E` is the SPI device's error type.

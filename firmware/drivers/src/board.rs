@@ -8,9 +8,44 @@
 //! mutable access to its parts at once through [`BoardIo`], so the control task can use several of them in one
 //! step.
 
-use crate::ad7606::Sample;
-use crate::control::Command;
-use crate::keyphasor::ShaftState;
+use controller_core::protocol::ActuatorFrame;
+
+// The values the traits speak are defined here, so the drivers that implement the traits depend on this module
+// and not the other way round.
+
+/// One simultaneous sample in SI units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Sample {
+    /// [disc x, disc y, damper x, damper y], m.
+    pub probes_m: [f32; 4],
+    /// Coil current, A.
+    pub coil_current_a: f32,
+}
+
+/// Speed and angle estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct ShaftState {
+    pub speed_rad_s: f32,
+    /// Spin angle since the keyphasor mark, in [0, 2 pi).
+    pub angle_rad: f32,
+    /// False when no recent pulse supports the estimate (speed and angle are then zero).
+    pub valid: bool,
+}
+
+/// What the controller decides each period.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct Command {
+    /// Coil current set-point, A (clamped by the coil driver to [0, i_max]).
+    pub current_a: f32,
+    /// False: safe state (bridge disabled, zero field = passive damper at the fluid's base viscosity).
+    pub enable: bool,
+    /// The controller's whole answer for the period (mode, faults, diagnostics): a board whose actuator is a
+    /// simulated plant (PIL) sends it as the plant's input; a bridge uses only the two fields above.
+    pub report: ActuatorFrame,
+}
 
 /// Why a period has no usable sample.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

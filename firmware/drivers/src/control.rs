@@ -10,10 +10,8 @@
 //! The controller itself is behind [`StepController`], so the task is tested here on the host with a fake board
 //! and a fake controller, and the firmware plugs in `controller_core::Controller`.
 
-use crate::ad7606::Sample;
-use crate::board::{Adc, Board, Coil, CycleCounter, SampleError, Shaft, Watchdog};
-use crate::keyphasor::ShaftState;
-use controller_core::protocol::ActuatorFrame;
+pub use crate::board::Command;
+use crate::board::{Adc, Board, Coil, CycleCounter, Sample, SampleError, Shaft, ShaftState, Watchdog};
 use embedded_io::{Read, ReadReady, Write, WriteReady};
 
 /// What the controller is given each period.
@@ -32,19 +30,6 @@ pub struct Measurement {
     /// Why this period has no usable sample, if it has none.
     pub sample: Result<(), SampleError>,
     pub shaft: ShaftState,
-}
-
-/// What the controller decides each period.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct Command {
-    /// Coil current set-point, A (clamped by the coil driver to [0, i_max]).
-    pub current_a: f32,
-    /// False: safe state (bridge disabled, zero field = passive damper at the fluid's base viscosity).
-    pub enable: bool,
-    /// The controller's whole answer for the period (mode, faults, diagnostics): a board whose actuator is a
-    /// simulated plant (PIL) sends it as the plant's input; a bridge uses only the two fields above.
-    pub report: ActuatorFrame,
 }
 
 /// The per-period controller as the control task sees it.
@@ -267,6 +252,7 @@ mod tests {
     use crate::board::BoardIo;
     use crate::coil::{CoilConfig, CoilDriver};
     use crate::keyphasor::{CapturedShaft, KeyCapture, Keyphasor, SpeedEstimator};
+    use controller_core::protocol::ActuatorFrame;
     use core::cell::Cell;
     use core::convert::Infallible;
     use embedded_hal::digital::{ErrorType as PinErrorType, InputPin, OutputPin};

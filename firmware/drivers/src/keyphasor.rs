@@ -6,6 +6,7 @@
 //! a period slower than `min_speed_rad_s`, makes the estimate stale, so the controller falls back rather than
 //! extrapolating an angle from a stopped or decelerating shaft.
 
+pub use crate::board::ShaftState;
 use core::f32::consts::TAU;
 
 /// Timer capture state of the keyphasor input, in ticks of a free-running counter (wrapping u32 arithmetic).
@@ -23,17 +24,6 @@ pub struct KeyCapture {
 /// A board's keyphasor input.
 pub trait Keyphasor {
     fn capture(&mut self) -> KeyCapture;
-}
-
-/// Speed and angle estimate.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(feature = "defmt", derive(defmt::Format))]
-pub struct ShaftState {
-    pub speed_rad_s: f32,
-    /// Spin angle since the keyphasor mark, in [0, 2 pi).
-    pub angle_rad: f32,
-    /// False when no recent pulse supports the estimate (speed and angle are then zero).
-    pub valid: bool,
 }
 
 /// Converts captures to [`ShaftState`].
