@@ -112,7 +112,45 @@ fn runup_tracking_and_spectrum_agree_with_the_orbit() {
     let change: f64 = lags.windows(2).map(|w| (w[1] - w[0] + 540.0).rem_euclid(360.0) - 180.0).sum();
     assert!(change > 60.0 && change < 180.0, "phase lag change {change} deg through the critical speed");
 
+    // the waterfall: each slice's tallest line is its running speed's 1x line, as tall as the 1x tracking there
+    let (h, rows) = read(&dir.join("ru/runup_waterfall.csv"));
+    let (law_w, slice, hz, a) =
+        (col(&h, "law"), col(&h, "slice_speed_rpm"), col(&h, "frequency_hz"), col(&h, "disc_x_um"));
+    let mut slices: Vec<(f64, f64, f64)> = Vec::new(); // (slice rpm, peak Hz, peak um) of `none`
+    for r in rows.iter().filter(|r| r[law_w] == "none") {
+        let (s_rpm, f, v) = (num(&r[slice]), num(&r[hz]), num(&r[a]));
+        match slices.last_mut() {
+            Some(l) if l.0 == s_rpm => {
+                if v > l.2 {
+                    (l.1, l.2) = (f, v);
+                }
+            }
+            _ => slices.push((s_rpm, f, v)),
+        }
+    }
+    // 2 s of ramp in slices of at least 3 revolutions at 1000 rpm (0.18 s): 11 slices
+    assert_eq!(slices.len(), 11, "waterfall slices");
+    for &(s_rpm, f, v) in &slices {
+        // slices of 0.18 s: a grid of 1.4 Hz; the speed moves 55 rpm (0.9 Hz) inside one
+        assert!((f - s_rpm / 60.0).abs() < 2.0, "slice at {s_rpm} rpm: peak at {f} Hz, 1x is {} Hz", s_rpm / 60.0);
+        let near = none.iter().min_by(|x, y| (num(&x[rpm]) - s_rpm).abs().total_cmp(&(num(&y[rpm]) - s_rpm).abs()));
+        let one_x = num(&near.unwrap()[amp]);
+        assert!((v - one_x).abs() < 0.15 * one_x, "slice at {s_rpm} rpm: {v} um vs 1x tracking {one_x} um");
+    }
+    // the transmitted force per revolution: the uncontrolled peak sits at the speed of the orbit's peak (the force
+    // to ground of a lightly damped rotor on its bearings goes with the journal orbit)
+    let (h, rows) = read(&dir.join("ru/runup_force.csv"));
+    let (law_f, rpm_f, tot, brg) =
+        (col(&h, "law"), col(&h, "speed_rpm"), col(&h, "total_force_n"), col(&h, "bearing_force_n"));
+    let force: Vec<(f64, f64, f64)> =
+        rows.iter().filter(|r| r[law_f] == "none").map(|r| (num(&r[rpm_f]), num(&r[tot]), num(&r[brg]))).collect();
+    let (at_f, _, _) = force.iter().copied().fold((0.0, 0.0, 0.0), |m, b| if b.1 > m.1 { b } else { m });
+    assert!((at_f - peak_rpm).abs() < 40.0, "force peak at {at_f} rpm vs orbit peak at {peak_rpm} rpm");
+    assert!(force.iter().all(|f| f.1 > 0.0 && f.2 > 0.0), "positive forces");
+    assert!(dir.join("ru/runup_force.png").is_file() && dir.join("ru/runup_waterfall_none.png").is_file());
+
     host_sim(&["compare", "--laws", "limit", "--duration-s", "1", "--out", &format!("{d}/cmp")]);
+    assert!(dir.join("cmp/envelope_limit.png").is_file() && dir.join("cmp/envelope_none.png").is_file());
     let (h, rows) = read(&dir.join("cmp/spectrum.csv"));
     let (law, hz, a) = (col(&h, "law"), col(&h, "frequency_hz"), col(&h, "disc_x_um"));
     let cmp: serde_json::Value =

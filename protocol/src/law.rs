@@ -57,6 +57,12 @@ impl LawKind {
         }
     }
 
+    /// Whether the law holds the disc's orbit at `limit_r_set_m` (the schedule is designed for that limit too), so
+    /// reports judge it against the setpoint.
+    pub const fn holds_limit(self) -> bool {
+        matches!(self, LawKind::Limit | LawKind::Schedule | LawKind::ScheduleLimit)
+    }
+
     /// Whether the law needs the design's speed schedule.
     pub const fn needs_schedule(self) -> bool {
         matches!(self, LawKind::Schedule | LawKind::ScheduleLimit)

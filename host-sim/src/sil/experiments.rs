@@ -10,6 +10,7 @@ use serde::Serialize;
 use super::cases::{compare_cases, controlled_cases, sweep_label, Case, LawSpec, Scenario};
 use super::plots::{slug, write_case, write_summary, write_trace_csv};
 use super::run::LoopRun;
+pub use super::run::{revolutions, Revolution};
 use super::stats::{reduction_pct, FrameCounters};
 use super::table::{
     bounds_pct, fixed_current_for_radius, row_of, set_reductions, BoundsPct, CompareRow, FixedCurrentMatch,
@@ -116,7 +117,7 @@ pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool
             // the controller held the safe current: nothing of the row is the law's doing
             let flags: Vec<&str> = controller_core::supervisor::Faults(r.fault_flags).names().collect();
             format!("law off {off:.0} % of the window, safe current ({})", flags.join("+"))
-        } else if r.law == "limit" {
+        } else if holds_limit(&r.law) {
             limit_note(r, limit_um, &b)
         } else if r.vs_fixed_current.is_none() {
             "no fixed current up to I_max is this small".into()
@@ -129,6 +130,11 @@ pub fn same_radius_table(rows: &[CompareRow], is_baseline: impl Fn(&str) -> bool
         ));
     }
     s
+}
+
+/// Whether the row's law holds the vibration limit (a core law of that kind; baselines and sweeps do not).
+pub fn holds_limit(law: &str) -> bool {
+    controller_core::law::LawKind::from_name(law).is_some_and(|k| k.holds_limit())
 }
 
 /// Within this of the setpoint the limit law holds it (um); the issue's tolerance.
@@ -247,7 +253,10 @@ impl CompareResult {
         let items: Vec<(&CompareRow, &LoopRun)> = self.rows.iter().zip(&self.runs).collect();
         items
             .par_iter()
-            .map(|(row, run)| write_case(dir, &row.law, run, none, &self.steady_window))
+            .map(|(row, run)| {
+                let setpoint = holds_limit(&row.law).then_some(self.limit_um);
+                write_case(dir, &row.law, run, none, &self.steady_window, setpoint)
+            })
             .collect::<Result<Vec<()>, PlotError>>()?;
         write_summary(dir, &self.rows, &self.sweep_labels)?;
         // the spectra of the laws and the two baselines (the sweep's constant currents would crowd them)
@@ -521,35 +530,6 @@ pub struct RunupResult {
     pub runs: Vec<LoopRun>,
 }
 
-/// One revolution of a trace: its sample range and the largest disc radius in it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Revolution {
-    pub from: usize,
-    /// One past the last sample.
-    pub to: usize,
-    pub radius_max_m: f64,
-}
-
-/// The trace cut into consecutive revolutions (at the speed of each one's first sample).
-pub fn revolutions(tr: &super::run::Trace) -> Vec<Revolution> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < tr.len() {
-        let w = tr.speed_rad_s[i].max(1e-6);
-        let t_end = tr.time_s[i] + std::f64::consts::TAU / w;
-        let mut j = i;
-        let mut rmax: f64 = 0.0;
-        while j < tr.len() && tr.time_s[j] < t_end {
-            rmax = rmax.max(tr.disc_radius_m(j));
-            j += 1;
-        }
-        let to = j.max(i + 1);
-        out.push(Revolution { from: i, to, radius_max_m: rmax });
-        i = to;
-    }
-    out
-}
-
 /// Per-revolution envelope of the disc radius against speed: `(rpm, max radius um)`.
 pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
     let tr = &run.trace;
@@ -557,6 +537,54 @@ pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
         .iter()
         .map(|v| (tr.speed_rad_s[(v.from + v.to - 1) / 2] * 60.0 / std::f64::consts::TAU, v.radius_max_m * 1e6))
         .unzip()
+}
+
+/// Most slices of a run-up's waterfall.
+pub const WATERFALL_SLICES: usize = 24;
+
+/// Fewest revolutions (at the slowest speed of the ramp) in one waterfall slice: a slice of N revolutions resolves
+/// 1/N of the running speed, and fewer than three smear the 1x line into its neighbours.
+pub const WATERFALL_MIN_REVOLUTIONS: f64 = 3.0;
+
+/// One slice of a waterfall: the amplitude spectrum of disc x over part of a ramp, at the slice's mean speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaterfallSlice {
+    pub speed_rpm: f64,
+    pub frequency_hz: Vec<f64>,
+    pub amplitude_um: Vec<f64>,
+}
+
+/// The samples from `from_s` on cut into at most `n` equal time slices of at least [`WATERFALL_MIN_REVOLUTIONS`]
+/// at the slowest speed, each analysed up to 4 times the fastest speed of the trace (an amplitude spectrum on a
+/// grid of a quarter of one over the slice length).
+pub fn waterfall(tr: &super::run::Trace, from_s: f64, n: usize) -> Vec<WaterfallSlice> {
+    let Some(&end) = tr.time_s.last() else { return Vec::new() };
+    let ramp: Vec<f64> = (0..tr.len()).filter(|&i| tr.time_s[i] >= from_s).map(|i| tr.speed_rad_s[i]).collect();
+    let w_min = ramp.iter().copied().fold(f64::INFINITY, f64::min);
+    let w_max = ramp.iter().copied().fold(0.0, f64::max);
+    if !(w_min > 0.0 && end > from_s) {
+        return Vec::new();
+    }
+    let min_len = WATERFALL_MIN_REVOLUTIONS * std::f64::consts::TAU / w_min;
+    let n = n.min(((end - from_s) / min_len).floor() as usize);
+    if n == 0 {
+        return Vec::new();
+    }
+    let max_hz = 4.0 * w_max / std::f64::consts::TAU;
+    let len = (end - from_s) / n as f64;
+    (0..n)
+        .filter_map(|k| {
+            let (a, b) = (from_s + k as f64 * len, from_s + (k + 1) as f64 * len);
+            let idx: Vec<usize> = (0..tr.len()).filter(|&i| tr.time_s[i] >= a && tr.time_s[i] < b).collect();
+            let mean_w = idx.iter().map(|&i| tr.speed_rad_s[i]).sum::<f64>() / idx.len().max(1) as f64;
+            let (hz, amp) = super::tracking::amplitude_spectrum_between(&tr.time_s, &tr.disc_x_m, (a, b), max_hz, 4);
+            (!hz.is_empty()).then(|| WaterfallSlice {
+                speed_rpm: mean_w * 60.0 / std::f64::consts::TAU,
+                frequency_hz: hz,
+                amplitude_um: amp.iter().map(|a| a * 1e6).collect(),
+            })
+        })
+        .collect()
 }
 
 /// Every law through the run-up; rows over the samples from `ramp_start_s` on (each law runs closed loop at the
@@ -634,6 +662,79 @@ impl RunupResult {
         write_text(&dir.join("runup_1x.csv"), &csv)
     }
 
+    /// The force transmitted to ground (bearings + damper, vector sum) against speed: its maximum per revolution,
+    /// every law (`runup_force.png`), and as tidy CSV with the bearing share (`runup_force.csv`). Above the
+    /// critical speed more damping raises it, so this is what a limit law's least current buys.
+    fn write_force(&self, dir: &Path) -> Result<(), PlotError> {
+        let mut chart = Chart::new(
+            "Run-up: force transmitted to ground (max per revolution)",
+            "speed (rpm)",
+            "total transmitted force (N)",
+        );
+        let mut csv = String::from("law,speed_rpm,total_force_n,bearing_force_n\n");
+        for (i, (row, run)) in self.rows.iter().zip(&self.runs).enumerate() {
+            let tr = &run.trace;
+            let (mut rpm, mut total) = (Vec::new(), Vec::new());
+            for v in revolutions(tr) {
+                let max = |f: &[f64]| f[v.from..v.to].iter().copied().fold(0.0, f64::max);
+                let w = tr.speed_rad_s[(v.from + v.to - 1) / 2] * 60.0 / std::f64::consts::TAU;
+                let (ft, fb) = (max(&tr.total_force_n), max(&tr.bearing_force_n));
+                csv.push_str(&format!("{},{w},{ft},{fb}\n", row.law));
+                rpm.push(w);
+                total.push(ft);
+            }
+            chart.push(Series::line(row.law.clone(), rpm, total).with_color(i));
+        }
+        line_chart(&dir.join("runup_force.png"), &chart)?;
+        write_text(&dir.join("runup_force.csv"), &csv)
+    }
+
+    /// A waterfall per law (`runup_waterfall_<law>.png`): the disc-x amplitude spectrum of consecutive slices of
+    /// the ramp, each drawn at its mean speed, with the 1x and 2x order lines; all slices of all laws as tidy CSV
+    /// (`runup_waterfall.csv`: law, slice speed, frequency, amplitude).
+    fn write_waterfalls(&self, dir: &Path) -> Result<(), PlotError> {
+        let mut csv = String::from("law,slice_speed_rpm,frequency_hz,disc_x_um\n");
+        for (row, run) in self.rows.iter().zip(&self.runs) {
+            let slices = waterfall(&run.trace, self.ramp_start_s, WATERFALL_SLICES);
+            let Some(top_rpm) = slices.iter().map(|s| s.speed_rpm).reduce(f64::max) else { continue };
+            let peak = slices.iter().flat_map(|s| s.amplitude_um.iter().copied()).fold(0.0, f64::max);
+            let spacing = (self.to_rpm - self.from_rpm).abs() / slices.len() as f64;
+            // the tallest line spans three slice spacings, so neighbouring spectra overlap only at the resonance
+            let scale = if peak > 0.0 { 3.0 * spacing / peak } else { 0.0 };
+            let mut chart = Chart::new(
+                format!("Run-up waterfall, disc x: {} ({:.0} um = {:.0} rpm of offset)", row.law, peak, 3.0 * spacing),
+                "frequency (Hz)",
+                "slice speed (rpm) + amplitude",
+            )
+            .legend(plots::Legend::Hidden);
+            for s in &slices {
+                for (f, a) in s.frequency_hz.iter().zip(&s.amplitude_um) {
+                    csv.push_str(&format!("{},{},{f},{a}\n", row.law, s.speed_rpm));
+                }
+                let y: Vec<f64> = s.amplitude_um.iter().map(|a| s.speed_rpm + scale * a).collect();
+                chart.push(Series::line(format!("{:.0} rpm", s.speed_rpm), s.frequency_hz.clone(), y).with_color(0));
+            }
+            let bottom = slices.iter().map(|s| s.speed_rpm).fold(f64::INFINITY, f64::min);
+            for (order, color) in [(1.0, 1), (2.0, 2)] {
+                let f = |rpm: f64| order * rpm / 60.0;
+                chart.push(
+                    Series::dashed(format!("{order}x"), vec![f(bottom), f(top_rpm)], vec![bottom, top_rpm])
+                        .with_color(color),
+                );
+                chart = chart.mark(Mark::Text {
+                    x: f(top_rpm),
+                    y: top_rpm,
+                    text: format!("{order}x"),
+                    offset_px: (4, -14),
+                    dot: false,
+                    color: Some(color),
+                });
+            }
+            line_chart(&dir.join(format!("runup_waterfall_{}.png", slug(&row.law))), &chart.size(900, 700))?;
+        }
+        write_text(&dir.join("runup_waterfall.csv"), &csv)
+    }
+
     pub fn table(&self) -> String {
         let mut s = format!(
             "SIL run-up {:.0} -> {:.0} rpm at {:.0} rpm/s, each law settled closed loop at the start speed; rows over \
@@ -683,6 +784,8 @@ impl RunupResult {
         }
         line_chart(&dir.join("runup_amplitude.png"), &chart)?;
         self.write_one_x(dir)?;
+        self.write_force(dir)?;
+        self.write_waterfalls(dir)?;
         let rows: Vec<Vec<String>> = self
             .rows
             .iter()

@@ -7,8 +7,8 @@ use std::path::Path;
 use super::run::{LoopRun, Trace};
 use super::table::{CompareRow, SteadyWindow};
 use plots::{
-    bar_chart, line_chart, orbit_plot, stacked_charts, write_csv_labelled, write_text, BarChart, Chart, PlotError,
-    Series,
+    bar_chart, line_chart, orbit_plot, stacked_charts, write_csv_labelled, write_text, BarChart, Chart, Mark,
+    PlotError, Series,
 };
 
 /// File-name-safe form of a label.
@@ -73,13 +73,15 @@ pub fn write_trace_csv(path: &Path, labels: &[(&str, &str)], trace: &Trace) -> R
     )
 }
 
-/// Orbit, radius and current plots of one law against the uncontrolled run, plus its CSV.
+/// Orbit, radius, envelope and current plots of one law against the uncontrolled run, plus its CSV. A law that
+/// holds a vibration limit gets its setpoint (`setpoint_um`) drawn on the envelope.
 pub fn write_case(
     dir: &Path,
     label: &str,
     run: &LoopRun,
     uncontrolled: &LoopRun,
     window: &SteadyWindow,
+    setpoint_um: Option<f64>,
 ) -> Result<(), PlotError> {
     let s = slug(label);
     write_trace_csv(&dir.join(format!("trace_{s}.csv")), &[("law", label)], &run.trace)?;
@@ -98,6 +100,7 @@ pub fn write_case(
         .with(Series::line("coil", run.trace.time_s.clone(), run.trace.coil_current_a.clone()));
     line_chart(&dir.join(format!("current_{s}.png")), &current)?;
     write_observer(dir, label, &run.trace)?;
+    write_envelope(dir, label, run, uncontrolled, setpoint_um)?;
     // seconds of switching fill the whole-run plot: the last two revolutions show the switching itself
     let t = &run.trace.time_s;
     let (Some(&end), Some(&w)) = (t.last(), run.trace.speed_rad_s.last()) else { return Ok(()) };
@@ -108,6 +111,37 @@ pub fn write_case(
         .with(Series::dashed("command", pick(t), pick(&run.trace.command_a)))
         .with(Series::line("coil", pick(t), pick(&run.trace.coil_current_a)));
     line_chart(&dir.join(format!("current_zoom_{s}.png")), &zoom)
+}
+
+/// The per-revolution envelope (maximum) of the disc radius against time with the setpoint line, over the coil
+/// current (commanded and in the coil), on one time axis: how a limit law reaches and holds its setpoint and what
+/// it spends on it.
+fn write_envelope(
+    dir: &Path,
+    label: &str,
+    run: &LoopRun,
+    uncontrolled: &LoopRun,
+    setpoint_um: Option<f64>,
+) -> Result<(), PlotError> {
+    let env = |tr: &Trace| -> (Vec<f64>, Vec<f64>) {
+        super::run::revolutions(tr).iter().map(|v| (tr.time_s[v.to - 1], v.radius_max_m * 1e6)).unzip()
+    };
+    let tr = &run.trace;
+    let (Some(&first), Some(&last)) = (tr.time_s.first(), tr.time_s.last()) else { return Ok(()) };
+    let (t0, r0) = env(&uncontrolled.trace);
+    let (t, r) = env(tr);
+    let mut top = Chart::new(format!("Disc radius envelope (max per revolution): {label}"), "time (s)", "radius (um)")
+        .x_range(first, last)
+        .with(Series::dashed("I = 0", t0, r0))
+        .with(Series::line(label, t, r));
+    if let Some(sp) = setpoint_um {
+        top = top.mark(Mark::HLine { y: sp, label: format!("setpoint {sp:.1} um"), color: Some(3) });
+    }
+    let current = Chart::new("Coil current", "time (s)", "current (A)")
+        .x_range(first, last)
+        .with(Series::dashed("command", tr.time_s.clone(), tr.command_a.clone()))
+        .with(Series::line("coil", tr.time_s.clone(), tr.coil_current_a.clone()));
+    stacked_charts(&dir.join(format!("envelope_{}.png", slug(label))), &[top, current], &[3, 2]).map(|_| ())
 }
 
 /// The observer's disc radius against the plant's, over the whole run and the last two revolutions (a controller

@@ -373,3 +373,32 @@ impl SilPlant for rotor::integrate::Plant {
         rotor::integrate::Plant::scale_unbalance(self, factor).map_err(|e| SilError::Plant(e.to_string()))
     }
 }
+
+/// One revolution of a trace: its sample range and the largest disc radius in it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Revolution {
+    pub from: usize,
+    /// One past the last sample.
+    pub to: usize,
+    pub radius_max_m: f64,
+}
+
+/// The trace cut into consecutive revolutions (at the speed of each one's first sample).
+pub fn revolutions(tr: &Trace) -> Vec<Revolution> {
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < tr.len() {
+        let w = tr.speed_rad_s[i].max(1e-6);
+        let t_end = tr.time_s[i] + std::f64::consts::TAU / w;
+        let mut j = i;
+        let mut rmax: f64 = 0.0;
+        while j < tr.len() && tr.time_s[j] < t_end {
+            rmax = rmax.max(tr.disc_radius_m(j));
+            j += 1;
+        }
+        let to = j.max(i + 1);
+        out.push(Revolution { from: i, to, radius_max_m: rmax });
+        i = to;
+    }
+    out
+}

@@ -76,9 +76,6 @@ pub fn step(
     only: Option<&[String]>,
     progress: bool,
 ) -> Result<StepResult, SilError> {
-    if !(at_s.is_finite() && at_s > 0.0 && at_s < scn.settings.duration_s) {
-        return Err(SilError::invalid("at_s", at_s, "0 < at_s < duration_s"));
-    }
     let i_max = scn.settings.actuator.i_max_a;
     let mut cases = vec![Case::new("none", LawSpec::Constant(0.0)), Case::new("passive-max", LawSpec::Constant(i_max))];
     cases.extend(controlled_cases().into_iter().filter(|c| matches!(c.law, LawSpec::Core(_))));
@@ -90,46 +87,10 @@ pub fn step(
         cases.retain(|c| !known.contains(&c.label) || only.contains(&c.label));
     }
     let prep = scn.prepare()?;
-    let start = prep.plant.time_s();
-    let step_s = start + at_s;
-    let mut stepped = scn.clone();
-    stepped.settings.unbalance_step = Some(UnbalanceStep { at_s: step_s, factor });
-    let runs = stepped.run_cases(&prep, &cases, progress)?;
-
-    let speed = scn.profile.speed_rad_s(start);
-    let before_window = SteadyWindow::last_revolutions(step_s, speed, window_revolutions);
-    let end = start + scn.settings.duration_s;
-    let after_window = SteadyWindow::last_revolutions(end, speed, window_revolutions);
-
-    // the fixed-current frontiers: the nominal plant up to the step, the changed plant for as long as after it
-    let mut before_scn = scn.clone();
-    before_scn.settings.duration_s = at_s;
-    let sweep_before = fixed_current_sweep(&before_scn, &prep, &before_window, progress)?;
-    let mut after_scn = scn.clone();
-    after_scn.plant_spec = perturbed_spec(&scn.plant_spec, RobustParam::Unbalance, factor)?;
-    let after_prep = after_scn.prepare()?;
-    let after_start = after_prep.plant.time_s();
-    let after_sweep_window =
-        SteadyWindow::last_revolutions(after_start + scn.settings.duration_s, speed, window_revolutions);
-    let sweep_after = fixed_current_sweep(&after_scn, &after_prep, &after_sweep_window, progress)?;
-
-    let r_ohm = scn.settings.actuator.coil_resistance_ohm;
-    let short = || SilError::invalid("at_s", at_s, "a step after at least the statistics window");
-    let mut rows = Vec::with_capacity(cases.len());
-    for (c, run) in cases.iter().zip(&runs) {
-        let before_run = clipped(run, step_s);
-        let mut before = row_of(&c.label, &before_run, &before_window, r_ohm).ok_or_else(short)?;
-        judge_row(&mut before, &before_run, &before_window, &sweep_before, scn);
-        let mut after = row_of(&c.label, run, &after_window, r_ohm).ok_or_else(short)?;
-        judge_row(&mut after, run, &after_window, &sweep_after, scn);
-        let tr = &run.trace;
-        let peak_after_um = (0..tr.len())
-            .filter(|&i| tr.time_s[i] >= step_s - 1e-12)
-            .map(|i| tr.disc_radius_m(i) * 1e6)
-            .fold(0.0, f64::max);
-        let settling_s = settling_time_s(run, step_s, after.radius_um.max);
-        rows.push(StepRow { law: c.label.clone(), before, peak_after_um, after, settling_s });
-    }
+    let judge = StepJudge::new(scn, &prep, factor, at_s, window_revolutions, progress)?;
+    let runs = judge.stepped(scn).run_cases(&prep, &cases, progress)?;
+    let rows = cases.iter().zip(&runs).map(|(c, run)| judge.row(&c.label, run, scn)).collect::<Result<Vec<_>, _>>()?;
+    let StepJudge { speed_rad_s: speed, sweep_before, sweep_after, .. } = judge;
     Ok(StepResult {
         speed_rpm: speed * 60.0 / std::f64::consts::TAU,
         unbalance_factor: factor,
@@ -142,6 +103,89 @@ pub fn step(
         fixed_current_sweep_after: sweep_after,
         runs,
     })
+}
+
+/// How a step run is judged: the step instant, the two steady windows and the fixed-current frontiers of the
+/// nominal plant (up to the step) and of the plant with the changed unbalance (for as long as after it). One
+/// judge serves every law of the study and a processor-in-the-loop run of the same scenario.
+pub struct StepJudge {
+    pub factor: f64,
+    pub at_s: f64,
+    /// The step instant on the plant's clock (s).
+    pub step_s: f64,
+    pub speed_rad_s: f64,
+    pub before_window: SteadyWindow,
+    pub after_window: SteadyWindow,
+    pub sweep_before: Vec<FixedSweepPoint>,
+    pub sweep_after: Vec<FixedSweepPoint>,
+}
+
+impl StepJudge {
+    /// `scn.settings.duration_s` is the closed-loop time; `at_s` is counted from its start (the settled plant of
+    /// `prep`).
+    pub fn new(
+        scn: &Scenario,
+        prep: &super::cases::Prepared,
+        factor: f64,
+        at_s: f64,
+        window_revolutions: f64,
+        progress: bool,
+    ) -> Result<StepJudge, SilError> {
+        if !(at_s.is_finite() && at_s > 0.0 && at_s < scn.settings.duration_s) {
+            return Err(SilError::invalid("at_s", at_s, "0 < at_s < duration_s"));
+        }
+        let start = prep.plant.time_s();
+        let step_s = start + at_s;
+        let speed = scn.profile.speed_rad_s(start);
+        let before_window = SteadyWindow::last_revolutions(step_s, speed, window_revolutions);
+        let end = start + scn.settings.duration_s;
+        let after_window = SteadyWindow::last_revolutions(end, speed, window_revolutions);
+        let mut before_scn = scn.clone();
+        before_scn.settings.duration_s = at_s;
+        let sweep_before = fixed_current_sweep(&before_scn, prep, &before_window, progress)?;
+        let mut after_scn = scn.clone();
+        after_scn.plant_spec = perturbed_spec(&scn.plant_spec, RobustParam::Unbalance, factor)?;
+        let after_prep = after_scn.prepare()?;
+        let after_start = after_prep.plant.time_s();
+        let after_sweep_window =
+            SteadyWindow::last_revolutions(after_start + scn.settings.duration_s, speed, window_revolutions);
+        let sweep_after = fixed_current_sweep(&after_scn, &after_prep, &after_sweep_window, progress)?;
+        Ok(StepJudge {
+            factor,
+            at_s,
+            step_s,
+            speed_rad_s: speed,
+            before_window,
+            after_window,
+            sweep_before,
+            sweep_after,
+        })
+    }
+
+    /// The scenario with its unbalance step.
+    pub fn stepped(&self, scn: &Scenario) -> Scenario {
+        let mut stepped = scn.clone();
+        stepped.settings.unbalance_step = Some(UnbalanceStep { at_s: self.step_s, factor: self.factor });
+        stepped
+    }
+
+    /// The step response of one run of [`StepJudge::stepped`].
+    pub fn row(&self, label: &str, run: &LoopRun, scn: &Scenario) -> Result<StepRow, SilError> {
+        let r_ohm = scn.settings.actuator.coil_resistance_ohm;
+        let short = || SilError::invalid("at_s", self.at_s, "a step after at least the statistics window");
+        let before_run = clipped(run, self.step_s);
+        let mut before = row_of(label, &before_run, &self.before_window, r_ohm).ok_or_else(short)?;
+        judge_row(&mut before, &before_run, &self.before_window, &self.sweep_before, scn);
+        let mut after = row_of(label, run, &self.after_window, r_ohm).ok_or_else(short)?;
+        judge_row(&mut after, run, &self.after_window, &self.sweep_after, scn);
+        let tr = &run.trace;
+        let peak_after_um = (0..tr.len())
+            .filter(|&i| tr.time_s[i] >= self.step_s - 1e-12)
+            .map(|i| tr.disc_radius_m(i) * 1e6)
+            .fold(0.0, f64::max);
+        let settling_s = settling_time_s(run, self.step_s, after.radius_um.max);
+        Ok(StepRow { law: label.to_string(), before, peak_after_um, after, settling_s })
+    }
 }
 
 /// The part of a run before `t_s`.

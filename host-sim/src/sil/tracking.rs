@@ -74,7 +74,22 @@ fn push_one_x(out: &mut Vec<OneX>, re: f64, im: f64, w: f64, n: usize) {
 /// with the amplitude of a sine of that frequency (2 |X_k| / N) at the bins `k / T`. A window of whole revolutions
 /// puts every synchronous harmonic on a bin, so no taper is applied.
 pub fn amplitude_spectrum(t: &[f64], x: &[f64], from_s: f64, max_hz: f64) -> (Vec<f64>, Vec<f64>) {
-    let idx: Vec<usize> = (0..t.len().min(x.len())).filter(|&i| t[i] >= from_s).collect();
+    amplitude_spectrum_between(t, x, (from_s, f64::INFINITY), max_hz, 1)
+}
+
+/// [`amplitude_spectrum`] of the samples with `from_s <= t < to_s` (`span`; a slice of a run-up for a waterfall),
+/// on a frequency grid `oversample` times finer than the bins (the zero-padded transform: a line between two
+/// bins shows at its own frequency instead of being split over both).
+pub fn amplitude_spectrum_between(
+    t: &[f64],
+    x: &[f64],
+    span_s: (f64, f64),
+    max_hz: f64,
+    oversample: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let (from_s, to_s) = span_s;
+    let os = oversample.max(1) as f64;
+    let idx: Vec<usize> = (0..t.len().min(x.len())).filter(|&i| t[i] >= from_s && t[i] < to_s).collect();
     let n = idx.len();
     if n < 4 {
         return (Vec::new(), Vec::new());
@@ -82,10 +97,10 @@ pub fn amplitude_spectrum(t: &[f64], x: &[f64], from_s: f64, max_hz: f64) -> (Ve
     let dt = (t[idx[n - 1]] - t[idx[0]]) / (n - 1) as f64;
     let span = dt * n as f64;
     let mean = idx.iter().map(|&i| x[i]).sum::<f64>() / n as f64;
-    let bins = ((max_hz * span).floor() as usize).min(n / 2);
+    let bins = ((max_hz * span * os).floor() as usize).min((n as f64 * os / 2.0) as usize);
     let (mut hz, mut amp) = (Vec::with_capacity(bins), Vec::with_capacity(bins));
     for k in 1..=bins {
-        let w = std::f64::consts::TAU * k as f64 / n as f64;
+        let w = std::f64::consts::TAU * k as f64 / (n as f64 * os);
         // rotate a phasor instead of calling sin/cos per sample: N multiplies per bin
         let (sw, cw) = w.sin_cos();
         let (mut c, mut s) = (1.0, 0.0);
@@ -96,7 +111,7 @@ pub fn amplitude_spectrum(t: &[f64], x: &[f64], from_s: f64, max_hz: f64) -> (Ve
             im -= v * s;
             (c, s) = (c * cw - s * sw, s * cw + c * sw);
         }
-        hz.push(k as f64 / span);
+        hz.push(k as f64 / (span * os));
         amp.push(2.0 * re.hypot(im) / n as f64);
     }
     (hz, amp)
