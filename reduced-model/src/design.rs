@@ -190,7 +190,32 @@ pub struct FidelitySummary {
 }
 
 impl FidelitySummary {
-    fn of(r: &FidelityReport) -> Self {
+    /// Columns of [`FidelitySummary::csv`].
+    pub const CSV_HEADER: &'static str = "metric,speed_rpm,value,unit,target,meets_target";
+
+    /// The summary as one tidy table: a row per metric (and per speed for the frequency error), its unit, its
+    /// target and whether the design meets it. `speed_rpm` is empty for metrics taken at the design speed.
+    pub fn csv(&self) -> String {
+        use crate::fidelity::{TARGET_FREQ_PCT, TARGET_FRF_PCT, TARGET_ORBIT_PCT};
+        let mut s = format!("{}\n", Self::CSV_HEADER);
+        let mut row = |metric: &str, speed: Option<f64>, value: f64, unit: &str, target: &str, meets: bool| {
+            let speed = speed.map(|v| v.to_string()).unwrap_or_default();
+            s.push_str(&format!("{metric},{speed},{value},{unit},{target},{meets}\n"));
+        };
+        for (&rpm, &e) in self.speeds_rpm.iter().zip(&self.freq_error_max_pct) {
+            row("freq_error_max", Some(rpm), e, "%", &format!("<= {TARGET_FREQ_PCT}"), e <= TARGET_FREQ_PCT);
+        }
+        let frf = self.frf_error_max_pct;
+        row("frf_error_max", None, frf, "%", &format!("<= {TARGET_FRF_PCT}"), frf <= TARGET_FRF_PCT);
+        let orbit = self.orbit_error_pct;
+        row("orbit_error", None, orbit, "%", &format!("<= {TARGET_ORBIT_PCT}"), orbit <= TARGET_ORBIT_PCT);
+        let rho = self.observer_spectral_radius;
+        row("observer_spectral_radius", None, rho, "", "< 1", rho < 1.0);
+        row("modes_retained", None, self.modes_retained as f64, "", "", true);
+        s
+    }
+
+    pub fn of(r: &FidelityReport) -> Self {
         FidelitySummary {
             modes_retained: r.modes_retained,
             residual: residual_name(r.residual).into(),
@@ -294,6 +319,8 @@ pub const BLOB_FILE: &str = "design.postcard";
 pub const MODEL_FILE: &str = "model.postcard";
 pub const TS_FILE: &str = "ts.postcard";
 pub const JSON_FILE: &str = "design.json";
+/// The fidelity summary as tidy CSV, beside the design.
+pub const FIDELITY_CSV_FILE: &str = "fidelity.csv";
 pub const RIG_FILE: &str = "rig.toml";
 
 impl Design {
@@ -338,6 +365,7 @@ impl Design {
             (MODEL_FILE, self.model_blob.clone()),
             (TS_FILE, self.ts_blob.clone()),
             (JSON_FILE, json.into_bytes()),
+            (FIDELITY_CSV_FILE, self.summary.fidelity.csv().into_bytes()),
             (RIG_FILE, spec.to_toml().into_bytes()),
         ];
         let mut written = Vec::new();

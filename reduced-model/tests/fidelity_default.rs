@@ -89,3 +89,34 @@ fn cli_json_has_exactly_the_contract_keys() {
     assert_eq!(v["frf_band_hz"], serde_json::json!([0, 50]));
     assert_eq!(v["speeds_rpm"], serde_json::json!([0, 1000, 2000]));
 }
+
+/// The fidelity CSV carries the report's own numbers, one tidy row per metric and speed, and judges each against
+/// its target: a metric pushed over its target reads `false`.
+#[test]
+fn fidelity_csv_rows_are_the_report_and_its_targets() {
+    use reduced_model::design::FidelitySummary;
+    let r = &pipeline().report;
+    let mut f = FidelitySummary::of(r);
+    let parse = |csv: &str| -> Vec<Vec<String>> {
+        let mut lines = csv.lines();
+        assert_eq!(lines.next(), Some(FidelitySummary::CSV_HEADER));
+        lines.map(|l| l.split(',').map(str::to_string).collect()).collect()
+    };
+    let rows = parse(&f.csv());
+    let freq: Vec<&Vec<String>> = rows.iter().filter(|r| r[0] == "freq_error_max").collect();
+    assert_eq!(freq.len(), r.speeds_rpm.len());
+    for (row, (rpm, e)) in freq.iter().zip(r.speeds_rpm.iter().zip(&r.freq_error_max_pct)) {
+        assert_eq!(row[1].parse::<f64>().unwrap(), *rpm);
+        assert_eq!(row[2].parse::<f64>().unwrap(), *e, "values round-trip exactly");
+        assert_eq!(row[3], "%");
+    }
+    let value = |rows: &[Vec<String>], m: &str| rows.iter().find(|r| r[0] == m).map(|r| r[2].parse::<f64>().unwrap());
+    assert_eq!(value(&rows, "frf_error_max"), Some(r.frf_error_max_pct));
+    assert_eq!(value(&rows, "orbit_error"), Some(r.orbit_error_pct));
+    assert_eq!(value(&rows, "observer_spectral_radius"), Some(r.observer_spectral_radius));
+    assert!(rows.iter().all(|row| row.len() == 6 && row[5] == "true"), "the default design meets every target");
+    f.frf_error_max_pct = 7.5;
+    let bad = parse(&f.csv());
+    let frf = bad.iter().find(|r| r[0] == "frf_error_max").unwrap();
+    assert_eq!((frf[2].as_str(), frf[5].as_str()), ("7.5", "false"));
+}

@@ -211,6 +211,8 @@ impl SilArgs {
             write(res, dir).with_context(|| format!("writing outputs to {}", dir.display()))?;
             let p = dir.join(reduced_model::design::JSON_FILE);
             std::fs::write(&p, serde_json::to_string_pretty(d)?).with_context(|| format!("writing {}", p.display()))?;
+            let p = dir.join(reduced_model::design::FIDELITY_CSV_FILE);
+            std::fs::write(&p, d.fidelity.csv()).with_context(|| format!("writing {}", p.display()))?;
         }
         if self.json {
             let mut v = serde_json::to_value(res)?;

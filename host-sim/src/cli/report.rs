@@ -398,6 +398,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     ]);
     frows.push(vec!["meets the fidelity targets".into(), if f.meets_targets { "yes".into() } else { "no".into() }]);
     h.push_str(&html_table(&["quantity", "value"], &frows));
+    plots::write_text(&dir.join(reduced_model::design::FIDELITY_CSV_FILE), &f.csv())?;
+    let _ = writeln!(
+        h,
+        "<p>Data: <a href=\"{0}\">{0}</a> (metric, speed, value, unit, target, met).</p>",
+        reduced_model::design::FIDELITY_CSV_FILE
+    );
 
     h.push_str("<h2>Fault campaign</h2>\n");
     match &faults {
