@@ -37,6 +37,19 @@ fn draw_err(path: &Path, e: impl std::fmt::Debug) -> PlotError {
     PlotError::Draw { path: path.display().to_string(), msg: format!("{e:?}") }
 }
 
+/// Whether `s` lies on one of `earlier` (same x samples, y within `tol` on the drawn axis) over at least a fifth
+/// of its points, so that drawing it solid would hide that series there.
+fn covers_earlier(earlier: &[Series], s: &Series, tol: f64, ty: impl Fn(f64) -> Option<f64>) -> bool {
+    earlier.iter().filter(|e| e.style != SeriesStyle::Points && e.x == s.x && e.y.len() == s.y.len()).any(|e| {
+        let same =
+            e.y.iter()
+                .zip(&s.y)
+                .filter(|(a, b)| matches!((ty(**a), ty(**b)), (Some(a), Some(b)) if (a - b).abs() <= tol))
+                .count();
+        !s.y.is_empty() && 5 * same >= s.y.len()
+    })
+}
+
 /// Register the embedded font once per process (plotters' ab_glyph backend has no system font lookup).
 fn ensure_font() -> Result<(), PlotError> {
     static DONE: OnceLock<bool> = OnceLock::new();
@@ -375,8 +388,15 @@ fn draw_into(
         res.map_err(|e| draw_err(path, e))?;
     }
     let mut legend: Vec<(String, SeriesStyle, RGBColor)> = Vec::new();
+    let y_span = (y.1 - y.0).abs();
     for (i, s) in chart.series.iter().enumerate() {
         let c = color(s.color.unwrap_or(i));
+        // a line drawn over an earlier one would hide it: drawn dashed, the earlier one shows in the gaps
+        let mut s = s.clone();
+        if s.style == SeriesStyle::Line && covers_earlier(&chart.series[..i], &s, 0.004 * y_span, |v| chart.ty(v)) {
+            s.style = SeriesStyle::Dashed;
+        }
+        let s = &s;
         // on a log axis, samples below the range are left out rather than drawn along its lower edge
         let pts: Vec<(f64, f64)> = s
             .finite_points()
@@ -734,6 +754,22 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), PlotError> {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn a_line_on_an_earlier_one_is_found_and_one_beside_it_is_not() {
+        let x: Vec<f64> = (0..50).map(f64::from).collect();
+        let a = Series::line("a", x.clone(), x.iter().map(|v| v * 2.0).collect());
+        // equal to `a` on the last 20 of 50 points (40 %), 5 units off elsewhere
+        let b =
+            Series::line("b", x.clone(), x.iter().map(|v| if *v >= 30.0 { v * 2.0 } else { v * 2.0 + 5.0 }).collect());
+        let c = Series::line("c", x.clone(), x.iter().map(|v| v * 2.0 + 1.0).collect());
+        let id = |v: f64| Some(v);
+        assert!(covers_earlier(std::slice::from_ref(&a), &b, 0.4, id));
+        assert!(!covers_earlier(std::slice::from_ref(&a), &c, 0.4, id), "1 unit apart is beside it");
+        assert!(covers_earlier(std::slice::from_ref(&a), &c, 1.5, id), "within a coarser tolerance");
+        let other_x = Series::line("d", x.iter().map(|v| v + 0.5).collect(), a.y.clone());
+        assert!(!covers_earlier(std::slice::from_ref(&a), &other_x, 0.4, id), "other samples are not compared");
+    }
+
     use super::*;
 
     fn tmp(name: &str) -> std::path::PathBuf {
