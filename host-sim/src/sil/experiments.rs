@@ -193,6 +193,8 @@ pub struct CompareResult {
     pub paper_actuator: bool,
     pub seed: u64,
     pub rows: Vec<CompareRow>,
+    /// Radial clearance of the damper (um): the journal's orbit stays inside it.
+    pub damper_clearance_um: f64,
     /// The `limit` law's setpoint (um).
     pub limit_um: f64,
     /// The fine constant-current sweep behind every row's `vs_fixed_current`.
@@ -255,7 +257,9 @@ impl CompareResult {
             .par_iter()
             .map(|(row, run)| {
                 let setpoint = holds_limit(&row.law).then_some(self.limit_um);
-                write_case(dir, &row.law, run, none, &self.steady_window, setpoint)
+                let orbit =
+                    super::plots::OrbitFrame { window: &self.steady_window, clearance_um: self.damper_clearance_um };
+                write_case(dir, &row.law, run, none, &orbit, setpoint)
             })
             .collect::<Result<Vec<()>, PlotError>>()?;
         write_summary(dir, &self.rows, &self.sweep_labels)?;
@@ -335,6 +339,7 @@ pub fn compare(
             })
             .collect(),
         rows,
+        damper_clearance_um: scn.plant_spec.sfd.clearance_m * 1e6,
         limit_um: scn.gains.limit_r_set_m as f64 * 1e6,
         fixed_current_sweep,
         runs,

@@ -75,21 +75,56 @@ pub fn write_trace_csv(path: &Path, labels: &[(&str, &str)], trace: &Trace) -> R
 
 /// Orbit, radius, envelope and current plots of one law against the uncontrolled run, plus its CSV. A law that
 /// holds a vibration limit gets its setpoint (`setpoint_um`) drawn on the envelope.
+/// A SIL orbit plot draws the damper clearance circle once the journal's orbit exceeds this share of it (the
+/// title always gives the share).
+pub const CLEARANCE_CIRCLE_SHARE: f64 = 0.4;
+
+/// The steady window an orbit is drawn over and the damper clearance drawn with it.
+pub struct OrbitFrame<'a> {
+    pub window: &'a SteadyWindow,
+    pub clearance_um: f64,
+}
+
 pub fn write_case(
     dir: &Path,
     label: &str,
     run: &LoopRun,
     uncontrolled: &LoopRun,
-    window: &SteadyWindow,
+    orbit: &OrbitFrame,
     setpoint_um: Option<f64>,
 ) -> Result<(), PlotError> {
+    let window = orbit.window;
     let s = slug(label);
     write_trace_csv(&dir.join(format!("trace_{s}.csv")), &[("law", label)], &run.trace)?;
     let (ux, uy) = orbit_um(&uncontrolled.trace, window.from_s);
     let (lx, ly) = orbit_um(&run.trace, window.from_s);
-    let orbit = Chart::new(format!("Disc orbit, steady part: {label} vs I = 0"), "x (um)", "y (um)")
-        .with(Series::dashed("I = 0", ux, uy))
-        .with(Series::line(label, lx, ly));
+    let tr = &run.trace;
+    let (jx, jy): (Vec<f64>, Vec<f64>) = (0..tr.len())
+        .filter(|&i| tr.time_s[i] >= window.from_s)
+        .map(|i| (tr.damper_x_m[i] * 1e6, tr.damper_y_m[i] * 1e6))
+        .unzip();
+    let c = orbit.clearance_um;
+    let journal_max = jx.iter().zip(&jy).map(|(x, y)| x.hypot(*y)).fold(0.0, f64::max);
+    let mut orbit = Chart::new(
+        format!(
+            "Orbits, steady part: {label} vs I = 0 (journal at {:.0} % of the {c:.0} um clearance)",
+            100.0 * journal_max / c
+        ),
+        "x (um)",
+        "y (um)",
+    )
+    .with(Series::dashed("disc, I = 0", ux, uy))
+    .with(Series::line(format!("disc, {label}"), lx, ly))
+    .with(Series::line(format!("damper journal, {label}"), jx, jy));
+    // the circle only where the journal comes near it: drawn always, it shrinks a 10 % orbit to a dot
+    if journal_max > CLEARANCE_CIRCLE_SHARE * c {
+        let turn: Vec<f64> = (0..=180).map(|i| f64::from(i) * std::f64::consts::TAU / 180.0).collect();
+        orbit.push(Series::dashed(
+            "damper clearance",
+            turn.iter().map(|t| c * t.cos()).collect(),
+            turn.iter().map(|t| c * t.sin()).collect(),
+        ));
+    }
     orbit_plot(&dir.join(format!("orbit_{s}.png")), &orbit)?;
     let radius = Chart::new(format!("Disc radius: {label} vs I = 0"), "time (s)", "radius (um)")
         .with(Series::dashed("I = 0", uncontrolled.trace.time_s.clone(), radius_um(&uncontrolled.trace)))
