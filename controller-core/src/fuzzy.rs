@@ -125,17 +125,24 @@ impl<const R: usize> TsSystem<R> {
         if !eps.is_finite() {
             return 0.0;
         }
-        let exponent = |i: usize| {
-            let d = eps - self.center.get(i).copied().unwrap_or(0.0);
-            d * d * self.neg_inv_two_sigma2.get(i).copied().unwrap_or(0.0)
-        };
-        let top = (0..self.rules).map(exponent).fold(f32::NEG_INFINITY, f32::max);
+        // Each exponent once, and their maximum by plain comparisons: `f32::max` is a call to `fmaxf` on the M4
+        // (no VMAXNM). Like it, the comparison passes over a NaN exponent; a +0/-0 tie of the maximum changes no
+        // weight (`exp(+-0) = 1`).
+        let mut exponents = [0.0f32; R];
+        let mut top = f32::NEG_INFINITY;
+        for ((e, &c), &k) in exponents.iter_mut().zip(&self.center).zip(&self.neg_inv_two_sigma2).take(self.rules) {
+            let d = eps - c;
+            *e = d * d * k;
+            if *e > top {
+                top = *e;
+            }
+        }
         if !top.is_finite() {
             return 0.0;
         }
         let (mut num, mut den) = (0.0f32, 0.0f32);
-        for (i, (&a, &b)) in self.slope.iter().zip(self.offset.iter()).enumerate().take(self.rules) {
-            let w = libm::expf(exponent(i) - top);
+        for ((&e, &a), &b) in exponents.iter().zip(&self.slope).zip(&self.offset).take(self.rules) {
+            let w = libm::expf(e - top);
             num += w * (a * eps + b);
             den += w;
         }

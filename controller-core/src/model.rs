@@ -183,7 +183,9 @@ pub struct ReducedModel<const N: usize> {
     pub damper_vel: SMatrix<f32, 2, N>,
     /// Active states; the last two are the unbalance force.
     states: usize,
-    /// `a_d` with its unbalance block zeroed; the rotation at the measured speed is added per step.
+    /// `a_d` with its unbalance block zeroed (the rotation at the measured speed is added per step) and, where the
+    /// capacity has room, `b_d` in the two columns after the active ones: the prediction is then one product over
+    /// `[x, f]`, in the same order of sums as `A x` followed by `B f`.
     a_plant: SMatrix<f32, N, N>,
     /// The output rows the laws use, stacked (disc position, velocity, acceleration, damper position, velocity):
     /// one pass over the state per period.
@@ -263,7 +265,11 @@ fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32])
 #[inline(never)]
 fn few_rows<const ROWS: usize, const C: usize>(m: &SMatrix<f32, ROWS, C>, x: &[f32]) -> [f32; ROWS] {
     let mut y = [0.0f32; ROWS];
-    for (col, &xj) in m.as_slice().chunks_exact(ROWS).zip(x) {
+    // Opaque to the optimiser: the firmware's one controller lives in a static, and with its address known at
+    // link time LTO spelled every element's address out in two instructions (506 instructions per period for
+    // 100 products, `cargo xtask pil`) instead of loading at offsets from one register.
+    let m = core::hint::black_box(m.as_slice());
+    for (col, &xj) in m.chunks_exact(ROWS).zip(x) {
         for (yi, &a) in y.iter_mut().zip(col) {
             *yi += a * xj;
         }
@@ -441,6 +447,14 @@ impl<const N: usize> ReducedModel<N> {
                 }
             }
         }
+        if m.states + 2 <= N {
+            // whole columns (padding rows zero in both); nalgebra's `copy_from` linked a 1.5 KB `memmove`
+            let n = m.states;
+            let dst = m.a_plant.as_mut_slice().get_mut(n * N..(n + 2) * N).unwrap_or_default();
+            if dst.len() == m.b_d.len() {
+                dst.copy_from_slice(m.b_d.as_slice());
+            }
+        }
         Ok(m)
     }
 
@@ -496,8 +510,17 @@ impl<const N: usize> ReducedModel<N> {
         }
         let n = self.states;
         let mut x_pred = SVector::<f32, N>::zeros();
-        gemv_add(&self.a_plant, st.x.as_slice().get(..n).unwrap_or_default(), n, x_pred.as_mut_slice());
-        gemv_add(&self.b_d, &force_n, n, x_pred.as_mut_slice());
+        if n + 2 <= N {
+            // `b_d` is in `a_plant`'s columns n, n+1 (see `checked`); the padding of `x` is zero
+            let mut xf = st.x;
+            if let Some([fx, fy]) = xf.as_mut_slice().get_mut(n..n + 2) {
+                (*fx, *fy) = (force_n[0], force_n[1]);
+            }
+            gemv_add(&self.a_plant, xf.as_slice().get(..n + 2).unwrap_or_default(), n, x_pred.as_mut_slice());
+        } else {
+            gemv_add(&self.a_plant, st.x.as_slice().get(..n).unwrap_or_default(), n, x_pred.as_mut_slice());
+            gemv_add(&self.b_d, &force_n, n, x_pred.as_mut_slice());
+        }
         let [c, s] = st.rot;
         let u = self.unbalance_index();
         let fu = |i: usize| st.x.get(i).copied().unwrap_or(0.0);

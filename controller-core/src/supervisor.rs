@@ -367,20 +367,14 @@ impl Plausibility {
         // Coil current inside the range of the recent commands.
         let n = c.current_window_periods as usize;
         if n > 0 && self.cmd_count >= n {
-            // Plain comparisons: `f32::min`/`max` become `fminf`/`fmaxf` calls on an FPU without VMINNM (the M4's),
-            // and the commands are finite by construction.
-            let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
-            // newest first: the ring read backwards from the slot before `cmd_head` (`get` keeps it panic-free)
-            for k in 0..n {
-                let idx = (self.cmd_head + 2 * CURRENT_WINDOW_MAX - 1 - k) % CURRENT_WINDOW_MAX;
-                let Some(&v) = self.cmds.get(idx) else { continue };
-                if v < lo {
-                    lo = v;
-                }
-                if v > hi {
-                    hi = v;
-                }
-            }
+            // The newest `n` slots of the ring as at most two contiguous slices, in any order: the bounds of a set
+            // do not depend on it (and a +0/-0 tie compares equal below), and plain slices need no index
+            // arithmetic per element (`get` keeps it panic-free).
+            let start = (self.cmd_head + CURRENT_WINDOW_MAX - n.min(CURRENT_WINDOW_MAX)) % CURRENT_WINDOW_MAX;
+            let wrapped = (start + n).saturating_sub(CURRENT_WINDOW_MAX);
+            let first = self.cmds.get(start..start + n - wrapped).unwrap_or_default();
+            let second = self.cmds.get(..wrapped).unwrap_or_default();
+            let (lo, hi) = bounds(second, bounds(first, (f32::INFINITY, f32::NEG_INFINITY)));
             let i = f.coil_current_a;
             if i < lo - c.current_tracking_a || i > hi + c.current_tracking_a {
                 faults.insert(Faults::ACTUATOR);
@@ -413,6 +407,22 @@ impl Plausibility {
         self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
         self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
     }
+}
+
+/// `(lo, hi)` widened to the values of `v`. Not inlined: one copy of the (unrolled) loop for both halves of the ring.
+/// Plain comparisons: `f32::min`/`max` become `fminf`/`fmaxf` calls on an FPU without VMINNM (the M4's), and the
+/// commands are finite by construction.
+#[inline(never)]
+fn bounds(v: &[f32], (mut lo, mut hi): (f32, f32)) -> (f32, f32) {
+    for &v in v {
+        if v < lo {
+            lo = v;
+        }
+        if v > hi {
+            hi = v;
+        }
+    }
+    (lo, hi)
 }
 
 /// How a frame's counters stand against the freshness reference.

@@ -13,6 +13,7 @@ extern crate std;
 use postcard::experimental::max_size::MaxSize;
 use serde::{Deserialize, Serialize};
 
+mod cobs;
 pub mod law;
 #[cfg(feature = "signing")]
 pub mod signing;

@@ -367,7 +367,7 @@ const fn raw_max(payload_max: usize) -> usize {
 }
 
 const fn wire_max(payload_max: usize) -> usize {
-    cobs::max_encoding_length(raw_max(payload_max)) + 1
+    crate::cobs::max_encoding_length(raw_max(payload_max)) + 1
 }
 
 const fn max(a: usize, b: usize) -> usize {
@@ -406,22 +406,27 @@ const PAYLOAD_MAX: usize = max(
     max(StatusQuery::POSTCARD_MAX_SIZE, StatusReply::POSTCARD_MAX_SIZE),
 );
 const RAW_CAP: usize = raw_max(PAYLOAD_MAX);
+// Every frame's raw bytes are shorter than one COBS run: its encoding is one byte longer, and each frame is
+// stuffed in place (`encode_frame`).
+const _: () = assert!(RAW_CAP < 254 && crate::cobs::max_encoding_length(RAW_CAP) == RAW_CAP + 1);
 
+/// The frame serialised straight into `out` one byte in, then stuffed where it lies: no buffer to clear, no copy
+/// (a third of an actuator frame's encode on the MCU).
 fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u8]) -> Result<usize, FrameError> {
-    let mut raw = [0u8; RAW_CAP];
-    let body_len = postcard::to_slice(&(PROTOCOL_VERSION, kind as u8, frame), &mut raw)
-        .map_err(|_| FrameError::BufferTooSmall { needed: RAW_CAP })?
-        .len();
-    let crc = CRC32.checksum(raw.get(..body_len).unwrap_or_default()).to_le_bytes();
+    // what a frame of this type can need at most: postcard does not say how much more it wanted
+    let too_small = FrameError::BufferTooSmall { needed: wire_max(T::POSTCARD_MAX_SIZE) };
+    let body = out.get_mut(1..).ok_or(too_small)?;
+    let body_len = postcard::to_slice(&(PROTOCOL_VERSION, kind as u8, frame), body).map_err(|_| too_small)?.len();
     let raw_len = body_len + CRC_LEN;
-    raw.get_mut(body_len..raw_len).ok_or(FrameError::BufferTooSmall { needed: raw_len })?.copy_from_slice(&crc);
-    let needed = cobs::max_encoding_length(raw_len) + 1;
+    let needed = raw_len + 2;
     if out.len() < needed {
         return Err(FrameError::BufferTooSmall { needed });
     }
-    let n = cobs::try_encode(raw.get(..raw_len).unwrap_or_default(), out)
-        .map_err(|_| FrameError::BufferTooSmall { needed })?;
-    *out.get_mut(n).ok_or(FrameError::BufferTooSmall { needed })? = 0;
+    let crc = CRC32.checksum(out.get(1..1 + body_len).unwrap_or_default()).to_le_bytes();
+    out.get_mut(1 + body_len..1 + raw_len).ok_or(too_small)?.copy_from_slice(&crc);
+    // no frame is a run of 254 bytes or more (the assertion under `RAW_CAP`)
+    let n = crate::cobs::stuff_in_place(out.get_mut(..1 + raw_len).unwrap_or_default()).ok_or(too_small)?;
+    *out.get_mut(n).ok_or(too_small)? = 0;
     Ok(n + 1)
 }
 
@@ -434,15 +439,14 @@ fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8; RAW_CAP]) -> Result<&'r [u8]
     if bytes.is_empty() {
         return Err(FrameError::Empty);
     }
-    if bytes.len() > cobs::max_encoding_length(RAW_CAP) {
+    if bytes.len() > crate::cobs::max_encoding_length(RAW_CAP) {
         return Err(FrameError::TooLong);
     }
-    if bytes.contains(&0) {
-        return Err(FrameError::Cobs);
-    }
-    let n = cobs::decode(bytes, raw).map_err(|e| match e {
-        cobs::DecodeError::TargetBufTooSmall => FrameError::TooLong,
-        _ => FrameError::Cobs,
+    // A zero inside the frame is `FrameError::Cobs` from the decoder: at most this long, the decoded bytes fit `raw`
+    // (at most one byte for each after the first, and `RAW_CAP` is one run), so no `TooLong` can come first.
+    let n = crate::cobs::decode(bytes, raw).map_err(|e| match e {
+        crate::cobs::DecodeError::TooLong => FrameError::TooLong,
+        crate::cobs::DecodeError::Invalid => FrameError::Cobs,
     })?;
     let decoded = raw.get(..n).ok_or(FrameError::Cobs)?;
     crate::check_crc(decoded).ok_or(FrameError::Crc)

@@ -176,7 +176,9 @@ impl DiscTerms {
         let rho_dot = 2.0 * (x * vx + y * vy);
         let p_rho = 2.0 * (vx * vx + vy * vy + x * ax + y * ay);
         let q_rho = 2.0 * (x * gx + y * gy);
-        let r = crate::fmath::sqrt(rho).max(RADIUS_FLOOR_M);
+        // a plain comparison, not `f32::max` (a call to `fmaxf` on the M4): the same for every input, NaN included
+        let r = crate::fmath::sqrt(rho);
+        let r = if r > RADIUS_FLOOR_M { r } else { RADIUS_FLOOR_M };
         let two_r = 2.0 * r;
         let r_dot = rho_dot / two_r;
         let p_r = p_rho / two_r - r_dot * r_dot / r;

@@ -184,11 +184,21 @@ pub struct ControlTask<const TXN: usize> {
     tx: TxQueue<TXN>,
     seq: u32,
     clock: MicrosClock,
+    /// The period's outgoing frame: kept, not a local, so that no period spends clearing it (only the bytes the
+    /// controller writes are sent).
+    frame: [u8; controller_core::protocol::FRAME_MAX],
 }
 
 impl<const TXN: usize> ControlTask<TXN> {
     pub fn new(config: TaskConfig) -> Self {
-        ControlTask { config, stats: TaskStats::default(), tx: TxQueue::new(), seq: 0, clock: MicrosClock::default() }
+        ControlTask {
+            config,
+            stats: TaskStats::default(),
+            tx: TxQueue::new(),
+            seq: 0,
+            clock: MicrosClock::default(),
+            frame: [0; controller_core::protocol::FRAME_MAX],
+        }
     }
 
     /// The same task with its period counter starting at `seq` (to run a test across the counter's wrap).
@@ -230,8 +240,8 @@ impl<const TXN: usize> ControlTask<TXN> {
         };
         self.seq = self.seq.wrapping_add(1);
 
-        let mut frame = [0u8; controller_core::protocol::FRAME_MAX];
-        let (cmd, n) = ctl.step(&m, &self.stats, &mut frame);
+        let frame = &mut self.frame;
+        let (cmd, n) = ctl.step(&m, &self.stats, frame);
         if io.coil.apply(&cmd, sample.coil_current_a).is_err() {
             self.stats.coil_errors = self.stats.coil_errors.wrapping_add(1);
         }
