@@ -5,6 +5,7 @@
 //! of `qemu-an386`, settles the plant open loop on the host (as `host-sim compare` does), then runs the law closed
 //! loop with the controller in the emulator and prints the compare row of that law (reductions relative to an
 //! uncontrolled host run from the same settled plant) plus the firmware's instructions per control step.
+//! `--modes M` uploads a larger design of the rig first (5: 16 states, the most the firmware runs), for the step cost.
 
 pub mod qemu;
 pub mod stimulus;
@@ -52,9 +53,37 @@ pub struct PilArgs {
     /// Timeout of one exchange with the emulator (s).
     #[arg(long, default_value_t = 2.0)]
     pub timeout_s: f64,
+    /// Upload a design of the rig with this many real modes (both planes, with the damper residual shapes:
+    /// 2 (M + 2) + 2 states) instead of the rig's own: the step cost of a larger observer. 5 gives 16 states, the
+    /// largest design the firmware accepts (`MAX_STATES`). Only the model differs from the rig's design.
+    #[arg(long, value_name = "M")]
+    pub modes: Option<usize>,
     /// JSON on stdout instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The rig's design with `modes` real modes and the damper residual shapes, as a blob for the firmware with the
+/// configuration of the scenario's own design (gains, supervisor, damper, map and schedule: the schedule does not
+/// depend on the reduction), and the design.
+fn design_with_modes(
+    scn: &host_sim::sil::cases::Scenario,
+    modes: usize,
+) -> anyhow::Result<(Vec<u8>, reduced_model::design::Design)> {
+    use controller_core::design::DecodedDesign;
+    use controller_core::{MAX_RULES, MAX_STATES};
+    let (own, _) = host_sim::sil::link::design_blob(scn)?;
+    let cfg = DecodedDesign::<MAX_STATES, MAX_RULES>::from_blob(&own)
+        .map_err(|e| anyhow::anyhow!("the rig's own design: {e}"))?
+        .config
+        .controller;
+    let settings =
+        reduced_model::design::DesignSettings { reduction: Some((modes, "damper".into())), ..Default::default() };
+    let d = reduced_model::design::design(&scn.nominal_spec, &settings)
+        .map_err(|e| anyhow::anyhow!("design with {modes} modes: {e}"))?
+        .design;
+    let blob = d.blob_with(cfg, &scn.settings.sensors).map_err(|e| anyhow::anyhow!("{e}"))?;
+    Ok((blob, d))
 }
 
 /// Instructions the firmware spent per control step.
@@ -115,9 +144,19 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
 
     let log = std::env::temp_dir().join(format!("mrsfd-pil-{}.defmt", std::process::id()));
     eprintln!("pil: $ {:?}", qemu::qemu_command(&elf, Path::new("<socket>")));
+    let larger = match a.modes {
+        None => None,
+        Some(m) => {
+            let (blob, d) = design_with_modes(&scn, m)?;
+            eprintln!("pil: uploading a design of {m} modes, {} states", d.summary.states);
+            Some((blob, d))
+        }
+    };
     let link = qemu::QemuLink::spawn(&elf, &log)?;
     let timeout = Duration::from_secs_f64(a.timeout_s);
-    let transport::PilRun { run, cost, design } = transport::run_pil(&scn, &prep, a.law, link, timeout)?;
+    let upload = larger.as_ref().map(|(b, d)| (b.as_slice(), d.fingerprint.0));
+    let transport::PilRun { run, cost, design } =
+        transport::run_pil_from(&scn, &prep, a.law, link, timeout, (0, 0), upload)?;
     let row = row_of(a.law.name(), &run, &window, r_ohm).context("PIL run shorter than a sample")?;
     let reference = none_row.radius_um;
     let mut rows = [none_row, row];
@@ -132,7 +171,7 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         seed: scn.settings.seed,
         instructions_per_step: InstructionsPerStep { mean: cost.mean, max: cost.max, steps: cost.steps },
         firmware_design: design,
-        design: scn.design.summary.design_object(),
+        design: larger.as_ref().map_or(&scn.design.summary, |(_, d)| &d.summary).design_object(),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);

@@ -7,6 +7,7 @@
 use std::time::Duration;
 
 use crate::qemu::{QemuLink, StepCost};
+use controller_core::design::Fingerprint;
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Prepared, Scenario};
 use host_sim::sil::link::{design_blob, upload_design, LinkCommander};
@@ -55,10 +56,12 @@ pub fn run_pil(
     link: QemuLink,
     timeout: Duration,
 ) -> Result<PilRun, SilError> {
-    run_pil_from(scn, prep, law, link, timeout, (0, 0))
+    run_pil_from(scn, prep, law, link, timeout, (0, 0), None)
 }
 
-/// As [`run_pil`], with the sender's counters started at `(seq, time_us)` (e.g. just below their wrap points).
+/// As [`run_pil`], with the sender's counters started at `(seq, time_us)` (e.g. just below their wrap points), and
+/// with `design` (a design blob and its fingerprint), when given, uploaded instead of the scenario's own design: a
+/// larger design of the same rig, whose step cost is measured (`cargo xtask pil --modes`).
 pub fn run_pil_from(
     scn: &Scenario,
     prep: &Prepared,
@@ -66,10 +69,14 @@ pub fn run_pil_from(
     link: QemuLink,
     timeout: Duration,
     counters: (u32, u64),
+    design: Option<(&[u8], Fingerprint)>,
 ) -> Result<PilRun, SilError> {
     let mut plant = prep.plant.clone();
     let mut transport = QemuTransport::new(link, timeout);
-    let active = ensure_design(&mut transport, scn)?;
+    let active = match design {
+        None => ensure_design(&mut transport, scn)?,
+        Some((blob, fp)) => upload_checked(&mut transport, blob, fp)?,
+    };
     let mut commander = LinkCommander::connect(transport, law, scn, LinkFaults::none())?;
     (commander.seq_offset, commander.time_offset_us) = counters;
     commander.transport.instructions.clear();
@@ -98,7 +105,12 @@ pub fn ensure_design(transport: &mut QemuTransport, scn: &Scenario) -> Result<Ac
     if scn.design.summary.built_in {
         return Ok(ActiveDesign { fingerprint: hex(&fp), uploaded: false });
     }
-    let active = upload_design(transport, &blob, fp)?;
+    upload_checked(transport, &blob, fp)
+}
+
+/// Uploads `blob` and checks that the firmware then runs design `fp`.
+fn upload_checked(transport: &mut QemuTransport, blob: &[u8], fp: Fingerprint) -> Result<ActiveDesign, SilError> {
+    let active = upload_design(transport, blob, fp)?;
     if active != fp {
         return Err(SilError::Transport(format!(
             "after the upload the firmware runs design {}, not {}",

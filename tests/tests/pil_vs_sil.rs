@@ -72,7 +72,7 @@ fn pil_orbit_matches_sil_for_every_law() {
             let counters = (u32::MAX - 99, 0u64.wrapping_sub(start_us + 150 * 100));
             let log = std::env::temp_dir().join(format!("pil-vs-sil-{}-wrap.defmt", std::process::id()));
             let link = qemu::QemuLink::spawn(&elf, &log).expect("QEMU starts");
-            let wrap = transport::run_pil_from(&scn, &prep, kind, link, Duration::from_secs(5), counters)
+            let wrap = transport::run_pil_from(&scn, &prep, kind, link, Duration::from_secs(5), counters, None)
                 .expect("PIL run across the wraps")
                 .run;
             assert!(wrap.periods > 200, "the run crosses both wraps");
