@@ -120,7 +120,9 @@ impl<const R: usize> TsSystem<R> {
         Ok(TsSystem { rules, center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
     }
 
-    /// The TS output at `eps`; 0 for non-finite `eps`.
+    /// The TS output at `eps`; 0 for non-finite `eps`. Not inlined: the fuzzy law evaluates two systems, and the
+    /// two inlined copies cost 0.8 KB of flash for a call's few instructions.
+    #[inline(never)]
     pub fn eval(&self, eps: f32) -> f32 {
         if !eps.is_finite() {
             return 0.0;
