@@ -178,27 +178,63 @@ pub(crate) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
 /// `FMA` as for [`madd`].
 #[inline(always)]
 pub(crate) fn dot<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
+    let [d] = dots_of::<FMA, 1>([a], b);
+    d
+}
+
+/// `[a_j . b]` for `G` vectors `a_j` against the same `b`, each summed exactly as [`dot`] sums it (the same partial
+/// sums, the same reduction): bit for bit the `G` separate products, with `G` times the independent multiply-adds
+/// in flight, where one product alone waits for its reduction before the next can start.
+#[inline(always)]
+pub(crate) fn dots_of<const FMA: bool, const G: usize>(a: [&[f64]; G], b: &[f64]) -> [f64; G] {
     const L: usize = 16;
-    let mut acc = [0.0; L];
-    let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
-    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
-    for (pa, pb) in ca.zip(cb) {
-        for k in 0..L {
-            acc[k] = madd::<FMA>(pa[k], pb[k], acc[k]);
+    let n = a.iter().fold(b.len(), |q, v| q.min(v.len()));
+    let body = n - n % L;
+    let mut acc = [[0.0; L]; G];
+    for (c, pb) in b[..body].chunks_exact(L).enumerate() {
+        for (accj, aj) in acc.iter_mut().zip(&a) {
+            let pa = &aj[c * L..(c + 1) * L];
+            for k in 0..L {
+                accj[k] = madd::<FMA>(pa[k], pb[k], accj[k]);
+            }
         }
     }
-    let mut w = L;
-    while w > 1 {
-        w /= 2;
-        for k in 0..w {
-            acc[k] += acc[k + w];
+    core::array::from_fn(|j| {
+        let tail: f64 = a[j][body..n].iter().zip(&b[body..n]).map(|(p, q)| p * q).sum();
+        let acc = &mut acc[j];
+        let mut w = L;
+        while w > 1 {
+            w /= 2;
+            for k in 0..w {
+                acc[k] += acc[k + w];
+            }
         }
-    }
-    acc[0] + tail
+        acc[0] + tail
+    })
 }
 
 /// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.
 const NODE: usize = 4;
+
+/// Coefficients of one node row of an [`InPlanePair`]: `[neighbour][matrix] = [diagonal, anti-diagonal]` lanes.
+type NodeCoef = [[[[f64; NODE]; 2]; 2]; 3];
+
+/// One node row `alpha A x + beta B z` from the three neighbouring node blocks of `x` and `z`.
+#[inline(always)]
+fn node_row<const FMA: bool>(c: &NodeCoef, xs: [[f64; NODE]; 3], zs: [[f64; NODE]; 3]) -> [f64; NODE] {
+    // One sum per matrix and pattern keeps the multiply-add chains short.
+    let mut acc = [[0.0; NODE]; 4];
+    for o in 0..3 {
+        for (mat, xj) in [xs[o], zs[o]].into_iter().enumerate() {
+            let [d, r] = &c[o][mat];
+            for l in 0..NODE {
+                acc[2 * mat][l] = madd::<FMA>(d[l], xj[l], acc[2 * mat][l]);
+                acc[2 * mat + 1][l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[2 * mat + 1][l]);
+            }
+        }
+    }
+    core::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]))
+}
 
 /// `y = alpha A x + beta B z` for two FE matrices that couple only the DOFs of neighbouring nodes and never the two
 /// bending planes (stiffness and mass: the beam elements bend in each plane separately, the bearings are
@@ -214,7 +250,7 @@ pub struct InPlanePair {
     nodes: usize,
     /// `coef[i][o][mat] = [diagonal, anti-diagonal]` lanes of block `(i, i + o - 1)` of matrix `mat`, scaled
     /// (zero for the missing neighbours of the end nodes).
-    coef: Vec<[[[[f64; NODE]; 2]; 2]; 3]>,
+    coef: Vec<NodeCoef>,
 }
 
 impl InPlanePair {
@@ -267,25 +303,31 @@ impl InPlanePair {
             let s = &v[j * NODE..(j + 1) * NODE];
             [s[0], s[1], s[2], s[3]]
         };
-        let last = self.nodes.saturating_sub(1);
-        for (i, (c, yi)) in self.coef.iter().zip(y.chunks_exact_mut(NODE)).enumerate() {
-            // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
+        if self.nodes == 0 {
+            return Ok(());
+        }
+        let last = self.nodes - 1;
+        // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
+        for i in [0, last] {
             let nb = [i.saturating_sub(1), i, (i + 1).min(last)];
-            // One sum per matrix and pattern keeps the multiply-add chains short.
-            let mut acc = [[0.0; NODE]; 4];
-            for (o, &j) in nb.iter().enumerate() {
-                for (mat, v) in [x, z].into_iter().enumerate() {
-                    let xj = node(v, j);
-                    let [d, r] = &c[o][mat];
-                    for l in 0..NODE {
-                        acc[2 * mat][l] = madd::<FMA>(d[l], xj[l], acc[2 * mat][l]);
-                        acc[2 * mat + 1][l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[2 * mat + 1][l]);
-                    }
-                }
-            }
-            for l in 0..NODE {
-                yi[l] = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]);
-            }
+            let row = node_row::<FMA>(&self.coef[i], nb.map(|j| node(x, j)), nb.map(|j| node(z, j)));
+            y[i * NODE..(i + 1) * NODE].copy_from_slice(&row);
+        }
+        // Interior nodes walk three-node windows of both vectors: one length check per window instead of one per
+        // neighbour and vector (the checks, not the multiply-adds, were most of the instructions of this product).
+        let three = |w: &[f64]| -> [[f64; NODE]; 3] {
+            let w: &[f64; 3 * NODE] = w.try_into().expect("windows of three nodes");
+            core::array::from_fn(|o| core::array::from_fn(|l| w[o * NODE + l]))
+        };
+        let interior = self.coef.get(1..last).unwrap_or(&[]);
+        let ys = y.get_mut(NODE..).unwrap_or(&mut []);
+        for (((c, yi), xw), zw) in interior
+            .iter()
+            .zip(ys.chunks_exact_mut(NODE))
+            .zip(x.windows(3 * NODE).step_by(NODE))
+            .zip(z.windows(3 * NODE).step_by(NODE))
+        {
+            yi.copy_from_slice(&node_row::<FMA>(c, three(xw), three(zw)));
         }
         Ok(())
     }

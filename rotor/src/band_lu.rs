@@ -272,10 +272,24 @@ impl BandLu {
         // its last kc rows, which also take the top chain's last kc results through L21 (phase 3).
         let mut win = [[0.0; 2]; TW];
         let (b_top, b_bot) = b.split_at(nb);
-        for ((c, ys), (&bt, &bb)) in
-            fwd[..m].iter().zip(y[..m].iter_mut()).zip(b_top[..m].iter().zip(b_bot.iter().rev()))
+        // Blocks of TW rows: unrolled, the window's shift is a renaming of registers instead of TW - 1 moves per
+        // row, which with the loop's own bookkeeping were as many instructions as the arithmetic. Same operations
+        // in the same order as one row at a time.
+        let full = m - m % TW;
+        for (((c, ys), bt), bb) in fwd[..full]
+            .chunks_exact(TW)
+            .zip(y[..full].chunks_exact_mut(TW))
+            .zip(b_top[..full].chunks_exact(TW))
+            .zip(b_bot.rchunks_exact(TW))
         {
-            *ys = chain_step::<FMA>(c, &mut win, [bt, bb]);
+            // indexed: the unrolled block reads its rows forward and the bottom chain's right-hand side backward
+            #[allow(clippy::needless_range_loop)]
+            for t in 0..TW {
+                ys[t] = chain_step::<FMA>(&c[t], &mut win, [bt[t], bb[TW - 1 - t]]);
+            }
+        }
+        for s in full..m {
+            y[s] = chain_step::<FMA>(&fwd[s], &mut win, [b_top[s], b_bot[m - 1 - s]]);
         }
         let (y_top, y_rest) = y.split_at_mut(m);
         let y_top_end = &y_top[m - kc..];
@@ -307,16 +321,26 @@ impl BandLu {
         for (urow, yt) in self.u12.chunks_exact(kc.max(1)).zip(y[m - kc..m].iter_mut()) {
             yt[0] -= urow.iter().zip(x_alone[..kc].iter().rev()).map(|(u, x)| u * x).sum::<f64>();
         }
-        // Top rows s = m - 1 down to 0 beside bottom rows s, i.e. original rows nb up to n - 1.
+        // Top rows s = m - 1 down to 0 beside bottom rows s, i.e. original rows nb up to n - 1; blocks of TW rows
+        // from the end as in the forward pass, then the first m % TW rows.
+        let rest = m % TW;
         for ((((c, ys), d), xt), xb) in bwd[..m]
-            .iter()
-            .rev()
-            .zip(y[..m].iter().rev())
-            .zip(dinv[..m].iter().rev())
-            .zip(x_top.iter_mut().rev())
-            .zip(b_bot.iter_mut())
+            .rchunks_exact(TW)
+            .zip(y[..m].rchunks_exact(TW))
+            .zip(dinv[..m].rchunks_exact(TW))
+            .zip(x_top.rchunks_exact_mut(TW))
+            .zip(b_bot.chunks_exact_mut(TW))
         {
-            [*xt, *xb] = chain_step::<FMA>(c, &mut win, [ys[0] * d[0], ys[1] * d[1]]);
+            // indexed: the top chain's rows run backward in the block, the bottom chain's forward
+            #[allow(clippy::needless_range_loop)]
+            for t in 0..TW {
+                let e = TW - 1 - t;
+                [xt[e], xb[t]] = chain_step::<FMA>(&c[e], &mut win, [ys[e][0] * d[e][0], ys[e][1] * d[e][1]]);
+            }
+        }
+        for s in (0..rest).rev() {
+            let (ys, d) = (y[s], dinv[s]);
+            [x_top[s], b_bot[m - 1 - s]] = chain_step::<FMA>(&bwd[s], &mut win, [ys[0] * d[0], ys[1] * d[1]]);
         }
         Ok(())
     }

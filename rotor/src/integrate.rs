@@ -38,7 +38,7 @@
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
 use crate::analysis::unbalance::{solve_steady, unbalance_force};
-use crate::band::{dot, BandError, InPlanePair};
+use crate::band::{dot, dots_of, BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -257,27 +257,84 @@ impl LocalScratch {
 }
 
 /// Solve the small dense system `a x = rhs` in place (row-major `a`, partial pivoting); `false` if singular or not
-/// finite.
+/// finite. The sizes of one or two foundations with the damper get a fixed-size copy, whose loops the compiler
+/// unrolls and whose indices it need not check; every size runs the same operations in the same order.
 #[inline(always)]
 fn small_solve(a: &mut [f64], rhs: &mut [f64]) -> bool {
+    match rhs.len() {
+        2 => small_solve_fixed::<2>(a, rhs),
+        4 => small_solve_fixed::<4>(a, rhs),
+        6 => small_solve_fixed::<6>(a, rhs),
+        8 => small_solve_fixed::<8>(a, rhs),
+        _ => small_solve_any(a, rhs),
+    }
+}
+
+/// Row of the largest `|a[i][k]|` over `i >= k` (the partial pivot) from column `k` below the diagonal; `None` if
+/// an entry is not finite or all are zero. The first of equal magnitudes wins.
+#[inline(always)]
+fn pivot(k: usize, column: impl Iterator<Item = f64>) -> Option<usize> {
+    let (mut p, mut best) = (k, 0.0);
+    for (i, v) in (k..).zip(column) {
+        let v = v.abs();
+        if !v.is_finite() {
+            return None;
+        }
+        if v > best {
+            (p, best) = (i, v);
+        }
+    }
+    (best != 0.0).then_some(p)
+}
+
+#[inline(always)]
+fn small_solve_fixed<const N: usize>(a_flat: &mut [f64], rhs_flat: &mut [f64]) -> bool {
+    if a_flat.len() != N * N || rhs_flat.len() != N {
+        return false;
+    }
+    let mut a = [[0.0; N]; N];
+    for (row, src) in a.iter_mut().zip(a_flat.chunks_exact(N)) {
+        row.copy_from_slice(src);
+    }
+    let mut rhs = [0.0; N];
+    rhs.copy_from_slice(rhs_flat);
+    for k in 0..N {
+        let Some(p) = pivot(k, a[k..].iter().map(|row| row[k])) else {
+            return false;
+        };
+        if p != k {
+            a.swap(k, p);
+            rhs.swap(k, p);
+        }
+        let (prow, rk) = (a[k], rhs[k]);
+        for i in k + 1..N {
+            let l = a[i][k] / prow[k];
+            if l != 0.0 {
+                for j in k..N {
+                    a[i][j] -= l * prow[j];
+                }
+                rhs[i] -= l * rk;
+            }
+        }
+    }
+    for k in (0..N).rev() {
+        let s: f64 = (k + 1..N).map(|j| a[k][j] * rhs[j]).sum();
+        rhs[k] = (rhs[k] - s) / a[k][k];
+    }
+    rhs_flat.copy_from_slice(&rhs);
+    true
+}
+
+#[inline(always)]
+fn small_solve_any(a: &mut [f64], rhs: &mut [f64]) -> bool {
     let n = rhs.len();
     if a.len() != n * n {
         return false;
     }
     for k in 0..n {
-        let (mut p, mut best) = (k, 0.0);
-        for i in k..n {
-            let v = a[i * n + k].abs();
-            if !v.is_finite() {
-                return false;
-            }
-            if v > best {
-                (p, best) = (i, v);
-            }
-        }
-        if best == 0.0 {
+        let Some(p) = pivot(k, (k..n).map(|i| a[i * n + k])) else {
             return false;
-        }
+        };
         if p != k {
             for j in 0..n {
                 a.swap(k * n + j, p * n + j);
@@ -334,14 +391,15 @@ pub struct Plant {
     sfd_force_n: [f64; 2],
     newton_iterations: usize,
     factorisations: u64,
-    fact: Option<Factorised>,
+    fact: Option<Box<Factorised>>,
     m_lu: BandLu,
     /// Unbalance force at the current time.
     unb_force_n: [f64; 2],
     /// Speed of the gyroscopic matrix the current acceleration is consistent with (see [`Self::step_with`]).
     eq_omega_rad_s: f64,
     rhs: Vec<f64>,
-    scratch: LocalScratch,
+    /// Boxed, like the factorisation, so that lending it out for a step moves a pointer, not the struct.
+    scratch: Option<Box<LocalScratch>>,
 }
 
 impl Plant {
@@ -435,7 +493,7 @@ impl Plant {
             unb_force_n: [0.0; 2],
             eq_omega_rad_s: 0.0,
             rhs: vec![0.0; n],
-            scratch: LocalScratch::new(nl),
+            scratch: Some(Box::new(LocalScratch::new(nl))),
             model,
             forces,
             opts,
@@ -517,7 +575,7 @@ impl Plant {
             Some(f) if f.dt_s == dt_s => f.rhs_op,
             _ => InPlanePair::new(-2.0, &self.model.k, a2, &self.model.m)?,
         };
-        self.fact = Some(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, zt, s });
+        self.fact = Some(Box::new(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, zt, s }));
         self.factorisations += 1;
         Ok(())
     }
@@ -558,7 +616,6 @@ impl Plant {
     /// `FMA` fuses the multiply-adds of the substitution chains (only where the processor has FMA).
     #[inline(always)]
     fn step_with<const FMA: bool>(&mut self, fc: &mut Factorised, t1: f64, mu: f64) -> Result<(), PlantError> {
-        let n = self.n;
         let (a0, a1, a2) = (fc.a0, fc.a1, fc.a2);
         // Increment form: with the equation of motion at t0, `M acc0 = F0 - D0 v0 - K u0`, the step's system becomes
         // `K_eff (u1 - u0) = F0 + F1 - 2 K u0 + a2 M v0 + (D - D0) v0`, one product pair fewer than
@@ -576,16 +633,25 @@ impl Plant {
             self.rhs[g] += self.unb_force_n[k] + f1[k];
         }
         // Linear prediction at the local DOFs, Newton there, then one solve with the converged forces included.
-        let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
-        for ((b, &g), z) in sc.b.iter_mut().zip(&self.loc).zip(fc.zt.chunks_exact(n)) {
-            *b = self.u[g] + dot::<FMA>(z, &self.rhs);
+        let mut sc = self.scratch.take().expect("scratch is only lent out within a step");
+        let n = self.n;
+        for ((bs, gs), zs) in sc.b.chunks_mut(2).zip(self.loc.chunks(2)).zip(fc.zt.chunks(2 * n)) {
+            // two rows per pass over the right-hand side (the values of one row at a time)
+            if let ([b0, b1], [g0, g1]) = (&mut *bs, gs) {
+                let [d0, d1] = dots_of::<FMA, 2>([&zs[..n], &zs[n..]], &self.rhs);
+                (*b0, *b1) = (self.u[*g0] + d0, self.u[*g1] + d1);
+            } else {
+                for ((b, &g), z) in bs.iter_mut().zip(gs).zip(zs.chunks_exact(n)) {
+                    *b = self.u[g] + dot::<FMA>(z, &self.rhs);
+                }
+            }
         }
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
             self.f_loc_prev.copy_from_slice(&self.f_loc);
             self.f_loc.copy_from_slice(&sc.f);
         }
-        self.scratch = sc;
+        self.scratch = Some(sc);
         self.newton_iterations = res?;
         for (&g, &f) in self.loc.iter().zip(&self.f_loc) {
             self.rhs[g] += f;
@@ -709,7 +775,7 @@ impl Plant {
         self.u.copy_from_slice(u_m);
         self.v.copy_from_slice(v_m_s);
         let omega = self.profile.speed_rad_s(self.t_s);
-        let mut sc = std::mem::replace(&mut self.scratch, LocalScratch::new(0));
+        let mut sc = self.scratch.take().expect("scratch is only lent out within a step");
         for (k, &g) in self.loc.iter().enumerate() {
             sc.x[k] = self.u[g];
             sc.v[k] = self.v[g];
@@ -719,7 +785,7 @@ impl Plant {
             self.f_loc.copy_from_slice(&sc.f);
             self.f_loc_prev.copy_from_slice(&sc.f);
         }
-        self.scratch = sc;
+        self.scratch = Some(sc);
         res.map_err(|source| PlantError::Damper { t_s: self.t_s, source })?;
         // M acc = f_ext + f_nl - (C + Omega G) v - K u.
         let mut r = vec![0.0; n];

@@ -45,15 +45,19 @@ pub fn bearing_forces_n(plant: &Plant) -> Vec<[f64; 2]> {
 
 /// The transmitted forces of the plant's present state (called every plant step in the SIL: no allocation).
 pub fn transmitted_force(plant: &Plant) -> TransmittedForce {
+    // sqrt of the sum of squares rather than libm's hypot, whose overflow guards cost more than the rest of this
+    // per-step bookkeeping; housing forces are many orders of magnitude inside the range where squaring is exact
+    // enough
+    let norm = |f: [f64; 2]| (f[0] * f[0] + f[1] * f[1]).sqrt();
     let film = plant.sfd_force_n();
     let mut total = [-film[0], -film[1]];
     let mut bearing_max_n = 0.0f64;
     for f in plant.model().bearings.iter().map(|b| bearing_force_n(plant, b)) {
-        bearing_max_n = bearing_max_n.max(f[0].hypot(f[1]));
+        bearing_max_n = bearing_max_n.max(norm(f));
         total[0] += f[0];
         total[1] += f[1];
     }
-    TransmittedForce { bearing_max_n, damper_n: film[0].hypot(film[1]), total_n: total[0].hypot(total[1]) }
+    TransmittedForce { bearing_max_n, damper_n: norm(film), total_n: norm(total) }
 }
 
 /// Max of each transmitted force over a series of instants.

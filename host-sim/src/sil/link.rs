@@ -213,6 +213,8 @@ pub struct LinkCommander<T: Transport> {
     replies_seen: u64,
     tx: Vec<u8>,
     rx: Vec<u8>,
+    /// One reply frame, copied out of `rx` for the fault injection to damage: reused, not allocated per period.
+    reply_frame: Vec<u8>,
     /// The last actuator frame applied.
     pub last_reply: Option<ActuatorFrame>,
     /// Added (wrapping) to every sensor frame's `seq` and `time_us`: a sender whose counters started elsewhere
@@ -241,6 +243,7 @@ impl<T: Transport> LinkCommander<T> {
             replies_seen: 0,
             tx: vec![0; FRAME_MAX],
             rx: Vec::with_capacity(4 * FRAME_MAX),
+            reply_frame: Vec::with_capacity(FRAME_MAX),
             last_reply: None,
             seq_offset: 0,
             time_offset_us: 0,
@@ -302,12 +305,14 @@ impl<P: SilPlant + ?Sized, T: Transport> Commander<P> for LinkCommander<T> {
         let mut command = None;
         let mut echoed = false;
         for f in self.rx.split_inclusive(|&b| b == 0) {
-            let mut bytes = f.to_vec();
+            let bytes = &mut self.reply_frame;
+            bytes.clear();
+            bytes.extend_from_slice(f);
             if self.faults.corrupt_replies.contains(&self.replies_seen) {
-                LinkFaults::corrupt(&mut bytes, self.replies_seen);
+                LinkFaults::corrupt(bytes, self.replies_seen);
             }
             self.replies_seen += 1;
-            match decode_actuator(&bytes) {
+            match decode_actuator(bytes) {
                 Ok(a) => {
                     self.counters.received += 1;
                     echoed |= a.sensor_seq == frame.seq;

@@ -113,11 +113,27 @@ impl DiscRows {
     /// Disc acceleration without the damper force, for displacements `q`, velocities `v`, spin `speed_rad_s` and
     /// the external forces (other than the damper) given as `(dof, force_n)` pairs.
     pub fn free_acc(&self, q: &[f64], v: &[f64], speed_rad_s: f64, forces: &[(usize, f64)]) -> [f64; 2] {
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        // The six dot products in one pass, each summed in index order as a plain running sum would: six
+        // independent chains of additions instead of one after the other (the period's largest cost after the
+        // plant step), with bit-identical sums.
+        let n = q.len().min(v.len()).min(self.kw[0].len());
+        fn rows(r: &[Vec<f64>; 2], n: usize) -> [&[f64]; 2] {
+            [&r[0][..n], &r[1][..n]]
+        }
+        let (kw, cw, gw) = (rows(&self.kw, n), rows(&self.cw, n), rows(&self.gtw, n));
+        let mut s = [[-0.0f64; 3]; 2];
+        for j in 0..n {
+            let (qj, vj) = (q[j], v[j]);
+            for (i, si) in s.iter_mut().enumerate() {
+                si[0] += kw[i][j] * qj;
+                si[1] += cw[i][j] * vj;
+                si[2] += gw[i][j] * vj;
+            }
+        }
         let mut out = [0.0; 2];
         for (i, o) in out.iter_mut().enumerate() {
             let f: f64 = forces.iter().map(|&(dof, fv)| self.w[i][dof] * fv).sum();
-            *o = f - dot(&self.kw[i], q) - dot(&self.cw[i], v) - speed_rad_s * dot(&self.gtw[i], v);
+            *o = f - s[i][0] - s[i][1] - speed_rad_s * s[i][2];
         }
         out
     }
