@@ -178,39 +178,23 @@ pub(crate) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
 /// `FMA` as for [`madd`].
 #[inline(always)]
 pub(crate) fn dot<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
-    let [d] = dots_of::<FMA, 1>([a], b);
-    d
-}
-
-/// `[a_j . b]` for `G` vectors `a_j` against the same `b`, each summed exactly as [`dot`] sums it (the same partial
-/// sums, the same reduction): bit for bit the `G` separate products, with `G` times the independent multiply-adds
-/// in flight, where one product alone waits for its reduction before the next can start.
-#[inline(always)]
-pub(crate) fn dots_of<const FMA: bool, const G: usize>(a: [&[f64]; G], b: &[f64]) -> [f64; G] {
     const L: usize = 16;
-    let n = a.iter().fold(b.len(), |q, v| q.min(v.len()));
-    let body = n - n % L;
-    let mut acc = [[0.0; L]; G];
-    for (c, pb) in b[..body].chunks_exact(L).enumerate() {
-        for (accj, aj) in acc.iter_mut().zip(&a) {
-            let pa = &aj[c * L..(c + 1) * L];
-            for k in 0..L {
-                accj[k] = madd::<FMA>(pa[k], pb[k], accj[k]);
-            }
+    let mut acc = [0.0; L];
+    let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
+    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
+    for (pa, pb) in ca.zip(cb) {
+        for k in 0..L {
+            acc[k] = madd::<FMA>(pa[k], pb[k], acc[k]);
         }
     }
-    core::array::from_fn(|j| {
-        let tail: f64 = a[j][body..n].iter().zip(&b[body..n]).map(|(p, q)| p * q).sum();
-        let acc = &mut acc[j];
-        let mut w = L;
-        while w > 1 {
-            w /= 2;
-            for k in 0..w {
-                acc[k] += acc[k + w];
-            }
+    let mut w = L;
+    while w > 1 {
+        w /= 2;
+        for k in 0..w {
+            acc[k] += acc[k + w];
         }
-        acc[0] + tail
-    })
+    }
+    acc[0] + tail
 }
 
 /// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.

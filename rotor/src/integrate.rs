@@ -38,7 +38,7 @@
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
 use crate::analysis::unbalance::{solve_steady, unbalance_force};
-use crate::band::{dot, dots_of, BandError, InPlanePair};
+use crate::band::{dot, BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -634,17 +634,8 @@ impl Plant {
         }
         // Linear prediction at the local DOFs, Newton there, then one solve with the converged forces included.
         let mut sc = self.scratch.take().expect("scratch is only lent out within a step");
-        let n = self.n;
-        for ((bs, gs), zs) in sc.b.chunks_mut(2).zip(self.loc.chunks(2)).zip(fc.zt.chunks(2 * n)) {
-            // two rows per pass over the right-hand side (the values of one row at a time)
-            if let ([b0, b1], [g0, g1]) = (&mut *bs, gs) {
-                let [d0, d1] = dots_of::<FMA, 2>([&zs[..n], &zs[n..]], &self.rhs);
-                (*b0, *b1) = (self.u[*g0] + d0, self.u[*g1] + d1);
-            } else {
-                for ((b, &g), z) in bs.iter_mut().zip(gs).zip(zs.chunks_exact(n)) {
-                    *b = self.u[g] + dot::<FMA>(z, &self.rhs);
-                }
-            }
+        for ((b, &g), z) in sc.b.iter_mut().zip(&self.loc).zip(fc.zt.chunks_exact(self.n)) {
+            *b = self.u[g] + dot::<FMA>(z, &self.rhs);
         }
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
