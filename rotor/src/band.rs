@@ -200,6 +200,26 @@ pub(crate) fn dot<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
 /// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.
 const NODE: usize = 4;
 
+/// Coefficients of one node row of an [`InPlanePair`]: `[neighbour][matrix] = [diagonal, anti-diagonal]` lanes.
+type NodeCoef = [[[[f64; NODE]; 2]; 2]; 3];
+
+/// One node row `alpha A x + beta B z` from the three neighbouring node blocks of `x` and `z`.
+#[inline(always)]
+fn node_row<const FMA: bool>(c: &NodeCoef, xs: [[f64; NODE]; 3], zs: [[f64; NODE]; 3]) -> [f64; NODE] {
+    // One sum per matrix and pattern keeps the multiply-add chains short.
+    let mut acc = [[0.0; NODE]; 4];
+    for o in 0..3 {
+        for (mat, xj) in [xs[o], zs[o]].into_iter().enumerate() {
+            let [d, r] = &c[o][mat];
+            for l in 0..NODE {
+                acc[2 * mat][l] = madd::<FMA>(d[l], xj[l], acc[2 * mat][l]);
+                acc[2 * mat + 1][l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[2 * mat + 1][l]);
+            }
+        }
+    }
+    core::array::from_fn(|l| (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]))
+}
+
 /// `y = alpha A x + beta B z` for two FE matrices that couple only the DOFs of neighbouring nodes and never the two
 /// bending planes (stiffness and mass: the beam elements bend in each plane separately, the bearings are
 /// orthotropic, the disc inertia is in-plane).
@@ -214,7 +234,7 @@ pub struct InPlanePair {
     nodes: usize,
     /// `coef[i][o][mat] = [diagonal, anti-diagonal]` lanes of block `(i, i + o - 1)` of matrix `mat`, scaled
     /// (zero for the missing neighbours of the end nodes).
-    coef: Vec<[[[[f64; NODE]; 2]; 2]; 3]>,
+    coef: Vec<NodeCoef>,
 }
 
 impl InPlanePair {
@@ -267,25 +287,31 @@ impl InPlanePair {
             let s = &v[j * NODE..(j + 1) * NODE];
             [s[0], s[1], s[2], s[3]]
         };
-        let last = self.nodes.saturating_sub(1);
-        for (i, (c, yi)) in self.coef.iter().zip(y.chunks_exact_mut(NODE)).enumerate() {
-            // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
+        if self.nodes == 0 {
+            return Ok(());
+        }
+        let last = self.nodes - 1;
+        // The end nodes' missing neighbours have zero coefficients; any in-range node stands in for them.
+        for i in [0, last] {
             let nb = [i.saturating_sub(1), i, (i + 1).min(last)];
-            // One sum per matrix and pattern keeps the multiply-add chains short.
-            let mut acc = [[0.0; NODE]; 4];
-            for (o, &j) in nb.iter().enumerate() {
-                for (mat, v) in [x, z].into_iter().enumerate() {
-                    let xj = node(v, j);
-                    let [d, r] = &c[o][mat];
-                    for l in 0..NODE {
-                        acc[2 * mat][l] = madd::<FMA>(d[l], xj[l], acc[2 * mat][l]);
-                        acc[2 * mat + 1][l] = madd::<FMA>(r[l], xj[NODE - 1 - l], acc[2 * mat + 1][l]);
-                    }
-                }
-            }
-            for l in 0..NODE {
-                yi[l] = (acc[0][l] + acc[1][l]) + (acc[2][l] + acc[3][l]);
-            }
+            let row = node_row::<FMA>(&self.coef[i], nb.map(|j| node(x, j)), nb.map(|j| node(z, j)));
+            y[i * NODE..(i + 1) * NODE].copy_from_slice(&row);
+        }
+        // Interior nodes walk three-node windows of both vectors: one length check per window instead of one per
+        // neighbour and vector (the checks, not the multiply-adds, were most of the instructions of this product).
+        let three = |w: &[f64]| -> [[f64; NODE]; 3] {
+            let w: &[f64; 3 * NODE] = w.try_into().expect("windows of three nodes");
+            core::array::from_fn(|o| core::array::from_fn(|l| w[o * NODE + l]))
+        };
+        let interior = self.coef.get(1..last).unwrap_or(&[]);
+        let ys = y.get_mut(NODE..).unwrap_or(&mut []);
+        for (((c, yi), xw), zw) in interior
+            .iter()
+            .zip(ys.chunks_exact_mut(NODE))
+            .zip(x.windows(3 * NODE).step_by(NODE))
+            .zip(z.windows(3 * NODE).step_by(NODE))
+        {
+            yi.copy_from_slice(&node_row::<FMA>(c, three(xw), three(zw)));
         }
         Ok(())
     }
