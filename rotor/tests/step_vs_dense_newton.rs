@@ -4,9 +4,14 @@
 //! Newton iteration on every DOF with a dense LU of the whole Jacobian, iterated to round-off. Both start each step
 //! from the plant's own state, so the comparison is per step and does not depend on how errors would grow over a long
 //! run. The two agree to a few 1e-10 of the largest displacement and velocity, which is what two LU solves of
-//! `K_eff` differ by (its conditioning times the round-off), so the bound of 1e-9 leaves a margin of 1.2 to 3.
+//! `K_eff` differ by (its conditioning times the round-off, measured 3.3e-10 .. 8.7e-10). The bound, 1e-8, leaves a
+//! margin of ten over that round-off for other CPUs and libm versions and is still far below any modelling
+//! difference (a wrong sign or a missing term moves the step by 1e-3 or more).
 
 use nalgebra::DVector;
+
+/// Largest difference of displacement and velocity per step, relative to their largest values.
+const TOLERANCE: f64 = 1e-8;
 use rotor::fe::{dof, Dof};
 use rotor::integrate::{Plant, PlantOptions, SpeedProfile};
 use rotor::spec::RotorSpec;
@@ -106,7 +111,7 @@ fn default_rig_step_equals_the_dense_newton_step() {
     assert!(p.sfd_force_n()[0].hypot(p.sfd_force_n()[1]) > 0.01, "the damper acts");
     let worst = worst_step_error(p, mu, 25);
     eprintln!("default rig, 1000 rpm: worst step difference {worst:e}");
-    assert!(worst < 1e-9, "{worst:e}");
+    assert!(worst < TOLERANCE, "{worst:e}");
 }
 
 #[test]
@@ -136,7 +141,7 @@ fn two_disc_rig_on_soft_bearings_step_equals_the_dense_newton_step() {
     assert!(p.damper_eccentricity() > 0.05, "eccentricity {}", p.damper_eccentricity());
     let worst = worst_step_error(p, mu, 25);
     eprintln!("two-disc rig, 1500 rpm: worst step difference {worst:e}");
-    assert!(worst < 1e-9, "{worst:e}");
+    assert!(worst < TOLERANCE, "{worst:e}");
 }
 
 #[test]
@@ -149,5 +154,5 @@ fn run_up_step_equals_the_dense_newton_step() {
     let p = settled_plant(&spec, SpeedProfile::ramp_rpm(900.0, 1500.0, 0.5).unwrap(), opts, mu);
     let worst = worst_step_error(p, mu, 25);
     eprintln!("run-up 900 -> 1500 rpm in 0.5 s: worst step difference {worst:e}");
-    assert!(worst < 1e-9, "{worst:e}");
+    assert!(worst < TOLERANCE, "{worst:e}");
 }
