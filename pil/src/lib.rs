@@ -132,6 +132,24 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         scn.gains.limit_r_set_m = (um * 1e-6) as f32;
         scn.gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
     }
+    // the larger design is checked before the firmware build, the settle and the reference run
+    let larger = match a.modes {
+        None => None,
+        Some(m) => {
+            let bad = |why: String| {
+                anyhow::anyhow!(
+                    "invalid `--modes` = {m}: expected real modes whose design has at most {} states ({why})",
+                    controller_core::MAX_STATES
+                )
+            };
+            let (blob, d) = design_with_modes(&scn, m).map_err(|e| bad(e.to_string()))?;
+            if m == 0 || d.summary.states > controller_core::MAX_STATES {
+                return Err(bad(format!("{m} modes give {} states", d.summary.states)));
+            }
+            eprintln!("pil: uploading a design of {m} modes, {} states", d.summary.states);
+            Some((blob, d))
+        }
+    };
     let elf = qemu::build_firmware(&root, "qemu-an386", &[], None).context("building the QEMU firmware")?;
     eprintln!("pil: settling the plant open loop for {} s on the host", a.settle_s);
     let prep = scn.prepare()?;
@@ -144,14 +162,6 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
 
     let log = std::env::temp_dir().join(format!("mrsfd-pil-{}.defmt", std::process::id()));
     eprintln!("pil: $ {:?}", qemu::qemu_command(&elf, Path::new("<socket>")));
-    let larger = match a.modes {
-        None => None,
-        Some(m) => {
-            let (blob, d) = design_with_modes(&scn, m)?;
-            eprintln!("pil: uploading a design of {m} modes, {} states", d.summary.states);
-            Some((blob, d))
-        }
-    };
     let link = qemu::QemuLink::spawn(&elf, &log)?;
     let timeout = Duration::from_secs_f64(a.timeout_s);
     let upload = larger.as_ref().map(|(b, d)| (b.as_slice(), d.fingerprint.0));
