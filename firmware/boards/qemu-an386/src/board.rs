@@ -93,13 +93,21 @@ pub struct LinkPort {
 }
 
 impl LinkPort {
-    /// Moves bytes between UART1 and the queues; never waits. A byte that finds the receive queue full is
-    /// dropped (the frame's CRC shows it, as on the NUCLEO).
+    /// Moves bytes between UART1 and the queues; never waits. While the receive queue is full the bytes stay in
+    /// the UART: QEMU's CMSDK UART takes no byte while its own buffer is full, so the host's bytes wait in the
+    /// pseudo-terminal instead of being lost. The emulated board's periods run only as fast as the host's PIL
+    /// frames arrive, so on a loaded host a request resent by the link tool would otherwise overflow the queue.
     pub fn service(&mut self, uart: &mut CmsdkUart) {
-        while let Some(b) = uart.try_read_byte() {
+        while !self.rx.is_full() {
+            let Some(b) = uart.try_read_byte() else { break };
             let _ = self.rx.push_back(b);
         }
         self.tx.pump(uart);
+    }
+
+    /// True while the receive queue takes a byte (a byte waiting in the UART is then worth waking for).
+    pub fn rx_room(&self) -> bool {
+        !self.rx.is_full()
     }
 
     pub fn tx_waiting(&self) -> bool {

@@ -118,7 +118,7 @@ fn main() -> ! {
         let Some(byte) = uart.try_read_byte() else {
             // Below the control step: the link's bytes, only while no measurement byte waits.
             board.link.service(&mut link_uart);
-            sleep_until_io(&mut uart, &mut link_uart, board.link.tx_waiting());
+            sleep_until_io(&mut uart, &mut link_uart, board.link.tx_waiting(), board.link.rx_room());
             continue;
         };
         let t0 = timer.now();
@@ -173,13 +173,14 @@ fn main() -> ! {
     }
 }
 
-/// Sleeps until a byte arrives on either UART or, with `tx_waiting`, the link's transmit buffer frees.
-fn sleep_until_io(pil: &mut CmsdkUart, link: &mut CmsdkUart, tx_waiting: bool) {
+/// Sleeps until a byte arrives on the PIL UART, or on the link UART while `link_rx_room` (a full link queue waits
+/// for the next period to drain it), or, with `tx_waiting`, the link's transmit buffer frees.
+fn sleep_until_io(pil: &mut CmsdkUart, link: &mut CmsdkUart, tx_waiting: bool, link_rx_room: bool) {
     // Clear the sources and latched pending bits, then look: an event after the look pends again, so the WFI
     // returns at once instead of missing it.
     pil.arm_wake();
     link.arm_wake();
-    if pil.rx_ready() || link.rx_ready() || (tx_waiting && link.tx_ready()) {
+    if pil.rx_ready() || (link_rx_room && link.rx_ready()) || (tx_waiting && link.tx_ready()) {
         return;
     }
     cortex_m::asm::wfi();
