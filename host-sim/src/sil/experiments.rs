@@ -538,10 +538,7 @@ pub struct RunupResult {
 /// Per-revolution envelope of the disc radius against speed: `(rpm, max radius um)`.
 pub fn envelope(run: &LoopRun) -> (Vec<f64>, Vec<f64>) {
     let tr = &run.trace;
-    revolutions(tr)
-        .iter()
-        .map(|v| (tr.speed_rad_s[(v.from + v.to - 1) / 2] * 60.0 / std::f64::consts::TAU, v.radius_max_m * 1e6))
-        .unzip()
+    revolutions(tr).iter().map(|v| (v.speed_rpm(tr), v.radius_max_m * 1e6)).unzip()
 }
 
 /// Most slices of a run-up's waterfall.
@@ -682,7 +679,7 @@ impl RunupResult {
             let (mut rpm, mut total) = (Vec::new(), Vec::new());
             for v in revolutions(tr) {
                 let max = |f: &[f64]| f[v.from..v.to].iter().copied().fold(0.0, f64::max);
-                let w = tr.speed_rad_s[(v.from + v.to - 1) / 2] * 60.0 / std::f64::consts::TAU;
+                let w = v.speed_rpm(tr);
                 let (ft, fb) = (max(&tr.total_force_n), max(&tr.bearing_force_n));
                 csv.push_str(&format!("{},{w},{ft},{fb}\n", row.law));
                 rpm.push(w);

@@ -159,7 +159,7 @@ fn write_envelope(
     setpoint_um: Option<f64>,
 ) -> Result<(), PlotError> {
     let env = |tr: &Trace| -> (Vec<f64>, Vec<f64>) {
-        super::run::revolutions(tr).iter().map(|v| (tr.time_s[v.to - 1], v.radius_max_m * 1e6)).unzip()
+        super::run::revolutions(tr).iter().map(|v| (v.end_s(tr), v.radius_max_m * 1e6)).unzip()
     };
     let tr = &run.trace;
     let (Some(&first), Some(&last)) = (tr.time_s.first(), tr.time_s.last()) else { return Ok(()) };

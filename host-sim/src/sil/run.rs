@@ -383,6 +383,19 @@ pub struct Revolution {
     pub radius_max_m: f64,
 }
 
+impl Revolution {
+    /// The speed at the revolution's middle sample (rpm): where an envelope against speed puts it.
+    pub fn speed_rpm(&self, tr: &Trace) -> f64 {
+        tr.speed_rad_s[(self.from + self.to - 1) / 2] * 60.0 / std::f64::consts::TAU
+    }
+
+    /// The time of the revolution's last sample: its maximum is known from then on, so an envelope against time
+    /// puts it there.
+    pub fn end_s(&self, tr: &Trace) -> f64 {
+        tr.time_s[self.to - 1]
+    }
+}
+
 /// The trace cut into consecutive revolutions (at the speed of each one's first sample).
 pub fn revolutions(tr: &Trace) -> Vec<Revolution> {
     let mut out = Vec::new();

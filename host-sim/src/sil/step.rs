@@ -267,7 +267,7 @@ impl StepResult {
         for (row, run) in self.rows.iter().zip(&self.runs) {
             let tr = &run.trace;
             let (t, r): (Vec<f64>, Vec<f64>) =
-                revolutions(tr).iter().map(|v| (tr.time_s[v.from], v.radius_max_m * 1e6)).unzip();
+                revolutions(tr).iter().map(|v| (v.end_s(tr), v.radius_max_m * 1e6)).unzip();
             env.push(Series::line(row.law.clone(), t, r));
             cur.push(Series::line(row.law.clone(), tr.time_s.clone(), tr.coil_current_a.clone()));
             write_trace_csv(&dir.join(format!("trace_{}.csv", slug(&row.law))), &[("law", &row.law)], tr)?;
