@@ -15,6 +15,9 @@ pub const fn max_encoding_length(source_len: usize) -> usize {
 ///
 /// Below that every run is shorter than 254 bytes, so each data byte keeps its place and each zero becomes the
 /// code byte of the run after it. Not inlined: one copy for every frame type.
+///
+/// The zeros are searched a word at a time (`has_zero_byte`): a frame has a few zeros among 30-40 bytes, and the
+/// byte loop cost 7 instructions per byte on the M4 (`cargo xtask pil`).
 #[inline(never)]
 pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     let len = buf.len();
@@ -22,14 +25,35 @@ pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
         return None;
     }
     let mut code_at = 0usize;
-    for k in 1..len {
-        if buf.get(k) == Some(&0) {
-            *buf.get_mut(code_at)? = (k - code_at) as u8;
-            code_at = k;
+    let mut k = 1usize;
+    while k < len {
+        let end = if k + 4 <= len {
+            let word = buf.get(k..k + 4).and_then(|w| <[u8; 4]>::try_from(w).ok())?;
+            if !has_zero_byte(u32::from_le_bytes(word)) {
+                k += 4;
+                continue;
+            }
+            k + 4
+        } else {
+            len
+        };
+        for j in k..end {
+            if buf.get(j) == Some(&0) {
+                *buf.get_mut(code_at)? = (j - code_at) as u8;
+                code_at = j;
+            }
         }
+        k = end;
     }
     *buf.get_mut(code_at)? = (len - code_at) as u8;
     Some(len)
+}
+
+/// True when a byte of `w` is zero (exact: the borrow of `w - 0x01..01` reaches a byte's top bit through a zero
+/// byte only, and `!w` drops the bytes whose own top bit was set).
+#[inline(always)]
+fn has_zero_byte(w: u32) -> bool {
+    w.wrapping_sub(0x0101_0101) & !w & 0x8080_8080 != 0
 }
 
 /// Why a byte string does not decode.
@@ -44,8 +68,9 @@ pub enum DecodeError {
 /// Decodes `src` (one frame without its terminator) into `dest`; returns the decoded length. A zero byte anywhere
 /// in `src` makes it [`DecodeError::Invalid`] (a terminator inside a frame; the crate would stop there instead).
 ///
-/// The copy is a byte loop that looks for that zero as it goes: one pass, where a search for zeros first and a
-/// `memcpy` of each run after it took twice the instructions on the M4 (short runs, unaligned).
+/// The copy looks for that zero as it goes, a word at a time: one pass, where a search for zeros first and a
+/// `memcpy` of each run after it took twice the instructions on the M4 (short runs, unaligned), and the byte loop
+/// 9 instructions per byte.
 #[inline(never)]
 pub fn decode(src: &[u8], dest: &mut [u8]) -> Result<usize, DecodeError> {
     if src.is_empty() {
@@ -61,7 +86,17 @@ pub fn decode(src: &[u8], dest: &mut [u8]) -> Result<usize, DecodeError> {
         let data = src.get(r..).unwrap_or_default();
         let take = run.min(data.len());
         let out = dest.get_mut(w..w + take).ok_or(DecodeError::TooLong)?;
-        for (o, &b) in out.iter_mut().zip(data) {
+        let run_bytes = data.get(..take).unwrap_or_default();
+        // four bytes per pass (an unaligned word load and store), then the rest one by one
+        let (mut src4, mut out4) = (run_bytes.chunks_exact(4), out.chunks_exact_mut(4));
+        for (o, s) in (&mut out4).zip(&mut src4) {
+            let word: [u8; 4] = s.try_into().map_err(|_| DecodeError::Invalid)?;
+            if has_zero_byte(u32::from_le_bytes(word)) {
+                return Err(DecodeError::Invalid);
+            }
+            o.copy_from_slice(&word);
+        }
+        for (o, &b) in out4.into_remainder().iter_mut().zip(src4.remainder()) {
             if b == 0 {
                 return Err(DecodeError::Invalid);
             }
@@ -178,6 +213,15 @@ mod tests {
             let k = at % v.len();
             v[k] = 0;
             prop_assert_eq!(ours_decode(&v, 600), Err(DecodeError::Invalid));
+        }
+
+        #[test]
+        fn the_word_test_finds_exactly_the_words_with_a_zero_byte(w in any::<u32>(), zero_at in 0usize..5) {
+            let mut b = w.to_le_bytes();
+            if let Some(x) = b.get_mut(zero_at) {
+                *x = 0;
+            }
+            prop_assert_eq!(has_zero_byte(u32::from_le_bytes(b)), b.contains(&0));
         }
 
         #[test]
