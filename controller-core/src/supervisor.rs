@@ -316,7 +316,14 @@ struct Plausibility {
     cmds: [f32; CURRENT_WINDOW_MAX],
     cmd_head: usize,
     cmd_count: usize,
+    /// `(lo, hi)` of each [`CMD_BLOCK`] slots of `cmds` as they stand: the default window is the whole ring, and
+    /// its bounds from these take a fifth of a scan of all its slots per period (`cargo xtask pil`).
+    cmd_blocks: [(f32, f32); CURRENT_WINDOW_MAX / CMD_BLOCK],
 }
+
+/// Slots of the command ring per summary block (`Plausibility::cmd_blocks`).
+const CMD_BLOCK: usize = 8;
+const _: () = assert!(CURRENT_WINDOW_MAX % CMD_BLOCK == 0);
 
 impl Plausibility {
     /// Flags of one frame whose values are all finite; `consecutive`: its seq follows the last frame's.
@@ -372,9 +379,13 @@ impl Plausibility {
             // arithmetic per element (`get` keeps it panic-free).
             let start = (self.cmd_head + CURRENT_WINDOW_MAX - n.min(CURRENT_WINDOW_MAX)) % CURRENT_WINDOW_MAX;
             let wrapped = (start + n).saturating_sub(CURRENT_WINDOW_MAX);
-            let first = self.cmds.get(start..start + n - wrapped).unwrap_or_default();
-            let second = self.cmds.get(..wrapped).unwrap_or_default();
-            let (lo, hi) = bounds(second, bounds(first, (f32::INFINITY, f32::NEG_INFINITY)));
+            let (lo, hi) = if n == CURRENT_WINDOW_MAX {
+                bounds_of_bounds(&self.cmd_blocks)
+            } else {
+                let first = self.cmds.get(start..start + n - wrapped).unwrap_or_default();
+                let second = self.cmds.get(..wrapped).unwrap_or_default();
+                bounds(second, bounds(first, (f32::INFINITY, f32::NEG_INFINITY)))
+            };
             let i = f.coil_current_a;
             if i < lo - c.current_tracking_a || i > hi + c.current_tracking_a {
                 faults.insert(Faults::ACTUATOR);
@@ -396,13 +407,23 @@ impl Plausibility {
 
     /// A new sender: nothing of the old one's readings is a base (the command ring stays: it is ours).
     fn restart(&mut self) {
-        *self =
-            Plausibility { cmds: self.cmds, cmd_head: self.cmd_head, cmd_count: self.cmd_count, ..Default::default() };
+        *self = Plausibility {
+            cmds: self.cmds,
+            cmd_head: self.cmd_head,
+            cmd_count: self.cmd_count,
+            cmd_blocks: self.cmd_blocks,
+            ..Default::default()
+        };
     }
 
     fn push_command(&mut self, cmd_a: f32) {
         if let Some(slot) = self.cmds.get_mut(self.cmd_head) {
             *slot = cmd_a;
+        }
+        let b = self.cmd_head / CMD_BLOCK;
+        if let Some(block) = self.cmd_blocks.get_mut(b) {
+            let slots = self.cmds.get(b * CMD_BLOCK..(b + 1) * CMD_BLOCK).unwrap_or_default();
+            *block = bounds(slots, (f32::INFINITY, f32::NEG_INFINITY));
         }
         self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
         self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
@@ -420,6 +441,21 @@ fn bounds(v: &[f32], (mut lo, mut hi): (f32, f32)) -> (f32, f32) {
         }
         if v > hi {
             hi = v;
+        }
+    }
+    (lo, hi)
+}
+
+/// The `(lo, hi)` of the union of the blocks: the same bounds as a scan of their slots (the same set; only which of
+/// +0 and -0 stands for a zero may differ, and they compare equal where the bounds are used).
+fn bounds_of_bounds(blocks: &[(f32, f32)]) -> (f32, f32) {
+    let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+    for &(b_lo, b_hi) in blocks {
+        if b_lo < lo {
+            lo = b_lo;
+        }
+        if b_hi > hi {
+            hi = b_hi;
         }
     }
     (lo, hi)
@@ -973,6 +1009,22 @@ mod tests {
             if k > CURRENT_WINDOW_MAX as u32 {
                 assert!(v.accept, "{k}");
             }
+        }
+    }
+
+    /// The block summaries stay the bounds of their slots through the ring's wraps, and bound the whole ring as
+    /// a scan of it does.
+    #[test]
+    fn the_command_blocks_bound_the_ring_as_a_scan_does() {
+        let mut p = Plausibility::default();
+        for k in 0..300u32 {
+            p.push_command(((k * 37) % 23) as f32 * 0.1);
+            for (b, &bb) in p.cmd_blocks.iter().enumerate() {
+                let slots = &p.cmds[b * CMD_BLOCK..(b + 1) * CMD_BLOCK];
+                assert_eq!(bb, bounds(slots, (f32::INFINITY, f32::NEG_INFINITY)), "block {b} after {k}");
+            }
+            let scan = bounds(&p.cmds, (f32::INFINITY, f32::NEG_INFINITY));
+            assert_eq!(bounds_of_bounds(&p.cmd_blocks), scan, "after {k}");
         }
     }
 
