@@ -417,6 +417,11 @@ fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u
     let too_small = FrameError::BufferTooSmall { needed: wire_max(T::POSTCARD_MAX_SIZE) };
     let body = out.get_mut(1..).ok_or(too_small)?;
     let body_len = postcard::to_slice(&(PROTOCOL_VERSION, kind as u8, frame), body).map_err(|_| too_small)?.len();
+    seal_frame(out, body_len, too_small)
+}
+
+/// CRC and COBS around the `body_len` bytes serialised at `out[1..]`; `too_small` is the error of a short `out`.
+fn seal_frame(out: &mut [u8], body_len: usize, too_small: FrameError) -> Result<usize, FrameError> {
     let raw_len = body_len + CRC_LEN;
     let needed = raw_len + 2;
     if out.len() < needed {
@@ -496,8 +501,61 @@ pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, Frame
 }
 
 /// Encodes an actuator frame into `out` (at least [`ACTUATOR_FRAME_MAX`] bytes); returns the bytes written.
+///
+/// The payload is written by hand, byte for byte postcard's (a test holds the two together): postcard's
+/// serialiser copied each varint through a `memcpy` call, and the frame goes out every period on the PIL board
+/// and every tenth on the link. A shorter `out` takes postcard's own path, so its errors are postcard's.
 pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::Actuator, frame, out)
+    if out.len() < ACTUATOR_FRAME_MAX {
+        return encode_frame(FrameKind::Actuator, frame, out);
+    }
+    let mut w = PayloadWriter { buf: out, at: 1 };
+    w.byte(PROTOCOL_VERSION);
+    w.byte(FrameKind::Actuator as u8);
+    w.varint(frame.seq);
+    w.varint(frame.sensor_seq);
+    w.f32(frame.current_cmd_a);
+    // unit variants go out as their index, which is the discriminant of these enums (the test checks every one)
+    w.varint(u32::from(frame.law as u8));
+    w.varint(u32::from(frame.mode as u8));
+    w.varint(u32::from(frame.faults.0));
+    let d = &frame.diag;
+    for v in [d.rho_m2, d.s, d.q, d.demand_pa_s] {
+        w.f32(v);
+    }
+    let body_len = w.at - 1;
+    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: ACTUATOR_FRAME_MAX })
+}
+
+/// Postcard's encoding of the plain fields, written at `at` into a buffer known to hold the whole frame.
+struct PayloadWriter<'a> {
+    buf: &'a mut [u8],
+    at: usize,
+}
+
+impl PayloadWriter<'_> {
+    fn byte(&mut self, b: u8) {
+        if let Some(slot) = self.buf.get_mut(self.at) {
+            *slot = b;
+        }
+        self.at += 1;
+    }
+
+    /// LEB128, as postcard writes every unsigned integer wider than a byte.
+    fn varint(&mut self, mut v: u32) {
+        while v >= 0x80 {
+            self.byte(v as u8 | 0x80);
+            v >>= 7;
+        }
+        self.byte(v as u8);
+    }
+
+    fn f32(&mut self, v: f32) {
+        if let Some(slot) = self.buf.get_mut(self.at..self.at + 4) {
+            slot.copy_from_slice(&v.to_le_bytes());
+        }
+        self.at += 4;
+    }
 }
 
 /// Encodes a config frame into `out` (at least [`CONFIG_FRAME_MAX`] bytes); returns the bytes written.
@@ -725,6 +783,46 @@ mod tests {
         let a = key(postcard_schema::key::Key::for_path::<A>("p"));
         assert_ne!(a, key(postcard_schema::key::Key::for_path::<B>("p")));
         assert_ne!(a, key(postcard_schema::key::Key::for_path::<C>("p")));
+    }
+
+    /// The hand-written actuator payload is postcard's, for every law, mode and any field values.
+    #[test]
+    fn the_actuator_encoder_writes_postcards_bytes() {
+        let modes = [Mode::Startup, Mode::Running, Mode::Fault, Mode::Recovering];
+        let mut k = 0u32;
+        for law in LawKind::ALL {
+            for mode in modes {
+                for (seq, faults) in [(0u32, 0u16), (127, 128), (128, 0x3fff), (0x4000, 0xffff), (u32::MAX, 1)] {
+                    k = k.wrapping_mul(2_654_435_761).wrapping_add(seq ^ 0x9e37);
+                    let f = ActuatorFrame {
+                        seq,
+                        sensor_seq: k,
+                        current_cmd_a: f32::from_bits(k.rotate_left(7)),
+                        law,
+                        mode,
+                        faults: Faults(faults),
+                        diag: Diagnostics {
+                            rho_m2: f32::from_bits(k),
+                            s: -0.0,
+                            q: f32::NAN,
+                            demand_pa_s: f32::from_bits(k ^ 0x8000_0000),
+                        },
+                    };
+                    let (mut a, mut b) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+                    let n = encode_actuator(&f, &mut a).unwrap();
+                    let m = encode_frame(FrameKind::Actuator, &f, &mut b).unwrap();
+                    assert_eq!(a[..n], b[..m], "{f:?}");
+                    for short in [0, 1, ACTUATOR_FRAME_MAX - 1] {
+                        let mut c = [0u8; FRAME_MAX];
+                        let mut d = [0u8; FRAME_MAX];
+                        assert_eq!(
+                            encode_actuator(&f, &mut c[..short]),
+                            encode_frame(FrameKind::Actuator, &f, &mut d[..short])
+                        );
+                    }
+                }
+            }
+        }
     }
 
     #[test]
