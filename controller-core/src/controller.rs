@@ -537,17 +537,17 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     }
 
     fn finish(&mut self) -> ActuatorFrame {
-        let input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom, self.film_damping_ns_m())
+        // built where it is kept, and the law reads it there: no copy of the whole input per period
+        self.last_input = LawInput::from_model(&self.model, &self.obs.x, &self.cfg.geom, self.film_damping_ns_m())
             .at_speed(self.speed_rad_s);
-        let demand = self.laws.demand(self.cfg.law, &input);
+        let demand = self.laws.demand(self.cfg.law, &self.last_input);
         let law_current_a = semi_active_current_a(&self.cfg.map, &demand);
         let cmd = self.sup.command_a(law_current_a);
         self.sup.on_command(cmd);
         self.last_cmd_a = cmd;
-        self.b_last = input.b_mrsfd_n_per_pa_s;
-        let [x, y] = input.est.disc_pos_m;
+        self.b_last = self.last_input.b_mrsfd_n_per_pa_s;
+        let [x, y] = self.last_input.est.disc_pos_m;
         let rho = x * x + y * y;
-        self.last_input = input;
         let reply = ActuatorFrame {
             seq: self.next_seq(),
             sensor_seq: self.sensor_seq,

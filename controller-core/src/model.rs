@@ -640,7 +640,9 @@ mod tests {
             (d.disc_pos, d.disc_vel, d.disc_acc, d.disc_acc_per_force, d.damper_pos, d.damper_vel),
         );
         let mut theirs = [0u8; 1024];
-        let m = postcard::to_slice_crc32(&tuple, &mut theirs, blob::CRC32.digest()).unwrap().len();
+        let m = postcard::to_slice_crc32(&tuple, &mut theirs, crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).digest())
+            .unwrap()
+            .len();
         assert_eq!(&ours[..n], &theirs[..m]);
     }
 

@@ -323,7 +323,7 @@ struct Plausibility {
 
 /// Slots of the command ring per summary block (`Plausibility::cmd_blocks`).
 const CMD_BLOCK: usize = 8;
-const _: () = assert!(CURRENT_WINDOW_MAX % CMD_BLOCK == 0);
+const _: () = assert!(CURRENT_WINDOW_MAX.is_multiple_of(CMD_BLOCK));
 
 impl Plausibility {
     /// Flags of one frame whose values are all finite; `consecutive`: its seq follows the last frame's.

@@ -16,8 +16,8 @@ pub const fn max_encoding_length(source_len: usize) -> usize {
 /// Below that every run is shorter than 254 bytes, so each data byte keeps its place and each zero becomes the
 /// code byte of the run after it. Not inlined: one copy for every frame type.
 ///
-/// The zeros are searched a word at a time (`has_zero_byte`): a frame has a few zeros among 30-40 bytes, and the
-/// byte loop cost 7 instructions per byte on the M4 (`cargo xtask pil`).
+/// The zeros are found a word at a time (`zero_bytes`): a frame has a few zeros among 30-40 bytes, and the byte
+/// loop cost 7 instructions per byte on the M4 (`cargo xtask pil`).
 #[inline(never)]
 pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     let len = buf.len();
@@ -26,27 +26,33 @@ pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     }
     let mut code_at = 0usize;
     let mut k = 1usize;
-    while k < len {
-        let end = if k + 4 <= len {
-            let word = buf.get(k..k + 4).and_then(|w| <[u8; 4]>::try_from(w).ok())?;
-            if !has_zero_byte(u32::from_le_bytes(word)) {
-                k += 4;
-                continue;
-            }
-            k + 4
-        } else {
-            len
-        };
-        for j in k..end {
-            if buf.get(j) == Some(&0) {
-                *buf.get_mut(code_at)? = (j - code_at) as u8;
-                code_at = j;
-            }
+    while k + 4 <= len {
+        let word = buf.get(k..k + 4).and_then(|w| <[u8; 4]>::try_from(w).ok())?;
+        // each zero of the word in turn, lowest address first
+        let mut zeros = zero_bytes(u32::from_le_bytes(word));
+        while zeros != 0 {
+            let j = k + (zeros.trailing_zeros() / 8) as usize;
+            *buf.get_mut(code_at)? = (j - code_at) as u8;
+            code_at = j;
+            zeros &= zeros - 1;
         }
-        k = end;
+        k += 4;
+    }
+    for j in k..len {
+        if buf.get(j) == Some(&0) {
+            *buf.get_mut(code_at)? = (j - code_at) as u8;
+            code_at = j;
+        }
     }
     *buf.get_mut(code_at)? = (len - code_at) as u8;
     Some(len)
+}
+
+/// The top bit of each zero byte of `w`, and no other bit: `(b & 0x7F) + 0x7F` reaches the top bit for any
+/// non-zero low bits without carrying into the next byte, and `| w` adds the bytes whose own top bit is set.
+#[inline(always)]
+fn zero_bytes(w: u32) -> u32 {
+    !(((w & 0x7F7F_7F7F) + 0x7F7F_7F7F) | w | 0x7F7F_7F7F)
 }
 
 /// True when a byte of `w` is zero (exact: the borrow of `w - 0x01..01` reaches a byte's top bit through a zero
@@ -222,6 +228,8 @@ mod tests {
                 *x = 0;
             }
             prop_assert_eq!(has_zero_byte(u32::from_le_bytes(b)), b.contains(&0));
+            let flags = b.map(|x| if x == 0 { 0x80u8 } else { 0 });
+            prop_assert_eq!(zero_bytes(u32::from_le_bytes(b)), u32::from_le_bytes(flags));
         }
 
         #[test]

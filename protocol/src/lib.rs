@@ -22,7 +22,52 @@ pub mod wire;
 pub use law::{LawGains, LawKind};
 
 /// CRC-32 (ISO-HDLC, as postcard's `use-crc` flavour) of every frame and blob.
-pub const CRC32: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+pub const CRC32: Crc32 = Crc32;
+
+/// The CRC-32/ISO-HDLC (reflected, polynomial 0x04C11DB7, initial and final XOR all ones): the `crc` crate's
+/// `CRC_32_ISO_HDLC`, as the tests check, with the same 1 KiB table but a word per pass: one load and one XOR
+/// for four bytes, where the crate's byte loop spent 6.3 instructions per byte on the M4 (every frame is checked
+/// or sealed with it; `cargo xtask pil`).
+#[derive(Debug, Clone, Copy)]
+pub struct Crc32;
+
+/// The byte-at-a-time table of the reflected polynomial.
+const CRC32_TABLE: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut i = 0;
+    while i < 256 {
+        let mut c = i as u32;
+        let mut k = 0;
+        while k < 8 {
+            c = if c & 1 != 0 { 0xEDB8_8320 ^ (c >> 1) } else { c >> 1 };
+            k += 1;
+        }
+        t[i] = c;
+        i += 1;
+    }
+    t
+};
+
+impl Crc32 {
+    /// The CRC of `bytes`. Not inlined: one copy for the frames, the blobs and the design (each inlined copy
+    /// cost 0.3 KB of flash).
+    #[inline(never)]
+    pub fn checksum(&self, bytes: &[u8]) -> u32 {
+        // one byte into the reflected register: the low byte is the next one in
+        let step = |crc: u32| CRC32_TABLE[(crc & 0xFF) as usize] ^ (crc >> 8);
+        let mut crc = !0u32;
+        let mut words = bytes.chunks_exact(4);
+        for w in &mut words {
+            let &[b0, b1, b2, b3] = w else { continue };
+            crc ^= u32::from_le_bytes([b0, b1, b2, b3]);
+            crc = step(step(step(step(crc))));
+        }
+        for &b in words.remainder() {
+            crc = step(crc ^ u32::from(b));
+        }
+        !crc
+    }
+}
 /// Bytes of the CRC trailer.
 pub const CRC_LEN: usize = 4;
 
@@ -183,6 +228,20 @@ mod tests {
     use super::*;
 
     /// One name per bit, in bit order, all distinct: a new flag cannot go unnamed in reports.
+    /// The word-at-a-time CRC is the crate's CRC-32/ISO-HDLC for every length and alignment.
+    #[test]
+    fn the_crc_is_the_crates_iso_hdlc() {
+        let reference = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+        let bytes: std::vec::Vec<u8> = (0..600u32).map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8).collect();
+        for start in 0..5 {
+            for len in 0..300 {
+                let b = &bytes[start..start + len];
+                assert_eq!(CRC32.checksum(b), reference.checksum(b), "start {start} len {len}");
+            }
+        }
+        assert_eq!(CRC32.checksum(b"123456789"), 0xCBF4_3926, "the catalogue's check value");
+    }
+
     #[test]
     fn every_fault_bit_has_one_name() {
         for (k, (f, name)) in Faults::NAMES.iter().enumerate() {

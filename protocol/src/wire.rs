@@ -486,6 +486,70 @@ fn parse_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, FrameError> {
     }
 }
 
+/// A sensor frame's payload, read by hand with postcard's rules (a test holds the two together on any bytes):
+/// postcard's deserialiser cost 160 instructions per frame on the M4, and one arrives every period in PIL.
+fn parse_sensor(payload: &[u8]) -> Result<SensorFrame, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    let seq = r.varint_u32()?;
+    let time_us = r.varint_u64()?;
+    let probes_m = [r.f32()?, r.f32()?, r.f32()?, r.f32()?];
+    let frame = SensorFrame {
+        seq,
+        time_us,
+        probes_m,
+        coil_current_a: r.f32()?,
+        speed_rad_s: r.f32()?,
+        keyphasor_phase_rad: r.f32()?,
+    };
+    if r.bytes.is_empty() {
+        Ok(frame)
+    } else {
+        Err(FrameError::Trailing)
+    }
+}
+
+/// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
+struct PayloadReader<'a> {
+    bytes: &'a [u8],
+}
+
+impl PayloadReader<'_> {
+    fn byte(&mut self) -> Result<u8, FrameError> {
+        let (&b, rest) = self.bytes.split_first().ok_or(FrameError::Payload)?;
+        self.bytes = rest;
+        Ok(b)
+    }
+
+    /// LEB128 of at most `max_bytes` bytes, the last of which may carry at most `last_max` (postcard's
+    /// `try_take_varint_u32` / `_u64`).
+    fn varint(&mut self, max_bytes: u32, last_max: u8) -> Result<u64, FrameError> {
+        let mut out = 0u64;
+        for i in 0..max_bytes {
+            let b = self.byte()?;
+            out |= u64::from(b & 0x7F) << (7 * i);
+            if b & 0x80 == 0 {
+                return if i == max_bytes - 1 && b > last_max { Err(FrameError::Payload) } else { Ok(out) };
+            }
+        }
+        Err(FrameError::Payload)
+    }
+
+    fn varint_u32(&mut self) -> Result<u32, FrameError> {
+        // at most 5 bytes, the last with 32 - 28 = 4 bits: the value fits
+        self.varint(5, 0x0F).map(|v| v as u32)
+    }
+
+    fn varint_u64(&mut self) -> Result<u64, FrameError> {
+        self.varint(10, 0x01)
+    }
+
+    fn f32(&mut self) -> Result<f32, FrameError> {
+        let (word, rest) = self.bytes.split_first_chunk::<4>().ok_or(FrameError::Payload)?;
+        self.bytes = rest;
+        Ok(f32::from_le_bytes(*word))
+    }
+}
+
 fn decode_frame<T: DeserializeOwned>(want: FrameKind, bytes: &[u8]) -> Result<T, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
@@ -600,7 +664,12 @@ pub fn decode_design_reply(bytes: &[u8]) -> Result<DesignReply, FrameError> {
 
 /// Decodes one sensor frame (COBS bytes, terminator optional).
 pub fn decode_sensor(bytes: &[u8]) -> Result<SensorFrame, FrameError> {
-    decode_frame(FrameKind::Sensor, bytes)
+    let mut raw = [0u8; RAW_CAP];
+    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    if kind != FrameKind::Sensor {
+        return Err(FrameError::Kind { found: kind as u8 });
+    }
+    parse_sensor(payload)
 }
 
 /// Decodes one actuator frame.
@@ -631,7 +700,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
     Ok(match kind {
-        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Actuator => Frame::Actuator(parse_payload(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
@@ -648,7 +717,7 @@ pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
     Ok(match kind {
-        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
         FrameKind::Status => Frame::Status(parse_payload(payload)?),
@@ -925,6 +994,47 @@ mod tests {
         assert_eq!(out[1], Err(FrameError::TooLong));
         assert!(out[2].is_err());
         assert_eq!(out[3], Ok(Frame::Config(config())));
+    }
+
+    /// The fields of a parsed sensor frame as bits (NaN payloads compare too).
+    fn sensor_bits(r: Result<SensorFrame, FrameError>) -> Result<(u32, u64, [u32; 7]), FrameError> {
+        r.map(|f| {
+            let [a, b, c, d] = f.probes_m;
+            let v = [a, b, c, d, f.coil_current_a, f.speed_rad_s, f.keyphasor_phase_rad];
+            (f.seq, f.time_us, v.map(f32::to_bits))
+        })
+    }
+
+    #[test]
+    fn the_sensor_parser_is_postcards_on_the_edge_cases() {
+        let mut good = [0u8; 64];
+        for (seq, t) in [(0u32, 0u64), (u32::MAX, u64::MAX), (0x7f, 0x80), (0x1000_0000, 1 << 63)] {
+            let f = SensorFrame { seq, time_us: t, ..sensor() };
+            let n = postcard::to_slice(&f, &mut good).unwrap().len();
+            for len in 0..=n + 1 {
+                let p = &good[..len];
+                assert_eq!(sensor_bits(parse_sensor(p)), sensor_bits(parse_payload(p)), "{seq} {t} {len}");
+            }
+        }
+        // over-long and overflowing varints
+        for bad in [&[0xff, 0xff, 0xff, 0xff, 0x10][..], &[0xff, 0xff, 0xff, 0xff, 0x0f], &[0x80; 6], &[0x80, 0x00]] {
+            let mut p = std::vec::Vec::from(bad);
+            p.extend_from_slice(&[0x05; 40]);
+            assert_eq!(sensor_bits(parse_sensor(&p)), sensor_bits(parse_payload(&p)), "{bad:?}");
+            let mut q = std::vec![0x01];
+            q.extend_from_slice(bad);
+            q.extend_from_slice(&[0x05; 40]);
+            assert_eq!(sensor_bits(parse_sensor(&q)), sensor_bits(parse_payload(&q)), "time {bad:?}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn the_sensor_parser_is_postcards_on_any_bytes(
+            v in proptest::collection::vec(prop_oneof![Just(0u8), Just(0x80u8), Just(0xffu8), any::<u8>()], 0..48)
+        ) {
+            prop_assert_eq!(sensor_bits(parse_sensor(&v)), sensor_bits(parse_payload(&v)));
+        }
     }
 
     proptest! {
