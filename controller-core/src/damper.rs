@@ -159,7 +159,13 @@ impl Kinematics {
 /// rotated); see the module doc for the guards at small and large eccentricity. Multiply by the plastic viscosity to
 /// get the force on the journal.
 pub fn force_per_viscosity_xy(geom: &SfdGeometry, pos_m: [f32; 2], vel_m_s: [f32; 2]) -> [f32; 2] {
-    let Some(kin) = Kinematics::new(geom, pos_m, vel_m_s) else {
+    force_per_viscosity_of(geom, Kinematics::new(geom, pos_m, vel_m_s).as_ref(), vel_m_s)
+}
+
+/// [`force_per_viscosity_xy`] from the kinematics [`Kinematics::new`] gave for the same position and `vel_m_s`:
+/// for a caller that keeps them as well (the law input), so they are computed once.
+pub fn force_per_viscosity_of(geom: &SfdGeometry, kin: Option<&Kinematics>, vel_m_s: [f32; 2]) -> [f32; 2] {
+    let Some(kin) = kin else {
         return [0.0, 0.0];
     };
     let f = if kin.eps < EPS_SMALL {

@@ -56,10 +56,11 @@ impl LawInput {
         let g = est.disc_acc_per_force;
         est.disc_acc_m_s2[0] += c * (g[0][0] * vx + g[0][1] * vy);
         est.disc_acc_m_s2[1] += c * (g[1][0] * vx + g[1][1] * vy);
+        let damper = Kinematics::new(geom, est.damper_pos_m, est.damper_vel_m_s);
         LawInput {
             est,
-            b_mrsfd_n_per_pa_s: damper::force_per_viscosity_xy(geom, est.damper_pos_m, est.damper_vel_m_s),
-            damper: Kinematics::new(geom, est.damper_pos_m, est.damper_vel_m_s),
+            b_mrsfd_n_per_pa_s: damper::force_per_viscosity_of(geom, damper.as_ref(), est.damper_vel_m_s),
+            damper,
             speed_rad_s: 0.0,
         }
     }
