@@ -24,11 +24,13 @@ pub struct CoreController<const N: usize, const R: usize> {
     pub ctl: Controller<N, R>,
     /// The host link: its answers go out in the next period's telemetry slot.
     pub link: Link,
+    /// The last step's outgoing frame was its telemetry (the actuator frame of its answer).
+    tx_is_report: bool,
 }
 
 impl<const N: usize, const R: usize> CoreController<N, R> {
     pub fn new(ctl: Controller<N, R>) -> Self {
-        CoreController { ctl, link: Link::new() }
+        CoreController { ctl, link: Link::new(), tx_is_report: false }
     }
 }
 
@@ -74,8 +76,15 @@ impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
             _ => self.ctl.step_period(&sensor_frame(m)),
         };
         let board = BoardCounters { periods: stats.steps, overruns: stats.overruns, tx_dropped: stats.tx_dropped };
+        // a waiting answer takes the slot; otherwise any frame is the period's actuator frame
+        let telemetry = !self.link.has_reply();
         let n = self.link.outgoing(&a, m.seq, board, tx);
+        self.tx_is_report = telemetry && n > 0;
         (Command { current_a: a.current_cmd_a, enable: true, report: a }, n)
+    }
+
+    fn tx_is_report(&self) -> bool {
+        self.tx_is_report
     }
 
     fn receive(&mut self, bytes: &[u8]) {

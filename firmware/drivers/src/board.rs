@@ -79,6 +79,13 @@ pub trait Coil {
     /// Drives the coil for this period: `cmd` (the commanded current, or the safe state when not enabled, and
     /// the controller's whole answer), `measured_a` the period's measured coil current (NaN when unknown).
     fn apply(&mut self, cmd: &Command, measured_a: f32) -> Result<(), Self::Error>;
+    /// As [`Self::apply`], with `encoded` the actuator frame of `cmd.report` when the period has already encoded
+    /// it (its telemetry): a board that sends the report as a frame copies these bytes rather than encoding the
+    /// same frame twice in one period.
+    fn apply_encoded(&mut self, cmd: &Command, measured_a: f32, encoded: Option<&[u8]>) -> Result<(), Self::Error> {
+        let _ = encoded;
+        self.apply(cmd, measured_a)
+    }
 }
 
 /// The shaft's speed and spin angle this period.

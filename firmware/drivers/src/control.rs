@@ -38,6 +38,12 @@ pub trait StepController {
     /// [`controller_core::protocol::FRAME_MAX`] bytes) and return its length (0 for none); `stats` are the task's
     /// counters before this period (a status reply carries them).
     fn step(&mut self, m: &Measurement, stats: &TaskStats, tx: &mut [u8]) -> (Command, usize);
+    /// True when the frame the last [`Self::step`] wrote is exactly the actuator frame of its command's report
+    /// (telemetry), so a board that sends the report as a frame can take those bytes instead of encoding them
+    /// again.
+    fn tx_is_report(&self) -> bool {
+        false
+    }
     /// Bytes received on the serial link (configuration frames), in arrival order, possibly partial frames.
     fn receive(&mut self, bytes: &[u8]);
 }
@@ -227,7 +233,8 @@ impl<const TXN: usize> ControlTask<TXN> {
 
         let frame = &mut self.frame;
         let (cmd, n) = ctl.step(&m, &self.stats, frame);
-        if io.coil.apply(&cmd, sample.coil_current_a).is_err() {
+        let encoded = if n > 0 && ctl.tx_is_report() { frame.get(..n) } else { None };
+        if io.coil.apply_encoded(&cmd, sample.coil_current_a, encoded).is_err() {
             self.stats.coil_errors = self.stats.coil_errors.wrapping_add(1);
         }
         if n > 0 && !self.tx.push(&frame[..n.min(frame.len())]) {

@@ -84,6 +84,17 @@ impl Coil for PlantCoil {
         self.len = encode_actuator(&cmd.report, &mut self.out)?;
         Ok(())
     }
+
+    fn apply_encoded(&mut self, cmd: &Command, measured_a: f32, encoded: Option<&[u8]>) -> Result<(), FrameError> {
+        match encoded.and_then(|b| Some((b, self.out.get_mut(..b.len())?))) {
+            Some((b, dst)) => {
+                dst.copy_from_slice(b);
+                self.len = b.len();
+                Ok(())
+            }
+            None => self.apply(cmd, measured_a),
+        }
+    }
 }
 
 /// The host link's queues between the control step and UART1.
