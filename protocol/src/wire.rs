@@ -436,7 +436,8 @@ fn seal_frame(out: &mut [u8], body_len: usize, too_small: FrameError) -> Result<
 }
 
 /// COBS-decodes and CRC-checks `bytes` (one frame, terminator optional) into `raw`; returns the checked body.
-fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8; RAW_CAP]) -> Result<&'r [u8], FrameError> {
+/// `raw` holds `RAW_CAP` bytes, or fewer for a frame known to decode into them (see [`decode_to_controller`]).
+fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8]) -> Result<&'r [u8], FrameError> {
     let bytes = match bytes.split_last() {
         Some((0, rest)) => rest,
         _ => bytes,
@@ -714,8 +715,24 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
 /// controller sends (actuator frames, design and status replies) are refused as [`FrameError::Kind`] without parsing their payload, so the
 /// controller's image holds no parser it never needs.
 pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
+    // A frame no longer than the longest sensor frame (every period's) decodes into a buffer of that frame's raw
+    // size: at most one decoded byte per wire byte after the first, so it fits, and the period clears that many bytes
+    // rather than `RAW_CAP`. Any kind may take this path; the result is the same as through `RAW_CAP` bytes.
+    if bytes.len() <= SHORT_WIRE {
+        let mut raw = [0u8; SHORT_RAW];
+        return controller_frame(unwrap_frame(bytes, &mut raw)?);
+    }
     let mut raw = [0u8; RAW_CAP];
-    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    controller_frame(unwrap_frame(bytes, &mut raw)?)
+}
+
+const SHORT_RAW: usize = raw_max(SensorFrame::POSTCARD_MAX_SIZE);
+const SHORT_WIRE: usize = SHORT_RAW + 1;
+const _: () = assert!(SHORT_RAW <= RAW_CAP && SHORT_WIRE == crate::cobs::max_encoding_length(SHORT_RAW));
+
+/// The frame of a checked body, of the kinds a controller receives.
+fn controller_frame(body: &[u8]) -> Result<Frame, FrameError> {
+    let (kind, payload) = split_header(body)?;
     Ok(match kind {
         FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
@@ -1049,6 +1066,24 @@ mod tests {
             let mut rx = FrameReceiver::new();
             for b in bytes {
                 let _ = rx.push(b);
+            }
+        }
+
+        #[test]
+        fn short_frames_decode_as_through_the_full_buffer(seq in any::<u32>(), t in any::<u64>(),
+                                                          p in any::<[f32; 4]>(), pos in 0usize..64,
+                                                          mask in any::<u8>(), cut in 0usize..3,
+                                                          junk in proptest::collection::vec(any::<u8>(), 0..60)) {
+            let s = SensorFrame { seq, time_us: t, probes_m: p, ..sensor() };
+            let mut buf = [0u8; SENSOR_FRAME_MAX];
+            let n = encode_sensor(&s, &mut buf).unwrap();
+            if let Some(b) = buf.get_mut(pos % n) {
+                *b ^= mask;
+            }
+            for bytes in [&buf[..n - cut.min(n)], &junk[..]] {
+                let mut full = [0u8; RAW_CAP];
+                let through_full = unwrap_frame(bytes, &mut full).and_then(controller_frame);
+                prop_assert_eq!(std::format!("{:?}", decode_to_controller(bytes)), std::format!("{:?}", through_full));
             }
         }
 
