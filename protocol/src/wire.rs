@@ -417,6 +417,11 @@ fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u
     let too_small = FrameError::BufferTooSmall { needed: wire_max(T::POSTCARD_MAX_SIZE) };
     let body = out.get_mut(1..).ok_or(too_small)?;
     let body_len = postcard::to_slice(&(PROTOCOL_VERSION, kind as u8, frame), body).map_err(|_| too_small)?.len();
+    seal_frame(out, body_len, too_small)
+}
+
+/// CRC and COBS around the `body_len` bytes serialised at `out[1..]`; `too_small` is the error of a short `out`.
+fn seal_frame(out: &mut [u8], body_len: usize, too_small: FrameError) -> Result<usize, FrameError> {
     let raw_len = body_len + CRC_LEN;
     let needed = raw_len + 2;
     if out.len() < needed {
@@ -431,7 +436,8 @@ fn encode_frame<T: Serialize + MaxSize>(kind: FrameKind, frame: &T, out: &mut [u
 }
 
 /// COBS-decodes and CRC-checks `bytes` (one frame, terminator optional) into `raw`; returns the checked body.
-fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8; RAW_CAP]) -> Result<&'r [u8], FrameError> {
+/// `raw` holds `RAW_CAP` bytes, or fewer for a frame known to decode into them (see [`decode_to_controller`]).
+fn unwrap_frame<'r>(bytes: &[u8], raw: &'r mut [u8]) -> Result<&'r [u8], FrameError> {
     let bytes = match bytes.split_last() {
         Some((0, rest)) => rest,
         _ => bytes,
@@ -481,6 +487,70 @@ fn parse_payload<T: DeserializeOwned>(payload: &[u8]) -> Result<T, FrameError> {
     }
 }
 
+/// A sensor frame's payload, read by hand with postcard's rules (a test holds the two together on any bytes):
+/// postcard's deserialiser cost 160 instructions per frame on the M4, and one arrives every period in PIL.
+fn parse_sensor(payload: &[u8]) -> Result<SensorFrame, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    let seq = r.varint_u32()?;
+    let time_us = r.varint_u64()?;
+    let probes_m = [r.f32()?, r.f32()?, r.f32()?, r.f32()?];
+    let frame = SensorFrame {
+        seq,
+        time_us,
+        probes_m,
+        coil_current_a: r.f32()?,
+        speed_rad_s: r.f32()?,
+        keyphasor_phase_rad: r.f32()?,
+    };
+    if r.bytes.is_empty() {
+        Ok(frame)
+    } else {
+        Err(FrameError::Trailing)
+    }
+}
+
+/// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
+struct PayloadReader<'a> {
+    bytes: &'a [u8],
+}
+
+impl PayloadReader<'_> {
+    fn byte(&mut self) -> Result<u8, FrameError> {
+        let (&b, rest) = self.bytes.split_first().ok_or(FrameError::Payload)?;
+        self.bytes = rest;
+        Ok(b)
+    }
+
+    /// LEB128 of at most `max_bytes` bytes, the last of which may carry at most `last_max` (postcard's
+    /// `try_take_varint_u32` / `_u64`).
+    fn varint(&mut self, max_bytes: u32, last_max: u8) -> Result<u64, FrameError> {
+        let mut out = 0u64;
+        for i in 0..max_bytes {
+            let b = self.byte()?;
+            out |= u64::from(b & 0x7F) << (7 * i);
+            if b & 0x80 == 0 {
+                return if i == max_bytes - 1 && b > last_max { Err(FrameError::Payload) } else { Ok(out) };
+            }
+        }
+        Err(FrameError::Payload)
+    }
+
+    fn varint_u32(&mut self) -> Result<u32, FrameError> {
+        // at most 5 bytes, the last with 32 - 28 = 4 bits: the value fits
+        self.varint(5, 0x0F).map(|v| v as u32)
+    }
+
+    fn varint_u64(&mut self) -> Result<u64, FrameError> {
+        self.varint(10, 0x01)
+    }
+
+    fn f32(&mut self) -> Result<f32, FrameError> {
+        let (word, rest) = self.bytes.split_first_chunk::<4>().ok_or(FrameError::Payload)?;
+        self.bytes = rest;
+        Ok(f32::from_le_bytes(*word))
+    }
+}
+
 fn decode_frame<T: DeserializeOwned>(want: FrameKind, bytes: &[u8]) -> Result<T, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
@@ -496,8 +566,61 @@ pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, Frame
 }
 
 /// Encodes an actuator frame into `out` (at least [`ACTUATOR_FRAME_MAX`] bytes); returns the bytes written.
+///
+/// The payload is written by hand, byte for byte postcard's (a test holds the two together): postcard's
+/// serialiser copied each varint through a `memcpy` call, and the frame goes out every period on the PIL board
+/// and every tenth on the link. A shorter `out` takes postcard's own path, so its errors are postcard's.
 pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::Actuator, frame, out)
+    if out.len() < ACTUATOR_FRAME_MAX {
+        return encode_frame(FrameKind::Actuator, frame, out);
+    }
+    let mut w = PayloadWriter { buf: out, at: 1 };
+    w.byte(PROTOCOL_VERSION);
+    w.byte(FrameKind::Actuator as u8);
+    w.varint(frame.seq);
+    w.varint(frame.sensor_seq);
+    w.f32(frame.current_cmd_a);
+    // unit variants go out as their index, which is the discriminant of these enums (the test checks every one)
+    w.varint(u32::from(frame.law as u8));
+    w.varint(u32::from(frame.mode as u8));
+    w.varint(u32::from(frame.faults.0));
+    let d = &frame.diag;
+    for v in [d.rho_m2, d.s, d.q, d.demand_pa_s] {
+        w.f32(v);
+    }
+    let body_len = w.at - 1;
+    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: ACTUATOR_FRAME_MAX })
+}
+
+/// Postcard's encoding of the plain fields, written at `at` into a buffer known to hold the whole frame.
+struct PayloadWriter<'a> {
+    buf: &'a mut [u8],
+    at: usize,
+}
+
+impl PayloadWriter<'_> {
+    fn byte(&mut self, b: u8) {
+        if let Some(slot) = self.buf.get_mut(self.at) {
+            *slot = b;
+        }
+        self.at += 1;
+    }
+
+    /// LEB128, as postcard writes every unsigned integer wider than a byte.
+    fn varint(&mut self, mut v: u32) {
+        while v >= 0x80 {
+            self.byte(v as u8 | 0x80);
+            v >>= 7;
+        }
+        self.byte(v as u8);
+    }
+
+    fn f32(&mut self, v: f32) {
+        if let Some(slot) = self.buf.get_mut(self.at..self.at + 4) {
+            slot.copy_from_slice(&v.to_le_bytes());
+        }
+        self.at += 4;
+    }
 }
 
 /// Encodes a config frame into `out` (at least [`CONFIG_FRAME_MAX`] bytes); returns the bytes written.
@@ -542,7 +665,12 @@ pub fn decode_design_reply(bytes: &[u8]) -> Result<DesignReply, FrameError> {
 
 /// Decodes one sensor frame (COBS bytes, terminator optional).
 pub fn decode_sensor(bytes: &[u8]) -> Result<SensorFrame, FrameError> {
-    decode_frame(FrameKind::Sensor, bytes)
+    let mut raw = [0u8; RAW_CAP];
+    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    if kind != FrameKind::Sensor {
+        return Err(FrameError::Kind { found: kind as u8 });
+    }
+    parse_sensor(payload)
 }
 
 /// Decodes one actuator frame.
@@ -573,7 +701,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
     Ok(match kind {
-        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Actuator => Frame::Actuator(parse_payload(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
@@ -587,10 +715,26 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
 /// controller sends (actuator frames, design and status replies) are refused as [`FrameError::Kind`] without parsing their payload, so the
 /// controller's image holds no parser it never needs.
 pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
+    // A frame no longer than the longest sensor frame (every period's) decodes into a buffer of that frame's raw
+    // size: at most one decoded byte per wire byte after the first, so it fits, and the period clears that many bytes
+    // rather than `RAW_CAP`. Any kind may take this path; the result is the same as through `RAW_CAP` bytes.
+    if bytes.len() <= SHORT_WIRE {
+        let mut raw = [0u8; SHORT_RAW];
+        return controller_frame(unwrap_frame(bytes, &mut raw)?);
+    }
     let mut raw = [0u8; RAW_CAP];
-    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
+    controller_frame(unwrap_frame(bytes, &mut raw)?)
+}
+
+const SHORT_RAW: usize = raw_max(SensorFrame::POSTCARD_MAX_SIZE);
+const SHORT_WIRE: usize = SHORT_RAW + 1;
+const _: () = assert!(SHORT_RAW <= RAW_CAP && SHORT_WIRE == crate::cobs::max_encoding_length(SHORT_RAW));
+
+/// The frame of a checked body, of the kinds a controller receives.
+fn controller_frame(body: &[u8]) -> Result<Frame, FrameError> {
+    let (kind, payload) = split_header(body)?;
     Ok(match kind {
-        FrameKind::Sensor => Frame::Sensor(parse_payload(payload)?),
+        FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
         FrameKind::Status => Frame::Status(parse_payload(payload)?),
@@ -727,6 +871,46 @@ mod tests {
         assert_ne!(a, key(postcard_schema::key::Key::for_path::<C>("p")));
     }
 
+    /// The hand-written actuator payload is postcard's, for every law, mode and any field values.
+    #[test]
+    fn the_actuator_encoder_writes_postcards_bytes() {
+        let modes = [Mode::Startup, Mode::Running, Mode::Fault, Mode::Recovering];
+        let mut k = 0u32;
+        for law in LawKind::ALL {
+            for mode in modes {
+                for (seq, faults) in [(0u32, 0u16), (127, 128), (128, 0x3fff), (0x4000, 0xffff), (u32::MAX, 1)] {
+                    k = k.wrapping_mul(2_654_435_761).wrapping_add(seq ^ 0x9e37);
+                    let f = ActuatorFrame {
+                        seq,
+                        sensor_seq: k,
+                        current_cmd_a: f32::from_bits(k.rotate_left(7)),
+                        law,
+                        mode,
+                        faults: Faults(faults),
+                        diag: Diagnostics {
+                            rho_m2: f32::from_bits(k),
+                            s: -0.0,
+                            q: f32::NAN,
+                            demand_pa_s: f32::from_bits(k ^ 0x8000_0000),
+                        },
+                    };
+                    let (mut a, mut b) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+                    let n = encode_actuator(&f, &mut a).unwrap();
+                    let m = encode_frame(FrameKind::Actuator, &f, &mut b).unwrap();
+                    assert_eq!(a[..n], b[..m], "{f:?}");
+                    for short in [0, 1, ACTUATOR_FRAME_MAX - 1] {
+                        let mut c = [0u8; FRAME_MAX];
+                        let mut d = [0u8; FRAME_MAX];
+                        assert_eq!(
+                            encode_actuator(&f, &mut c[..short]),
+                            encode_frame(FrameKind::Actuator, &f, &mut d[..short])
+                        );
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn sizes_come_from_max_size() {
         assert_eq!(SensorFrame::POSTCARD_MAX_SIZE, 5 + 10 + 16 + 12);
@@ -829,6 +1013,47 @@ mod tests {
         assert_eq!(out[3], Ok(Frame::Config(config())));
     }
 
+    /// The fields of a parsed sensor frame as bits (NaN payloads compare too).
+    fn sensor_bits(r: Result<SensorFrame, FrameError>) -> Result<(u32, u64, [u32; 7]), FrameError> {
+        r.map(|f| {
+            let [a, b, c, d] = f.probes_m;
+            let v = [a, b, c, d, f.coil_current_a, f.speed_rad_s, f.keyphasor_phase_rad];
+            (f.seq, f.time_us, v.map(f32::to_bits))
+        })
+    }
+
+    #[test]
+    fn the_sensor_parser_is_postcards_on_the_edge_cases() {
+        let mut good = [0u8; 64];
+        for (seq, t) in [(0u32, 0u64), (u32::MAX, u64::MAX), (0x7f, 0x80), (0x1000_0000, 1 << 63)] {
+            let f = SensorFrame { seq, time_us: t, ..sensor() };
+            let n = postcard::to_slice(&f, &mut good).unwrap().len();
+            for len in 0..=n + 1 {
+                let p = &good[..len];
+                assert_eq!(sensor_bits(parse_sensor(p)), sensor_bits(parse_payload(p)), "{seq} {t} {len}");
+            }
+        }
+        // over-long and overflowing varints
+        for bad in [&[0xff, 0xff, 0xff, 0xff, 0x10][..], &[0xff, 0xff, 0xff, 0xff, 0x0f], &[0x80; 6], &[0x80, 0x00]] {
+            let mut p = std::vec::Vec::from(bad);
+            p.extend_from_slice(&[0x05; 40]);
+            assert_eq!(sensor_bits(parse_sensor(&p)), sensor_bits(parse_payload(&p)), "{bad:?}");
+            let mut q = std::vec![0x01];
+            q.extend_from_slice(bad);
+            q.extend_from_slice(&[0x05; 40]);
+            assert_eq!(sensor_bits(parse_sensor(&q)), sensor_bits(parse_payload(&q)), "time {bad:?}");
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn the_sensor_parser_is_postcards_on_any_bytes(
+            v in proptest::collection::vec(prop_oneof![Just(0u8), Just(0x80u8), Just(0xffu8), any::<u8>()], 0..48)
+        ) {
+            prop_assert_eq!(sensor_bits(parse_sensor(&v)), sensor_bits(parse_payload(&v)));
+        }
+    }
+
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(4000))]
 
@@ -841,6 +1066,24 @@ mod tests {
             let mut rx = FrameReceiver::new();
             for b in bytes {
                 let _ = rx.push(b);
+            }
+        }
+
+        #[test]
+        fn short_frames_decode_as_through_the_full_buffer(seq in any::<u32>(), t in any::<u64>(),
+                                                          p in any::<[f32; 4]>(), pos in 0usize..64,
+                                                          mask in any::<u8>(), cut in 0usize..3,
+                                                          junk in proptest::collection::vec(any::<u8>(), 0..60)) {
+            let s = SensorFrame { seq, time_us: t, probes_m: p, ..sensor() };
+            let mut buf = [0u8; SENSOR_FRAME_MAX];
+            let n = encode_sensor(&s, &mut buf).unwrap();
+            if let Some(b) = buf.get_mut(pos % n) {
+                *b ^= mask;
+            }
+            for bytes in [&buf[..n - cut.min(n)], &junk[..]] {
+                let mut full = [0u8; RAW_CAP];
+                let through_full = unwrap_frame(bytes, &mut full).and_then(controller_frame);
+                prop_assert_eq!(std::format!("{:?}", decode_to_controller(bytes)), std::format!("{:?}", through_full));
             }
         }
 
