@@ -511,12 +511,16 @@ impl<const N: usize> ReducedModel<N> {
         let n = self.states;
         let mut x_pred = SVector::<f32, N>::zeros();
         if n + 2 <= N {
-            // `b_d` is in `a_plant`'s columns n, n+1 (see `checked`); the padding of `x` is zero
-            let mut xf = st.x;
-            if let Some([fx, fy]) = xf.as_mut_slice().get_mut(n..n + 2) {
+            // `b_d` is in `a_plant`'s columns n, n+1 (see `checked`). The force goes into the state's zero padding
+            // for the product and out again: no copy of the state per period.
+            let xs = st.x.as_mut_slice();
+            if let Some([fx, fy]) = xs.get_mut(n..n + 2) {
                 (*fx, *fy) = (force_n[0], force_n[1]);
             }
-            gemv_add(&self.a_plant, xf.as_slice().get(..n + 2).unwrap_or_default(), n, x_pred.as_mut_slice());
+            gemv_add(&self.a_plant, xs.get(..n + 2).unwrap_or_default(), n, x_pred.as_mut_slice());
+            if let Some(pad) = xs.get_mut(n..n + 2) {
+                pad.fill(0.0);
+            }
         } else {
             gemv_add(&self.a_plant, st.x.as_slice().get(..n).unwrap_or_default(), n, x_pred.as_mut_slice());
             gemv_add(&self.b_d, &force_n, n, x_pred.as_mut_slice());
