@@ -227,10 +227,13 @@ struct Factorised {
     s: Vec<f64>,
 }
 
-/// Scratch of the local Newton iteration (sized once).
+/// Scratch of the local Newton iteration (sized once): the heap storage behind [`Work`] for any number of local
+/// DOFs.
 #[derive(Debug, Clone)]
 struct LocalScratch {
     b: Vec<f64>,
+    u0: Vec<f64>,
+    v0: Vec<f64>,
     x: Vec<f64>,
     x_prev: Vec<f64>,
     v: Vec<f64>,
@@ -245,6 +248,8 @@ impl LocalScratch {
         let z = vec![0.0; nl];
         LocalScratch {
             b: z.clone(),
+            u0: z.clone(),
+            v0: z.clone(),
             x: z.clone(),
             x_prev: z.clone(),
             v: z.clone(),
@@ -252,6 +257,98 @@ impl LocalScratch {
             jf: vec![0.0; nl * nl],
             r: z,
             jn: vec![0.0; nl * nl],
+        }
+    }
+
+    fn work<'a>(&'a mut self, s: &'a [f64]) -> Work<'a> {
+        Work {
+            b: &self.b,
+            s,
+            u0: &self.u0,
+            v0: &self.v0,
+            x: &mut self.x,
+            x_prev: &mut self.x_prev,
+            v: &mut self.v,
+            f: &mut self.f,
+            r: &mut self.r,
+            jf: &mut self.jf,
+            jn: &mut self.jn,
+        }
+    }
+}
+
+/// The local Newton iteration's inputs and working storage, borrowed: vectors of the `nl` local DOFs, matrices
+/// row-major `nl x nl`. `b` is the linear prediction, `s` the influence block, `u0`, `v0` the local state at the
+/// start of the step. Borrowed from fixed-size arrays ([`FixedWork`]) for the common sizes, the lengths are
+/// constants once the iteration is inlined, so its short loops unroll and lose their index checks; borrowed from
+/// [`LocalScratch`] for any other size. Either way it is the same code, so the same operations in the same order.
+struct Work<'a> {
+    b: &'a [f64],
+    s: &'a [f64],
+    u0: &'a [f64],
+    v0: &'a [f64],
+    x: &'a mut [f64],
+    x_prev: &'a mut [f64],
+    v: &'a mut [f64],
+    f: &'a mut [f64],
+    r: &'a mut [f64],
+    jf: &'a mut [f64],
+    jn: &'a mut [f64],
+}
+
+/// Stack storage of [`Work`] for `N` local DOFs.
+struct FixedWork<const N: usize> {
+    b: [f64; N],
+    s: [[f64; N]; N],
+    u0: [f64; N],
+    v0: [f64; N],
+    x: [f64; N],
+    x_prev: [f64; N],
+    v: [f64; N],
+    f: [f64; N],
+    r: [f64; N],
+    jf: [[f64; N]; N],
+    jn: [[f64; N]; N],
+}
+
+impl<const N: usize> FixedWork<N> {
+    /// Storage holding the step's inputs, copied from the heap scratch (`b`, `u0`, `v0`) and the factorisation (`s`).
+    #[inline(always)]
+    fn new(sc: &LocalScratch, s: &[f64]) -> Self {
+        let mut w = FixedWork {
+            b: [0.0; N],
+            s: [[0.0; N]; N],
+            u0: [0.0; N],
+            v0: [0.0; N],
+            x: [0.0; N],
+            x_prev: [0.0; N],
+            v: [0.0; N],
+            f: [0.0; N],
+            r: [0.0; N],
+            jf: [[0.0; N]; N],
+            jn: [[0.0; N]; N],
+        };
+        w.b.copy_from_slice(&sc.b);
+        w.u0.copy_from_slice(&sc.u0);
+        w.v0.copy_from_slice(&sc.v0);
+        w.s.as_flattened_mut().copy_from_slice(s);
+        w
+    }
+
+    #[inline(always)]
+    fn work(&mut self) -> Work<'_> {
+        Work {
+            b: &self.b,
+            s: self.s.as_flattened(),
+            u0: &self.u0,
+            v0: &self.v0,
+            x: &mut self.x,
+            x_prev: &mut self.x_prev,
+            v: &mut self.v,
+            f: &mut self.f,
+            r: &mut self.r,
+            jf: self.jf.as_flattened_mut(),
+            jn: self.jn.as_flattened_mut(),
         }
     }
 }
@@ -376,6 +473,9 @@ pub struct Plant {
     found_loc: Vec<[usize; 2]>,
     /// Local indices `[x, y]` of the damper journal (when the damper is on).
     damper_loc: Option<[usize; 2]>,
+    /// Where the local force Jacobian can be nonzero (`(row, column)`, ascending, no repeats): the foundations'
+    /// diagonals and the damper's 2x2 block.
+    jf_pattern: Vec<(usize, usize)>,
     disc_dofs: [usize; 2],
     damper_dofs: [usize; 2],
     unb_dofs: [usize; 2],
@@ -468,6 +568,12 @@ impl Plant {
             _ => None,
         };
         let nl = loc.len();
+        let mut jf_pattern: Vec<(usize, usize)> = found_loc.iter().flat_map(|&[ix, iy]| [(ix, ix), (iy, iy)]).collect();
+        if let Some([jx, jy]) = damper_loc {
+            jf_pattern.extend([(jx, jx), (jx, jy), (jy, jx), (jy, jy)]);
+        }
+        jf_pattern.sort_unstable();
+        jf_pattern.dedup();
         let m_lu = BandLu::factor(&model.m)?;
         let unb_dofs = xy_dofs(forces.unbalance.node);
         let mut plant = Plant {
@@ -475,6 +581,7 @@ impl Plant {
             loc,
             found_loc,
             damper_loc,
+            jf_pattern,
             disc_dofs: xy_dofs(disc_node),
             damper_dofs,
             unb_dofs,
@@ -505,37 +612,46 @@ impl Plant {
 
     /// Local nonlinear forces `f` at local displacements `x` with local velocities `v`, and `jf = df/dx` given
     /// `dv/dx = dvdx` (quasi-Newton: the damper's position derivative is omitted, see the module doc).
+    /// `x`, `v`, `f` are `nl` long, `jf` is row-major `nl x nl`.
     #[inline(always)]
-    fn local_forces(&self, mu_pa_s: f64, dvdx: f64, sc: &mut LocalScratch) -> Result<(), SfdError> {
-        let nl = self.loc.len();
-        sc.f.iter_mut().for_each(|q| *q = 0.0);
-        sc.jf.iter_mut().for_each(|q| *q = 0.0);
+    fn local_forces(
+        &self,
+        mu_pa_s: f64,
+        dvdx: f64,
+        x: &[f64],
+        v: &[f64],
+        f_out: &mut [f64],
+        jf: &mut [f64],
+    ) -> Result<(), SfdError> {
+        let nl = x.len();
+        f_out.iter_mut().for_each(|q| *q = 0.0);
+        jf.iter_mut().for_each(|q| *q = 0.0);
         for (fi, [ix, iy]) in self.forces.foundations.iter().zip(&self.found_loc) {
-            let xy = [sc.x[*ix], sc.x[*iy]];
+            let xy = [x[*ix], x[*iy]];
             let f = fi.force_n(xy);
             let k = fi.stiffness_n_m(xy);
-            sc.f[*ix] += f[0];
-            sc.f[*iy] += f[1];
-            sc.jf[ix * nl + ix] += k[0];
-            sc.jf[iy * nl + iy] += k[1];
+            f_out[*ix] += f[0];
+            f_out[*iy] += f[1];
+            jf[ix * nl + ix] += k[0];
+            jf[iy * nl + iy] += k[1];
         }
         if let (Some([jx, jy]), Some(d)) = (self.damper_loc, &self.forces.damper) {
             let (f, jv) = match self.opts.damper {
                 DamperMode::Linearised => {
                     let c0 = d.geometry.centred_damping_ns_m(mu_pa_s);
-                    ([-c0 * sc.v[jx], -c0 * sc.v[jy]], [[-c0, 0.0], [0.0, -c0]])
+                    ([-c0 * v[jx], -c0 * v[jy]], [[-c0, 0.0], [0.0, -c0]])
                 }
                 _ => {
-                    let ev = d.eval(mu_pa_s, [sc.x[jx], sc.x[jy]], [sc.v[jx], sc.v[jy]])?;
+                    let ev = d.eval(mu_pa_s, [x[jx], x[jy]], [v[jx], v[jy]])?;
                     (ev.force_n, ev.dforce_dvel_ns_m)
                 }
             };
-            sc.f[jx] += f[0];
-            sc.f[jy] += f[1];
+            f_out[jx] += f[0];
+            f_out[jy] += f[1];
             let idx = [jx, jy];
             for (r, row) in jv.iter().enumerate() {
                 for (c, &val) in row.iter().enumerate() {
-                    sc.jf[idx[r] * nl + idx[c]] += dvdx * val;
+                    jf[idx[r] * nl + idx[c]] += dvdx * val;
                 }
             }
         }
@@ -637,6 +753,9 @@ impl Plant {
         for ((b, &g), z) in sc.b.iter_mut().zip(&self.loc).zip(fc.zt.chunks_exact(self.n)) {
             *b = self.u[g] + dot::<FMA>(z, &self.rhs);
         }
+        for ((u0, v0), &g) in sc.u0.iter_mut().zip(sc.v0.iter_mut()).zip(&self.loc) {
+            (*u0, *v0) = (self.u[g], self.v[g]);
+        }
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
             self.f_loc_prev.copy_from_slice(&self.f_loc);
@@ -670,36 +789,62 @@ impl Plant {
     }
 
     /// Newton on the local DOFs; returns the iteration count, leaves the converged forces in `sc.f`. Inlined into
-    /// the step so that it is compiled for the step's instruction set.
+    /// the step so that it is compiled for the step's instruction set. One or two foundations with the damper (2, 4,
+    /// 6, 8 local DOFs) run on stack arrays of their size, every other size on the heap scratch.
     #[inline(always)]
     fn solve_local(&self, fc: &Factorised, sc: &mut LocalScratch, t1: f64, mu: f64) -> Result<usize, PlantError> {
-        let nl = self.loc.len();
-        if nl == 0 {
-            return Ok(0);
+        match self.loc.len() {
+            0 => Ok(0),
+            2 => self.solve_local_fixed::<2>(fc, sc, t1, mu),
+            4 => self.solve_local_fixed::<4>(fc, sc, t1, mu),
+            6 => self.solve_local_fixed::<6>(fc, sc, t1, mu),
+            8 => self.solve_local_fixed::<8>(fc, sc, t1, mu),
+            _ => self.newton(fc.a1, sc.work(&fc.s), t1, mu),
         }
-        for (k, &g) in self.loc.iter().enumerate() {
+    }
+
+    #[inline(always)]
+    fn solve_local_fixed<const N: usize>(
+        &self,
+        fc: &Factorised,
+        sc: &mut LocalScratch,
+        t1: f64,
+        mu: f64,
+    ) -> Result<usize, PlantError> {
+        let mut w = FixedWork::<N>::new(sc, &fc.s);
+        let res = self.newton(fc.a1, w.work(), t1, mu);
+        sc.f.copy_from_slice(&w.f);
+        res
+    }
+
+    /// The iteration itself, on `w` (`nl = w.x.len()`, at least 1); leaves the converged forces in `w.f`.
+    #[inline(always)]
+    fn newton(&self, a1: f64, w: Work<'_>, t1: f64, mu: f64) -> Result<usize, PlantError> {
+        let Work { b, s, u0, v0, x, x_prev, v, f, r, jf, jn } = w;
+        let nl = x.len();
+        for k in 0..nl {
             // Start from the linear prediction plus the forces extrapolated from the last two steps (the orbit turns
             // by ~0.01 rad per step, so the extrapolation error is ~1e-4 of the force, against ~1e-2 for holding
             // the last force); backtrack toward the last state.
-            let srow = &fc.s[k * nl..(k + 1) * nl];
+            let srow = &s[k * nl..(k + 1) * nl];
             let pred: f64 =
                 srow.iter().zip(self.f_loc.iter().zip(&self.f_loc_prev)).map(|(s, (f, fp))| s * (2.0 * f - fp)).sum();
-            sc.x[k] = sc.b[k] + pred;
-            sc.x_prev[k] = self.u[g];
+            x[k] = b[k] + pred;
+            x_prev[k] = u0[k];
         }
         let mut residual = f64::INFINITY;
         let mut backtracks = 0;
         for it in 0..self.opts.max_newton_iterations {
-            for (k, &g) in self.loc.iter().enumerate() {
-                sc.v[k] = fc.a1 * (sc.x[k] - self.u[g]) - self.v[g];
+            for k in 0..nl {
+                v[k] = a1 * (x[k] - u0[k]) - v0[k];
             }
-            match self.local_forces(mu, fc.a1, sc) {
+            match self.local_forces(mu, a1, x, v, f, jf) {
                 Ok(()) => {}
                 Err(SfdError::Eccentricity { .. }) if backtracks < 60 => {
                     // Out of the clearance: step back halfway toward the last feasible iterate.
                     backtracks += 1;
                     for k in 0..nl {
-                        sc.x[k] = 0.5 * (sc.x[k] + sc.x_prev[k]);
+                        x[k] = 0.5 * (x[k] + x_prev[k]);
                     }
                     continue;
                 }
@@ -708,36 +853,35 @@ impl Plant {
             let mut scale: f64 = 1e-12;
             residual = 0.0;
             for k in 0..nl {
-                let sf: f64 = (0..nl).map(|j| fc.s[k * nl + j] * sc.f[j]).sum();
-                sc.r[k] = sc.x[k] - sc.b[k] - sf;
-                residual = residual.max(sc.r[k].abs());
-                scale = scale.max(sc.x[k].abs());
+                let sf: f64 = (0..nl).map(|j| s[k * nl + j] * f[j]).sum();
+                r[k] = x[k] - b[k] - sf;
+                residual = residual.max(r[k].abs());
+                scale = scale.max(x[k].abs());
             }
             if residual <= self.opts.newton_rtol * scale {
                 return Ok(it + 1);
             }
-            // Newton matrix I - S Jf; Jf is sparse (foundation diagonal, damper 2x2 block).
-            sc.jn.fill(0.0);
-            for r in 0..nl {
-                sc.jn[r * nl + r] = 1.0;
-                sc.r[r] = -sc.r[r];
+            // Newton matrix I - S Jf, over the nonzeros of Jf only (foundation diagonal, damper 2x2 block), in the
+            // order of a dense pass (rows of Jf, then columns).
+            jn.fill(0.0);
+            for q in 0..nl {
+                jn[q * nl + q] = 1.0;
+                r[q] = -r[q];
             }
-            for j in 0..nl {
-                for c in 0..nl {
-                    let jfc = sc.jf[j * nl + c];
-                    if jfc != 0.0 {
-                        for r in 0..nl {
-                            sc.jn[r * nl + c] -= fc.s[r * nl + j] * jfc;
-                        }
+            for &(j, c) in &self.jf_pattern {
+                let jfc = jf[j * nl + c];
+                if jfc != 0.0 {
+                    for q in 0..nl {
+                        jn[q * nl + c] -= s[q * nl + j] * jfc;
                     }
                 }
             }
-            if !small_solve(&mut sc.jn, &mut sc.r) {
+            if !small_solve(jn, r) {
                 break;
             }
-            for k in 0..nl {
-                sc.x_prev[k] = sc.x[k];
-                sc.x[k] += sc.r[k];
+            x_prev.copy_from_slice(x);
+            for (xk, rk) in x.iter_mut().zip(r.iter()) {
+                *xk += rk;
             }
         }
         Err(PlantError::NoConvergence { t_s: t1, iterations: self.opts.max_newton_iterations, residual_m: residual })
@@ -771,7 +915,7 @@ impl Plant {
             sc.x[k] = self.u[g];
             sc.v[k] = self.v[g];
         }
-        let res = self.local_forces(viscosity_pa_s, 0.0, &mut sc);
+        let res = self.local_forces(viscosity_pa_s, 0.0, &sc.x, &sc.v, &mut sc.f, &mut sc.jf);
         if res.is_ok() {
             self.f_loc.copy_from_slice(&sc.f);
             self.f_loc_prev.copy_from_slice(&sc.f);
@@ -972,5 +1116,37 @@ pub fn plant_failure_hint(spec: &RotorSpec, e: &PlantError) -> String {
             )
         }
         PlantError::Spec(_) | PlantError::Input { .. } => String::from("see the field named above"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The local Newton iteration on stack arrays (the common sizes) and on the heap scratch (every other size) is
+    /// one piece of code on two kinds of storage: from the same inputs both must give the same forces, bit for bit,
+    /// after the same number of iterations.
+    #[test]
+    fn newton_on_stack_arrays_equals_newton_on_the_heap() {
+        let mu = 0.061;
+        let mut p = Plant::new(&RotorSpec::default(), SpeedProfile::constant_rpm(1000.0).unwrap()).unwrap();
+        p.start_from_linear_steady_state(mu).unwrap();
+        for _ in 0..50 {
+            p.advance(1e-4, mu).unwrap();
+        }
+        assert_eq!(p.loc.len(), 6, "two foundations and the damper");
+        let fc = p.fact.as_deref().unwrap();
+        // The scratch still holds the last step's prediction and start state; a doubled viscosity makes the
+        // iteration work for its answer.
+        let mut stack = (**p.scratch.as_ref().unwrap()).clone();
+        let mut heap = stack.clone();
+        let t1 = p.t_s;
+        let n_stack = p.solve_local_fixed::<6>(fc, &mut stack, t1, 2.0 * mu).unwrap();
+        let n_heap = p.newton(fc.a1, heap.work(&fc.s), t1, 2.0 * mu).unwrap();
+        assert!(n_stack >= 2, "{n_stack} iterations");
+        assert_eq!(n_stack, n_heap);
+        let bits = |v: &[f64]| v.iter().map(|q| q.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&stack.f), bits(&heap.f));
+        assert!(stack.f.iter().any(|&q| q != 0.0));
     }
 }
