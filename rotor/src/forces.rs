@@ -6,7 +6,7 @@
 //! [`crate::sfd`] on the journal.
 
 use crate::fe::{dof, Dof};
-use crate::sfd::{pi_film_eval, PiFilmEval, SfdError, SfdGeometry};
+use crate::sfd::{pi_film_eval, pi_film_position_jacobian, PiFilmEval, SfdError, SfdGeometry};
 use crate::spec::{RotorSpec, SpecError};
 
 /// Cubic (hardening, restoring) foundation spring in parallel with a linear bearing.
@@ -62,6 +62,17 @@ impl Damper {
     /// Force and exact velocity Jacobian at journal position and velocity (fixed frame).
     pub fn eval(&self, mu_pa_s: f64, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<PiFilmEval, SfdError> {
         pi_film_eval(&self.geometry, mu_pa_s, pos_m, vel_m_s)
+    }
+
+    /// Position Jacobian `dF/dx` (N/m) at the state `ev` was evaluated at; `None` at the centre.
+    pub fn position_jacobian(
+        &self,
+        mu_pa_s: f64,
+        pos_m: [f64; 2],
+        vel_m_s: [f64; 2],
+        ev: &PiFilmEval,
+    ) -> Option<[[f64; 2]; 2]> {
+        pi_film_position_jacobian(&self.geometry, mu_pa_s, pos_m, vel_m_s, ev)
     }
 
     /// Eccentricity ratio `e / c` at a journal position.

@@ -151,6 +151,38 @@ pub fn pi_film_eval(
     vel_m_s: [f64; 2],
 ) -> Result<PiFilmEval, SfdError> {
     check_viscosity(mu_pa_s)?;
+    let FilmState { eps, cphi, sphi, v_r, v_t, ct1, st1, .. } = film_state(geom, pos_m, vel_m_s)?;
+    let ii = film_integrals_cs(eps, ct1, st1);
+    let k = mu_pa_s * geom.k_per_viscosity_m();
+    let f_r = -k * (v_r * ii.i02 + v_t * ii.i11);
+    let f_t = -k * (v_r * ii.i11 + v_t * ii.i20);
+    // Rotate [r, t] -> [x, y]: F_x = F_r cos - F_t sin, F_y = F_r sin + F_t cos.
+    let force_n = [f_r * cphi - f_t * sphi, f_r * sphi + f_t * cphi];
+    // R diag-form R^T for the symmetric [[I02, I11], [I11, I20]].
+    let (c2, s2, cs) = (cphi * cphi, sphi * sphi, cphi * sphi);
+    let jxx = ii.i02 * c2 - 2.0 * ii.i11 * cs + ii.i20 * s2;
+    let jyy = ii.i02 * s2 + 2.0 * ii.i11 * cs + ii.i20 * c2;
+    let jxy = (ii.i02 - ii.i20) * cs + ii.i11 * (c2 - s2);
+    Ok(PiFilmEval { force_n, dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]], eps })
+}
+
+/// The journal state in the film's terms.
+struct FilmState {
+    /// Eccentricity `e` (m) and its ratio `e / c`.
+    e: f64,
+    eps: f64,
+    /// Direction of the displacement `e_r = (cos phi, sin phi)`.
+    cphi: f64,
+    sphi: f64,
+    /// Velocity along and across the displacement.
+    v_r: f64,
+    v_t: f64,
+    /// `cos theta_1`, `sin theta_1`: where the film region starts.
+    ct1: f64,
+    st1: f64,
+}
+
+fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<FilmState, SfdError> {
     let e = pos_m[0].hypot(pos_m[1]);
     let eps = e / geom.clearance_m;
     if eps.is_nan() || eps >= 1.0 {
@@ -166,18 +198,43 @@ pub fn pi_film_eval(
     let vmag = v_r.hypot(v_t);
     // theta_1 = theta_0 + pi/2, theta_0 = atan2(v_t, v_r); at rest the film region is immaterial.
     let (ct1, st1) = if vmag > 0.0 { (-v_t / vmag, v_r / vmag) } else { (0.0, 1.0) };
-    let ii = film_integrals_cs(eps, ct1, st1);
-    let k = mu_pa_s * geom.k_per_viscosity_m();
-    let f_r = -k * (v_r * ii.i02 + v_t * ii.i11);
-    let f_t = -k * (v_r * ii.i11 + v_t * ii.i20);
-    // Rotate [r, t] -> [x, y]: F_x = F_r cos - F_t sin, F_y = F_r sin + F_t cos.
-    let force_n = [f_r * cphi - f_t * sphi, f_r * sphi + f_t * cphi];
-    // R diag-form R^T for the symmetric [[I02, I11], [I11, I20]].
-    let (c2, s2, cs) = (cphi * cphi, sphi * sphi, cphi * sphi);
-    let jxx = ii.i02 * c2 - 2.0 * ii.i11 * cs + ii.i20 * s2;
-    let jyy = ii.i02 * s2 + 2.0 * ii.i11 * cs + ii.i20 * c2;
-    let jxy = (ii.i02 - ii.i20) * cs + ii.i11 * (c2 - s2);
-    Ok(PiFilmEval { force_n, dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]], eps })
+    Ok(FilmState { e, eps, cphi, sphi, v_r, v_t, ct1, st1 })
+}
+
+/// Position Jacobian `dF/dx` (N/m, fixed frame, row = force component, column = position component) of the
+/// pi-film force at the state `ev` was evaluated at (`ev = pi_film_eval(geom, mu_pa_s, pos_m, vel_m_s)`); `None`
+/// at the centre, where the direction of the displacement is undefined.
+///
+/// Across the displacement it is exact and costs nothing more: the film is isotropic, so turning the whole state
+/// by an angle turns the force by it, and moving the journal round at a fixed velocity is that turn less the
+/// velocity's, `dF/dphi = Q F - (dF/dv) Q v` with `Q` the quarter turn. Along the displacement only `eps` moves
+/// in the film integrals (the film region follows the velocity's direction alone), and they are differentiated by a
+/// central difference of their closed form, a step of 1e-5 of the distance to the wall (one-sided next to the
+/// centre): ~1e-6 relative, plenty for a Newton iteration's matrix. (A forward difference is
+/// cheaper but, near the wall, the closed form's rounding, ~1e-12 relative, costs it ~1e-5.)
+pub fn pi_film_position_jacobian(
+    geom: &SfdGeometry,
+    mu_pa_s: f64,
+    pos_m: [f64; 2],
+    vel_m_s: [f64; 2],
+    ev: &PiFilmEval,
+) -> Option<[[f64; 2]; 2]> {
+    let FilmState { e, eps, cphi, sphi, v_r, v_t, ct1, st1 } = film_state(geom, pos_m, vel_m_s).ok()?;
+    if e <= 0.0 {
+        return None;
+    }
+    let h = 1e-5 * (1.0 - eps);
+    let (lo, hi) = ((eps - h).max(0.0), eps + h);
+    let (i0, i1) = (film_integrals_cs(lo, ct1, st1), film_integrals_cs(hi, ct1, st1));
+    let dk = -mu_pa_s * geom.k_per_viscosity_m() / ((hi - lo) * geom.clearance_m);
+    let dfr = dk * (v_r * (i1.i02 - i0.i02) + v_t * (i1.i11 - i0.i11));
+    let dft = dk * (v_r * (i1.i11 - i0.i11) + v_t * (i1.i20 - i0.i20));
+    let df_de = [dfr * cphi - dft * sphi, dfr * sphi + dft * cphi];
+    let (f, jv) = (ev.force_n, ev.dforce_dvel_ns_m);
+    let qv = [-vel_m_s[1], vel_m_s[0]];
+    let df_dphi = [-f[1] - (jv[0][0] * qv[0] + jv[0][1] * qv[1]), f[0] - (jv[1][0] * qv[0] + jv[1][1] * qv[1])];
+    let (er, et) = ([cphi, sphi], [-sphi / e, cphi / e]);
+    Some(core::array::from_fn(|row| core::array::from_fn(|col| df_de[row] * er[col] + df_dphi[row] * et[col])))
 }
 
 /// The pi-film damper force `[F_x, F_y]` (N) on the journal at position `[x, y]` (m), velocity `[vx, vy]` (m/s).
@@ -436,6 +493,33 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn position_jacobian_matches_finite_differences() {
+        let g = geom();
+        let mut rng = SplitMix(17);
+        for _ in 0..500 {
+            let (eps, pos, vel) = rng.state(&g, (0.02, 0.95), 0.1);
+            let ev = pi_film_eval(&g, 0.1, pos, vel).unwrap();
+            let j = pi_film_position_jacobian(&g, 0.1, pos, vel, &ev).unwrap();
+            let scale = j.iter().flatten().fold(0.0f64, |m, q| m.max(q.abs()));
+            // central differences, the step well inside the distance to the wall
+            let h = 1e-6 * (1.0 - eps) * g.clearance_m;
+            for col in 0..2 {
+                let (mut pp, mut pm) = (pos, pos);
+                pp[col] += h;
+                pm[col] -= h;
+                let fp = pi_film_force_n(&g, 0.1, pp, vel).unwrap();
+                let fm = pi_film_force_n(&g, 0.1, pm, vel).unwrap();
+                for row in 0..2 {
+                    let fd = (fp[row] - fm[row]) / (2.0 * h);
+                    assert!((fd - j[row][col]).abs() <= 1e-5 * scale, "{fd} vs {} (scale {scale})", j[row][col]);
+                }
+            }
+        }
+        let ev = pi_film_eval(&g, 0.1, [0.0, 0.0], [0.01, 0.0]).unwrap();
+        assert!(pi_film_position_jacobian(&g, 0.1, [0.0, 0.0], [0.01, 0.0], &ev).is_none());
     }
 
     #[test]
