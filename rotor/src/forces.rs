@@ -64,15 +64,10 @@ impl Damper {
         pi_film_eval(&self.geometry, mu_pa_s, pos_m, vel_m_s)
     }
 
-    /// Position Jacobian `dF/dx` (N/m) at the state `ev` was evaluated at; `None` at the centre.
-    pub fn position_jacobian(
-        &self,
-        mu_pa_s: f64,
-        pos_m: [f64; 2],
-        vel_m_s: [f64; 2],
-        ev: &PiFilmEval,
-    ) -> Option<[[f64; 2]; 2]> {
-        pi_film_position_jacobian(&self.geometry, mu_pa_s, pos_m, vel_m_s, ev)
+    /// Position Jacobian `dF/dx` (N/m) at the state `ev` was evaluated at (with velocity `vel_m_s`); `None` at the
+    /// centre.
+    pub fn position_jacobian(&self, mu_pa_s: f64, vel_m_s: [f64; 2], ev: &PiFilmEval) -> Option<[[f64; 2]; 2]> {
+        pi_film_position_jacobian(&self.geometry, mu_pa_s, vel_m_s, ev)
     }
 
     /// Eccentricity ratio `e / c` at a journal position.

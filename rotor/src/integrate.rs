@@ -668,7 +668,7 @@ impl Plant {
     fn add_damper_position_jacobian(&self, mu_pa_s: f64, x: &[f64], v: &[f64], ev: &PiFilmEval, jf: &mut [f64]) {
         let nl = x.len();
         if let (Some([jx, jy]), Some(d)) = (self.damper_loc, &self.forces.damper) {
-            if let Some(jp) = d.position_jacobian(mu_pa_s, [x[jx], x[jy]], [v[jx], v[jy]], ev) {
+            if let Some(jp) = d.position_jacobian(mu_pa_s, [v[jx], v[jy]], ev) {
                 let idx = [jx, jy];
                 for (r, row) in jp.iter().enumerate() {
                     for (c, &val) in row.iter().enumerate() {
@@ -894,9 +894,9 @@ impl Plant {
             }
             for &(j, c) in &self.jf_pattern {
                 let jfc = jf[j * nl + c];
-                if jfc != 0.0 {
-                    for q in 0..nl {
-                        jn[q * nl + c] -= s[q * nl + j] * jfc;
+                if jfc != 0.0 && j < nl && c < nl {
+                    for (jn_row, s_row) in jn.chunks_exact_mut(nl).zip(s.chunks_exact(nl)) {
+                        jn_row[c] -= s_row[j] * jfc;
                     }
                 }
             }

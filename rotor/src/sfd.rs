@@ -133,6 +133,8 @@ pub struct PiFilmEval {
     pub dforce_dvel_ns_m: [[f64; 2]; 2],
     /// Eccentricity ratio `e / c`.
     pub eps: f64,
+    /// The state in the film's terms, for [`pi_film_position_jacobian`].
+    state: FilmState,
 }
 
 fn check_viscosity(mu_pa_s: f64) -> Result<(), SfdError> {
@@ -151,7 +153,8 @@ pub fn pi_film_eval(
     vel_m_s: [f64; 2],
 ) -> Result<PiFilmEval, SfdError> {
     check_viscosity(mu_pa_s)?;
-    let FilmState { eps, cphi, sphi, v_r, v_t, ct1, st1, .. } = film_state(geom, pos_m, vel_m_s)?;
+    let state = film_state(geom, pos_m, vel_m_s)?;
+    let FilmState { eps, cphi, sphi, v_r, v_t, ct1, st1, .. } = state;
     let ii = film_integrals_cs(eps, ct1, st1);
     let k = mu_pa_s * geom.k_per_viscosity_m();
     let f_r = -k * (v_r * ii.i02 + v_t * ii.i11);
@@ -163,10 +166,11 @@ pub fn pi_film_eval(
     let jxx = ii.i02 * c2 - 2.0 * ii.i11 * cs + ii.i20 * s2;
     let jyy = ii.i02 * s2 + 2.0 * ii.i11 * cs + ii.i20 * c2;
     let jxy = (ii.i02 - ii.i20) * cs + ii.i11 * (c2 - s2);
-    Ok(PiFilmEval { force_n, dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]], eps })
+    Ok(PiFilmEval { force_n, dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]], eps, state })
 }
 
 /// The journal state in the film's terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct FilmState {
     /// Eccentricity `e` (m) and its ratio `e / c`.
     e: f64,
@@ -202,8 +206,8 @@ fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<
 }
 
 /// Position Jacobian `dF/dx` (N/m, fixed frame, row = force component, column = position component) of the
-/// pi-film force at the state `ev` was evaluated at (`ev = pi_film_eval(geom, mu_pa_s, pos_m, vel_m_s)`); `None`
-/// at the centre, where the direction of the displacement is undefined.
+/// pi-film force at the state `ev` was evaluated at (`ev = pi_film_eval(geom, mu_pa_s, pos_m, vel_m_s)`, the same
+/// `vel_m_s`); `None` at the centre, where the direction of the displacement is undefined.
 ///
 /// Across the displacement it is exact and costs nothing more: the film is isotropic, so turning the whole state
 /// by an angle turns the force by it, and moving the journal round at a fixed velocity is that turn less the
@@ -215,11 +219,10 @@ fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<
 pub fn pi_film_position_jacobian(
     geom: &SfdGeometry,
     mu_pa_s: f64,
-    pos_m: [f64; 2],
     vel_m_s: [f64; 2],
     ev: &PiFilmEval,
 ) -> Option<[[f64; 2]; 2]> {
-    let FilmState { e, eps, cphi, sphi, v_r, v_t, ct1, st1 } = film_state(geom, pos_m, vel_m_s).ok()?;
+    let FilmState { e, eps, cphi, sphi, v_r, v_t, ct1, st1 } = ev.state;
     if e <= 0.0 {
         return None;
     }
@@ -502,7 +505,7 @@ mod tests {
         for _ in 0..500 {
             let (eps, pos, vel) = rng.state(&g, (0.02, 0.95), 0.1);
             let ev = pi_film_eval(&g, 0.1, pos, vel).unwrap();
-            let j = pi_film_position_jacobian(&g, 0.1, pos, vel, &ev).unwrap();
+            let j = pi_film_position_jacobian(&g, 0.1, vel, &ev).unwrap();
             let scale = j.iter().flatten().fold(0.0f64, |m, q| m.max(q.abs()));
             // central differences, the step well inside the distance to the wall
             let h = 1e-6 * (1.0 - eps) * g.clearance_m;
@@ -519,7 +522,7 @@ mod tests {
             }
         }
         let ev = pi_film_eval(&g, 0.1, [0.0, 0.0], [0.01, 0.0]).unwrap();
-        assert!(pi_film_position_jacobian(&g, 0.1, [0.0, 0.0], [0.01, 0.0], &ev).is_none());
+        assert!(pi_film_position_jacobian(&g, 0.1, [0.01, 0.0], &ev).is_none());
     }
 
     #[test]
