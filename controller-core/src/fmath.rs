@@ -51,6 +51,49 @@ pub fn hypot(x: f32, y: f32) -> f32 {
     hi * sqrt(1.0 + q * q)
 }
 
+/// `e^x` in f32 for `x <= 0` (the membership weights `exp(e - top)`), within 1.03 ulp of `e^x` on `[-87, 0]`
+/// (`numerics.rs`); exactly 1 at 0, 0 below -87.3 (where `e^x` is subnormal), NaN for NaN. Positive
+/// `x` up to 88 are computed the same way, but are not checked.
+///
+/// `libm::expf` is exact to 0.5 ulp but costs ~85 instructions on the M4 (its reduction in several steps and the
+/// final rounding care); this one is ~30: `x = k ln2 + r` with `k = round(x / ln2)` and ln2 split in two parts
+/// (Cody-Waite, `k * LN2_HI` exact for |k| < 2^9), then `e^r = 1 + r + r^2 q(r)` on |r| <= ln2/2 with `q` of
+/// degree 4 fitted at the Chebyshev nodes (truncation error 1e-8, below f32 rounding), times `2^k` built from its
+/// exponent bits.
+#[inline]
+// one comparison for both cold cases: false below the range and for NaN
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+pub fn exp_nonpositive(x: f32) -> f32 {
+    const LOG2_E: f32 = core::f32::consts::LOG2_E;
+    const LN2_HI: f32 = 0.693_145_75; // 0x3f317200: 15 significant bits
+    const LN2_LO: f32 = 1.428_606_8e-6; // ln 2 - LN2_HI
+                                        // 1.5 * 2^23: adding it rounds a |v| < 2^22 to an integer (ties to even) in the low mantissa bits
+    const ROUND: f32 = 12_582_912.0;
+    const Q: [f32; 5] = [0.5, 0.166_665_77, 0.041_666_555, 0.008_363_173, 0.001_392_617_6];
+    if !(x >= -87.3) {
+        return if x.is_nan() { x } else { 0.0 };
+    }
+    let t = x * LOG2_E + ROUND;
+    let kf = t - ROUND;
+    let k = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
+    let r = (x - kf * LN2_HI) - kf * LN2_LO;
+    let q = Q[0] + r * (Q[1] + r * (Q[2] + r * (Q[3] + r * Q[4])));
+    let p = 1.0 + (r + r * r * q);
+    // 2^k for -126 <= k <= 127 (x >= -87.3 keeps k >= -126)
+    p * f32::from_bits(((k + 127) as u32) << 23)
+}
+
+/// `f32::max` (NaN gives the other operand) by two comparisons, inlined: on the M4 (no VMAXNM) `f32::max` is a call
+/// to `fmaxf`, whose code this is (a tie gives `x`).
+#[inline]
+pub fn max(x: f32, y: f32) -> f32 {
+    if x < y || x.is_nan() {
+        y
+    } else {
+        x
+    }
+}
+
 fn round_half_away(v: f32) -> f32 {
     libm::truncf(v + libm::copysignf(0.5, v))
 }

@@ -144,7 +144,7 @@ impl<const R: usize> TsSystem<R> {
         }
         let (mut num, mut den) = (0.0f32, 0.0f32);
         for ((&e, &a), &b) in exponents.iter().zip(&self.slope).zip(&self.offset).take(self.rules) {
-            let w = libm::expf(e - top);
+            let w = crate::fmath::exp_nonpositive(e - top);
             num += w * (a * eps + b);
             den += w;
         }

@@ -477,7 +477,7 @@ impl<const N: usize> ReducedModel<N> {
         speed_rad_s: f32,
     ) -> Result<(), ObserverDiverged> {
         let x_pred = self.predicted(st, force_n, speed_rad_s);
-        Self::accept(st, x_pred)
+        Self::accept(st, &x_pred)
     }
 
     /// One observer period: predicts with the damper force `force_n` applied over the last period and the measured
@@ -498,7 +498,7 @@ impl<const N: usize> ReducedModel<N> {
         }
         gemv_add(&self.l_gain, &innovation, n, x.as_mut_slice());
         st.innovation_m = innovation;
-        Self::accept(st, x)
+        Self::accept(st, &x)
     }
 
     // one copy for `predict` and `observer_step` (with the unbalance rotation's sincos inside)
@@ -538,9 +538,15 @@ impl<const N: usize> ReducedModel<N> {
         x_pred
     }
 
-    fn accept(st: &mut ObserverState<N>, x_new: SVector<f32, N>) -> Result<(), ObserverDiverged> {
-        if x_new.iter().all(|v| v.is_finite()) {
-            st.x = x_new;
+    // Not inlined: one copy for both callers, with `st` in a register (inlined, each store to the firmware's
+    // static observer state spelled its absolute address out in two instructions).
+    #[inline(never)]
+    fn accept(st: &mut ObserverState<N>, x_new: &SVector<f32, N>) -> Result<(), ObserverDiverged> {
+        // `v * 0` is +-0 for a finite `v` and NaN for an infinite or NaN one, and a NaN stays NaN through the sum:
+        // the sum is 0 exactly when every entry is finite (a multiply-add per entry, no test and branch per entry)
+        let nan_if_any = x_new.iter().fold(0.0f32, |acc, &v| acc + v * 0.0);
+        if nan_if_any == 0.0 {
+            st.x = *x_new;
             Ok(())
         } else {
             st.reset();
@@ -565,9 +571,8 @@ impl<const N: usize> ReducedModel<N> {
 
     /// Predicted probe readings for the state `x`, m.
     pub fn probes_m(&self, x: &SVector<f32, N>) -> [f32; 4] {
-        let mut y = [0.0f32; 4];
-        gemv_add(&self.c_meas, x.as_slice().get(..self.states).unwrap_or_default(), 4, &mut y);
-        y
+        // four rows: the sums in registers (`few_rows`), the same column order as `gemv_add` into zeros
+        few_rows(&self.c_meas, x.as_slice().get(..self.states).unwrap_or_default())
     }
 }
 

@@ -1,6 +1,6 @@
 //! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
 //!
-//! The core calls `libm::{sqrtf, expf}` and `crate::fmath::{sincos, hypot}` (f32 only: `libm`'s `sincosf` and
+//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp_nonpositive}` (f32 only: `libm`'s `sincosf` and
 //! `hypotf` compute in f64, soft-float on the MCU), the same code on the host and on the MCU. `micromath`
 //! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
 //! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
@@ -66,6 +66,39 @@ fn exp_over_membership_exponents() {
     }
     std::println!("exp max rel error on [-87, 0]: libm {lib:.2e}, micromath {micro:.2e}");
     assert!(lib <= 2.4e-7);
+}
+
+/// Distance of `a` from the f64 value `truth` in units of the f32 spacing at `truth` (its ulp).
+fn ulps(a: f32, truth: f64) -> f64 {
+    let t = truth as f32;
+    let ulp = f32::from_bits(t.to_bits() + 1) as f64 - t as f64;
+    ((a as f64) - truth).abs() / ulp
+}
+
+#[test]
+fn fast_exp_over_membership_exponents() {
+    // a dense sweep of [-87, 0] (8.7 million points, every 1e-5) and every f32 in [-2^-10, 0]
+    let mut worst = (0.0f64, 0.0f32);
+    let mut check = |x: f32| {
+        let u = ulps(crate::fmath::exp_nonpositive(x), (x as f64).exp());
+        if u > worst.0 {
+            worst = (u, x);
+        }
+    };
+    for i in 0..=8_700_000u32 {
+        check(-(i as f64 * 1e-5) as f32);
+    }
+    for b in 0..=(-(1.0f32 / 1024.0)).to_bits() - (-0.0f32).to_bits() {
+        check(f32::from_bits((-0.0f32).to_bits() + b));
+    }
+    std::println!("fmath exp_nonpositive max error on [-87, 0]: {:.3} ulp at {:e}", worst.0, worst.1);
+    assert!(worst.0 <= 1.5, "{worst:?}");
+    assert_eq!(crate::fmath::exp_nonpositive(0.0), 1.0);
+    assert_eq!(crate::fmath::exp_nonpositive(-0.0), 1.0);
+    for x in [-87.4f32, -100.0, -1e30, f32::NEG_INFINITY] {
+        assert_eq!(crate::fmath::exp_nonpositive(x), 0.0, "{x}");
+    }
+    assert!(crate::fmath::exp_nonpositive(f32::NAN).is_nan());
 }
 
 #[test]

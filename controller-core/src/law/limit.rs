@@ -140,7 +140,7 @@ impl Limit {
     /// Closes the envelope window: the update for what the window's maximum asks beyond what was answered in it.
     fn close_window(&mut self) {
         let error_m = self.window_max_m - self.r_set_m;
-        self.update(self.window_max_m / self.answered_m.max(self.r_set_m));
+        self.update(self.window_max_m / crate::fmath::max(self.answered_m, self.r_set_m));
         self.answered_m = self.r_set_m;
         self.last_error_m = error_m;
         self.angle_rad = 0.0;
@@ -166,9 +166,9 @@ impl Limit {
                 }
             }
             self.last_pos_m = Some(pos);
-            self.window_max_m = self.window_max_m.max(r);
+            self.window_max_m = crate::fmath::max(self.window_max_m, r);
             self.window_periods = self.window_periods.saturating_add(1);
-            let answered = self.answered_m.max(self.r_set_m);
+            let answered = crate::fmath::max(self.answered_m, self.r_set_m);
             if self.window_max_m > answered * (1.0 + INTRA_ATTACK_STEP) {
                 self.update_with(self.window_max_m / answered, INTRA_ATTACK_GAIN_FACTOR * self.attack_gain);
                 self.answered_m = self.window_max_m;
