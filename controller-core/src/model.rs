@@ -233,15 +233,33 @@ fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32])
     // slices of the exact active length, so the inner loops are plain counted loops
     let (Some(y), true) = (y.get_mut(..rows), stride >= rows && stride > 0) else { return };
     // four columns per pass: one load and store of y per four products. The sums keep the column order of the
-    // one-column loop (y + a0 x0, then + a1 x1, ...), so the result is bit-identical to it.
+    // one-column loop (y + a0 x0, then + a1 x1, ...), so the result is bit-identical to it. Rows go four at a
+    // time and then one at a time over slices cut once per pass (no address arithmetic per row).
     let quads = x.len() / 4;
     for (block, xs) in m.chunks_exact(4 * stride).zip(x.chunks_exact(4)) {
         let (c01, c23) = block.split_at(2 * stride);
         let (c0, c1) = c01.split_at(stride);
         let (c2, c3) = c23.split_at(stride);
         let &[x0, x1, x2, x3] = xs else { continue };
-        let cols = c0.iter().zip(c1).zip(c2.iter().zip(c3));
-        for (yi, ((a0, a1), (a2, a3))) in y.iter_mut().zip(cols) {
+        let (Some(c0), Some(c1), Some(c2), Some(c3)) = (c0.get(..rows), c1.get(..rows), c2.get(..rows), c3.get(..rows))
+        else {
+            continue;
+        };
+        let mut y4 = y.chunks_exact_mut(4);
+        let (mut k0, mut k1, mut k2, mut k3) =
+            (c0.chunks_exact(4), c1.chunks_exact(4), c2.chunks_exact(4), c3.chunks_exact(4));
+        for (yq, ((a0, a1), (a2, a3))) in (&mut y4).zip((&mut k0).zip(&mut k1).zip((&mut k2).zip(&mut k3))) {
+            for (yi, ((a0, a1), (a2, a3))) in yq.iter_mut().zip(a0.iter().zip(a1).zip(a2.iter().zip(a3))) {
+                let mut v = *yi;
+                v += a0 * x0;
+                v += a1 * x1;
+                v += a2 * x2;
+                v += a3 * x3;
+                *yi = v;
+            }
+        }
+        let tail = k0.remainder().iter().zip(k1.remainder()).zip(k2.remainder().iter().zip(k3.remainder()));
+        for (yi, ((a0, a1), (a2, a3))) in y4.into_remainder().iter_mut().zip(tail) {
             let mut v = *yi;
             v += a0 * x0;
             v += a1 * x1;

@@ -106,19 +106,34 @@ impl SpeedSchedule {
 /// The schedule alone: the current of the table at the measured speed.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Schedule {
-    pub table: SpeedSchedule,
-    pub map: ViscosityMap,
+    table: SpeedSchedule,
+    map: ViscosityMap,
+    /// The last speed (its bits) and the demand there: the measured speed often stays the same from one period to
+    /// the next, and the demand is a function of it alone (the table and the map are fixed for the law's life).
+    last: Option<(u32, f32)>,
 }
 
 impl Schedule {
     pub fn new(table: SpeedSchedule, map: ViscosityMap) -> Self {
-        Schedule { table, map }
+        Schedule { table, map, last: None }
+    }
+
+    /// The demand at a speed other than the last one; kept for the next period.
+    #[inline(never)]
+    fn look_up(&mut self, speed_rad_s: f32) -> f32 {
+        let v = finite_demand(self.map.viscosity_pa_s(self.table.current_at(speed_rad_s)), 0.0, 0.0).viscosity_pa_s;
+        self.last = Some((speed_rad_s.to_bits(), v));
+        v
     }
 }
 
 impl ControlLaw for Schedule {
     fn viscosity_demand(&mut self, input: &LawInput) -> Demand {
-        finite_demand(self.map.viscosity_pa_s(self.table.current_at(input.speed_rad_s)), 0.0, 0.0)
+        let viscosity_pa_s = match self.last {
+            Some((bits, v)) if bits == input.speed_rad_s.to_bits() => v,
+            _ => self.look_up(input.speed_rad_s),
+        };
+        Demand { viscosity_pa_s, s: 0.0, q: 0.0 }
     }
 }
 
