@@ -323,6 +323,8 @@ fn unbalance_rotation(speed_rad_s: f32, period_s: f32) -> [f32; 2] {
     }
 }
 
+static ZERO_STATES: [f32; crate::MAX_STATES] = [0.0; crate::MAX_STATES];
+
 /// Observer state: the estimate and the cached unbalance rotation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObserverState<const N: usize> {
@@ -527,7 +529,10 @@ impl<const N: usize> ReducedModel<N> {
             st.rot_speed_rad_s = speed_rad_s;
         }
         let n = self.states;
-        let mut x_pred = SVector::<f32, N>::zeros();
+        // copied from zeros the optimiser cannot see (word loads and stores), not a zero literal: that becomes a
+        // call to clear the vector (45 instructions per period at 16 states, `cargo xtask pil`)
+        let zeros = core::hint::black_box(&ZERO_STATES);
+        let mut x_pred = SVector::<f32, N>::from_fn(|i, _| zeros.get(i).copied().unwrap_or(0.0));
         if n + 2 <= N {
             // `b_d` is in `a_plant`'s columns n, n+1 (see `checked`). The force goes into the state's zero padding
             // for the product and out again: no copy of the state per period.

@@ -417,13 +417,25 @@ impl Plausibility {
     }
 
     fn push_command(&mut self, cmd_a: f32) {
+        let mut replaced = None;
         if let Some(slot) = self.cmds.get_mut(self.cmd_head) {
+            replaced = Some(*slot);
             *slot = cmd_a;
         }
         let b = self.cmd_head / CMD_BLOCK;
         if let Some(block) = self.cmd_blocks.get_mut(b) {
-            let slots = self.cmds.get(b * CMD_BLOCK..(b + 1) * CMD_BLOCK).unwrap_or_default();
-            *block = bounds(slots, (f32::INFINITY, f32::NEG_INFINITY));
+            let (lo, hi) = *block;
+            *block = match replaced {
+                // The replaced command was the same one, or neither bound of its block: the block's bounds only
+                // widen to the new one (the same values as a scan of its slots).
+                Some(old) if old == cmd_a || (lo < old && old < hi) => {
+                    (if cmd_a < lo { cmd_a } else { lo }, if cmd_a > hi { cmd_a } else { hi })
+                }
+                _ => bounds(
+                    self.cmds.get(b * CMD_BLOCK..(b + 1) * CMD_BLOCK).unwrap_or_default(),
+                    (f32::INFINITY, f32::NEG_INFINITY),
+                ),
+            };
         }
         self.cmd_head = (self.cmd_head + 1) % CURRENT_WINDOW_MAX;
         self.cmd_count = (self.cmd_count + 1).min(CURRENT_WINDOW_MAX);
@@ -1018,7 +1030,8 @@ mod tests {
     fn the_command_blocks_bound_the_ring_as_a_scan_does() {
         let mut p = Plausibility::default();
         for k in 0..300u32 {
-            p.push_command(((k * 37) % 23) as f32 * 0.1);
+            // runs of one command (the same value replaced, as at a saturated current) between varying ones
+            p.push_command(if k % 100 < 60 { 1.5 } else { ((k * 37) % 23) as f32 * 0.1 });
             for (b, &bb) in p.cmd_blocks.iter().enumerate() {
                 let slots = &p.cmds[b * CMD_BLOCK..(b + 1) * CMD_BLOCK];
                 assert_eq!(bb, bounds(slots, (f32::INFINITY, f32::NEG_INFINITY)), "block {b} after {k}");

@@ -719,8 +719,10 @@ pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
     // size: at most one decoded byte per wire byte after the first, so it fits, and the period clears that many bytes
     // rather than `RAW_CAP`. Any kind may take this path; the result is the same as through `RAW_CAP` bytes.
     if bytes.len() <= SHORT_WIRE {
-        let mut raw = [0u8; SHORT_RAW];
-        return controller_frame(unwrap_frame(bytes, &mut raw)?);
+        // copied from word-aligned zeros the optimiser cannot see (word loads and stores), not a zero literal: that
+        // becomes a call to clear the buffer (45 instructions per period on the M4, `cargo xtask pil`)
+        let mut raw = *core::hint::black_box(&SHORT_ZEROS);
+        return controller_frame(unwrap_frame(bytes, &mut raw.0)?);
     }
     let mut raw = [0u8; RAW_CAP];
     controller_frame(unwrap_frame(bytes, &mut raw)?)
@@ -728,6 +730,10 @@ pub fn decode_to_controller(bytes: &[u8]) -> Result<Frame, FrameError> {
 
 const SHORT_RAW: usize = raw_max(SensorFrame::POSTCARD_MAX_SIZE);
 const SHORT_WIRE: usize = SHORT_RAW + 1;
+#[derive(Clone, Copy)]
+#[repr(C, align(4))]
+struct ShortRaw([u8; SHORT_RAW]);
+static SHORT_ZEROS: ShortRaw = ShortRaw([0; SHORT_RAW]);
 const _: () = assert!(SHORT_RAW <= RAW_CAP && SHORT_WIRE == crate::cobs::max_encoding_length(SHORT_RAW));
 
 /// The frame of a checked body, of the kinds a controller receives.
