@@ -233,15 +233,33 @@ fn axpy_columns(m: &[f32], stride: usize, x: &[f32], rows: usize, y: &mut [f32])
     // slices of the exact active length, so the inner loops are plain counted loops
     let (Some(y), true) = (y.get_mut(..rows), stride >= rows && stride > 0) else { return };
     // four columns per pass: one load and store of y per four products. The sums keep the column order of the
-    // one-column loop (y + a0 x0, then + a1 x1, ...), so the result is bit-identical to it.
+    // one-column loop (y + a0 x0, then + a1 x1, ...), so the result is bit-identical to it. Rows go four at a
+    // time and then one at a time over slices cut once per pass (no address arithmetic per row).
     let quads = x.len() / 4;
     for (block, xs) in m.chunks_exact(4 * stride).zip(x.chunks_exact(4)) {
         let (c01, c23) = block.split_at(2 * stride);
         let (c0, c1) = c01.split_at(stride);
         let (c2, c3) = c23.split_at(stride);
         let &[x0, x1, x2, x3] = xs else { continue };
-        let cols = c0.iter().zip(c1).zip(c2.iter().zip(c3));
-        for (yi, ((a0, a1), (a2, a3))) in y.iter_mut().zip(cols) {
+        let (Some(c0), Some(c1), Some(c2), Some(c3)) = (c0.get(..rows), c1.get(..rows), c2.get(..rows), c3.get(..rows))
+        else {
+            continue;
+        };
+        let mut y4 = y.chunks_exact_mut(4);
+        let (mut k0, mut k1, mut k2, mut k3) =
+            (c0.chunks_exact(4), c1.chunks_exact(4), c2.chunks_exact(4), c3.chunks_exact(4));
+        for (yq, ((a0, a1), (a2, a3))) in (&mut y4).zip((&mut k0).zip(&mut k1).zip((&mut k2).zip(&mut k3))) {
+            for (yi, ((a0, a1), (a2, a3))) in yq.iter_mut().zip(a0.iter().zip(a1).zip(a2.iter().zip(a3))) {
+                let mut v = *yi;
+                v += a0 * x0;
+                v += a1 * x1;
+                v += a2 * x2;
+                v += a3 * x3;
+                *yi = v;
+            }
+        }
+        let tail = k0.remainder().iter().zip(k1.remainder()).zip(k2.remainder().iter().zip(k3.remainder()));
+        for (yi, ((a0, a1), (a2, a3))) in y4.into_remainder().iter_mut().zip(tail) {
             let mut v = *yi;
             v += a0 * x0;
             v += a1 * x1;
@@ -304,6 +322,8 @@ fn unbalance_rotation(speed_rad_s: f32, period_s: f32) -> [f32; 2] {
         [1.0, 0.0]
     }
 }
+
+static ZERO_STATES: [f32; crate::MAX_STATES] = [0.0; crate::MAX_STATES];
 
 /// Observer state: the estimate and the cached unbalance rotation.
 #[derive(Debug, Clone, PartialEq)]
@@ -477,7 +497,7 @@ impl<const N: usize> ReducedModel<N> {
         speed_rad_s: f32,
     ) -> Result<(), ObserverDiverged> {
         let x_pred = self.predicted(st, force_n, speed_rad_s);
-        Self::accept(st, x_pred)
+        Self::accept(st, &x_pred)
     }
 
     /// One observer period: predicts with the damper force `force_n` applied over the last period and the measured
@@ -498,7 +518,7 @@ impl<const N: usize> ReducedModel<N> {
         }
         gemv_add(&self.l_gain, &innovation, n, x.as_mut_slice());
         st.innovation_m = innovation;
-        Self::accept(st, x)
+        Self::accept(st, &x)
     }
 
     // one copy for `predict` and `observer_step` (with the unbalance rotation's sincos inside)
@@ -509,7 +529,10 @@ impl<const N: usize> ReducedModel<N> {
             st.rot_speed_rad_s = speed_rad_s;
         }
         let n = self.states;
-        let mut x_pred = SVector::<f32, N>::zeros();
+        // copied from zeros the optimiser cannot see (word loads and stores), not a zero literal: that becomes a
+        // call to clear the vector (45 instructions per period at 16 states, `cargo xtask pil`)
+        let zeros = core::hint::black_box(&ZERO_STATES);
+        let mut x_pred = SVector::<f32, N>::from_fn(|i, _| zeros.get(i).copied().unwrap_or(0.0));
         if n + 2 <= N {
             // `b_d` is in `a_plant`'s columns n, n+1 (see `checked`). The force goes into the state's zero padding
             // for the product and out again: no copy of the state per period.
@@ -538,9 +561,15 @@ impl<const N: usize> ReducedModel<N> {
         x_pred
     }
 
-    fn accept(st: &mut ObserverState<N>, x_new: SVector<f32, N>) -> Result<(), ObserverDiverged> {
-        if x_new.iter().all(|v| v.is_finite()) {
-            st.x = x_new;
+    // Not inlined: one copy for both callers, with `st` in a register (inlined, each store to the firmware's
+    // static observer state spelled its absolute address out in two instructions).
+    #[inline(never)]
+    fn accept(st: &mut ObserverState<N>, x_new: &SVector<f32, N>) -> Result<(), ObserverDiverged> {
+        // `v * 0` is +-0 for a finite `v` and NaN for an infinite or NaN one, and a NaN stays NaN through the sum:
+        // the sum is 0 exactly when every entry is finite (a multiply-add per entry, no test and branch per entry)
+        let nan_if_any = x_new.iter().fold(0.0f32, |acc, &v| acc + v * 0.0);
+        if nan_if_any == 0.0 {
+            st.x = *x_new;
             Ok(())
         } else {
             st.reset();
@@ -565,9 +594,8 @@ impl<const N: usize> ReducedModel<N> {
 
     /// Predicted probe readings for the state `x`, m.
     pub fn probes_m(&self, x: &SVector<f32, N>) -> [f32; 4] {
-        let mut y = [0.0f32; 4];
-        gemv_add(&self.c_meas, x.as_slice().get(..self.states).unwrap_or_default(), 4, &mut y);
-        y
+        // four rows: the sums in registers (`few_rows`), the same column order as `gemv_add` into zeros
+        few_rows(&self.c_meas, x.as_slice().get(..self.states).unwrap_or_default())
     }
 }
 
