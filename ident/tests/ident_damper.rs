@@ -100,7 +100,13 @@ fn json_report_has_exactly_the_issue_shape() {
             assert_eq!(keys(&v[out][set]), ["err_max", "err_min", "rmse", "rmse_rel"]);
         }
     }
-    assert_eq!(v["bt"]["test"]["rmse"].as_f64().unwrap(), id.bt.test.rmse);
+    // serde_json's default number parser may land one ulp off the shortest round-trip text its writer produced
+    let rmse = v["bt"]["test"]["rmse"].as_f64().unwrap();
+    assert!(
+        (rmse - id.bt.test.rmse).abs() <= 4.0 * f64::EPSILON * id.bt.test.rmse.abs(),
+        "{rmse} vs {}",
+        id.bt.test.rmse
+    );
 }
 
 /// Staleness check: the committed generated files are exactly what the identification produces now.
