@@ -36,8 +36,8 @@ pub const SUMMARY_JSON: &str = r#"{
     "meets_targets": true
   },
   "ts_test_rmse_rel": [
-    0.000010516815255601807,
-    0.000018752165847649148
+    0.000010516949040859248,
+    0.000018752336662060513
   ],
   "schedule": {
     "r_set_um": 79.99999797903001,
@@ -52,313 +52,313 @@ pub const SUMMARY_JSON: &str = r#"{
       {
         "speed_rpm": 99.99999999999999,
         "current_a": 0.0,
-        "radius_um": 0.5345782184689272,
+        "radius_um": 0.5345782184661679,
         "reachable": true
       },
       {
         "speed_rpm": 199.99999999999997,
         "current_a": 0.0,
-        "radius_um": 2.177399693697058,
+        "radius_um": 2.177399693711826,
         "reachable": true
       },
       {
         "speed_rpm": 299.99999999999994,
         "current_a": 0.0,
-        "radius_um": 5.052713768838217,
+        "radius_um": 5.052713768847223,
         "reachable": true
       },
       {
         "speed_rpm": 399.99999999999994,
         "current_a": 0.0,
-        "radius_um": 9.393578734536671,
+        "radius_um": 9.393578734560409,
         "reachable": true
       },
       {
         "speed_rpm": 499.9999999999999,
         "current_a": 0.0,
-        "radius_um": 15.590977782656367,
+        "radius_um": 15.590977782484487,
         "reachable": true
       },
       {
         "speed_rpm": 599.9999999999999,
         "current_a": 0.0,
-        "radius_um": 24.288753356863978,
+        "radius_um": 24.288753357102834,
         "reachable": true
       },
       {
         "speed_rpm": 699.9999999999999,
         "current_a": 0.0,
-        "radius_um": 36.570343605579005,
+        "radius_um": 36.570343605782995,
         "reachable": true
       },
       {
         "speed_rpm": 799.9999999999999,
         "current_a": 0.0,
-        "radius_um": 54.34174670202957,
+        "radius_um": 54.3417467015949,
         "reachable": true
       },
       {
         "speed_rpm": 849.9999999999999,
         "current_a": 0.0,
-        "radius_um": 66.3009586558216,
+        "radius_um": 66.30095865572052,
         "reachable": true
       },
       {
         "speed_rpm": 874.9999999999998,
         "current_a": 0.0,
-        "radius_um": 73.32125501517972,
+        "radius_um": 73.32125501559543,
         "reachable": true
       },
       {
         "speed_rpm": 887.4999999999999,
         "current_a": 0.0,
-        "radius_um": 77.13915337182372,
+        "radius_um": 77.13915337316871,
         "reachable": true
       },
       {
         "speed_rpm": 899.9999999999999,
-        "current_a": 0.16206425788525913,
-        "radius_um": 78.35099595462029,
+        "current_a": 0.1620642579637488,
+        "radius_um": 78.35099595352929,
         "reachable": true
       },
       {
         "speed_rpm": 912.4999999999997,
-        "current_a": 0.32224057649160526,
-        "radius_um": 78.39994480875339,
+        "current_a": 0.3222405765124458,
+        "radius_um": 78.39994480848236,
         "reachable": true
       },
       {
         "speed_rpm": 924.9999999999998,
-        "current_a": 0.45095781406044644,
-        "radius_um": 78.39992595919493,
+        "current_a": 0.4509578140688086,
+        "radius_um": 78.39992595920248,
         "reachable": true
       },
       {
         "speed_rpm": 937.4999999999998,
-        "current_a": 0.5597402502299136,
-        "radius_um": 78.39994560331914,
+        "current_a": 0.5597402501692605,
+        "radius_um": 78.39994560544523,
         "reachable": true
       },
       {
         "speed_rpm": 949.9999999999998,
-        "current_a": 0.6549222501055797,
-        "radius_um": 78.39996863366198,
+        "current_a": 0.6549222501080131,
+        "radius_um": 78.39996863308265,
         "reachable": true
       },
       {
         "speed_rpm": 962.4999999999998,
-        "current_a": 0.7400292289808255,
-        "radius_um": 78.39998370578944,
+        "current_a": 0.7400292289605681,
+        "radius_um": 78.39998370566045,
         "reachable": true
       },
       {
         "speed_rpm": 974.9999999999998,
-        "current_a": 0.8172729285346753,
-        "radius_um": 78.39999154361072,
+        "current_a": 0.8172729284940329,
+        "radius_um": 78.39999154416286,
         "reachable": true
       },
       {
         "speed_rpm": 987.4999999999998,
-        "current_a": 0.8881534663678805,
-        "radius_um": 78.39999523862382,
+        "current_a": 0.8881534663126652,
+        "radius_um": 78.3999952391067,
         "reachable": true
       },
       {
         "speed_rpm": 999.9999999999998,
-        "current_a": 0.9537479186926104,
-        "radius_um": 78.39999687539527,
+        "current_a": 0.953747918651432,
+        "radius_um": 78.39999687596467,
         "reachable": true
       },
       {
         "speed_rpm": 1012.5,
-        "current_a": 1.0240052623545013,
-        "radius_um": 78.0495476870538,
+        "current_a": 1.0240052623142057,
+        "radius_um": 78.04954768708765,
         "reachable": true
       },
       {
         "speed_rpm": 1025.0,
-        "current_a": 1.0794455384931942,
-        "radius_um": 78.11540723116838,
+        "current_a": 1.0794455384583836,
+        "radius_um": 78.11540723154674,
         "reachable": true
       },
       {
         "speed_rpm": 1037.5,
-        "current_a": 1.1318108755452105,
-        "radius_um": 78.17245287573678,
+        "current_a": 1.131810875537307,
+        "radius_um": 78.17245287536362,
         "reachable": true
       },
       {
         "speed_rpm": 1050.0,
-        "current_a": 1.1814822472002093,
-        "radius_um": 78.22049381391885,
+        "current_a": 1.1814822472076623,
+        "radius_um": 78.2204938127237,
         "reachable": true
       },
       {
         "speed_rpm": 1075.0,
-        "current_a": 1.2738845453624268,
-        "radius_um": 78.29206594885497,
+        "current_a": 1.2738845453423744,
+        "radius_um": 78.29206594832142,
         "reachable": true
       },
       {
         "speed_rpm": 1100.0,
-        "current_a": 1.3584133574295891,
-        "radius_um": 78.33903652031384,
+        "current_a": 1.3584133573966686,
+        "radius_um": 78.33903652003391,
         "reachable": true
       },
       {
         "speed_rpm": 1125.0,
-        "current_a": 1.4364036386363497,
-        "radius_um": 78.36708225793694,
+        "current_a": 1.4364036386305898,
+        "radius_um": 78.36708225755903,
         "reachable": true
       },
       {
         "speed_rpm": 1150.0,
-        "current_a": 1.5088244323498683,
-        "radius_um": 78.3827865942535,
+        "current_a": 1.508824432320374,
+        "radius_um": 78.38278659464324,
         "reachable": true
       },
       {
         "speed_rpm": 1175.0,
-        "current_a": 1.5764374565080193,
-        "radius_um": 78.39129782251753,
+        "current_a": 1.5764374565031163,
+        "radius_um": 78.3912978222885,
         "reachable": true
       },
       {
         "speed_rpm": 1199.9999999999998,
-        "current_a": 1.6398764327161035,
-        "radius_um": 78.39576615433434,
+        "current_a": 1.639876432703148,
+        "radius_um": 78.39576615447034,
         "reachable": true
       },
       {
         "speed_rpm": 1224.9999999999998,
-        "current_a": 1.6996753070635637,
-        "radius_um": 78.39802093850692,
+        "current_a": 1.699675307053946,
+        "radius_um": 78.39802093829448,
         "reachable": true
       },
       {
         "speed_rpm": 1249.9999999999998,
-        "current_a": 1.7562865868491715,
-        "radius_um": 78.39911882927903,
+        "current_a": 1.7562865868294646,
+        "radius_um": 78.39911882968948,
         "reachable": true
       },
       {
         "speed_rpm": 1274.9999999999998,
-        "current_a": 1.8100965779693383,
-        "radius_um": 78.39963424282307,
+        "current_a": 1.8100965779481764,
+        "radius_um": 78.3996342429276,
         "reachable": true
       },
       {
         "speed_rpm": 1299.9999999999998,
-        "current_a": 1.8614369323605813,
-        "radius_um": 78.39986383046629,
+        "current_a": 1.8614369323518047,
+        "radius_um": 78.39986383006367,
         "reachable": true
       },
       {
         "speed_rpm": 1349.9999999999998,
-        "current_a": 1.9578162115299154,
-        "radius_um": 78.3999899803356,
+        "current_a": 1.9578162115218636,
+        "radius_um": 78.39998998017582,
         "reachable": true
       },
       {
         "speed_rpm": 1399.9999999999998,
         "current_a": 2.0,
-        "radius_um": 79.66946488651988,
+        "radius_um": 79.66946488603763,
         "reachable": false
       },
       {
         "speed_rpm": 1499.9999999999998,
         "current_a": 2.0,
-        "radius_um": 85.09884302918337,
+        "radius_um": 85.09884302863081,
         "reachable": false
       },
       {
         "speed_rpm": 1599.9999999999998,
         "current_a": 2.0,
-        "radius_um": 89.63532417650714,
+        "radius_um": 89.6353241761782,
         "reachable": false
       },
       {
         "speed_rpm": 1699.9999999999998,
         "current_a": 2.0,
-        "radius_um": 93.32484202764003,
+        "radius_um": 93.32484202594212,
         "reachable": false
       },
       {
         "speed_rpm": 1799.9999999999998,
         "current_a": 2.0,
-        "radius_um": 96.24994335010584,
+        "radius_um": 96.24994334913822,
         "reachable": false
       },
       {
         "speed_rpm": 1899.9999999999998,
         "current_a": 2.0,
-        "radius_um": 98.51243432883626,
+        "radius_um": 98.51243432847717,
         "reachable": false
       },
       {
         "speed_rpm": 1999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 100.21923534366466,
+        "radius_um": 100.21923534232218,
         "reachable": false
       },
       {
         "speed_rpm": 2099.9999999999995,
         "current_a": 2.0,
-        "radius_um": 101.47246911166216,
+        "radius_um": 101.47246911000886,
         "reachable": false
       },
       {
         "speed_rpm": 2200.0,
         "current_a": 2.0,
-        "radius_um": 102.36355247060754,
+        "radius_um": 102.36355246937536,
         "reachable": false
       },
       {
         "speed_rpm": 2299.9999999999995,
         "current_a": 2.0,
-        "radius_um": 102.97073308886581,
+        "radius_um": 102.97073308811426,
         "reachable": false
       },
       {
         "speed_rpm": 2399.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.35859626200207,
+        "radius_um": 103.35859626221819,
         "reachable": false
       },
       {
         "speed_rpm": 2500.0,
         "current_a": 2.0,
-        "radius_um": 103.5792917900145,
+        "radius_um": 103.57929179075474,
         "reachable": false
       },
       {
         "speed_rpm": 2599.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67400700424953,
+        "radius_um": 103.67400700369811,
         "reachable": false
       },
       {
         "speed_rpm": 2699.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67495033938009,
+        "radius_um": 103.67495033907748,
         "reachable": false
       },
       {
         "speed_rpm": 2799.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.60701658377933,
+        "radius_um": 103.60701658299162,
         "reachable": false
       },
       {
         "speed_rpm": 2900.0,
         "current_a": 2.0,
-        "radius_um": 103.4892896150029,
+        "radius_um": 103.48928961464443,
         "reachable": false
       },
       {
         "speed_rpm": 2999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.33632724175989,
+        "radius_um": 103.33632724169952,
         "reachable": false
       }
     ],
@@ -369,55 +369,55 @@ pub const SUMMARY_JSON: &str = r#"{
       ],
       [
         887.4999999999999,
-        0.0009439696394550334
+        0.0009439697075244169
       ],
       [
         912.4999999999997,
-        0.3231845461310603
+        0.3231845462199702
       ],
       [
         924.9999999999998,
-        0.4577580322073469
+        0.4577580321496583
       ],
       [
         949.9999999999998,
-        0.6622539988397279
+        0.6622539988079831
       ],
       [
         974.9999999999998,
-        0.8194198652903548
+        0.8194198652456481
       ],
       [
         1012.5,
-        1.0279031564270262
+        1.0279031563633327
       ],
       [
         1050.0,
-        1.1837647351043026
+        1.1837647351242944
       ],
       [
         1075.0,
-        1.2771538107926277
+        1.2771538107525608
       ],
       [
         1125.0,
-        1.440442156129134
+        1.440442156089204
       ],
       [
         1175.0,
-        1.5786421334696232
+        1.5786421334519474
       ],
       [
         1224.9999999999998,
-        1.7017936638457944
+        1.7017936638325513
       ],
       [
         1274.9999999999998,
-        1.8124246984681256
+        1.8124246984533097
       ],
       [
         1349.9999999999998,
-        1.9594614001454924
+        1.959461400148795
       ],
       [
         1399.9999999999998,
