@@ -894,6 +894,8 @@ impl Plant {
             }
             for &(j, c) in &self.jf_pattern {
                 let jfc = jf[j * nl + c];
+                // `j, c < nl` always holds (the pattern is of this plant's local DOFs); said here, it lets the
+                // compiler drop the row accesses' index checks
                 if jfc != 0.0 && j < nl && c < nl {
                     for (jn_row, s_row) in jn.chunks_exact_mut(nl).zip(s.chunks_exact(nl)) {
                         jn_row[c] -= s_row[j] * jfc;

@@ -471,6 +471,21 @@ mod tests {
         }
     }
 
+    /// Central-difference Jacobian of `f` at `at`, step `h` (row = output component, column = input component).
+    fn central_jacobian(f: impl Fn([f64; 2]) -> [f64; 2], at: [f64; 2], h: f64) -> [[f64; 2]; 2] {
+        let mut j = [[0.0; 2]; 2];
+        for col in 0..2 {
+            let (mut p, mut m) = (at, at);
+            p[col] += h;
+            m[col] -= h;
+            let (fp, fm) = (f(p), f(m));
+            for (row, jr) in j.iter_mut().enumerate() {
+                jr[col] = (fp[row] - fm[row]) / (2.0 * h);
+            }
+        }
+        j
+    }
+
     #[test]
     fn velocity_jacobian_matches_finite_differences() {
         let g = geom();
@@ -478,16 +493,10 @@ mod tests {
         for _ in 0..200 {
             let (_, pos, vel) = rng.state(&g, (0.05, 0.9), 0.1);
             let j = pi_film_eval(&g, 0.1, pos, vel).unwrap().dforce_dvel_ns_m;
-            let h = 1e-7;
+            let fd_j = central_jacobian(|v| pi_film_force_n(&g, 0.1, pos, v).unwrap(), vel, 1e-7);
             for col in 0..2 {
-                let mut vp = vel;
-                let mut vm = vel;
-                vp[col] += h;
-                vm[col] -= h;
-                let fp = pi_film_force_n(&g, 0.1, pos, vp).unwrap();
-                let fm = pi_film_force_n(&g, 0.1, pos, vm).unwrap();
                 for row in 0..2 {
-                    let fd = (fp[row] - fm[row]) / (2.0 * h);
+                    let fd = fd_j[row][col];
                     assert!(
                         (fd - j[row][col]).abs() <= 1e-5 * j[0][0].abs().max(j[1][1].abs()),
                         "{fd} vs {}",
@@ -509,14 +518,10 @@ mod tests {
             let scale = j.iter().flatten().fold(0.0f64, |m, q| m.max(q.abs()));
             // central differences, the step well inside the distance to the wall
             let h = 1e-6 * (1.0 - eps) * g.clearance_m;
+            let fd_j = central_jacobian(|p| pi_film_force_n(&g, 0.1, p, vel).unwrap(), pos, h);
             for col in 0..2 {
-                let (mut pp, mut pm) = (pos, pos);
-                pp[col] += h;
-                pm[col] -= h;
-                let fp = pi_film_force_n(&g, 0.1, pp, vel).unwrap();
-                let fm = pi_film_force_n(&g, 0.1, pm, vel).unwrap();
                 for row in 0..2 {
-                    let fd = (fp[row] - fm[row]) / (2.0 * h);
+                    let fd = fd_j[row][col];
                     assert!((fd - j[row][col]).abs() <= 1e-5 * scale, "{fd} vs {} (scale {scale})", j[row][col]);
                 }
             }
