@@ -174,29 +174,6 @@ pub(crate) fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     }
 }
 
-/// `a . b` with 16 independent partial sums (four 4-lane vectors, enough to cover the multiply-add latency);
-/// `FMA` as for [`madd`].
-#[inline(always)]
-pub(crate) fn dot<const FMA: bool>(a: &[f64], b: &[f64]) -> f64 {
-    const L: usize = 16;
-    let mut acc = [0.0; L];
-    let (ca, cb) = (a.chunks_exact(L), b.chunks_exact(L));
-    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(p, q)| p * q).sum();
-    for (pa, pb) in ca.zip(cb) {
-        for k in 0..L {
-            acc[k] = madd::<FMA>(pa[k], pb[k], acc[k]);
-        }
-    }
-    let mut w = L;
-    while w > 1 {
-        w /= 2;
-        for k in 0..w {
-            acc[k] += acc[k + w];
-        }
-    }
-    acc[0] + tail
-}
-
 /// DOFs per node of the matrices [`InPlanePair`] takes: `[u_x, u_y, theta_x, theta_y]`.
 const NODE: usize = 4;
 
@@ -341,7 +318,7 @@ mod tests {
     }
 
     #[test]
-    fn row_band_and_dot_match_dense() {
+    fn row_band_matches_dense() {
         let mut b = BandMatrix::zeros(9, 1, 3);
         for i in 0..9_usize {
             for j in i.saturating_sub(1)..(i + 4).min(9) {
@@ -353,13 +330,6 @@ mod tests {
             for j in i.saturating_sub(3)..(i + 4).min(9) {
                 assert_eq!(w[i * 7 + j + 3 - i], b.get(i, j).unwrap());
             }
-        }
-        for n in [0, 5, 16, 37] {
-            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.3).sin()).collect();
-            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
-            let want: f64 = x.iter().zip(&y).map(|(p, q)| p * q).sum();
-            assert!((dot::<false>(&x, &y) - want).abs() < 1e-13);
-            assert!((dot::<true>(&x, &y) - want).abs() < 1e-13);
         }
     }
 

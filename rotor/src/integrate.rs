@@ -16,18 +16,21 @@
 //!
 //! `K_eff` is factorised once per (step, speed) ([`BandLu`], no pivoting: its symmetric part is positive definite).
 //! The nonlinear forces (cubic foundation at the bearing nodes, MRSFD at the damper node) act on a few translational
-//! DOFs only, so at those DOFs `u1 = b + S f` with `b` the linear predictor (the solve with `f_nl(u1)` left out) and
-//! `S` the block of `K_eff^-1` there. Both come from the rows `z_j = K_eff^-T e_j` of `K_eff^-1` at those DOFs,
-//! precomputed at factorisation: `b_j = z_j . rhs` is one dot product each, with no solve. Once the forces are known,
-//! one banded solve with them in the right-hand side gives the whole `u1 - u0`. The forces are then
+//! DOFs only, so `u1 - u0 = d + Z f` with `d` the linear increment (the solve with `f_nl(u1)` left out) and `Z` the
+//! columns `z_j = K_eff^-1 e_j` of those DOFs, precomputed at factorisation; at those DOFs `u1 = b + S f` with `b`
+//! the linear predictor and `S` the block of `Z` there. One banded solve gives `d` (and `b`); once the forces are
+//! known, `Z f` is a few vector multiply-adds folded into the Newmark update, no second solve. (The rows of
+//! `K_eff^-1` at the local DOFs would give `b` without the solve, but then the whole increment needs the solve
+//! after the forces are known: the same solve plus one dot product over all DOFs per local DOF, ~2 700
+//! instructions per step against ~700 for `Z f`.) The forces are then
 //! found by Newton's method on those few DOFs alone: `x = b + S f(x, v(x))`, `S` the influence block,
 //! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
 //! scaled by `a1`), the exact foundation stiffness and the damper's position derivative
 //! ([`crate::sfd::pi_film_position_jacobian`], smaller by a factor of order `dt * omega`). Without that last term
 //! the iteration converged linearly, with a ratio ~1e-5 to 1e-4 that grew with the viscosity, and a step took three
 //! force evaluations at high viscosity; with it, two (the start and one correction). A step therefore costs one
-//! pass of node-block products (`-2 K u0 + a2 M v0`), a few dot products, one banded solve and the Newmark update,
-//! with no allocation.
+//! pass of node-block products (`-2 K u0 + a2 M v0`), one banded solve and the Newmark update with the forces'
+//! influence, with no allocation.
 //!
 //! Speed: constant or any piecewise-linear profile (run-up, run-down). The spin angle is the exact integral of the
 //! profile; the unbalance includes the tangential inertia term `m r Omega'`. The gyroscopic matrix enters through
@@ -35,12 +38,12 @@
 //! has moved by more than [`PlantOptions::refactor_tol_rad_s`] (default 0.1 rad/s, about 1 rpm: with the rotor's
 //! 0.3 % gyroscopic frequency split at 1000 rpm this perturbs frequencies by ~3e-6 relative); on the first step after
 //! a refactorisation the increment form gains `(Omega - Omega0) G v0`, `Omega0` the speed the equation at t0 was
-//! solved with. A factorisation (with the rows `z_j` from transposed solves) costs about 25 constant-speed steps
+//! solved with. A factorisation (with the columns `z_j` from solves of unit vectors) costs about 25 constant-speed steps
 //! (~85 us, `cargo bench -p host-sim --bench plant`), so a 200 rpm/s run-up, refactorised every ~50 steps, runs at
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
 use crate::analysis::unbalance::{solve_steady, unbalance_force};
-use crate::band::{dot, BandError, InPlanePair};
+use crate::band::{madd, BandError, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -222,10 +225,10 @@ struct Factorised {
     /// `-2 K` and `a2 M` of the step's right-hand side.
     rhs_op: InPlanePair,
     lu: BandLu,
-    /// Column-major `n x nl`: `zt[j * n + i] = (K_eff^-T e_{loc_j})_i`, so that `zt_j . r = (K_eff^-1 r)_{loc_j}`:
-    /// the linear predictor at the local DOFs without solving for the whole vector.
-    zt: Vec<f64>,
-    /// `nl x nl` block of `infl` at the local DOFs.
+    /// Column-major `n x nl`: `z[j * n + i] = (K_eff^-1 e_{loc_j})_i`, the displacement increment per unit force at
+    /// each local DOF.
+    z: Vec<f64>,
+    /// `nl x nl` block of `z` at the local DOFs, row-major: `s[a * nl + b] = z[b * n + loc_a]`.
     s: Vec<f64>,
 }
 
@@ -461,6 +464,62 @@ fn small_solve_any(a: &mut [f64], rhs: &mut [f64]) -> bool {
     true
 }
 
+/// The end of a step: the increment `du = d + Z f` (the linear increment `d`, the columns `Z` of the local DOFs and
+/// their converged forces `f`), then Newmark's displacement, velocity and acceleration from it.
+struct NewmarkStep<'a> {
+    /// `[a0, a1, a2]` of [`Factorised`].
+    coef: [f64; 3],
+    /// Column-major `n x nl`, [`Factorised::z`].
+    z: &'a [f64],
+    f: &'a [f64],
+}
+
+impl NewmarkStep<'_> {
+    /// For `N` local DOFs: one pass, the `N` columns' multiply-adds per DOF in registers (compiled per `N`, so the
+    /// pass vectorises across DOFs; the state vectors are separate arguments, not an array of them, so that the
+    /// compiler knows they do not overlap).
+    #[inline(always)]
+    fn apply<const FMA: bool, const N: usize>(&self, d: &[f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) {
+        let n = d.len();
+        let (Some(z), Some(f), true) =
+            (self.z.get(..N * n), self.f.get(..N), u.len() == n && v.len() == n && a.len() == n)
+        else {
+            return;
+        };
+        let cols: [&[f64]; N] = core::array::from_fn(|j| &z[j * n..(j + 1) * n]);
+        let fs: [f64; N] = core::array::from_fn(|j| f[j]);
+        for i in 0..n {
+            let mut du = d[i];
+            for j in 0..N {
+                du = madd::<FMA>(cols[j][i], fs[j], du);
+            }
+            newmark_dof(self.coef, du, &mut u[i], &mut v[i], &mut a[i]);
+        }
+    }
+
+    /// Any number of local DOFs: the columns added into `d` one after the other, then the update.
+    #[inline(always)]
+    fn apply_any<const FMA: bool>(&self, d: &mut [f64], u: &mut [f64], v: &mut [f64], a: &mut [f64]) {
+        for (col, &fj) in self.z.chunks_exact(d.len().max(1)).zip(self.f) {
+            for (di, &zi) in d.iter_mut().zip(col) {
+                *di = madd::<FMA>(zi, fj, *di);
+            }
+        }
+        for (((ui, vi), ai), &du) in u.iter_mut().zip(v.iter_mut()).zip(a.iter_mut()).zip(d.iter()) {
+            newmark_dof(self.coef, du, ui, vi, ai);
+        }
+    }
+}
+
+/// Newmark's update of one DOF from its increment `du`.
+#[inline(always)]
+fn newmark_dof([a0, a1, a2]: [f64; 3], du: f64, u: &mut f64, v: &mut f64, a: &mut f64) {
+    let v0 = *v;
+    *u += du;
+    *v = a1 * du - v0;
+    *a = a0 * du - a2 * v0 - *a;
+}
+
 /// The full nonlinear rotor plant, advanced step by step (by a CLI run or a software-in-the-loop controller).
 #[derive(Debug, Clone)]
 pub struct Plant {
@@ -692,19 +751,18 @@ impl Plant {
         let mut keff = self.model.k.clone();
         keff.axpy(a0, &self.model.m)?;
         keff.axpy(a1, &d)?;
-        let lu = BandLu::factor(&keff)?;
+        let mut lu = BandLu::factor(&keff)?;
         let nl = self.loc.len();
         let n = self.n;
-        let mut zt = vec![0.0; n * nl];
-        for (col, &g) in zt.chunks_exact_mut(n).zip(&self.loc) {
+        let mut z = vec![0.0; n * nl];
+        for (col, &g) in z.chunks_exact_mut(n).zip(&self.loc) {
             col[g] = 1.0;
-            lu.solve_transposed_in_place(col)?;
+            lu.solve_in_place(col)?;
         }
-        // S[a][b] = (K_eff^-1 e_b)_{loc_a} = (K_eff^-T e_{loc_a})_{loc_b}.
         let mut s = vec![0.0; nl * nl];
-        for (a, z) in zt.chunks_exact(n).enumerate() {
-            for (b, &gb) in self.loc.iter().enumerate() {
-                s[a * nl + b] = z[gb];
+        for (b, col) in z.chunks_exact(n).enumerate() {
+            for (a, &ga) in self.loc.iter().enumerate() {
+                s[a * nl + b] = col[ga];
             }
         }
         // The right-hand side's operator depends on the step only: keep it across speed changes.
@@ -712,7 +770,7 @@ impl Plant {
             Some(f) if f.dt_s == dt_s => f.rhs_op,
             _ => InPlanePair::new(-2.0, &self.model.k, a2, &self.model.m)?,
         };
-        self.fact = Some(Box::new(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, zt, s }));
+        self.fact = Some(Box::new(Factorised { dt_s, omega_rad_s, a0, a1, a2, rhs_op, lu, z, s }));
         self.factorisations += 1;
         Ok(())
     }
@@ -769,10 +827,12 @@ impl Plant {
         for (k, &g) in self.unb_dofs.iter().enumerate() {
             self.rhs[g] += self.unb_force_n[k] + f1[k];
         }
-        // Linear prediction at the local DOFs, Newton there, then one solve with the converged forces included.
+        // The linear increment, the prediction at the local DOFs from it, Newton there, then the converged forces'
+        // influence added in the Newmark update.
+        fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
         let mut sc = self.scratch.take().expect("scratch is only lent out within a step");
-        for ((b, &g), z) in sc.b.iter_mut().zip(&self.loc).zip(fc.zt.chunks_exact(self.n)) {
-            *b = self.u[g] + dot::<FMA>(z, &self.rhs);
+        for (b, &g) in sc.b.iter_mut().zip(&self.loc) {
+            *b = self.u[g] + self.rhs[g];
         }
         for ((u0, v0), &g) in sc.u0.iter_mut().zip(sc.v0.iter_mut()).zip(&self.loc) {
             (*u0, *v0) = (self.u[g], self.v[g]);
@@ -784,16 +844,14 @@ impl Plant {
         }
         self.scratch = Some(sc);
         self.newton_iterations = res?;
-        for (&g, &f) in self.loc.iter().zip(&self.f_loc) {
-            self.rhs[g] += f;
-        }
-        fc.lu.solve_in_place_with::<FMA>(&mut self.rhs)?;
-        // Newmark velocity and acceleration.
-        for (((ui, vi), ai), &du) in self.u.iter_mut().zip(self.v.iter_mut()).zip(self.a.iter_mut()).zip(&self.rhs) {
-            let v0 = *vi;
-            *ui += du;
-            *vi = a1 * du - v0;
-            *ai = a0 * du - a2 * v0 - *ai;
+        let step = NewmarkStep { coef: [a0, a1, a2], z: &fc.z, f: &self.f_loc };
+        let (u, v, a) = (&mut self.u[..], &mut self.v[..], &mut self.a[..]);
+        match self.loc.len() {
+            2 => step.apply::<FMA, 2>(&self.rhs, u, v, a),
+            4 => step.apply::<FMA, 4>(&self.rhs, u, v, a),
+            6 => step.apply::<FMA, 6>(&self.rhs, u, v, a),
+            8 => step.apply::<FMA, 8>(&self.rhs, u, v, a),
+            _ => step.apply_any::<FMA>(&mut self.rhs, u, v, a),
         }
         self.unb_force_n = f1;
         self.eq_omega_rad_s = fc.omega_rad_s;
@@ -1174,5 +1232,39 @@ mod tests {
         let bits = |v: &[f64]| v.iter().map(|q| q.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&stack.f), bits(&heap.f));
         assert!(stack.f.iter().any(|&q| q != 0.0));
+    }
+
+    /// The end of a step for the common local-DOF counts (one pass, compiled per count) and for any count (column by
+    /// column) is the same arithmetic in the same order: bit for bit the same state; and it is the Newmark update of
+    /// `d + Z f`, written out here.
+    #[test]
+    fn newmark_step_per_count_equals_any_count_and_the_written_out_update() {
+        let (n, nl) = (13, 6);
+        let val = |k: usize| ((k as f64 + 1.0) * 0.7371).sin();
+        let z: Vec<f64> = (0..n * nl).map(val).collect();
+        let f: Vec<f64> = (0..nl).map(|k| 3.0 * val(k + 100)).collect();
+        let d: Vec<f64> = (0..n).map(|k| val(k + 200)).collect();
+        let state0: [Vec<f64>; 3] = core::array::from_fn(|s| (0..n).map(|k| val(k + 300 + 50 * s)).collect());
+        let step = NewmarkStep { coef: [4e8, 2e4, 4e4], z: &z, f: &f };
+        let run = |per_count: bool| {
+            let [mut u, mut v, mut a] = state0.clone();
+            let mut d = d.clone();
+            if per_count {
+                step.apply::<false, 6>(&d, &mut u, &mut v, &mut a);
+            } else {
+                step.apply_any::<false>(&mut d, &mut u, &mut v, &mut a);
+            }
+            [u, v, a].map(|x| x.iter().map(|q| q.to_bits()).collect::<Vec<_>>())
+        };
+        assert_eq!(run(true), run(false));
+        let [u, v, a] = run(true).map(|x| x.into_iter().map(f64::from_bits).collect::<Vec<_>>());
+        for i in 0..n {
+            let du = d[i] + (0..nl).map(|j| z[j * n + i] * f[j]).sum::<f64>();
+            let [u0, v0, a0] = [&state0[0][i], &state0[1][i], &state0[2][i]];
+            let tol = 1e-12 * (1.0 + du.abs());
+            assert!((u[i] - (u0 + du)).abs() < tol);
+            assert!((v[i] - (2e4 * du - v0)).abs() < 2e4 * tol);
+            assert!((a[i] - (4e8 * du - 4e4 * v0 - a0)).abs() < 4e8 * tol);
+        }
     }
 }

@@ -52,313 +52,313 @@ pub const SUMMARY_JSON: &str = r#"{
       {
         "speed_rpm": 99.99999999999999,
         "current_a": 0.0,
-        "radius_um": 0.5345782184661679,
+        "radius_um": 0.534578218467539,
         "reachable": true
       },
       {
         "speed_rpm": 199.99999999999997,
         "current_a": 0.0,
-        "radius_um": 2.177399693711826,
+        "radius_um": 2.1773996937116533,
         "reachable": true
       },
       {
         "speed_rpm": 299.99999999999994,
         "current_a": 0.0,
-        "radius_um": 5.052713768847223,
+        "radius_um": 5.052713768865356,
         "reachable": true
       },
       {
         "speed_rpm": 399.99999999999994,
         "current_a": 0.0,
-        "radius_um": 9.393578734560409,
+        "radius_um": 9.393578734553286,
         "reachable": true
       },
       {
         "speed_rpm": 499.9999999999999,
         "current_a": 0.0,
-        "radius_um": 15.590977782484487,
+        "radius_um": 15.590977782571565,
         "reachable": true
       },
       {
         "speed_rpm": 599.9999999999999,
         "current_a": 0.0,
-        "radius_um": 24.288753357102834,
+        "radius_um": 24.288753356955066,
         "reachable": true
       },
       {
         "speed_rpm": 699.9999999999999,
         "current_a": 0.0,
-        "radius_um": 36.570343605782995,
+        "radius_um": 36.570343605763334,
         "reachable": true
       },
       {
         "speed_rpm": 799.9999999999999,
         "current_a": 0.0,
-        "radius_um": 54.3417467015949,
+        "radius_um": 54.34174670145721,
         "reachable": true
       },
       {
         "speed_rpm": 849.9999999999999,
         "current_a": 0.0,
-        "radius_um": 66.30095865572052,
+        "radius_um": 66.30095865647394,
         "reachable": true
       },
       {
         "speed_rpm": 874.9999999999998,
         "current_a": 0.0,
-        "radius_um": 73.32125501559543,
+        "radius_um": 73.32125501532832,
         "reachable": true
       },
       {
         "speed_rpm": 887.4999999999999,
         "current_a": 0.0,
-        "radius_um": 77.13915337316871,
+        "radius_um": 77.1391533728672,
         "reachable": true
       },
       {
         "speed_rpm": 899.9999999999999,
-        "current_a": 0.1620642579637488,
-        "radius_um": 78.35099595352929,
+        "current_a": 0.16206425793109824,
+        "radius_um": 78.3509959537015,
         "reachable": true
       },
       {
         "speed_rpm": 912.4999999999997,
-        "current_a": 0.3222405765124458,
-        "radius_um": 78.39994480848236,
+        "current_a": 0.3222405765585754,
+        "radius_um": 78.39994480696203,
         "reachable": true
       },
       {
         "speed_rpm": 924.9999999999998,
-        "current_a": 0.4509578140688086,
-        "radius_um": 78.39992595920248,
+        "current_a": 0.45095781409029173,
+        "radius_um": 78.39992595897252,
         "reachable": true
       },
       {
         "speed_rpm": 937.4999999999998,
-        "current_a": 0.5597402501692605,
-        "radius_um": 78.39994560544523,
+        "current_a": 0.5597402501852223,
+        "radius_um": 78.39994560484648,
         "reachable": true
       },
       {
         "speed_rpm": 949.9999999999998,
-        "current_a": 0.6549222501080131,
-        "radius_um": 78.39996863308265,
+        "current_a": 0.6549222500850292,
+        "radius_um": 78.39996863395194,
         "reachable": true
       },
       {
         "speed_rpm": 962.4999999999998,
-        "current_a": 0.7400292289605681,
-        "radius_um": 78.39998370566045,
+        "current_a": 0.7400292289598964,
+        "radius_um": 78.39998370555989,
         "reachable": true
       },
       {
         "speed_rpm": 974.9999999999998,
-        "current_a": 0.8172729284940329,
-        "radius_um": 78.39999154416286,
+        "current_a": 0.817272928498908,
+        "radius_um": 78.39999154411595,
         "reachable": true
       },
       {
         "speed_rpm": 987.4999999999998,
-        "current_a": 0.8881534663126652,
-        "radius_um": 78.3999952391067,
+        "current_a": 0.88815346630743,
+        "radius_um": 78.39999523921384,
         "reachable": true
       },
       {
         "speed_rpm": 999.9999999999998,
-        "current_a": 0.953747918651432,
-        "radius_um": 78.39999687596467,
+        "current_a": 0.953747918666039,
+        "radius_um": 78.39999687550487,
         "reachable": true
       },
       {
         "speed_rpm": 1012.5,
-        "current_a": 1.0240052623142057,
-        "radius_um": 78.04954768708765,
+        "current_a": 1.0240052623254494,
+        "radius_um": 78.04954768665266,
         "reachable": true
       },
       {
         "speed_rpm": 1025.0,
-        "current_a": 1.0794455384583836,
-        "radius_um": 78.11540723154674,
+        "current_a": 1.0794455384551684,
+        "radius_um": 78.11540723166573,
         "reachable": true
       },
       {
         "speed_rpm": 1037.5,
-        "current_a": 1.131810875537307,
-        "radius_um": 78.17245287536362,
+        "current_a": 1.1318108755316685,
+        "radius_um": 78.17245287560114,
         "reachable": true
       },
       {
         "speed_rpm": 1050.0,
-        "current_a": 1.1814822472076623,
-        "radius_um": 78.2204938127237,
+        "current_a": 1.181482247192246,
+        "radius_um": 78.22049381322273,
         "reachable": true
       },
       {
         "speed_rpm": 1075.0,
-        "current_a": 1.2738845453423744,
-        "radius_um": 78.29206594832142,
+        "current_a": 1.273884545337898,
+        "radius_um": 78.29206594885132,
         "reachable": true
       },
       {
         "speed_rpm": 1100.0,
-        "current_a": 1.3584133573966686,
-        "radius_um": 78.33903652003391,
+        "current_a": 1.3584133573841568,
+        "radius_um": 78.33903652082485,
         "reachable": true
       },
       {
         "speed_rpm": 1125.0,
-        "current_a": 1.4364036386305898,
-        "radius_um": 78.36708225755903,
+        "current_a": 1.436403638640505,
+        "radius_um": 78.36708225731437,
         "reachable": true
       },
       {
         "speed_rpm": 1150.0,
-        "current_a": 1.508824432320374,
-        "radius_um": 78.38278659464324,
+        "current_a": 1.5088244323277695,
+        "radius_um": 78.38278659413662,
         "reachable": true
       },
       {
         "speed_rpm": 1175.0,
-        "current_a": 1.5764374565031163,
-        "radius_um": 78.3912978222885,
+        "current_a": 1.5764374565105175,
+        "radius_um": 78.39129782231772,
         "reachable": true
       },
       {
         "speed_rpm": 1199.9999999999998,
-        "current_a": 1.639876432703148,
-        "radius_um": 78.39576615447034,
+        "current_a": 1.6398764327074986,
+        "radius_um": 78.39576615395487,
         "reachable": true
       },
       {
         "speed_rpm": 1224.9999999999998,
-        "current_a": 1.699675307053946,
-        "radius_um": 78.39802093829448,
+        "current_a": 1.6996753070299786,
+        "radius_um": 78.39802093919124,
         "reachable": true
       },
       {
         "speed_rpm": 1249.9999999999998,
-        "current_a": 1.7562865868294646,
-        "radius_um": 78.39911882968948,
+        "current_a": 1.7562865868355397,
+        "radius_um": 78.39911882928328,
         "reachable": true
       },
       {
         "speed_rpm": 1274.9999999999998,
-        "current_a": 1.8100965779481764,
-        "radius_um": 78.3996342429276,
+        "current_a": 1.8100965779441078,
+        "radius_um": 78.39963424294852,
         "reachable": true
       },
       {
         "speed_rpm": 1299.9999999999998,
-        "current_a": 1.8614369323518047,
-        "radius_um": 78.39986383006367,
+        "current_a": 1.8614369323374504,
+        "radius_um": 78.39986383052566,
         "reachable": true
       },
       {
         "speed_rpm": 1349.9999999999998,
-        "current_a": 1.9578162115218636,
-        "radius_um": 78.39998998017582,
+        "current_a": 1.9578162115214037,
+        "radius_um": 78.39998998024248,
         "reachable": true
       },
       {
         "speed_rpm": 1399.9999999999998,
         "current_a": 2.0,
-        "radius_um": 79.66946488603763,
+        "radius_um": 79.66946488604485,
         "reachable": false
       },
       {
         "speed_rpm": 1499.9999999999998,
         "current_a": 2.0,
-        "radius_um": 85.09884302863081,
+        "radius_um": 85.09884302850939,
         "reachable": false
       },
       {
         "speed_rpm": 1599.9999999999998,
         "current_a": 2.0,
-        "radius_um": 89.6353241761782,
+        "radius_um": 89.63532417616256,
         "reachable": false
       },
       {
         "speed_rpm": 1699.9999999999998,
         "current_a": 2.0,
-        "radius_um": 93.32484202594212,
+        "radius_um": 93.32484202619499,
         "reachable": false
       },
       {
         "speed_rpm": 1799.9999999999998,
         "current_a": 2.0,
-        "radius_um": 96.24994334913822,
+        "radius_um": 96.24994334910468,
         "reachable": false
       },
       {
         "speed_rpm": 1899.9999999999998,
         "current_a": 2.0,
-        "radius_um": 98.51243432847717,
+        "radius_um": 98.51243432855831,
         "reachable": false
       },
       {
         "speed_rpm": 1999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 100.21923534232218,
+        "radius_um": 100.21923534230581,
         "reachable": false
       },
       {
         "speed_rpm": 2099.9999999999995,
         "current_a": 2.0,
-        "radius_um": 101.47246911000886,
+        "radius_um": 101.47246911002665,
         "reachable": false
       },
       {
         "speed_rpm": 2200.0,
         "current_a": 2.0,
-        "radius_um": 102.36355246937536,
+        "radius_um": 102.36355246914667,
         "reachable": false
       },
       {
         "speed_rpm": 2299.9999999999995,
         "current_a": 2.0,
-        "radius_um": 102.97073308811426,
+        "radius_um": 102.97073308823146,
         "reachable": false
       },
       {
         "speed_rpm": 2399.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.35859626221819,
+        "radius_um": 103.35859626226856,
         "reachable": false
       },
       {
         "speed_rpm": 2500.0,
         "current_a": 2.0,
-        "radius_um": 103.57929179075474,
+        "radius_um": 103.57929179104968,
         "reachable": false
       },
       {
         "speed_rpm": 2599.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67400700369811,
+        "radius_um": 103.67400700376389,
         "reachable": false
       },
       {
         "speed_rpm": 2699.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67495033907748,
+        "radius_um": 103.67495033919276,
         "reachable": false
       },
       {
         "speed_rpm": 2799.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.60701658299162,
+        "radius_um": 103.60701658280479,
         "reachable": false
       },
       {
         "speed_rpm": 2900.0,
         "current_a": 2.0,
-        "radius_um": 103.48928961464443,
+        "radius_um": 103.48928961488643,
         "reachable": false
       },
       {
         "speed_rpm": 2999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.33632724169952,
+        "radius_um": 103.33632724179083,
         "reachable": false
       }
     ],
@@ -369,55 +369,55 @@ pub const SUMMARY_JSON: &str = r#"{
       ],
       [
         887.4999999999999,
-        0.0009439697075244169
+        0.0009439696518090679
       ],
       [
         912.4999999999997,
-        0.3231845462199702
+        0.3231845462103845
       ],
       [
         924.9999999999998,
-        0.4577580321496583
+        0.45775803218785355
       ],
       [
         949.9999999999998,
-        0.6622539988079831
+        0.662253998801738
       ],
       [
         974.9999999999998,
-        0.8194198652456481
+        0.8194198652382989
       ],
       [
         1012.5,
-        1.0279031563633327
+        1.0279031563673002
       ],
       [
         1050.0,
-        1.1837647351242944
+        1.1837647351138527
       ],
       [
         1075.0,
-        1.2771538107525608
+        1.2771538107328533
       ],
       [
         1125.0,
-        1.440442156089204
+        1.440442156090241
       ],
       [
         1175.0,
-        1.5786421334519474
+        1.5786421334751586
       ],
       [
         1224.9999999999998,
-        1.7017936638325513
+        1.7017936638334055
       ],
       [
         1274.9999999999998,
-        1.8124246984533097
+        1.812424698442874
       ],
       [
         1349.9999999999998,
-        1.959461400148795
+        1.9594614001266035
       ],
       [
         1399.9999999999998,
