@@ -21,8 +21,8 @@
 //! the linear predictor and `S` the block of `Z` there. One banded solve gives `d` (and `b`); once the forces are
 //! known, `Z f` is a few vector multiply-adds folded into the Newmark update, no second solve. (The rows of
 //! `K_eff^-1` at the local DOFs would give `b` without the solve, but then the whole increment needs the solve
-//! after the forces are known: the same solve plus one dot product over all DOFs per local DOF, ~2 700
-//! instructions per step against ~700 for `Z f`.) The forces are then
+//! after the forces are known: the same solve plus one dot product over all DOFs per local DOF; that order cost
+//! ~2 000 instructions per step more, callgrind of `rotor/examples/plant_steps.rs`.) The forces are then
 //! found by Newton's method on those few DOFs alone: `x = b + S f(x, v(x))`, `S` the influence block,
 //! `v(x) = a1 (x - u0) - v0`. The Newton matrix uses the exact velocity Jacobian of the damper (the dominant term,
 //! scaled by `a1`), the exact foundation stiffness and the damper's position derivative
@@ -839,7 +839,7 @@ impl Plant {
         }
         let res = self.solve_local(fc, &mut sc, t1, mu);
         if res.is_ok() {
-            self.f_loc_prev.copy_from_slice(&self.f_loc);
+            core::mem::swap(&mut self.f_loc_prev, &mut self.f_loc);
             self.f_loc.copy_from_slice(&sc.f);
         }
         self.scratch = Some(sc);

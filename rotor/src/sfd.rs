@@ -124,6 +124,38 @@ pub fn film_integrals(eps: f64, theta_1: f64) -> FilmIntegrals {
     film_integrals_cs(eps, theta_1.cos(), theta_1.sin())
 }
 
+/// The derivatives with respect to `eps` of the film integrals `ii = film_integrals_cs(eps, cos_t1, sin_t1)` (the
+/// film region held), differentiated in closed form term by term. No `atan2`: the Sommerfeld angle's derivative is
+/// algebraic, `d/deps 2 atan2(q, -eps s) = 2 s / (q (eps^2 s^2 + q^2))` with `q^2 = 1 - eps^2`, and the angle itself
+/// is recovered from `ii.i20` (its error there is absolute, ~1e-16 rad, beside the bounded `sin`-`cos` term).
+pub fn film_integrals_deps(eps: f64, cos_t1: f64, sin_t1: f64, ii: &FilmIntegrals) -> FilmIntegrals {
+    let (c, s) = (cos_t1, sin_t1);
+    let q2 = (1.0 - eps) * (1.0 + eps);
+    let q = q2.sqrt();
+    let (q2_d, q_d) = (-2.0 * eps, -eps / q);
+    let (d1, d2) = (1.0 + eps * c, 1.0 - eps * c);
+    let (s1, c1) = (q * s / d1, (eps + c) / d1);
+    let (s2, c2) = (-q * s / d2, (eps - c) / d2);
+    let s1_d = s * (q_d * d1 - q * c) / (d1 * d1);
+    let c1_d = (d1 - (eps + c) * c) / (d1 * d1);
+    let s2_d = -s * (q_d * d2 + q * c) / (d2 * d2);
+    let c2_d = (d2 + (eps - c) * c) / (d2 * d2);
+    let dgamma_d = 2.0 * s / (q * (eps * eps * s * s + q2));
+    let dsc = 0.5 * (s2 * c2 - s1 * c1);
+    let dsc_d = 0.5 * (s2_d * c2 + s2 * c2_d - s1_d * c1 - s1 * c1_d);
+    let q3 = q2 * q;
+    let q3_d = q2_d * q + q2 * q_d;
+    let dgamma = 2.0 * (ii.i20 * q3 + dsc);
+    // i = N / D  =>  i' = N' / D - i D' / D
+    let i20_d = (0.5 * dgamma_d - dsc_d) / q3 - ii.i20 * q3_d / q3;
+    let d11 = q2 * q2;
+    let i11_d = (s2 * s2_d - s1 * s1_d + (c2 - c1) + eps * (c2_d - c1_d)) / d11 - ii.i11 * (2.0 * q2 * q2_d) / d11;
+    let d02 = q3 * q2;
+    let n02_d = 2.0 * eps * dgamma + (0.5 + eps * eps) * dgamma_d + dsc_d - 2.0 * (s2 - s1) - 2.0 * eps * (s2_d - s1_d);
+    let i02_d = n02_d / d02 - ii.i02 * (q3_d * q2 + q3 * q2_d) / d02;
+    FilmIntegrals { i20: i20_d, i11: i11_d, i02: i02_d }
+}
+
 /// Force on the journal and its exact velocity Jacobian at one state.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PiFilmEval {
@@ -133,8 +165,9 @@ pub struct PiFilmEval {
     pub dforce_dvel_ns_m: [[f64; 2]; 2],
     /// Eccentricity ratio `e / c`.
     pub eps: f64,
-    /// The state in the film's terms, for [`pi_film_position_jacobian`].
+    /// The state in the film's terms and its film integrals, for [`pi_film_position_jacobian`].
     state: FilmState,
+    integrals: FilmIntegrals,
 }
 
 fn check_viscosity(mu_pa_s: f64) -> Result<(), SfdError> {
@@ -166,7 +199,13 @@ pub fn pi_film_eval(
     let jxx = ii.i02 * c2 - 2.0 * ii.i11 * cs + ii.i20 * s2;
     let jyy = ii.i02 * s2 + 2.0 * ii.i11 * cs + ii.i20 * c2;
     let jxy = (ii.i02 - ii.i20) * cs + ii.i11 * (c2 - s2);
-    Ok(PiFilmEval { force_n, dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]], eps, state })
+    Ok(PiFilmEval {
+        force_n,
+        dforce_dvel_ns_m: [[-k * jxx, -k * jxy], [-k * jxy, -k * jyy]],
+        eps,
+        state,
+        integrals: ii,
+    })
 }
 
 /// The journal state in the film's terms.
@@ -186,8 +225,19 @@ struct FilmState {
     st1: f64,
 }
 
+/// `|(x, y)|`: the square root of the sum of squares (one instruction's worth against a library `hypot`'s few
+/// dozen), with `hypot` only where a square overflows.
+fn norm2(x: f64, y: f64) -> f64 {
+    let r = (x * x + y * y).sqrt();
+    if r.is_finite() {
+        r
+    } else {
+        x.hypot(y)
+    }
+}
+
 fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<FilmState, SfdError> {
-    let e = pos_m[0].hypot(pos_m[1]);
+    let e = norm2(pos_m[0], pos_m[1]);
     let eps = e / geom.clearance_m;
     if eps.is_nan() || eps >= 1.0 {
         return Err(SfdError::Eccentricity { eps });
@@ -199,7 +249,7 @@ fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<
     let (cphi, sphi) = if e > 0.0 { (pos_m[0] / e, pos_m[1] / e) } else { (1.0, 0.0) };
     let v_r = cphi * vel_m_s[0] + sphi * vel_m_s[1];
     let v_t = -sphi * vel_m_s[0] + cphi * vel_m_s[1];
-    let vmag = v_r.hypot(v_t);
+    let vmag = norm2(v_r, v_t);
     // theta_1 = theta_0 + pi/2, theta_0 = atan2(v_t, v_r); at rest the film region is immaterial.
     let (ct1, st1) = if vmag > 0.0 { (-v_t / vmag, v_r / vmag) } else { (0.0, 1.0) };
     Ok(FilmState { e, eps, cphi, sphi, v_r, v_t, ct1, st1 })
@@ -212,10 +262,9 @@ fn film_state(geom: &SfdGeometry, pos_m: [f64; 2], vel_m_s: [f64; 2]) -> Result<
 /// Across the displacement it is exact and costs nothing more: the film is isotropic, so turning the whole state
 /// by an angle turns the force by it, and moving the journal round at a fixed velocity is that turn less the
 /// velocity's, `dF/dphi = Q F - (dF/dv) Q v` with `Q` the quarter turn. Along the displacement only `eps` moves
-/// in the film integrals (the film region follows the velocity's direction alone), and they are differentiated by a
-/// central difference of their closed form, a step of 1e-5 of the distance to the wall (one-sided next to the
-/// centre): ~1e-6 relative, plenty for a Newton iteration's matrix. (A forward difference is
-/// cheaper but, near the wall, the closed form's rounding, ~1e-12 relative, costs it ~1e-5.)
+/// in the film integrals (the film region follows the velocity's direction alone): their closed-form derivatives,
+/// [`film_integrals_deps`]. (A central difference of the closed form, used before, cost two more evaluations of the
+/// integrals, each with an `atan2`, for ~1e-6 relative.)
 pub fn pi_film_position_jacobian(
     geom: &SfdGeometry,
     mu_pa_s: f64,
@@ -226,12 +275,10 @@ pub fn pi_film_position_jacobian(
     if e <= 0.0 {
         return None;
     }
-    let h = 1e-5 * (1.0 - eps);
-    let (lo, hi) = ((eps - h).max(0.0), eps + h);
-    let (i0, i1) = (film_integrals_cs(lo, ct1, st1), film_integrals_cs(hi, ct1, st1));
-    let dk = -mu_pa_s * geom.k_per_viscosity_m() / ((hi - lo) * geom.clearance_m);
-    let dfr = dk * (v_r * (i1.i02 - i0.i02) + v_t * (i1.i11 - i0.i11));
-    let dft = dk * (v_r * (i1.i11 - i0.i11) + v_t * (i1.i20 - i0.i20));
+    let di = film_integrals_deps(eps, ct1, st1, &ev.integrals);
+    let dk = -mu_pa_s * geom.k_per_viscosity_m() / geom.clearance_m;
+    let dfr = dk * (v_r * di.i02 + v_t * di.i11);
+    let dft = dk * (v_r * di.i11 + v_t * di.i20);
     let df_de = [dfr * cphi - dft * sphi, dfr * sphi + dft * cphi];
     let (f, jv) = (ev.force_n, ev.dforce_dvel_ns_m);
     let qv = [-vel_m_s[1], vel_m_s[0]];
@@ -403,6 +450,42 @@ mod tests {
         }
         assert!(worst < 1e-11, "closed-form integrals vs literal recipe / quadrature: {worst:e}");
         eprintln!("film integrals vs literal recipe / quadrature: worst relative error {worst:e}");
+    }
+
+    #[test]
+    fn integral_derivatives_match_central_differences() {
+        let mut rng = SplitMix(29);
+        for k in 0..2000 {
+            // the centre and everything out to 0.95, every film region (nearer the wall the closed form's own rounding
+            // swamps any finite difference of it: the known answer below covers that)
+            let eps = if k == 0 { 0.0 } else { rng.range(0.0, 0.95) };
+            let t1 = rng.range(-7.0, 7.0);
+            let (c, s) = (t1.cos(), t1.sin());
+            let ii = film_integrals_cs(eps, c, s);
+            let d = film_integrals_deps(eps, c, s, &ii);
+            // five-point central difference: a step large enough that the closed form's rounding (which grows
+            // toward the wall) stays small beside it, its truncation error fourth order
+            let h = 1e-3 * (1.0 - eps);
+            let at = |e: f64| {
+                let v = film_integrals_cs(e, c, s);
+                [v.i20, v.i11, v.i02]
+            };
+            let (m2, m1, p1, p2) = (at(eps - 2.0 * h), at(eps - h), at(eps + h), at(eps + 2.0 * h));
+            let want: [f64; 3] = core::array::from_fn(|i| (m2[i] - 8.0 * m1[i] + 8.0 * p1[i] - p2[i]) / (12.0 * h));
+            let got = [d.i20, d.i11, d.i02];
+            let scale = want.iter().fold(0.0f64, |m, q| m.max(q.abs()));
+            for (w, g) in want.iter().zip(got) {
+                assert!((w - g).abs() <= 1e-7 * scale, "eps {eps} theta_1 {t1}: {got:?} vs {want:?}");
+            }
+        }
+        // next to the wall, against the derivatives of the same closed form in 50-digit arithmetic (mpmath)
+        let (eps, t1) = (0.9945165741350145f64, -1.206659471369254f64);
+        let ii = film_integrals_cs(eps, t1.cos(), t1.sin());
+        let d = film_integrals_deps(eps, t1.cos(), t1.sin(), &ii);
+        let want = [0.278_983_317_623_656_55, -0.185_899_870_432_048_58, -0.290_633_740_497_963_63];
+        for (w, g) in want.iter().zip([d.i20, d.i11, d.i02]) {
+            assert!((w - g).abs() <= 1e-8 * w.abs(), "{g} vs {w}");
+        }
     }
 
     #[test]
