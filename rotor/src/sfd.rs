@@ -482,7 +482,7 @@ mod tests {
         let (eps, t1) = (0.9945165741350145f64, -1.206659471369254f64);
         let ii = film_integrals_cs(eps, t1.cos(), t1.sin());
         let d = film_integrals_deps(eps, t1.cos(), t1.sin(), &ii);
-        let want = [0.278_983_317_623_656_55, -0.185_899_870_432_048_58, -0.290_633_740_497_963_63];
+        let want = [0.278_983_317_623_656_6, -0.185_899_870_432_048_6, -0.290_633_740_497_963_6];
         for (w, g) in want.iter().zip([d.i20, d.i11, d.i02]) {
             assert!((w - g).abs() <= 1e-8 * w.abs(), "{g} vs {w}");
         }
