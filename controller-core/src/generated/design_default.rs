@@ -52,313 +52,313 @@ pub const SUMMARY_JSON: &str = r#"{
       {
         "speed_rpm": 99.99999999999999,
         "current_a": 0.0,
-        "radius_um": 0.534578218467539,
+        "radius_um": 0.5345782184685558,
         "reachable": true
       },
       {
         "speed_rpm": 199.99999999999997,
         "current_a": 0.0,
-        "radius_um": 2.1773996937116533,
+        "radius_um": 2.177399693715304,
         "reachable": true
       },
       {
         "speed_rpm": 299.99999999999994,
         "current_a": 0.0,
-        "radius_um": 5.052713768865356,
+        "radius_um": 5.052713768852257,
         "reachable": true
       },
       {
         "speed_rpm": 399.99999999999994,
         "current_a": 0.0,
-        "radius_um": 9.393578734553286,
+        "radius_um": 9.393578734519783,
         "reachable": true
       },
       {
         "speed_rpm": 499.9999999999999,
         "current_a": 0.0,
-        "radius_um": 15.590977782571565,
+        "radius_um": 15.590977782617701,
         "reachable": true
       },
       {
         "speed_rpm": 599.9999999999999,
         "current_a": 0.0,
-        "radius_um": 24.288753356955066,
+        "radius_um": 24.28875335693582,
         "reachable": true
       },
       {
         "speed_rpm": 699.9999999999999,
         "current_a": 0.0,
-        "radius_um": 36.570343605763334,
+        "radius_um": 36.57034360588045,
         "reachable": true
       },
       {
         "speed_rpm": 799.9999999999999,
         "current_a": 0.0,
-        "radius_um": 54.34174670145721,
+        "radius_um": 54.34174670144441,
         "reachable": true
       },
       {
         "speed_rpm": 849.9999999999999,
         "current_a": 0.0,
-        "radius_um": 66.30095865647394,
+        "radius_um": 66.30095865602308,
         "reachable": true
       },
       {
         "speed_rpm": 874.9999999999998,
         "current_a": 0.0,
-        "radius_um": 73.32125501532832,
+        "radius_um": 73.32125501603556,
         "reachable": true
       },
       {
         "speed_rpm": 887.4999999999999,
         "current_a": 0.0,
-        "radius_um": 77.1391533728672,
+        "radius_um": 77.1391533732097,
         "reachable": true
       },
       {
         "speed_rpm": 899.9999999999999,
-        "current_a": 0.16206425793109824,
-        "radius_um": 78.3509959537015,
+        "current_a": 0.1620642579380167,
+        "radius_um": 78.3509959539971,
         "reachable": true
       },
       {
         "speed_rpm": 912.4999999999997,
-        "current_a": 0.3222405765585754,
-        "radius_um": 78.39994480696203,
+        "current_a": 0.32224057649474735,
+        "radius_um": 78.39994480875623,
         "reachable": true
       },
       {
         "speed_rpm": 924.9999999999998,
-        "current_a": 0.45095781409029173,
-        "radius_um": 78.39992595897252,
+        "current_a": 0.45095781405480934,
+        "radius_um": 78.39992595991345,
         "reachable": true
       },
       {
         "speed_rpm": 937.4999999999998,
-        "current_a": 0.5597402501852223,
-        "radius_um": 78.39994560484648,
+        "current_a": 0.5597402502032105,
+        "radius_um": 78.3999456047388,
         "reachable": true
       },
       {
         "speed_rpm": 949.9999999999998,
-        "current_a": 0.6549222500850292,
-        "radius_um": 78.39996863395194,
+        "current_a": 0.6549222500713362,
+        "radius_um": 78.39996863456476,
         "reachable": true
       },
       {
         "speed_rpm": 962.4999999999998,
-        "current_a": 0.7400292289598964,
-        "radius_um": 78.39998370555989,
+        "current_a": 0.7400292289568141,
+        "radius_um": 78.3999837055827,
         "reachable": true
       },
       {
         "speed_rpm": 974.9999999999998,
-        "current_a": 0.817272928498908,
-        "radius_um": 78.39999154411595,
+        "current_a": 0.8172729285023294,
+        "radius_um": 78.39999154389228,
         "reachable": true
       },
       {
         "speed_rpm": 987.4999999999998,
-        "current_a": 0.88815346630743,
-        "radius_um": 78.39999523921384,
+        "current_a": 0.8881534663105835,
+        "radius_um": 78.3999952388695,
         "reachable": true
       },
       {
         "speed_rpm": 999.9999999999998,
-        "current_a": 0.953747918666039,
-        "radius_um": 78.39999687550487,
+        "current_a": 0.9537479186721688,
+        "radius_um": 78.39999687501508,
         "reachable": true
       },
       {
         "speed_rpm": 1012.5,
-        "current_a": 1.0240052623254494,
-        "radius_um": 78.04954768665266,
+        "current_a": 1.0240052623175377,
+        "radius_um": 78.04954768705838,
         "reachable": true
       },
       {
         "speed_rpm": 1025.0,
-        "current_a": 1.0794455384551684,
-        "radius_um": 78.11540723166573,
+        "current_a": 1.079445538456879,
+        "radius_um": 78.11540723129231,
         "reachable": true
       },
       {
         "speed_rpm": 1037.5,
-        "current_a": 1.1318108755316685,
-        "radius_um": 78.17245287560114,
+        "current_a": 1.1318108755296705,
+        "radius_um": 78.17245287554695,
         "reachable": true
       },
       {
         "speed_rpm": 1050.0,
-        "current_a": 1.181482247192246,
-        "radius_um": 78.22049381322273,
+        "current_a": 1.1814822472025492,
+        "radius_um": 78.22049381291879,
         "reachable": true
       },
       {
         "speed_rpm": 1075.0,
-        "current_a": 1.273884545337898,
-        "radius_um": 78.29206594885132,
+        "current_a": 1.2738845453354968,
+        "radius_um": 78.29206594878154,
         "reachable": true
       },
       {
         "speed_rpm": 1100.0,
-        "current_a": 1.3584133573841568,
-        "radius_um": 78.33903652082485,
+        "current_a": 1.35841335741398,
+        "radius_um": 78.33903651954994,
         "reachable": true
       },
       {
         "speed_rpm": 1125.0,
-        "current_a": 1.436403638640505,
-        "radius_um": 78.36708225731437,
+        "current_a": 1.4364036386302435,
+        "radius_um": 78.36708225748143,
         "reachable": true
       },
       {
         "speed_rpm": 1150.0,
-        "current_a": 1.5088244323277695,
-        "radius_um": 78.38278659413662,
+        "current_a": 1.508824432323557,
+        "radius_um": 78.38278659431823,
         "reachable": true
       },
       {
         "speed_rpm": 1175.0,
-        "current_a": 1.5764374565105175,
-        "radius_um": 78.39129782231772,
+        "current_a": 1.5764374565099628,
+        "radius_um": 78.39129782204043,
         "reachable": true
       },
       {
         "speed_rpm": 1199.9999999999998,
-        "current_a": 1.6398764327074986,
-        "radius_um": 78.39576615395487,
+        "current_a": 1.6398764327108217,
+        "radius_um": 78.39576615395966,
         "reachable": true
       },
       {
         "speed_rpm": 1224.9999999999998,
-        "current_a": 1.6996753070299786,
-        "radius_um": 78.39802093919124,
+        "current_a": 1.699675307052601,
+        "radius_um": 78.39802093834975,
         "reachable": true
       },
       {
         "speed_rpm": 1249.9999999999998,
-        "current_a": 1.7562865868355397,
-        "radius_um": 78.39911882928328,
+        "current_a": 1.7562865868283388,
+        "radius_um": 78.39911882968337,
         "reachable": true
       },
       {
         "speed_rpm": 1274.9999999999998,
-        "current_a": 1.8100965779441078,
-        "radius_um": 78.39963424294852,
+        "current_a": 1.810096577944718,
+        "radius_um": 78.399634242944,
         "reachable": true
       },
       {
         "speed_rpm": 1299.9999999999998,
-        "current_a": 1.8614369323374504,
-        "radius_um": 78.39986383052566,
+        "current_a": 1.8614369323372206,
+        "radius_um": 78.39986383065877,
         "reachable": true
       },
       {
         "speed_rpm": 1349.9999999999998,
-        "current_a": 1.9578162115214037,
-        "radius_um": 78.39998998024248,
+        "current_a": 1.9578162115262538,
+        "radius_um": 78.399989980018,
         "reachable": true
       },
       {
         "speed_rpm": 1399.9999999999998,
         "current_a": 2.0,
-        "radius_um": 79.66946488604485,
+        "radius_um": 79.66946488609096,
         "reachable": false
       },
       {
         "speed_rpm": 1499.9999999999998,
         "current_a": 2.0,
-        "radius_um": 85.09884302850939,
+        "radius_um": 85.09884302840973,
         "reachable": false
       },
       {
         "speed_rpm": 1599.9999999999998,
         "current_a": 2.0,
-        "radius_um": 89.63532417616256,
+        "radius_um": 89.63532417635128,
         "reachable": false
       },
       {
         "speed_rpm": 1699.9999999999998,
         "current_a": 2.0,
-        "radius_um": 93.32484202619499,
+        "radius_um": 93.32484202593707,
         "reachable": false
       },
       {
         "speed_rpm": 1799.9999999999998,
         "current_a": 2.0,
-        "radius_um": 96.24994334910468,
+        "radius_um": 96.2499433491389,
         "reachable": false
       },
       {
         "speed_rpm": 1899.9999999999998,
         "current_a": 2.0,
-        "radius_um": 98.51243432855831,
+        "radius_um": 98.51243432849994,
         "reachable": false
       },
       {
         "speed_rpm": 1999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 100.21923534230581,
+        "radius_um": 100.21923534228821,
         "reachable": false
       },
       {
         "speed_rpm": 2099.9999999999995,
         "current_a": 2.0,
-        "radius_um": 101.47246911002665,
+        "radius_um": 101.47246910988353,
         "reachable": false
       },
       {
         "speed_rpm": 2200.0,
         "current_a": 2.0,
-        "radius_um": 102.36355246914667,
+        "radius_um": 102.36355246915134,
         "reachable": false
       },
       {
         "speed_rpm": 2299.9999999999995,
         "current_a": 2.0,
-        "radius_um": 102.97073308823146,
+        "radius_um": 102.97073308823404,
         "reachable": false
       },
       {
         "speed_rpm": 2399.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.35859626226856,
+        "radius_um": 103.3585962619629,
         "reachable": false
       },
       {
         "speed_rpm": 2500.0,
         "current_a": 2.0,
-        "radius_um": 103.57929179104968,
+        "radius_um": 103.57929179063989,
         "reachable": false
       },
       {
         "speed_rpm": 2599.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67400700376389,
+        "radius_um": 103.67400700397768,
         "reachable": false
       },
       {
         "speed_rpm": 2699.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.67495033919276,
+        "radius_um": 103.6749503391429,
         "reachable": false
       },
       {
         "speed_rpm": 2799.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.60701658280479,
+        "radius_um": 103.60701658276855,
         "reachable": false
       },
       {
         "speed_rpm": 2900.0,
         "current_a": 2.0,
-        "radius_um": 103.48928961488643,
+        "radius_um": 103.48928961492139,
         "reachable": false
       },
       {
         "speed_rpm": 2999.9999999999995,
         "current_a": 2.0,
-        "radius_um": 103.33632724179083,
+        "radius_um": 103.33632724194388,
         "reachable": false
       }
     ],
@@ -369,55 +369,55 @@ pub const SUMMARY_JSON: &str = r#"{
       ],
       [
         887.4999999999999,
-        0.0009439696518090679
+        0.0009439696906415607
       ],
       [
         912.4999999999997,
-        0.3231845462103845
+        0.32318454618538894
       ],
       [
         924.9999999999998,
-        0.45775803218785355
+        0.4577580321949471
       ],
       [
         949.9999999999998,
-        0.662253998801738
+        0.6622539988113864
       ],
       [
         974.9999999999998,
-        0.8194198652382989
+        0.8194198652388185
       ],
       [
         1012.5,
-        1.0279031563673002
+        1.0279031563640473
       ],
       [
         1050.0,
-        1.1837647351138527
+        1.183764735112482
       ],
       [
         1075.0,
-        1.2771538107328533
+        1.2771538107666067
       ],
       [
         1125.0,
-        1.440442156090241
+        1.4404421560992522
       ],
       [
         1175.0,
-        1.5786421334751586
+        1.5786421334584524
       ],
       [
         1224.9999999999998,
-        1.7017936638334055
+        1.7017936638375757
       ],
       [
         1274.9999999999998,
-        1.812424698442874
+        1.8124246984348367
       ],
       [
         1349.9999999999998,
-        1.9594614001266035
+        1.9594614001419886
       ],
       [
         1399.9999999999998,
