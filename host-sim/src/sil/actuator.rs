@@ -71,6 +71,9 @@ pub struct Actuator {
     watchdog: CommandWatchdog,
     /// Share of the coil's turns that carry its current to the gap (1; less with shorted turns).
     field_share: f64,
+    /// The response coefficients of the last step length (they depend on it and the time constants only; every
+    /// period of a run has the same length, and their exponentials were most of a step's cost).
+    coef: Option<StepCoef>,
 }
 
 /// What the actuator did over one period.
@@ -95,7 +98,7 @@ impl Actuator {
         // the initial current is the command in force when the loop starts (saturated only when applied, by `step`)
         let watchdog =
             CommandWatchdog::new(settings.command_timeout_periods, settings.safe_current_a, initial_current_a);
-        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0, watchdog, field_share: 1.0 })
+        Ok(Actuator { settings, mu_f_pa_s, coil_a: i0, fluid_a: i0, watchdog, field_share: 1.0, coef: None })
     }
 
     /// What the driver's input stage does with this period's command (`None`: no valid actuator frame arrived):
@@ -133,14 +136,26 @@ impl Actuator {
         let u = if command_a.is_finite() { command_a.clamp(0.0, self.settings.i_max_a) } else { 0.0 };
         let (t1, t2) = (self.settings.coil_lag_s, self.settings.fluid_lag_s);
         let (a0, z0) = (self.coil_a, self.fluid_a);
-        let coil = Lag::new(t1, dt_s);
-        let a1 = u + (a0 - u) * coil.decay;
+        let c = match self.coef {
+            Some(c) if c.dt_s == dt_s => c,
+            _ => {
+                let c = StepCoef {
+                    dt_s,
+                    coil: Lag::new(t1, dt_s),
+                    coil_sq: Lag::new(0.5 * t1, dt_s),
+                    cascade: Cascade::new(t1, t2, dt_s),
+                };
+                self.coef = Some(c);
+                c
+            }
+        };
+        let a1 = u + (a0 - u) * c.coil.decay;
         // Mean of I^2 over the period for I(t) = u + d e^{-t/t1}: u^2 + 2 u d m1 + d^2 m2.
         let d = a0 - u;
-        let sq_mean = u * u + 2.0 * u * d * coil.mean_decay + d * d * Lag::new(0.5 * t1, dt_s).mean_decay;
+        let sq_mean = u * u + 2.0 * u * d * c.coil.mean_decay + d * d * c.coil_sq.mean_decay;
         // the coil lag is linear, so `share x current` obeys it with `share x u`: the fluid follows that exactly
         let f = self.field_share;
-        let (z1, z_mean) = cascade(f * u, f * a0, z0, t1, t2, dt_s);
+        let (z1, z_mean) = c.cascade.apply(f * u, f * a0, z0);
         self.coil_a = a1;
         self.fluid_a = z1;
         ActuatorStep {
@@ -151,7 +166,18 @@ impl Actuator {
     }
 }
 
+/// The response coefficients of one step length `dt_s`: the coil's lag, the lag of the square of its decaying part
+/// (time constant `t1 / 2`), and the coil-fluid cascade.
+#[derive(Debug, Clone, Copy)]
+struct StepCoef {
+    dt_s: f64,
+    coil: Lag,
+    coil_sq: Lag,
+    cascade: Cascade,
+}
+
 /// `e^{-dt/tau}` and its mean over `[0, dt]`; a zero time constant is an instant response.
+#[derive(Debug, Clone, Copy)]
 struct Lag {
     decay: f64,
     mean_decay: f64,
@@ -170,34 +196,52 @@ impl Lag {
     }
 }
 
-/// Exact response of `a' = (u - a)/t1`, `z' = (a - z)/t2` from `(a0, z0)` under a constant `u` over `dt`:
-/// returns `z(dt)` and the mean of `z` over the period.
-fn cascade(u: f64, a0: f64, z0: f64, t1: f64, t2: f64, dt: f64) -> (f64, f64) {
-    let (da, dz) = (a0 - u, z0 - u);
-    if t2 <= 0.0 {
-        // The fluid follows the coil instantly: z = a.
-        let l1 = Lag::new(t1, dt);
-        return (u + da * l1.decay, u + da * l1.mean_decay);
-    }
-    if t1 <= 0.0 {
-        // The coil jumps to u at once; only the fluid lag remains.
+/// Exact response of `a' = (u - a)/t1`, `z' = (a - z)/t2` under a constant `u` over a step `dt`: the coefficients,
+/// which depend on `(t1, t2, dt)` only.
+#[derive(Debug, Clone, Copy)]
+enum Cascade {
+    /// The fluid follows the coil instantly: z = a.
+    FluidInstant(Lag),
+    /// The coil jumps to u at once; only the fluid lag remains.
+    CoilInstant(Lag),
+    /// Repeated pole: `z - u = dz e^{-t/tau} + da (t/tau) e^{-t/tau}`; `r = dt/tau` and `m`, the mean of
+    /// `(t/tau) e^{-t/tau}` over `[0, dt]`.
+    Repeated { l2: Lag, r: f64, m: f64 },
+    /// Distinct poles, `g = t1 / (t1 - t2)`.
+    Distinct { l1: Lag, l2: Lag, g: f64 },
+}
+
+impl Cascade {
+    fn new(t1: f64, t2: f64, dt: f64) -> Self {
+        if t2 <= 0.0 {
+            return Cascade::FluidInstant(Lag::new(t1, dt));
+        }
+        if t1 <= 0.0 {
+            return Cascade::CoilInstant(Lag::new(t2, dt));
+        }
         let l2 = Lag::new(t2, dt);
-        return (u + dz * l2.decay, u + dz * l2.mean_decay);
+        if (t1 - t2).abs() <= 1e-9 * t1.max(t2) {
+            let r = dt / t1;
+            // mean of (t/tau) e^{-t/tau} over [0, dt] = (1 - (1 + r) e^{-r}) / r
+            let m = (1.0 - (1.0 + r) * (-r).exp()) / r;
+            return Cascade::Repeated { l2, r, m };
+        }
+        Cascade::Distinct { l1: Lag::new(t1, dt), l2, g: t1 / (t1 - t2) }
     }
-    let (l1, l2) = (Lag::new(t1, dt), Lag::new(t2, dt));
-    if (t1 - t2).abs() <= 1e-9 * t1.max(t2) {
-        // Repeated pole: z - u = dz e^{-t/t} + da (t/tau) e^{-t/tau}.
-        let tau = t1;
-        let r = dt / tau;
-        let z1 = u + dz * l2.decay + da * r * l2.decay;
-        // mean of (t/tau) e^{-t/tau} over [0, dt] = (1 - (1 + r) e^{-r}) / r
-        let m = (1.0 - (1.0 + r) * (-r).exp()) / r;
-        return (z1, u + dz * l2.mean_decay + da * m);
+
+    /// `z(dt)` and the mean of `z` over the step from `(a0, z0)` under `u`.
+    fn apply(&self, u: f64, a0: f64, z0: f64) -> (f64, f64) {
+        let (da, dz) = (a0 - u, z0 - u);
+        match *self {
+            Cascade::FluidInstant(l1) => (u + da * l1.decay, u + da * l1.mean_decay),
+            Cascade::CoilInstant(l2) => (u + dz * l2.decay, u + dz * l2.mean_decay),
+            Cascade::Repeated { l2, r, m } => (u + dz * l2.decay + da * r * l2.decay, u + dz * l2.mean_decay + da * m),
+            Cascade::Distinct { l1, l2, g } => (
+                u + dz * l2.decay + da * g * (l1.decay - l2.decay),
+                u + dz * l2.mean_decay + da * g * (l1.mean_decay - l2.mean_decay),
+            ),
+        }
     }
-    let g = t1 / (t1 - t2);
-    let z1 = u + dz * l2.decay + da * g * (l1.decay - l2.decay);
-    let z_mean = u + dz * l2.mean_decay + da * g * (l1.mean_decay - l2.mean_decay);
-    (z1, z_mean)
 }
 
 #[cfg(test)]
