@@ -317,27 +317,28 @@ struct FixedWork<const N: usize> {
 }
 
 impl<const N: usize> FixedWork<N> {
-    /// Storage holding the step's inputs, copied from the heap scratch (`b`, `u0`, `v0`) and the factorisation (`s`).
+    const ZERO: Self = FixedWork {
+        b: [0.0; N],
+        s: [[0.0; N]; N],
+        u0: [0.0; N],
+        v0: [0.0; N],
+        x: [0.0; N],
+        x_prev: [0.0; N],
+        v: [0.0; N],
+        f: [0.0; N],
+        r: [0.0; N],
+        jf: [[0.0; N]; N],
+        jn: [[0.0; N]; N],
+    };
+
+    /// Takes the step's inputs from the heap scratch (`b`, `u0`, `v0`) and the factorisation (`s`). Filled where
+    /// it lies: a storage filled and then returned was copied out whole (a `memcpy` call of the struct per step).
     #[inline(always)]
-    fn new(sc: &LocalScratch, s: &[f64]) -> Self {
-        let mut w = FixedWork {
-            b: [0.0; N],
-            s: [[0.0; N]; N],
-            u0: [0.0; N],
-            v0: [0.0; N],
-            x: [0.0; N],
-            x_prev: [0.0; N],
-            v: [0.0; N],
-            f: [0.0; N],
-            r: [0.0; N],
-            jf: [[0.0; N]; N],
-            jn: [[0.0; N]; N],
-        };
-        w.b.copy_from_slice(&sc.b);
-        w.u0.copy_from_slice(&sc.u0);
-        w.v0.copy_from_slice(&sc.v0);
-        w.s.as_flattened_mut().copy_from_slice(s);
-        w
+    fn fill(&mut self, sc: &LocalScratch, s: &[f64]) {
+        self.b.copy_from_slice(&sc.b);
+        self.u0.copy_from_slice(&sc.u0);
+        self.v0.copy_from_slice(&sc.v0);
+        self.s.as_flattened_mut().copy_from_slice(s);
     }
 
     #[inline(always)]
@@ -890,7 +891,8 @@ impl Plant {
         t1: f64,
         mu: f64,
     ) -> Result<usize, PlantError> {
-        let mut w = FixedWork::<N>::new(sc, &fc.s);
+        let mut w = FixedWork::<N>::ZERO;
+        w.fill(sc, &fc.s);
         let res = self.newton(fc.a1, w.work(), t1, mu);
         sc.f.copy_from_slice(&w.f);
         res
