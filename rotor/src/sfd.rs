@@ -102,20 +102,45 @@ pub struct FilmIntegrals {
 /// Closed-form film integrals over `[theta_1, theta_1 + pi]`, given `cos theta_1` and `sin theta_1` (any unit
 /// vector; the interval is a half period so no branch reduction is needed). `eps` must lie in `[0, 1)`.
 pub fn film_integrals_cs(eps: f64, cos_t1: f64, sin_t1: f64) -> FilmIntegrals {
-    let q2 = (1.0 - eps) * (1.0 + eps);
-    let q = q2.sqrt();
-    // Sommerfeld variable at both ends (theta_1 + pi has cos -> -cos, sin -> -sin).
-    let d1 = 1.0 + eps * cos_t1;
-    let d2 = 1.0 - eps * cos_t1;
-    let (s1, c1) = (q * sin_t1 / d1, (eps + cos_t1) / d1);
-    let (s2, c2) = (-q * sin_t1 / d2, (eps - cos_t1) / d2);
+    let SommerfeldEnds { q2, q, s1, c1, s2, c2, dsc, q3, .. } = SommerfeldEnds::new(eps, cos_t1, sin_t1);
     let dgamma = 2.0 * q.atan2(-eps * sin_t1);
-    let dsc = 0.5 * (s2 * c2 - s1 * c1);
-    let q3 = q2 * q;
     FilmIntegrals {
         i20: (0.5 * dgamma - dsc) / q3,
         i11: (0.5 * (s2 * s2 - s1 * s1) + eps * (c2 - c1)) / (q2 * q2),
         i02: ((0.5 + eps * eps) * dgamma + dsc - 2.0 * eps * (s2 - s1)) / (q3 * q2),
+    }
+}
+
+/// The Sommerfeld substitution's values at both ends of the film `[theta_1, theta_1 + pi]` (`theta_1 + pi` has
+/// cos -> -cos, sin -> -sin), shared by the integrals and their `eps`-derivatives.
+struct SommerfeldEnds {
+    /// `1 - eps^2`, its square root and `q^3`.
+    q2: f64,
+    q: f64,
+    q3: f64,
+    /// `1 +- eps cos theta_1` at the two ends.
+    d1: f64,
+    d2: f64,
+    /// Sine and cosine of the Sommerfeld variable at the two ends.
+    s1: f64,
+    c1: f64,
+    s2: f64,
+    c2: f64,
+    /// `(s2 c2 - s1 c1) / 2`.
+    dsc: f64,
+}
+
+impl SommerfeldEnds {
+    #[inline(always)]
+    fn new(eps: f64, cos_t1: f64, sin_t1: f64) -> Self {
+        let q2 = (1.0 - eps) * (1.0 + eps);
+        let q = q2.sqrt();
+        let d1 = 1.0 + eps * cos_t1;
+        let d2 = 1.0 - eps * cos_t1;
+        let (s1, c1) = (q * sin_t1 / d1, (eps + cos_t1) / d1);
+        let (s2, c2) = (-q * sin_t1 / d2, (eps - cos_t1) / d2);
+        let dsc = 0.5 * (s2 * c2 - s1 * c1);
+        SommerfeldEnds { q2, q, q3: q2 * q, d1, d2, s1, c1, s2, c2, dsc }
     }
 }
 
@@ -130,20 +155,14 @@ pub fn film_integrals(eps: f64, theta_1: f64) -> FilmIntegrals {
 /// is recovered from `ii.i20` (its error there is absolute, ~1e-16 rad, beside the bounded `sin`-`cos` term).
 pub fn film_integrals_deps(eps: f64, cos_t1: f64, sin_t1: f64, ii: &FilmIntegrals) -> FilmIntegrals {
     let (c, s) = (cos_t1, sin_t1);
-    let q2 = (1.0 - eps) * (1.0 + eps);
-    let q = q2.sqrt();
+    let SommerfeldEnds { q2, q, q3, d1, d2, s1, c1, s2, c2, dsc } = SommerfeldEnds::new(eps, c, s);
     let (q2_d, q_d) = (-2.0 * eps, -eps / q);
-    let (d1, d2) = (1.0 + eps * c, 1.0 - eps * c);
-    let (s1, c1) = (q * s / d1, (eps + c) / d1);
-    let (s2, c2) = (-q * s / d2, (eps - c) / d2);
     let s1_d = s * (q_d * d1 - q * c) / (d1 * d1);
     let c1_d = (d1 - (eps + c) * c) / (d1 * d1);
     let s2_d = -s * (q_d * d2 + q * c) / (d2 * d2);
     let c2_d = (d2 + (eps - c) * c) / (d2 * d2);
     let dgamma_d = 2.0 * s / (q * (eps * eps * s * s + q2));
-    let dsc = 0.5 * (s2 * c2 - s1 * c1);
     let dsc_d = 0.5 * (s2_d * c2 + s2 * c2_d - s1_d * c1 - s1 * c1_d);
-    let q3 = q2 * q;
     let q3_d = q2_d * q + q2 * q_d;
     let dgamma = 2.0 * (ii.i20 * q3 + dsc);
     // i = N / D  =>  i' = N' / D - i D' / D
