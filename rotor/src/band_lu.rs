@@ -345,66 +345,6 @@ impl BandLu {
         Ok(())
     }
 
-    /// Overwrite `b` with `A^-T b` from the same factors (plain loops: for precomputation, not for the time step).
-    ///
-    /// With `P A P^T = L U = L D U~` (`U~` unit upper, `D` its diagonal), `P A^T P^T = U~^T D L^T`: a forward pass
-    /// with `U~^T` (top chain, then `U~12^T` into the bottom, then the bottom chain), the scaling by `D^-1`, and a
-    /// backward pass with `L^T` (bottom chain, then `L21^T` into the top, then the top chain), each column-oriented.
-    pub fn solve_transposed_in_place(&self, b: &mut [f64]) -> Result<(), BandLuError> {
-        let (n, m, kc) = (self.n, self.m, self.kc);
-        if b.len() != n {
-            return Err(BandLuError::Length { expected: n, got: b.len() });
-        }
-        let nb = n - m;
-        // Permuted vectors of both chains: lane 0 = top rows 0..m, lane 1 = bottom rows (B order, original n-1-s).
-        let mut t: Vec<f64> = b[..m].to_vec();
-        let mut u: Vec<f64> = (0..nb).map(|s| b[n - 1 - s]).collect();
-        let len = [m, nb];
-        let forward_ut = |q: &mut [f64], lane: usize| {
-            for s in 0..len[lane] {
-                for k in 1..=TW.min(len[lane] - 1 - s) {
-                    // bwd holds -U~[s, s + k].
-                    q[s + k] += self.bwd[s][k - 1][lane] * q[s];
-                }
-            }
-        };
-        let backward_lt = |q: &mut [f64], lane: usize| {
-            for s in (0..len[lane]).rev() {
-                for k in 1..=TW.min(s) {
-                    // fwd holds -L[s, s - k].
-                    q[s - k] += self.fwd[s][k - 1][lane] * q[s];
-                }
-            }
-        };
-        forward_ut(&mut t, 0);
-        for (r, urow) in self.u12.chunks_exact(kc.max(1)).enumerate().take(kc) {
-            let qt = t[m - kc + r] * self.dinv[m - kc + r][0];
-            for (c, &uv) in urow.iter().enumerate() {
-                u[nb - kc + c] -= uv * qt;
-            }
-        }
-        forward_ut(&mut u, 1);
-        for (s, q) in t.iter_mut().enumerate() {
-            *q *= self.dinv[s][0];
-        }
-        for (s, q) in u.iter_mut().enumerate() {
-            *q *= self.dinv[s][1];
-        }
-        backward_lt(&mut u, 1);
-        for (r, lrow) in self.l21.chunks_exact(kc.max(1)).enumerate().take(kc) {
-            let wb = u[nb - kc + r];
-            for (c, &lv) in lrow.iter().enumerate() {
-                t[m - kc + c] -= lv * wb;
-            }
-        }
-        backward_lt(&mut t, 0);
-        b[..m].copy_from_slice(&t);
-        for (s, &w) in u.iter().enumerate() {
-            b[n - 1 - s] = w;
-        }
-        Ok(())
-    }
-
     /// [`Self::solve_in_place_with`] without fused multiply-adds (any processor).
     pub fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), BandLuError> {
         self.solve_in_place_with::<false>(b)
@@ -526,13 +466,6 @@ mod tests {
             assert!(berr < 1e-15, "{what}, {name}: backward error {berr:e}");
         }
         assert!(twin.growth() < 10.0, "{what}: growth {}", twin.growth());
-        // Transposed solve from the same factors against the dense LU of A^T.
-        let xdt = a.to_dense().transpose().lu().solve(&nalgebra::DVector::from_vec(b.clone())).unwrap();
-        let mut xt = b.clone();
-        twin.solve_transposed_in_place(&mut xt).unwrap();
-        let scale_t = xdt.iter().fold(1e-300_f64, |q, v| q.max(v.abs()));
-        let err_t = max_abs_diff(&xt, xdt.as_slice()) / scale_t;
-        assert!(err_t < fwd_tol, "{what}: transposed solve vs dense {err_t:e}");
     }
 
     #[test]
@@ -577,6 +510,6 @@ mod tests {
         assert!(matches!(BandLu::factor(&a), Err(BandLuError::Breakdown { index: 1, .. })));
         let mut lu = BandLu::factor(&rotor_like(40, 7, 0.1)).unwrap();
         assert_eq!(lu.solve_in_place(&mut [0.0; 39]), Err(BandLuError::Length { expected: 40, got: 39 }));
-        assert_eq!(lu.solve_transposed_in_place(&mut [0.0; 41]), Err(BandLuError::Length { expected: 40, got: 41 }));
+        assert_eq!(lu.solve_in_place(&mut [0.0; 41]), Err(BandLuError::Length { expected: 40, got: 41 }));
     }
 }
