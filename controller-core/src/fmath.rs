@@ -51,36 +51,34 @@ pub fn hypot(x: f32, y: f32) -> f32 {
     hi * sqrt(1.0 + q * q)
 }
 
-/// `e^x` in f32 for `x <= 0` (the membership weights `exp(e - top)`), within 1.03 ulp of `e^x` on `[-87, 0]`
-/// (`numerics.rs`); exactly 1 at 0, 0 below -87.3 (where `e^x` is subnormal), NaN for NaN. Positive
-/// `x` up to 88 are computed the same way, but are not checked.
+/// `2^y` in f32 for `y <= 0` (the membership weights of `crate::fuzzy`), within 1.2 ulp of `2^y` on `[-126, 0]`
+/// (`numerics.rs`); exactly 1 at 0, 0 below -126 (where `2^y` is subnormal), NaN for NaN. Positive `y` up to 127
+/// are computed the same way, but are not checked.
 ///
-/// `libm::expf` is exact to 0.5 ulp but costs ~85 instructions on the M4 (its reduction in several steps and the
-/// final rounding care); this one is ~30: `x = k ln2 + r` with `k = round(x / ln2)` and ln2 split in two parts
-/// (Cody-Waite, `k * LN2_HI` exact for |k| < 2^9), then `e^r = 1 + r + r^2 q(r)` on |r| <= ln2/2 with `q` of
-/// degree 4 fitted at the Chebyshev nodes (truncation error 1e-8, below f32 rounding), times `2^k` built from its
-/// exponent bits.
+/// `libm::exp2f` computes in f64 (soft-float on the M4); this one is ~22 f32 instructions there: `y = n + f` with
+/// `n = round(y)`, so `f` in `[-1/2, 1/2]` is exact, then `2^f = 1 + f q(f)` with `q` of degree 5 fitted for
+/// relative error at the Chebyshev nodes (1.6e-8 relative with its f32 coefficients, a quarter of an ulp), times
+/// `2^n` built from its exponent bits. Base two saves the natural exponential's change of base and its two-part
+/// `ln 2` reduction.
 #[inline]
 // one comparison for both cold cases: false below the range and for NaN
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-pub fn exp_nonpositive(x: f32) -> f32 {
-    const LOG2_E: f32 = core::f32::consts::LOG2_E;
-    const LN2_HI: f32 = 0.693_145_75; // 0x3f317200: 15 significant bits
-    const LN2_LO: f32 = 1.428_606_8e-6; // ln 2 - LN2_HI
-                                        // 1.5 * 2^23: adding it rounds a |v| < 2^22 to an integer (ties to even) in the low mantissa bits
+pub fn exp2_nonpositive(y: f32) -> f32 {
+    // 1.5 * 2^23: adding it rounds a |v| < 2^22 to an integer (ties to even) in the low mantissa bits
     const ROUND: f32 = 12_582_912.0;
-    const Q: [f32; 5] = [0.5, 0.166_665_77, 0.041_666_555, 0.008_363_173, 0.001_392_617_6];
-    if !(x >= -87.3) {
-        return if x.is_nan() { x } else { 0.0 };
+    // the fit's leading coefficient rounds to ln 2 itself
+    const Q: [f32; 6] =
+        [core::f32::consts::LN_2, 0.240_226_48, 0.055_503_29, 0.009_618_374, 0.001_339_984_8, 0.000_153_707_05];
+    if !(y >= -126.0) {
+        return if y.is_nan() { y } else { 0.0 };
     }
-    let t = x * LOG2_E + ROUND;
-    let kf = t - ROUND;
-    let k = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
-    let r = (x - kf * LN2_HI) - kf * LN2_LO;
-    let q = Q[0] + r * (Q[1] + r * (Q[2] + r * (Q[3] + r * Q[4])));
-    let p = 1.0 + (r + r * r * q);
-    // 2^k for -126 <= k <= 127 (x >= -87.3 keeps k >= -126)
-    p * f32::from_bits(((k + 127) as u32) << 23)
+    let t = y + ROUND;
+    let nf = t - ROUND;
+    let n = (t.to_bits() as i32).wrapping_sub(ROUND.to_bits() as i32);
+    let f = y - nf;
+    let q = Q[0] + f * (Q[1] + f * (Q[2] + f * (Q[3] + f * (Q[4] + f * Q[5]))));
+    // 2^n for -126 <= n <= 127
+    (1.0 + f * q) * f32::from_bits(((n + 127) as u32) << 23)
 }
 
 /// `f32::max` (NaN gives the other operand) by two comparisons, inlined: on the M4 (no VMAXNM) `f32::max` is a call

@@ -10,8 +10,9 @@
 //! *forward* whirl; the law multiplies `B_r` by `|omega|` and `B_t` by `omega` (the film is always centring). The paper's Eqs. 31-32 give magnitudes for its own (uncorrected)
 //! forces and are not used.
 //!
-//! The weights are evaluated relative to the largest one, so their sum is at least 1 and the division is always
-//! safe, even far outside every membership (where plain Gaussians underflow to 0/0).
+//! The weights are powers of two, `2^(k_i (eps - c_i)^2)` with `k_i = -log2(e) / (2 sigma_i^2)`, in one pass over
+//! the rules. Far outside every membership, where their sum underflows (to 0/0 at worst), they are evaluated again
+//! relative to the largest one, whose weight is 1, so the division is always safe.
 
 use crate::blob::{self, BlobError, FloatFields};
 use crate::ParamError;
@@ -102,70 +103,61 @@ impl core::fmt::Display for TsError {
     }
 }
 
-/// One TS system ready to evaluate (widths stored as `-1 / (2 sigma^2)`).
+/// One rule of one TS system ready to evaluate. The width is stored as `k = -log2(e) / (2 sigma^2)`, so that the
+/// membership is a power of two, `w = 2^(k (eps - c)^2)`, and needs no change of base when it is evaluated.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TsSystem<const R: usize> {
-    /// Active rules (the first `rules` entries; at most `R`).
-    rules: usize,
-    center: [f32; R],
-    neg_inv_two_sigma2: [f32; R],
-    slope: [f32; R],
-    offset: [f32; R],
+struct Rule {
+    center: f32,
+    neg_log2e_inv_two_sigma2: f32,
+    slope: f32,
+    offset: f32,
 }
 
-impl<const R: usize> TsSystem<R> {
-    fn from_data(d: &TsSystemData<R>, rules: usize, names: [&'static str; 4]) -> Result<Self, ParamError> {
-        let mut neg_inv_two_sigma2 = [0.0f32; R];
-        check_system([&d.center, &d.sigma, &d.slope, &d.offset], rules, names, &mut neg_inv_two_sigma2)?;
-        Ok(TsSystem { rules, center: d.center, neg_inv_two_sigma2, slope: d.slope, offset: d.offset })
+impl Rule {
+    #[inline(always)]
+    fn weight(&self, eps: f32) -> f32 {
+        let d = eps - self.center;
+        crate::fmath::exp2_nonpositive(d * d * self.neg_log2e_inv_two_sigma2)
     }
 
-    /// The TS output at `eps`; 0 for non-finite `eps`. Not inlined: the fuzzy law evaluates two systems, and the
-    /// two inlined copies cost 0.8 KB of flash for a call's few instructions.
-    #[inline(never)]
-    pub fn eval(&self, eps: f32) -> f32 {
-        if !eps.is_finite() {
-            return 0.0;
-        }
-        // Each exponent once, and their maximum by plain comparisons: `f32::max` is a call to `fmaxf` on the M4
-        // (no VMAXNM). Like it, the comparison passes over a NaN exponent; a +0/-0 tie of the maximum changes no
-        // weight (`exp(+-0) = 1`).
-        let mut exponents = [0.0f32; R];
-        let mut top = f32::NEG_INFINITY;
-        for ((e, &c), &k) in exponents.iter_mut().zip(&self.center).zip(&self.neg_inv_two_sigma2).take(self.rules) {
-            let d = eps - c;
-            *e = d * d * k;
-            if *e > top {
-                top = *e;
-            }
-        }
-        if !top.is_finite() {
-            return 0.0;
-        }
-        let (mut num, mut den) = (0.0f32, 0.0f32);
-        for ((&e, &a), &b) in exponents.iter().zip(&self.slope).zip(&self.offset).take(self.rules) {
-            let w = crate::fmath::exp_nonpositive(e - top);
-            num += w * (a * eps + b);
-            den += w;
-        }
-        // den >= 1: the largest weight is exp(0)
-        let out = num / den;
-        if out.is_finite() {
-            out
-        } else {
-            0.0
-        }
+    #[inline(always)]
+    fn consequent(&self, eps: f32) -> f32 {
+        self.slope * eps + self.offset
+    }
+}
+
+/// Below this sum of the plain weights, [`TsModel::per_whirl`] hands over to [`TsModel::relative_to_largest`]. A
+/// weight that flushes to zero is below `2^-126`, so above this sum the flushed ones change it by less than
+/// `R 2^-30` relative: below f32 rounding for any capacity up to 16 rules.
+const DEN_MIN: f32 = 1.262_177_4e-29; // 2^-96
+
+/// `num / den` of one system, or its cold path when `den` is too small or NaN.
+#[inline(always)]
+fn quotient(num: f32, den: f32, far: impl FnOnce() -> f32) -> f32 {
+    // false for a NaN sum as well
+    if den >= DEN_MIN {
+        finite_or_zero(num / den)
+    } else {
+        far()
+    }
+}
+
+fn finite_or_zero(v: f32) -> f32 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
     }
 }
 
 /// Checks one system's arrays (`[center, sigma, slope, offset]`, the first `rules` entries of `sigma`) and writes
-/// `-1 / (2 sigma^2)`. Not generic: one copy of the code whatever the capacity.
+/// `-log2(e) / (2 sigma^2)`. Not generic: one copy of the code whatever the capacity.
 #[inline(never)]
 fn check_system(
     arrays: [&[f32]; 4],
     rules: usize,
     names: [&'static str; 4],
-    neg_inv_two_sigma2: &mut [f32],
+    neg_log2e_inv_two_sigma2: &mut [f32],
 ) -> Result<(), ParamError> {
     let [center, sigma, slope, offset] = arrays;
     for (a, field) in [(center, names[0]), (slope, names[2]), (offset, names[3])] {
@@ -173,8 +165,8 @@ fn check_system(
             return Err(ParamError { field, expected: "all entries finite" });
         }
     }
-    for (n, &s) in neg_inv_two_sigma2.iter_mut().zip(sigma).take(rules) {
-        let v = -1.0 / (2.0 * s * s);
+    for (n, &s) in neg_log2e_inv_two_sigma2.iter_mut().zip(sigma).take(rules) {
+        let v = -core::f32::consts::LOG2_E / (2.0 * s * s);
         if !(s.is_finite() && s > 0.0 && v.is_finite()) {
             return Err(ParamError { field: names[1], expected: "all entries finite and > 0 (>= 1e-19)" });
         }
@@ -189,11 +181,13 @@ fn read_floats(f: &mut blob::Floats<'_>, dst: &mut [f32], n: usize) {
     dst.iter_mut().take(n).for_each(|v| *v = f.take_f32());
 }
 
-/// `B_r / omega` and `B_t / omega` per unit viscosity as TS systems.
+/// `B_r / omega` and `B_t / omega` per unit viscosity as TS systems, rule by rule: `[br, bt]` of one rule lie
+/// together in the order [`Self::per_whirl`] reads them, so both systems go through one loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TsModel<const R: usize> {
-    pub br: TsSystem<R>,
-    pub bt: TsSystem<R>,
+    /// Active rules (the first `rules` entries; at most `R`).
+    rules: usize,
+    rule: [[Rule; 2]; R],
 }
 
 impl<const R: usize> TsModel<R> {
@@ -219,9 +213,18 @@ impl<const R: usize> TsModel<R> {
     #[inline(never)]
     #[cold]
     fn checked(br: &TsSystemData<R>, bt: &TsSystemData<R>, rules: usize) -> Result<Self, TsError> {
-        let br = TsSystem::from_data(br, rules, ["br.center", "br.sigma", "br.slope", "br.offset"]);
-        let bt = TsSystem::from_data(bt, rules, ["bt.center", "bt.sigma", "bt.slope", "bt.offset"]);
-        Ok(TsModel { br: br.map_err(TsError::Param)?, bt: bt.map_err(TsError::Param)? })
+        let (mut k_r, mut k_t) = ([0.0f32; R], [0.0f32; R]);
+        check_system([&br.center, &br.sigma, &br.slope, &br.offset], rules, BR_NAMES, &mut k_r)
+            .map_err(TsError::Param)?;
+        check_system([&bt.center, &bt.sigma, &bt.slope, &bt.offset], rules, BT_NAMES, &mut k_t)
+            .map_err(TsError::Param)?;
+        let rule = |d: &TsSystemData<R>, k: &[f32; R], i: usize| Rule {
+            center: d.center[i],
+            neg_log2e_inv_two_sigma2: k[i],
+            slope: d.slope[i],
+            offset: d.offset[i],
+        };
+        Ok(TsModel { rules, rule: core::array::from_fn(|i| [rule(br, &k_r, i), rule(bt, &k_t, i)]) })
     }
 
     /// Loads and checks a blob of any rule count from 1 to `R`.
@@ -243,14 +246,67 @@ impl<const R: usize> TsModel<R> {
 
     /// Active rules.
     pub fn rules(&self) -> usize {
-        self.br.rules
+        self.rules
     }
 
-    /// `(B_r, B_t)` per unit viscosity and unit whirl rate at `eps` (signed; see the module doc).
+    /// `(B_r, B_t)` per unit viscosity and unit whirl rate at `eps` (signed; see the module doc); `(0, 0)` for a
+    /// non-finite `eps`.
+    ///
+    /// One pass over the rules with the plain weights, each `<= 1`: near at least one membership their sum is far
+    /// from underflow. Otherwise (and for a non-finite `eps`, whose weights are NaN or 0) the cold path evaluates
+    /// them relative to the largest. Not inlined: one copy for every caller.
+    #[inline(never)]
     pub fn per_whirl(&self, eps: f32) -> (f32, f32) {
-        (self.br.eval(eps), self.bt.eval(eps))
+        let (mut num_r, mut den_r, mut num_t, mut den_t) = (0.0f32, 0.0f32, 0.0f32, 0.0f32);
+        for [r, t] in self.rule.get(..self.rules).unwrap_or_default() {
+            let (w_r, w_t) = (r.weight(eps), t.weight(eps));
+            num_r += w_r * r.consequent(eps);
+            den_r += w_r;
+            num_t += w_t * t.consequent(eps);
+            den_t += w_t;
+        }
+        (
+            quotient(num_r, den_r, || self.relative_to_largest(eps, 0)),
+            quotient(num_t, den_t, || self.relative_to_largest(eps, 1)),
+        )
+    }
+
+    /// System `sys`'s output (0: `B_r`, 1: `B_t`) with the weights relative to the largest one, so their sum is at
+    /// least 1 and the division is safe even far outside every membership, where the plain weights underflow.
+    #[cold]
+    #[inline(never)]
+    fn relative_to_largest(&self, eps: f32, sys: usize) -> f32 {
+        if !eps.is_finite() {
+            return 0.0;
+        }
+        let rules = || self.rule.get(..self.rules).unwrap_or_default().iter().filter_map(|p| p.get(sys));
+        // Each exponent once, and their maximum by plain comparisons (`f32::max` is a call to `fmaxf` on the M4,
+        // no VMAXNM); a +0/-0 tie of the maximum changes no weight.
+        let mut exponents = [0.0f32; R];
+        let mut top = f32::NEG_INFINITY;
+        for (e, r) in exponents.iter_mut().zip(rules()) {
+            let d = eps - r.center;
+            *e = d * d * r.neg_log2e_inv_two_sigma2;
+            if *e > top {
+                top = *e;
+            }
+        }
+        if !top.is_finite() {
+            return 0.0;
+        }
+        let (mut num, mut den) = (0.0f32, 0.0f32);
+        for (&e, r) in exponents.iter().zip(rules()) {
+            let w = crate::fmath::exp2_nonpositive(e - top);
+            num += w * r.consequent(eps);
+            den += w;
+        }
+        // den >= 1: the largest weight is 2^0
+        finite_or_zero(num / den)
     }
 }
+
+const BR_NAMES: [&str; 4] = ["br.center", "br.sigma", "br.slope", "br.offset"];
+const BT_NAMES: [&str; 4] = ["bt.center", "bt.sigma", "bt.slope", "bt.offset"];
 
 #[cfg(test)]
 mod tests {
@@ -270,6 +326,45 @@ mod tests {
         let expect = (w0 * (eps + 3.0) + w1 * (-2.0 * eps + 0.5)) / (w0 + w1);
         let (br, bt) = m.per_whirl(eps as f32);
         assert!(((br as f64) - expect).abs() < 1e-6 && br == bt);
+    }
+
+    /// The TS output in f64 with the weights relative to the largest (no underflow anywhere).
+    fn reference(s: &TsSystemData<5>, eps: f64) -> f64 {
+        let e: [f64; 5] =
+            core::array::from_fn(|i| -(eps - s.center[i] as f64).powi(2) / (2.0 * (s.sigma[i] as f64).powi(2)));
+        let top = e.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        let (mut num, mut den) = (0.0, 0.0);
+        for (i, &e) in e.iter().enumerate() {
+            let w = (e - top).exp();
+            num += w * (s.slope[i] as f64 * eps + s.offset[i] as f64);
+            den += w;
+        }
+        num / den
+    }
+
+    #[test]
+    fn both_weightings_match_the_f64_model_inside_and_far_outside_the_memberships() {
+        let d = tangent_fit();
+        let m = TsModel::from_data(&d).unwrap();
+        // eps from inside every membership to where the plain weights underflow (the cold path), and back
+        let (mut cold, mut hot) = (0, 0);
+        for i in 0..=4000 {
+            let eps = -1.5 + 0.001 * i as f32;
+            let (br, bt) = m.per_whirl(eps);
+            for (got, sys, name) in [(br, &d.br, "br"), (bt, &d.bt, "bt")] {
+                let want = reference(sys, eps as f64);
+                // the consequents' scale at eps: an f32 weight error of a few ulp moves the output by this much
+                let scale = (0..5).map(|k| (sys.slope[k] * eps + sys.offset[k]).abs() as f64).fold(0.0, f64::max);
+                assert!(((got as f64) - want).abs() <= 2e-6 * scale, "{name} at eps {eps}: {got} vs {want}");
+            }
+            let den: f32 = m.rule.iter().take(m.rules).map(|p| p[1].weight(eps)).sum();
+            if den >= DEN_MIN {
+                hot += 1;
+            } else {
+                cold += 1;
+            }
+        }
+        assert!(hot > 1000 && cold > 1000, "both paths exercised: {hot} plain, {cold} relative");
     }
 
     #[test]

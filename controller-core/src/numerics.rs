@@ -1,13 +1,14 @@
 //! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
 //!
-//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp_nonpositive}` (f32 only: `libm`'s `sincosf` and
+//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp2_nonpositive}` (f32 only: `libm`'s `sincosf` and
 //! `hypotf` compute in f64, soft-float on the MCU), the same code on the host and on the MCU. `micromath`
 //! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
 //! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
 //!   the radius of the y-laws would be off by up to 6 %);
 //! - `sin`/`cos` of the per-step unbalance rotation angle (1e-6 .. 0.15 rad): libm 5.8e-8, micromath 1.1e-1, and
 //!   `|R| - 1` = 8e-5 per step, i.e. the unbalance estimate would grow by ~0.8 per second of prediction;
-//! - `exp` of membership exponents on [-87, 0]: libm 6.3e-8, micromath 2.4e-3.
+//! - `exp` of membership exponents on [-87, 0]: libm 6.3e-8, micromath 2.4e-3 (the core evaluates its weights in
+//!   base two, `fmath::exp2_nonpositive`, checked in ulp below).
 
 use micromath::F32Ext;
 
@@ -76,29 +77,32 @@ fn ulps(a: f32, truth: f64) -> f64 {
 }
 
 #[test]
-fn fast_exp_over_membership_exponents() {
-    // a dense sweep of [-87, 0] (8.7 million points, every 1e-5) and every f32 in [-2^-10, 0]
+fn fast_exp2_over_membership_exponents() {
+    // a dense sweep of [-126, 0] (12.6 million points, every 1e-5) and every f32 in [-2^-10, 0]
     let mut worst = (0.0f64, 0.0f32);
-    let mut check = |x: f32| {
-        let u = ulps(crate::fmath::exp_nonpositive(x), (x as f64).exp());
+    let mut check = |y: f32| {
+        let u = ulps(crate::fmath::exp2_nonpositive(y), (y as f64).exp2());
         if u > worst.0 {
-            worst = (u, x);
+            worst = (u, y);
         }
     };
-    for i in 0..=8_700_000u32 {
+    for i in 0..=12_600_000u32 {
         check(-(i as f64 * 1e-5) as f32);
     }
     for b in 0..=(-(1.0f32 / 1024.0)).to_bits() - (-0.0f32).to_bits() {
         check(f32::from_bits((-0.0f32).to_bits() + b));
     }
-    std::println!("fmath exp_nonpositive max error on [-87, 0]: {:.3} ulp at {:e}", worst.0, worst.1);
+    std::println!("fmath exp2_nonpositive max error on [-126, 0]: {:.3} ulp at {:e}", worst.0, worst.1);
     assert!(worst.0 <= 1.5, "{worst:?}");
-    assert_eq!(crate::fmath::exp_nonpositive(0.0), 1.0);
-    assert_eq!(crate::fmath::exp_nonpositive(-0.0), 1.0);
-    for x in [-87.4f32, -100.0, -1e30, f32::NEG_INFINITY] {
-        assert_eq!(crate::fmath::exp_nonpositive(x), 0.0, "{x}");
+    // integers are exact powers of two
+    for n in 0..=126 {
+        assert_eq!(crate::fmath::exp2_nonpositive(-(n as f32)), f32::from_bits(((127 - n) as u32) << 23), "{n}");
     }
-    assert!(crate::fmath::exp_nonpositive(f32::NAN).is_nan());
+    assert_eq!(crate::fmath::exp2_nonpositive(-0.0), 1.0);
+    for y in [-126.1f32, -150.0, -1e30, f32::NEG_INFINITY] {
+        assert_eq!(crate::fmath::exp2_nonpositive(y), 0.0, "{y}");
+    }
+    assert!(crate::fmath::exp2_nonpositive(f32::NAN).is_nan());
 }
 
 #[test]
