@@ -57,13 +57,14 @@ pub enum Reply {
 }
 
 /// The controller: model, observer, laws and supervisor (`N` states, `R` TS rules).
+///
+/// In declaration order (`repr(C)`): what every period reads and writes first, the model's matrices and the upload
+/// buffer (kilobytes, reached through slices) last. The firmware's controller lies in a static at a link-time
+/// address, and a field more than 1020 bytes from the nearest base the compiler keeps costs an extra instruction
+/// per float access (`vldr`/`vstr` reach no further).
 #[derive(Debug, Clone)]
+#[repr(C)]
 pub struct Controller<const N: usize, const R: usize> {
-    model: ReducedModel<N>,
-    obs: ObserverState<N>,
-    laws: LawSet<R>,
-    cfg: ControllerConfig,
-    sup: Supervisor,
     seq: u32,
     sensor_seq: u32,
     speed_rad_s: f32,
@@ -71,8 +72,14 @@ pub struct Controller<const N: usize, const R: usize> {
     /// `B_MRSFD` at the latest estimate: the damper force per unit viscosity over the coming period.
     b_last: [f32; 2],
     last_input: LawInput,
+    obs: ObserverState<N>,
     /// The last actuator frame sent: the answer to a stale frame, which must not advance the model.
     last_reply: Option<ActuatorFrame>,
+    sup: Supervisor,
+    cfg: ControllerConfig,
+    rx: FrameReceiver,
+    laws: LawSet<R>,
+    probes: Option<ProbeChain>,
     /// `seq` of the last applied config frame (replays and older frames are refused).
     config_seq: Option<u32>,
     /// What became of the last `Apply` frame: result, its `seq`, the refused field.
@@ -80,10 +87,9 @@ pub struct Controller<const N: usize, const R: usize> {
     /// With `signed-config`: the pre-shared key once required, and the last accepted frame's timestamp.
     #[cfg(feature = "signed-config")]
     config_key: Option<([u8; mrsfd_protocol::signing::KEY_LEN], Option<u64>)>,
-    rx: FrameReceiver,
     /// The design in force (all zero: built by [`Self::new`] without one).
     fingerprint: Fingerprint,
-    probes: Option<ProbeChain>,
+    model: ReducedModel<N>,
     upload: Upload,
 }
 
