@@ -94,7 +94,9 @@ mod app {
     /// One control period per TIM3 update, at the highest priority.
     #[task(binds = TIM3, priority = 2, local = [board, task, ctl], shared = [stats])]
     fn control(mut cx: control::Context) {
-        let control::LocalResources { board, task, ctl, .. } = cx.local;
+        // Opaque to the optimiser, as on the QEMU board: through pointers in registers, not the statics' link-time
+        // addresses spelled out per field.
+        let (board, task, ctl) = core::hint::black_box((cx.local.board, cx.local.task, cx.local.ctl));
         // clear the update flag first, so that a tick during the step shows as pending (an overrun)
         board.ack_tick();
         task.step(board, ctl);

@@ -106,7 +106,10 @@ fn main() -> ! {
     }) else {
         fail()
     };
-    let App { board, task, ctl, rx, out } = app;
+    // Opaque to the optimiser: with the static's link-time address known, LTO spelled field addresses out in
+    // absolute terms, and every float more than 1020 bytes past the base it picked cost an extra instruction
+    // (`cargo xtask pil`); through a pointer in a register, each field is an offset from its own struct.
+    let App { board, task, ctl, rx, out } = core::hint::black_box(app);
     let mut cost = CostStats::default();
     defmt::info!(
         "qemu-an386: built-in design of {} states (capacity {} states, {} rules); PIL frames on UART0, link on UART1",
