@@ -114,10 +114,16 @@ struct Rule {
 }
 
 impl Rule {
+    /// The membership's base-2 exponent `k (eps - c)^2` (`<= 0`).
+    #[inline(always)]
+    fn exponent(&self, eps: f32) -> f32 {
+        let d = eps - self.center;
+        d * d * self.neg_log2e_inv_two_sigma2
+    }
+
     #[inline(always)]
     fn weight(&self, eps: f32) -> f32 {
-        let d = eps - self.center;
-        crate::fmath::exp2_nonpositive(d * d * self.neg_log2e_inv_two_sigma2)
+        crate::fmath::exp2_nonpositive(self.exponent(eps))
     }
 
     #[inline(always)]
@@ -285,8 +291,7 @@ impl<const R: usize> TsModel<R> {
         let mut exponents = [0.0f32; R];
         let mut top = f32::NEG_INFINITY;
         for (e, r) in exponents.iter_mut().zip(rules()) {
-            let d = eps - r.center;
-            *e = d * d * r.neg_log2e_inv_two_sigma2;
+            *e = r.exponent(eps);
             if *e > top {
                 top = *e;
             }
