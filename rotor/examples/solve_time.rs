@@ -5,8 +5,8 @@
 //! `cargo run --release -p rotor --example solve_time [SOLVES]` (default 200000 solves, best of 5 runs).
 
 use rotor::band_lu::BandLu;
-use rotor::integrate::{Plant, SpeedProfile};
-use rotor::spec::RotorSpec;
+use rotor::integrate::{newmark_effective_matrix, Plant, SpeedProfile};
+use rotor::spec::{rpm_to_rad_s, RotorSpec};
 use std::time::Instant;
 
 const DT_S: f64 = 1e-4;
@@ -44,14 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => 200_000,
     };
     let plant = Plant::new(&RotorSpec::default(), SpeedProfile::constant_rpm(SPEED_RPM)?)?;
-    let m = plant.model();
-    // K_eff = K + a1 (C + Omega G) + a0 M of the average-acceleration Newmark step
-    let (a0, a1) = (4.0 / (DT_S * DT_S), 2.0 / DT_S);
-    let omega_rad_s = SPEED_RPM * std::f64::consts::TAU / 60.0;
-    let mut k_eff = m.k.clone();
-    k_eff.axpy(a1, &m.c)?;
-    k_eff.axpy(a1 * omega_rad_s, &m.g)?;
-    k_eff.axpy(a0, &m.m)?;
+    let k_eff = newmark_effective_matrix(plant.model(), DT_S, rpm_to_rad_s(SPEED_RPM))?;
     let mut lu = BandLu::factor(&k_eff)?;
     let mut b: Vec<f64> = (0..lu.n()).map(|i| (i as f64 * 0.37).sin()).collect();
     let mut best_us = f64::INFINITY;

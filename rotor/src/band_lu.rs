@@ -487,17 +487,11 @@ mod tests {
     fn twin_solve_of_the_rotor_effective_matrix() {
         // The Newmark effective matrix of the default rotor at 1000 rpm and 100 us steps, as the integrator builds it.
         let model = crate::fe::FeModel::assemble(&crate::spec::RotorSpec::default()).unwrap();
-        let (dt, omega) = (1e-4, crate::spec::rpm_to_rad_s(1000.0));
-        let mut keff = model.k.clone();
-        keff.axpy(4.0 / (dt * dt), &model.m).unwrap();
-        keff.axpy(2.0 / dt, &model.c).unwrap();
-        keff.axpy(2.0 / dt * omega, &model.g).unwrap();
+        let omega = crate::spec::rpm_to_rad_s(1000.0);
+        let keff = crate::integrate::newmark_effective_matrix(&model, 1e-4, omega).unwrap();
         check_twin(&keff, "rotor K_eff");
         // And a stiffness-dominated one (long step): the symmetric part's conditioning is much worse.
-        let mut kslow = model.k.clone();
-        kslow.axpy(4.0, &model.m).unwrap();
-        kslow.axpy(2.0, &model.c).unwrap();
-        kslow.axpy(2.0 * omega, &model.g).unwrap();
+        let kslow = crate::integrate::newmark_effective_matrix(&model, 1.0, omega).unwrap();
         // Badly conditioned: the plain band LU is ~4e-10 from the dense LU too; the backward error stays tiny.
         check_twin_tol(&kslow, "rotor K_eff, 1 s step", 1e-8);
     }

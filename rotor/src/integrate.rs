@@ -43,7 +43,7 @@
 //! about 1.5 times the cost of a constant-speed step. The viscosity is an input of every step.
 
 use crate::analysis::unbalance::{solve_steady, unbalance_force};
-use crate::band::{madd, BandError, InPlanePair};
+use crate::band::{madd, BandError, BandMatrix, InPlanePair};
 use crate::band_lu::{BandLu, BandLuError};
 use crate::fe::FeModel;
 use crate::forces::{xy_dofs, RotorForces};
@@ -564,6 +564,18 @@ pub struct Plant {
     scratch: Option<Box<LocalScratch>>,
 }
 
+/// The effective matrix `K_eff = K + a0 M + a1 (C + Omega G)`, `a0 = 4 / dt^2`, `a1 = 2 / dt`, of the
+/// average-acceleration Newmark step of `model` at shaft speed `omega_rad_s`: the matrix the plant factorises.
+pub fn newmark_effective_matrix(model: &FeModel, dt_s: f64, omega_rad_s: f64) -> Result<BandMatrix, PlantError> {
+    let (a0, a1) = (4.0 / (dt_s * dt_s), 2.0 / dt_s);
+    let mut d = model.c.clone();
+    d.axpy(omega_rad_s, &model.g)?;
+    let mut keff = model.k.clone();
+    keff.axpy(a0, &model.m)?;
+    keff.axpy(a1, &d)?;
+    Ok(keff)
+}
+
 impl Plant {
     /// The plant of a spec with the default options, at rest at t = 0.
     pub fn new(spec: &RotorSpec, profile: SpeedProfile) -> Result<Self, PlantError> {
@@ -747,12 +759,7 @@ impl Plant {
             }
         }
         let (a0, a1, a2) = (4.0 / (dt_s * dt_s), 2.0 / dt_s, 4.0 / dt_s);
-        let mut d = self.model.c.clone();
-        d.axpy(omega_rad_s, &self.model.g)?;
-        let mut keff = self.model.k.clone();
-        keff.axpy(a0, &self.model.m)?;
-        keff.axpy(a1, &d)?;
-        let mut lu = BandLu::factor(&keff)?;
+        let mut lu = BandLu::factor(&newmark_effective_matrix(&self.model, dt_s, omega_rad_s)?)?;
         let nl = self.loc.len();
         let n = self.n;
         let mut z = vec![0.0; n * nl];
