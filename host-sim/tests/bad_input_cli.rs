@@ -1,7 +1,7 @@
 //! Bad command lines: every numeric flag of every command at, just past and far past its bound, non-finite,
 //! huge, tiny and not a number; cross-flag limits (step against revolution, step count, window against run);
-//! config files that are not regular files or too large; output paths that cannot take the outputs. Each line runs
-//! the real binary with a 60 s deadline.
+//! config files that are not regular files or too large; output paths that cannot take the outputs. Negative values
+//! both as `--flag=-1` and as `--flag -1`. Each line runs the real binary with a 60 s deadline.
 //!
 //! Measured: 0 panics (exit 101), 0 runs over 60 s, every refusal on stderr naming its flag (or field) with
 //! readable numbers, every accepted line finite JSON.
@@ -156,6 +156,13 @@ fn generate() -> Vec<Line> {
                 let pos = args.iter().position(|a| a == b.name);
                 if let Some(p) = pos {
                     args.drain(p..p + 2);
+                }
+                // and a negative value the way a user types it, as a separate word: refused by its range, naming
+                // the flag, not taken for an unknown option
+                if v.starts_with('-') {
+                    let mut spaced = args.clone();
+                    spaced.extend([b.name.to_string(), v.clone()]);
+                    lines.push(Line { args: spaced, names: vec![b.name.to_string()] });
                 }
                 args.push(format!("{}={v}", b.name));
                 lines.push(Line { args, names: vec![b.name.to_string()] });

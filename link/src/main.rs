@@ -17,7 +17,7 @@ struct Cli {
     #[arg(long, value_name = "PATH")]
     port: PathBuf,
     /// Baud rate (a pseudo-terminal ignores it).
-    #[arg(long, default_value_t = DEFAULT_BAUD)]
+    #[arg(long, default_value_t = DEFAULT_BAUD, allow_hyphen_values = true)]
     baud: u32,
     #[command(subcommand)]
     cmd: Cmd,
@@ -40,10 +40,10 @@ enum Cmd {
         #[arg(long, value_name = "NAME=VALUE")]
         gain: Vec<String>,
         /// Setpoint of the `limit` law: the disc orbit radius to hold, um.
-        #[arg(long, value_name = "UM")]
+        #[arg(long, value_name = "UM", allow_hyphen_values = true)]
         limit_um: Option<f64>,
         /// Current applied on any fault, A.
-        #[arg(long, value_name = "A")]
+        #[arg(long, value_name = "A", allow_hyphen_values = true)]
         safe_current_a: Option<f32>,
     },
     /// Upload the design in DIR (its `design.postcard`, as `reduced-model design --out DIR` writes it).
@@ -53,7 +53,7 @@ enum Cmd {
     },
     /// Record the decimated telemetry to CSV for N seconds.
     Record {
-        #[arg(long, value_name = "N")]
+        #[arg(long, value_name = "N", allow_hyphen_values = true)]
         seconds: f64,
         #[arg(long, value_name = "F.csv")]
         out: PathBuf,
@@ -64,10 +64,10 @@ enum Cmd {
     /// A live line: mode, law, disc radius, current, faults (Ctrl-C ends it).
     Watch {
         /// Refresh rate, Hz.
-        #[arg(long, default_value_t = 4.0)]
+        #[arg(long, default_value_t = 4.0, allow_hyphen_values = true)]
         hz: f64,
         /// Stop after this many seconds (default: run until interrupted).
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         seconds: Option<f64>,
     },
 }
@@ -79,12 +79,28 @@ fn main() {
     }
 }
 
-fn run(cli: Cli) -> Result<()> {
-    if let Cmd::Record { seconds, .. } = &cli.cmd {
-        if !(seconds.is_finite() && *seconds > 0.0 && *seconds <= 86_400.0) {
-            bail!("invalid `--seconds` = {seconds}: expected 0 < N <= 86400");
+/// The flags checked before the port is opened (a duration out of range would also panic in `Duration`).
+fn check_flags(cmd: &Cmd) -> Result<()> {
+    let seconds = |s: f64| {
+        if !(s.is_finite() && s > 0.0 && s <= 86_400.0) {
+            bail!("invalid `--seconds` = {s}: expected 0 < N <= 86400");
         }
+        Ok(())
+    };
+    match *cmd {
+        Cmd::Record { seconds: s, .. } => seconds(s),
+        Cmd::Watch { hz, seconds: s } => {
+            if !(hz.is_finite() && (0.1..=50.0).contains(&hz)) {
+                bail!("invalid `--hz` = {hz}: expected 0.1 ..= 50");
+            }
+            s.map_or(Ok(()), seconds)
+        }
+        _ => Ok(()),
     }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    check_flags(&cli.cmd)?;
     let mut board = Board::open(&cli.port, cli.baud)?;
     match cli.cmd {
         Cmd::Status { json } => {
@@ -168,9 +184,6 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Cmd::Watch { hz, seconds } => {
-            if !(hz.is_finite() && (0.1..=50.0).contains(&hz)) {
-                bail!("invalid `--hz` = {hz}: expected 0.1 ..= 50");
-            }
             let s = board.status(FIRST_CONTACT)?;
             println!("design {} ; Ctrl-C ends", link::hex(&s.design));
             let period = Duration::from_secs_f64(1.0 / hz);

@@ -55,6 +55,26 @@ fn no_such_port_and_not_a_serial_port() {
 }
 
 #[test]
+fn bad_durations_and_rates_are_refused_by_name_before_the_port_is_opened() {
+    // the port does not exist: a refusal that names the flag came before any attempt to open it
+    for (args, flag) in [
+        (&["watch", "--seconds", "-1"][..], "`--seconds`"),
+        (&["watch", "--seconds", "nan"], "`--seconds`"),
+        (&["watch", "--seconds", "1e300"], "`--seconds`"),
+        (&["watch", "--seconds", "0"], "`--seconds`"),
+        (&["watch", "--hz", "-inf"], "`--hz`"),
+        (&["watch", "--hz", "0"], "`--hz`"),
+        (&["record", "--seconds", "-1e-300", "--out", "x.csv"], "`--seconds`"),
+        (&["record", "--seconds", "inf", "--out", "x.csv"], "`--seconds`"),
+    ] {
+        let o = link(&[&["--port", "/dev/does-not-exist"][..], args].concat());
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(e.contains(flag) && !e.contains("no such port"), "{args:?}: {e}");
+    }
+}
+
+#[test]
 fn a_port_in_use_is_busy() {
     let (_master, port) = fake_board();
     let held = link::Port::open(&port, 921_600).expect("first open");

@@ -33,30 +33,30 @@ pub struct PilArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<std::path::PathBuf>,
     /// Closed-loop duration after the settle (s); QEMU takes ~1-6 ms of wall time per 100 us period.
-    #[arg(long, default_value_t = 0.05)]
+    #[arg(long, default_value_t = 0.05, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: Option<f64>,
     /// Seed of the sensor noise.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// Setpoint of the `limit` law: the maximum disc orbit radius to hold (um).
-    #[arg(long, value_name = "UM")]
+    #[arg(long, value_name = "UM", allow_hyphen_values = true)]
     pub limit_um: Option<f64>,
     /// Open-loop settling on the host before the law starts (s).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub settle_s: f64,
     /// Statistics over the last this many revolutions of the run (the whole run if it is shorter).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     pub window_rev: f64,
     /// Timeout of one exchange with the emulator (s).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub timeout_s: f64,
     /// Upload a design of the rig with this many real modes (both planes, with the damper residual shapes:
     /// 2 (M + 2) + 2 states) instead of the rig's own: the step cost of a larger observer. 5 gives 16 states, the
     /// largest design the firmware accepts (`MAX_STATES`). Only the model differs from the rig's design.
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_hyphen_values = true)]
     pub modes: Option<usize>,
     /// JSON on stdout instead of text.
     #[arg(long)]

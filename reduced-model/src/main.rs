@@ -47,7 +47,7 @@ enum Cmd {
         #[arg(long)]
         out: PathBuf,
         /// Real modes retained (both planes); default: the cheapest reduction that meets the fidelity targets.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         modes: Option<usize>,
         /// Residual static correction with `--modes`.
         #[arg(long, value_enum, default_value = "damper")]
@@ -74,7 +74,7 @@ enum Cmd {
         #[arg(long)]
         json: bool,
         /// Real modes retained (both planes); default: the exported model's choice.
-        #[arg(long)]
+        #[arg(long, allow_hyphen_values = true)]
         modes: Option<usize>,
         /// Residual static correction with `--modes` (default: damper).
         #[arg(long, value_enum, default_value = "damper")]

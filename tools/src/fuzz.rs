@@ -17,7 +17,7 @@ use crate::shell::{have_command, repo_root, run};
 #[derive(clap::Args)]
 pub struct FuzzArgs {
     /// Seconds of fuzzing per target.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true)]
     pub seconds: u64,
     /// Only these targets (comma separated); default: all of `cargo fuzz list`.
     #[arg(long, value_delimiter = ',')]

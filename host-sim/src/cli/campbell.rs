@@ -8,16 +8,16 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Highest speed, rpm.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_rpm: f64,
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Number of speeds from 0 to the maximum.
-    #[arg(long, default_value_t = 41)]
+    #[arg(long, default_value_t = 41, allow_hyphen_values = true)]
     pub points: usize,
     /// Number of modes on the diagram.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true)]
     pub modes: usize,
     /// Print the critical speeds as JSON on stdout instead of a table.
     #[arg(long)]

@@ -30,37 +30,37 @@ pub struct SilArgs {
     #[arg(long)]
     pub paper: bool,
     /// Seed of the sensor noise (runs are deterministic for a seed).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// Probe noise, RMS (um); default: the rig's `sensors.probe_noise_rms_m` (0.5 um in the built-in rig).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub noise_um: Option<f64>,
     /// Control period (us); default: the rig's `controller.period_us` (100 us in the built-in rig). The design
     /// follows the period: another period is another design.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub period_us: Option<f64>,
     /// Open-loop settling before the laws start, from the linear steady state (s).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub settle_s: f64,
     /// Statistics over the last this many revolutions of the run.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_hyphen_values = true)]
     pub window_rev: f64,
     /// Modes kept in the full-state laws' disc-acceleration rows (0: the exact inverse mass matrix, all modes).
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, allow_hyphen_values = true)]
     pub full_modes: usize,
     /// Setpoint of the `limit` laws: the maximum disc orbit radius to hold (um); default: the rig's
     /// `controller.gains.limit_r_set_m`. It changes the rig, so the design's speed schedule is for this limit
     /// (another limit is another design).
-    #[arg(long, value_name = "UM")]
+    #[arg(long, value_name = "UM", allow_hyphen_values = true)]
     pub limit_um: Option<f64>,
     /// Attack exponent of the `limit` law's per-revolution viscosity update (default: the core's).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub limit_attack_gain: Option<f64>,
     /// Release exponent of the `limit` law (<= the attack exponent).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub limit_release_gain: Option<f64>,
     /// The `limit` law's base viscosity (the rotor's own damping as film viscosity, Pa s).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub limit_base_viscosity_pa_s: Option<f64>,
     /// Run this design (a directory written by `reduced-model design`) instead of deriving the rig's own; refused
     /// unless its fingerprint is the rig's.
@@ -249,10 +249,10 @@ pub fn run_rpm(flag: Option<f64>, spec: &RotorSpec) -> anyhow::Result<f64> {
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm` (1000).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: Option<f64>,
     /// Closed-loop duration after the settle (s).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, schedule, schedule-limit, fl-full, smc-full,
     /// fuzzy-full); the

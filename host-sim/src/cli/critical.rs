@@ -10,10 +10,10 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Highest speed searched, rpm.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_rpm: f64,
     /// Speeds of the bracketing grid (each a full eigen-solve); roots are then refined to machine precision.
-    #[arg(long, default_value_t = 21)]
+    #[arg(long, default_value_t = 21, allow_hyphen_values = true)]
     pub grid_points: usize,
     /// Write critical.json and critical.csv into this directory.
     #[arg(long, value_name = "DIR")]

@@ -13,7 +13,7 @@ use super::prepare_out_dir;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed (rpm).
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
     pub rpm: f64,
     /// The law under test.
     #[arg(long, value_parser = super::parse_law, default_value = "fl")]
@@ -22,13 +22,13 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Closed-loop time per class (s).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Only these classes (comma separated); default: all, the no-fault reference first.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub classes: Option<Vec<FaultClass>>,
     /// Seed of the sensor noise and of the injected faults.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true)]
     pub seed: u64,
     /// JSON on stdout instead of a table.
     #[arg(long)]

@@ -2,7 +2,9 @@
 //!
 //! To add a sub-command `foo`: write `cli/foo.rs` with `#[derive(clap::Args)] pub struct Args` and
 //! `pub fn run(args: Args) -> anyhow::Result<()>`, then add three lines here: `pub mod foo;`, a variant
-//! `Foo(foo::Args)` in [`Command`] and an arm `Command::Foo(a) => foo::run(a)` in [`dispatch`].
+//! `Foo(foo::Args)` in [`Command`] and an arm `Command::Foo(a) => foo::run(a)` in [`dispatch`]. Give every numeric
+//! flag `allow_hyphen_values = true`: clap otherwise takes `--rpm -5` (or `-inf`, `-1e-3`) for an unknown option and
+//! refuses it without naming the flag, instead of passing the value on to the range check that does.
 
 pub mod campbell;
 pub mod compare;
@@ -83,7 +85,7 @@ pub struct RotorArgs {
     pub config: Option<PathBuf>,
     /// Include the MRSFD as its small-motion damping pi mu R L^3 / (2 c^3) at this viscosity (Pa s); without it
     /// the linear model is the rotor on its bearings only.
-    #[arg(long, value_name = "MU")]
+    #[arg(long, value_name = "MU", allow_hyphen_values = true)]
     pub damper_viscosity_pa_s: Option<f64>,
 }
 

@@ -7,10 +7,10 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Spin speed in rpm.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: f64,
     /// Number of modes, lowest frequency first.
-    #[arg(long, default_value_t = 12)]
+    #[arg(long, default_value_t = 12, allow_hyphen_values = true)]
     pub modes: usize,
     /// JSON on stdout instead of a table.
     #[arg(long)]

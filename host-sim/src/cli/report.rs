@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Closed-loop time of each SIL run after the 0.5 s settle (s); the statistics cover the last 10 revolutions.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub sil_duration_s: f64,
     /// Controlled laws of the SIL comparison (the baselines and the constant-current sweep always run).
     #[arg(long, value_delimiter = ',', default_value = "fl,smc,fuzzy,limit")]
@@ -39,13 +39,13 @@ pub struct Args {
     #[arg(long)]
     pub no_sil: bool,
     /// Closed-loop time per fault class of the fault campaign (law fl) (s).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub fault_duration_s: f64,
     /// Leave the fault campaign out.
     #[arg(long)]
     pub no_faults: bool,
     /// Speeds of the Campbell diagram (each a full eigen-solve; the critical speeds are refined separately).
-    #[arg(long, default_value_t = 41)]
+    #[arg(long, default_value_t = 41, allow_hyphen_values = true)]
     pub campbell_points: usize,
 }
 

@@ -16,13 +16,13 @@ pub struct Args {
     #[arg(long, value_enum)]
     pub param: RobustParam,
     /// Scale factors, comma-separated.
-    #[arg(long, value_delimiter = ',', default_value = "0.95,1.0,1.05")]
+    #[arg(long, value_delimiter = ',', default_value = "0.95,1.0,1.05", allow_hyphen_values = true)]
     pub alpha: Vec<f64>,
     /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: Option<f64>,
     /// Closed-loop duration after the settle (s).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub duration_s: f64,
     #[command(flatten)]
     pub sil: SilArgs,

@@ -13,15 +13,15 @@ use super::compare::SilArgs;
 
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    #[arg(long, default_value_t = 600.0)]
+    #[arg(long, default_value_t = 600.0, allow_hyphen_values = true)]
     pub from_rpm: f64,
-    #[arg(long, default_value_t = 1800.0)]
+    #[arg(long, default_value_t = 1800.0, allow_hyphen_values = true)]
     pub to_rpm: f64,
     /// Acceleration (rpm/s), > 0.
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_hyphen_values = true)]
     pub rate_rpm_s: f64,
     /// Closed loop at the start speed before the ramp (s), so each law starts the ramp from its own steady state.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     pub law_settle_s: f64,
     #[command(flatten)]
     pub sil: SilArgs,

@@ -18,16 +18,16 @@ use std::time::Instant;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed, rpm (constant).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: f64,
     /// Simulated time, s.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Damper fluid viscosity, Pa s (default: the spec's sfd.mu_f_pa_s, the field-off value).
-    #[arg(long, value_name = "MU")]
+    #[arg(long, value_name = "MU", allow_hyphen_values = true)]
     pub viscosity_pa_s: Option<f64>,
     /// Time step in microseconds (default: one revolution / integration.steps_per_revolution; 100 us at 1000 rpm).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub dt_us: Option<f64>,
     /// Start from rest instead of the linear steady state.
     #[arg(long)]

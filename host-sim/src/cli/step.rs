@@ -11,16 +11,16 @@ use super::compare::SilArgs;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Shaft speed (rpm); default: the rotor spec's `operation.speed_rpm`.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub rpm: Option<f64>,
     /// The unbalance magnitude after the step over the one before.
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_hyphen_values = true)]
     pub unbalance_factor: f64,
     /// Time of the step after the closed loop starts (s).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, allow_hyphen_values = true)]
     pub at_s: f64,
     /// Closed-loop duration (s), including the time before the step.
-    #[arg(long, default_value_t = 3.5)]
+    #[arg(long, default_value_t = 3.5, allow_hyphen_values = true)]
     pub duration_s: f64,
     /// Only these controlled laws (comma-separated: on-off, fl, smc, fuzzy, limit, schedule, schedule-limit); `none` and `passive-max`
     /// always run.

@@ -10,10 +10,10 @@ use std::path::PathBuf;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Highest speed, rpm (default: from the critical speeds, see the command's doc).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub max_rpm: Option<f64>,
     /// Number of speeds from 0 to the maximum.
-    #[arg(long, default_value_t = 401)]
+    #[arg(long, default_value_t = 401, allow_hyphen_values = true)]
     pub points: usize,
     /// Write unbalance.json, unbalance.csv (long format), unbalance.png, unbalance_bode.png, unbalance_polar.png,
     /// transmitted_force.png/.csv
