@@ -572,15 +572,25 @@ impl RecordSummary {
     }
 }
 
+/// `--seconds` of `record` and `watch` as a duration, or an error naming the flag: 0 < s <= one day (the upper
+/// bound also keeps it inside `Duration`, whose conversion panics past its range).
+pub fn run_seconds(s: f64) -> Result<Duration> {
+    if !(s.is_finite() && s > 0.0 && s <= 86_400.0) {
+        bail!("invalid `--seconds` = {s}: expected 0 < N <= 86400");
+    }
+    Ok(Duration::from_secs_f64(s))
+}
+
 /// Records telemetry for `seconds`: a status reply before and after brackets the recording, so the board's
 /// telemetry counters tell how many frames it sent and dropped in between.
 pub fn record(board: &mut Board, seconds: f64) -> Result<(Vec<Sample>, RecordSummary)> {
+    let span = run_seconds(seconds)?;
     let before = board.status(FIRST_CONTACT)?;
     let rx0 = board.counters;
     // frames that arrived before the first status reply belong to no bracket
     board.backlog.clear();
     let t0 = Instant::now();
-    let end = t0 + Duration::from_secs_f64(seconds);
+    let end = t0 + span;
     let mut samples = Vec::new();
     while Instant::now() < end {
         if let Some((t, a)) = board.next_telemetry(end.saturating_duration_since(Instant::now()))? {

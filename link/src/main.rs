@@ -81,12 +81,7 @@ fn main() {
 
 /// The flags checked before the port is opened (a duration out of range would also panic in `Duration`).
 fn check_flags(cmd: &Cmd) -> Result<()> {
-    let seconds = |s: f64| {
-        if !(s.is_finite() && s > 0.0 && s <= 86_400.0) {
-            bail!("invalid `--seconds` = {s}: expected 0 < N <= 86400");
-        }
-        Ok(())
-    };
+    let seconds = |s: f64| link::run_seconds(s).map(|_| ());
     match *cmd {
         Cmd::Record { seconds: s, .. } => seconds(s),
         Cmd::Watch { hz, seconds: s } => {

@@ -112,8 +112,9 @@ pub struct PilRow {
 }
 
 pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
-    if !(a.timeout_s.is_finite() && a.timeout_s > 0.0) {
-        anyhow::bail!("invalid `--timeout-s` = {}: expected > 0", a.timeout_s);
+    // bounded above too: a timeout past `Duration`'s range would panic when it is made a `Duration`
+    if !(a.timeout_s.is_finite() && a.timeout_s > 0.0 && a.timeout_s <= 3600.0) {
+        anyhow::bail!("invalid `--timeout-s` = {}: expected 0 < s <= 3600", a.timeout_s);
     }
     let root = repo_root();
     let spec = match &a.config {
@@ -215,4 +216,31 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
 /// The repository root (the workspace holding `pil/` and `firmware/`).
 pub fn repo_root() -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Refused before any work (no firmware build, no emulator): each of these returns at once with the flag.
+    #[test]
+    fn bad_timeouts_are_refused_by_name_before_any_work() {
+        for t in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e300, 3600.5] {
+            let a = PilArgs {
+                law: LawKind::FeedbackLinearization,
+                config: None,
+                duration_s: 0.05,
+                rpm: None,
+                seed: 1,
+                limit_um: None,
+                settle_s: 0.5,
+                window_rev: 10.0,
+                timeout_s: t,
+                modes: None,
+                json: true,
+            };
+            let e = pil(&a).expect_err("refused").to_string();
+            assert!(e.contains("`--timeout-s`"), "{t}: {e}");
+        }
+    }
 }
