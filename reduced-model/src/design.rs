@@ -121,10 +121,11 @@ pub fn fingerprint(spec: &RotorSpec, settings: &DesignSettings) -> Fingerprint {
 pub enum DesignError {
     #[error(transparent)]
     Spec(#[from] ::rotor::spec::SpecError),
+    // the inner error in the message and not as a source: the CLI prints the chain, which showed it twice
     #[error("reduced model: {0}")]
-    Fidelity(#[from] crate::fidelity::FidelityError),
+    Fidelity(crate::fidelity::FidelityError),
     #[error("export: {0}")]
-    Export(#[from] crate::export::ExportError),
+    Export(crate::export::ExportError),
     #[error("damper identification: {0}")]
     Ident(String),
     #[error("invalid design setting `{field}` = {value}: expected {expected}")]
@@ -140,6 +141,18 @@ pub enum DesignError {
     Corrupt { dir: String, msg: String },
     #[error("design blob: {0}")]
     Blob(controller_core::design::DesignError),
+}
+
+impl From<crate::fidelity::FidelityError> for DesignError {
+    fn from(e: crate::fidelity::FidelityError) -> Self {
+        DesignError::Fidelity(e)
+    }
+}
+
+impl From<crate::export::ExportError> for DesignError {
+    fn from(e: crate::export::ExportError) -> Self {
+        DesignError::Export(e)
+    }
 }
 
 impl From<crate::schedule::ScheduleError> for DesignError {
@@ -280,6 +293,27 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
             })?,
         )),
     };
+    if let Some((modes, residual)) = choice {
+        // before the reduction, whose model the controller would then refuse (as a blob too large for its buffer)
+        let states = crate::reduce::state_count(modes, residual);
+        if modes == 0 || states > controller_core::MAX_STATES {
+            let most = (controller_core::MAX_STATES - 2) / 2 - residual.shapes();
+            return Err(DesignError::Setting {
+                field: "reduction.modes",
+                value: modes.to_string(),
+                expected: if modes == 0 {
+                    format!("1 ..= {most} with the `{}` residual", residual_name(residual))
+                } else {
+                    format!(
+                        "1 ..= {most} with the `{}` residual: {modes} modes give {states} states, the controller \
+                         takes at most {}",
+                        residual_name(residual),
+                        controller_core::MAX_STATES
+                    )
+                },
+            });
+        }
+    }
     let pipe = crate::run(spec, choice)?;
     let model_blob = crate::export::blob(&pipe.design)?;
     let ident_cfg = ident::identify::IdentConfig {
@@ -416,4 +450,28 @@ pub fn with_schedule(cfg: ControllerConfig, schedule: &ScheduleDesign) -> Result
         expected: e.to_string(),
     })?;
     Ok(cfg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A fixed reduction outside the controller's state budget is refused by its setting before the reduction is
+    /// made (made first, its model failed later as a blob too large for the controller's buffer).
+    #[test]
+    fn a_reduction_past_the_state_budget_is_refused_by_its_setting() {
+        for (modes, residual) in [
+            (6, ResidualCorrection::Damper),
+            (0, ResidualCorrection::Damper),
+            (4, ResidualCorrection::DamperAndDisc),
+            (8, ResidualCorrection::None),
+        ] {
+            let Err(e) = design(&RotorSpec::default(), &DesignSettings::with_reduction(modes, residual)) else {
+                panic!("{modes} modes with {residual:?}: accepted");
+            };
+            let e = e.to_string();
+            assert!(e.contains("`reduction.modes`") && e.contains(&format!("= {modes}:")), "{e}");
+            assert!(crate::reduce::state_count(modes, residual) > controller_core::MAX_STATES || modes == 0);
+        }
+    }
 }

@@ -21,8 +21,8 @@ use std::f64::consts::PI;
 pub const TARGET_FREQ_PCT: f64 = 0.5;
 pub const TARGET_FRF_PCT: f64 = 5.0;
 pub const TARGET_ORBIT_PCT: f64 = 2.0;
-/// State budget of the MCU step.
-pub const MAX_STATES: usize = 16;
+/// State budget of the MCU step: the largest model the controller core accepts.
+pub const MAX_STATES: usize = controller_core::MAX_STATES;
 
 /// Error of a fidelity evaluation.
 #[derive(Debug, thiserror::Error)]
@@ -314,10 +314,8 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
 pub fn candidates(max_states: usize, ndof: usize) -> Vec<(usize, ResidualCorrection)> {
     let mut v = Vec::new();
     for states in (4..=max_states).step_by(2) {
-        for (res, shapes) in
-            [(ResidualCorrection::None, 0), (ResidualCorrection::Damper, 2), (ResidualCorrection::DamperAndDisc, 4)]
-        {
-            let dofs = (states - 2) / 2;
+        for res in [ResidualCorrection::None, ResidualCorrection::Damper, ResidualCorrection::DamperAndDisc] {
+            let (dofs, shapes) = ((states - 2) / 2, res.shapes());
             if dofs > shapes && dofs - shapes <= ndof {
                 v.push((dofs - shapes, res));
             }
@@ -422,16 +420,7 @@ mod tests {
     fn candidates_are_ordered_by_states() {
         let c = candidates(10, 100);
         assert_eq!(c[0], (1, ResidualCorrection::None));
-        let states: Vec<usize> = c
-            .iter()
-            .map(|&(m, r)| {
-                2 * (m + match r {
-                    ResidualCorrection::None => 0,
-                    ResidualCorrection::Damper => 2,
-                    ResidualCorrection::DamperAndDisc => 4,
-                }) + 2
-            })
-            .collect();
+        let states: Vec<usize> = c.iter().map(|&(m, r)| crate::reduce::state_count(m, r)).collect();
         assert!(states.windows(2).all(|w| w[0] <= w[1]) && *states.last().unwrap() == 10);
     }
 }

@@ -63,6 +63,23 @@ pub enum ResidualCorrection {
     DamperAndDisc,
 }
 
+impl ResidualCorrection {
+    /// Static residual shapes it adds to the Ritz basis.
+    pub fn shapes(self) -> usize {
+        match self {
+            ResidualCorrection::None => 0,
+            ResidualCorrection::Damper => 2,
+            ResidualCorrection::DamperAndDisc => 4,
+        }
+    }
+}
+
+/// States of a reduced model with `modes` real modes and the residual shapes of `residual`: a displacement and a
+/// velocity per Ritz DOF, plus the two unbalance states ([`ReducedDesign::states`] of the model it gives).
+pub fn state_count(modes: usize, residual: ResidualCorrection) -> usize {
+    2 * (modes + residual.shapes()) + 2
+}
+
 /// Measurement and process noise of the observer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseModel {
@@ -501,9 +518,15 @@ mod tests {
         let mk = |res| {
             design(&rotor, &DesignOptions { modes: 2, residual: res, design_speed_rad_s: 0.0, ..Default::default() })
         };
-        let plain = mk(ResidualCorrection::None).unwrap().receptance(0.0, &inputs, &outs);
+        let plain = mk(ResidualCorrection::None).unwrap();
+        // the count the design step checks its state budget with, before any reduction is made
+        assert_eq!(plain.states(), state_count(2, ResidualCorrection::None));
+        let plain = plain.receptance(0.0, &inputs, &outs);
         let corr = mk(ResidualCorrection::Damper).unwrap();
         assert_eq!(corr.dofs(), 4);
+        assert_eq!(corr.states(), state_count(2, ResidualCorrection::Damper));
+        let both = mk(ResidualCorrection::DamperAndDisc).unwrap();
+        assert_eq!(both.states(), state_count(2, ResidualCorrection::DamperAndDisc));
         let h = corr.receptance(0.0, &inputs, &outs);
         assert!((h[(0, 0)] - full[(0, 0)]).norm() < 1e-10 * full[(0, 0)].norm());
         assert!((h[(1, 0)] - full[(1, 0)]).norm() < 1e-10 * full[(1, 0)].norm());
