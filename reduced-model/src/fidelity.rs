@@ -33,7 +33,11 @@ pub enum FidelityError {
     Reduce(#[from] ReduceError),
     #[error(transparent)]
     Modes(#[from] crate::modes::ModesError),
-    #[error("no reduced model with at most {0} states meets the fidelity targets; `--modes` designs one anyway")]
+    #[error(
+        "no reduced model with at most {0} states meets the fidelity targets (`reduced-model table` lists every \
+         candidate's errors); `reduced-model design --modes M --out DIR` designs one anyway, which `host-sim` runs \
+         with `--design DIR`"
+    )]
     NoCandidate(usize),
     /// The spec is outside what the full reference can be computed for in bounded time or precision.
     #[error("invalid `{field}` = {value}: expected {expected}")]

@@ -67,12 +67,10 @@ pub fn options_for(spec: &RotorSpec) -> reduce::DesignOptions {
     }
 }
 
-/// Linearises `spec`, computes the full reference and either designs the given reduction (`choice`) or chooses the
-/// cheapest one that meets the fidelity targets.
-pub fn run(
+/// The linearised rotor of `spec` and the full model's reference that every reduction is measured against.
+pub fn reference(
     spec: &RotorSpec,
-    choice: Option<(usize, reduce::ResidualCorrection)>,
-) -> Result<Pipeline, fidelity::FidelityError> {
+) -> Result<(::rotor::analysis::LinearRotor, fidelity::FullReference), fidelity::FidelityError> {
     if spec.shaft.n_elements > MAX_ELEMENTS {
         return Err(fidelity::FidelityError::Input {
             field: "shaft.n_elements".into(),
@@ -82,9 +80,22 @@ pub fn run(
     }
     // the damper enters at its small-motion damping at the field-off viscosity (its tangent at the centre)
     let rotor = ::rotor::analysis::LinearRotor::new(spec, Some(spec.sfd.mu_f_pa_s))?;
+    let full = fidelity::FullReference::compute(
+        &rotor,
+        options_for(spec).design_speed_rad_s,
+        &fidelity::FidelityOptions::default(),
+    )?;
+    Ok((rotor, full))
+}
+
+/// Linearises `spec`, computes the full reference and either designs the given reduction (`choice`) or chooses the
+/// cheapest one that meets the fidelity targets.
+pub fn run(
+    spec: &RotorSpec,
+    choice: Option<(usize, reduce::ResidualCorrection)>,
+) -> Result<Pipeline, fidelity::FidelityError> {
+    let (rotor, full) = reference(spec)?;
     let base = options_for(spec);
-    let full =
-        fidelity::FullReference::compute(&rotor, base.design_speed_rad_s, &fidelity::FidelityOptions::default())?;
     let (design, report) = match choice {
         None => fidelity::choose(&rotor, &base, &full)?,
         Some((modes, residual)) => {

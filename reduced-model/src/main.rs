@@ -231,8 +231,9 @@ fn run(cli: Cli) -> Result<()> {
             }
         }
         Cmd::Table => {
-            let p = reduced_model::run(&spec, None)?;
-            let rows = sweep(&p.rotor, &reduced_model::options_for(&spec), &p.full, MAX_STATES)?;
+            // the reference only, not a chosen reduction: the table is what to read when none meets the targets
+            let (rotor, full) = reduced_model::reference(&spec)?;
+            let rows = sweep(&rotor, &reduced_model::options_for(&spec), &full, MAX_STATES)?;
             print!("{}", reduced_model::fidelity::markdown_table(&rows));
         }
     }

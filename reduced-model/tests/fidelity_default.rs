@@ -120,3 +120,16 @@ fn fidelity_csv_rows_are_the_report_and_its_targets() {
     let frf = bad.iter().find(|r| r[0] == "frf_error_max").unwrap();
     assert_eq!((frf[2].as_str(), frf[5].as_str()), ("7.5", "false"));
 }
+
+/// A rig whose every candidate misses the targets (the built-in rotor run at 9000 rpm, far above its criticals):
+/// the choice says so, and the table of candidates, which is what to read then, is still made from the reference.
+#[test]
+fn a_rig_with_no_passing_candidate_still_gets_its_table() {
+    let spec = RotorSpec::from_toml_overrides("[operation]\nspeed_rpm = 9000.0\n").unwrap();
+    let e = reduced_model::run(&spec, None).err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("no reduced model") && e.contains("reduced-model table"), "{e}");
+    let (rotor, full) = reduced_model::reference(&spec).unwrap();
+    let rows = reduced_model::fidelity::sweep(&rotor, &reduced_model::options_for(&spec), &full, MAX_STATES).unwrap();
+    assert_eq!(rows.len(), candidates(MAX_STATES, rotor.ndof()).len());
+    assert!(rows.iter().all(|r| !r.passes));
+}
