@@ -9,7 +9,8 @@
 //!   both planes), at the design speed. Cross-plane terms exist only through the small gyroscopic coupling and are
 //!   not part of the metric.
 //! - `orbit_error_pct`: linear synchronous unbalance orbit of the disc at the design speed: the largest distance
-//!   between the full and the reduced orbit points over a revolution, relative to the full orbit's largest radius.
+//!   between the full and the reduced orbit points over a revolution, relative to the full orbit's largest radius
+//!   (of the rig's unbalance, or of [`REFERENCE_UNBALANCE_KG_M`] for a balanced rig).
 //!   The reduced side is the exported discrete model *after rounding to f32*, so the metric also covers the export.
 
 use crate::reduce::{design, DesignOptions, ReduceError, ReducedDesign, ResidualCorrection};
@@ -98,7 +99,14 @@ pub struct FullReference {
     pub frf: Vec<Vec<Complex<f64>>>,
     /// Disc `[x, y]` unbalance response amplitude at the design speed.
     pub orbit: [Complex<f64>; 2],
+    /// The unbalance force `[F_x, F_y]` it answers: the rig's, or that of [`REFERENCE_UNBALANCE_KG_M`] at the rig's
+    /// unbalance node for a balanced rig.
+    pub orbit_force_n: [Complex<f64>; 2],
 }
+
+/// `m_u r_u` the orbit error of a balanced rig is measured with (the built-in rig's): the error is relative and
+/// the response linear in the unbalance, so its size does not matter, only that it is not zero (0 / 0).
+pub const REFERENCE_UNBALANCE_KG_M: f64 = 1e-4;
 
 fn pairs() -> Vec<FrfPair> {
     let mut v = Vec::new();
@@ -149,7 +157,16 @@ impl FullReference {
                 frf[p].push(h[(ro, ci)]);
             }
         }
-        let q = rotor.unbalance_response(design_speed_rad_s)?;
+        let balanced;
+        let forced = if rotor.unbalance.1 == 0.0 {
+            let mut r = rotor.clone();
+            r.unbalance.1 = REFERENCE_UNBALANCE_KG_M;
+            balanced = r;
+            &balanced
+        } else {
+            rotor
+        };
+        let q = forced.unbalance_response(design_speed_rad_s)?;
         let u = rotor.disc_probe_dofs().map(|i| q[i]);
         Ok(FullReference {
             options: options.clone(),
@@ -159,6 +176,7 @@ impl FullReference {
             pairs,
             frf,
             orbit: [u[0], u[1]],
+            orbit_force_n: forced.unbalance_force_xy(design_speed_rad_s),
         })
     }
 }
@@ -284,7 +302,7 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
 
     let a32 = f32_rounded(&d.a_d);
     let c32 = f32_rounded(&d.disc_pos);
-    let red = d.discrete_unbalance_response(&a32, &c32, rotor.unbalance_force_xy(d.options.design_speed_rad_s));
+    let red = d.discrete_unbalance_response(&a32, &c32, full.orbit_force_n);
     let pf = orbit_points(full.orbit);
     let pr = orbit_points([red[0], red[1]]);
     let rmax = |p: &[[f64; 2]]| p.iter().map(|q| q[0].hypot(q[1])).fold(0.0, f64::max);
@@ -306,7 +324,8 @@ pub fn evaluate(rotor: &LinearRotor, d: &ReducedDesign, full: &FullReference) ->
         frf_band_hz: full.options.band_hz,
         f_hz: full.f_hz.clone(),
         frf_reduced,
-        orbit_error_pct: dist / orbit_full_m * 100.0,
+        // no forcing at all (standstill): both orbits are the point at the centre, which the reduction keeps
+        orbit_error_pct: if orbit_full_m > 0.0 || dist > 0.0 { dist / orbit_full_m * 100.0 } else { 0.0 },
         orbit_full_m,
         orbit_reduced_m: rmax(&pr),
         observer_spectral_radius: d.observer_spectral_radius,

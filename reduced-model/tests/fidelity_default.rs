@@ -133,3 +133,18 @@ fn a_rig_with_no_passing_candidate_still_gets_its_table() {
     assert_eq!(rows.len(), candidates(MAX_STATES, rotor.ndof()).len());
     assert!(rows.iter().all(|r| !r.passes));
 }
+
+/// The orbit error is relative and the linear response proportional to the unbalance: the same for any unbalance
+/// of the rig, and a balanced rig (measured with a reference unbalance, not 0 / 0) is designed as the others.
+#[test]
+fn orbit_error_does_not_depend_on_the_size_of_the_unbalance() {
+    let p = pipeline();
+    for mass_radius_kg_m in [0.0, 7.3e-4] {
+        let spec =
+            RotorSpec::from_toml_overrides(&format!("[unbalance]\nmass_radius_kg_m = {mass_radius_kg_m:e}\n")).unwrap();
+        let q = reduced_model::run(&spec, None).unwrap();
+        assert_eq!(q.design.states(), p.design.states(), "m_u r_u {mass_radius_kg_m}");
+        let (a, b) = (q.report.orbit_error_pct, p.report.orbit_error_pct);
+        assert!(a.is_finite() && (a - b).abs() <= 1e-6 * b, "m_u r_u {mass_radius_kg_m}: {a} % against {b} %");
+    }
+}
