@@ -186,7 +186,9 @@ fn generate() -> Vec<Line> {
         (vec!["robustness", "--param", "length", "--alpha", ""], vec!["--alpha"]),
         (vec!["robustness", "--param", "bogus"], vec!["--param"]),
         (vec!["faults", "--classes", "bogus"], vec!["--classes"]),
-        (vec!["step", "--duration-s", "0.5", "--at-s", "0.5"], vec!["--at-s"]),
+        (vec!["step", "--duration-s", "0.5", "--at-s", "0.5", "--window-rev", "2"], vec!["--at-s"]),
+        // no step time fits at all: the window before the step is longer than the run
+        (vec!["step", "--rpm", "1", "--duration-s", "1"], vec!["--duration-s"]),
         (vec!["step", "--duration-s", "3", "--at-s", "0.01", "--window-rev", "10"], vec!["--at-s"]),
         (vec!["modal", "--rpm", "1000", "--bogus", "1"], vec!["--bogus"]),
     ] {

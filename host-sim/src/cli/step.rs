@@ -37,6 +37,17 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     let rpm = super::compare::run_rpm(a.rpm, &spec)?;
     // the study's statistics windows lie before and after the step: refused here, not after the runs
     let window_s = a.sil.window_rev * 60.0 / rpm;
+    if window_s >= a.duration_s {
+        // no `--at-s` can fit: say which flags make the room instead of an empty interval
+        anyhow::bail!(
+            "invalid `--duration-s` = {} s: the step needs one statistics window before it (`--window-rev` = {} at {} \
+             rpm = {} s) and time after it; lengthen `--duration-s` or shorten `--window-rev`",
+            Num(a.duration_s),
+            Num(a.sil.window_rev),
+            Num(rpm),
+            Num(window_s)
+        );
+    }
     if !(a.at_s >= window_s && a.at_s < a.duration_s) {
         anyhow::bail!(
             "invalid `--at-s` = {} s: expected a step in [{}, {}) s, after one statistics window (`--window-rev` = {} \
