@@ -297,7 +297,7 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
         // before the reduction, whose model the controller would then refuse (as a blob too large for its buffer)
         let states = crate::reduce::state_count(modes, residual);
         if modes == 0 || states > controller_core::MAX_STATES {
-            let most = (controller_core::MAX_STATES - 2) / 2 - residual.shapes();
+            let most = ((controller_core::MAX_STATES - 2) / 2).saturating_sub(residual.shapes());
             return Err(DesignError::Setting {
                 field: "reduction.modes",
                 value: modes.to_string(),
