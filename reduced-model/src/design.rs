@@ -188,6 +188,10 @@ pub struct DesignSummary {
     pub schedule: ScheduleDesign,
     /// The built-in design (the committed generated default) or one designed for this rig.
     pub built_in: bool,
+    /// The settings it was designed with: with the rig they give its fingerprint, which is how a design with its
+    /// own settings (e.g. `design --modes M`) is recognised as this rig's (absent in a design.json written before).
+    #[serde(default)]
+    pub settings: Option<DesignSettings>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -338,6 +342,7 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
         ts_test_rmse_rel: [id.br.test.rmse_rel, id.bt.test.rmse_rel],
         schedule,
         built_in: false,
+        settings: Some(settings.clone()),
     };
     Ok(Designed {
         design: Design { fingerprint: fp, model_blob, ts_blob, config, summary },
@@ -414,8 +419,9 @@ impl Design {
         Ok(written)
     }
 
-    /// Loads the design in `dir` and checks it is the design of `spec` with `settings`: its fingerprint must be
-    /// the rig's, and the rig file stored beside it must be the same rig.
+    /// Loads the design in `dir` and checks it is the design of `spec` with `settings`, or with the settings it
+    /// records: its fingerprint must be the rig's with either, and the rig file stored beside it must be the same
+    /// rig.
     pub fn load_for(dir: &Path, spec: &RotorSpec, settings: &DesignSettings) -> Result<Design, DesignError> {
         let read = |name: &str| {
             let p = dir.join(name);
@@ -427,8 +433,8 @@ impl Design {
         let found = Fingerprint::from_hex(&summary.fingerprint).ok_or_else(|| {
             corrupt(format!("{JSON_FILE}: fingerprint `{}` is not 32 hex digits", summary.fingerprint))
         })?;
-        let expected = fingerprint(spec, settings);
-        if found != expected {
+        if !is_design_of(found, spec, settings, summary.settings.as_ref()) {
+            let expected = fingerprint(spec, settings);
             return Err(DesignError::Mismatch { dir: dir.display().to_string(), expected, found });
         }
         let rig_text = String::from_utf8(read(RIG_FILE)?).map_err(|e| corrupt(format!("{RIG_FILE}: {e}")))?;
@@ -438,6 +444,24 @@ impl Design {
         }
         let config = with_schedule(spec.controller.controller_config(spec)?, &summary.schedule)?;
         Ok(Design { fingerprint: found, model_blob: read(MODEL_FILE)?, ts_blob: read(TS_FILE)?, config, summary })
+    }
+}
+
+/// Whether `found` is the fingerprint of `spec`'s design with `settings`, or with the settings the design records
+/// (`recorded`): a design with its own settings is still this rig's, by the hash over the rig and those settings.
+pub fn is_design_of(
+    found: Fingerprint,
+    spec: &RotorSpec,
+    settings: &DesignSettings,
+    recorded: Option<&DesignSettings>,
+) -> bool {
+    found == fingerprint(spec, settings) || recorded.is_some_and(|s| fingerprint(spec, s) == found)
+}
+
+impl Design {
+    /// Whether this is a design of `spec` (with the default settings or its own, [`is_design_of`]).
+    pub fn is_for(&self, spec: &RotorSpec) -> bool {
+        is_design_of(self.fingerprint, spec, &DesignSettings::default(), self.summary.settings.as_ref())
     }
 }
 

@@ -69,3 +69,28 @@ fn a_design_is_refused_for_any_other_rig_naming_both_fingerprints() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A design made with its own settings (`reduced-model design --modes M`) is this rig's all the same: it records
+/// its settings, and the rig with them gives its fingerprint, so `--design` runs it; for any other rig it is
+/// refused as before, and a design whose recorded settings were changed no longer matches its fingerprint.
+#[test]
+fn a_design_with_its_own_settings_runs_for_its_rig_only() {
+    use reduced_model::reduce::ResidualCorrection;
+    let dir = std::env::temp_dir().join(format!("own-settings-design-{}", std::process::id()));
+    let spec = rig(RIGS[1].1);
+    let settings = DesignSettings::with_reduction(3, ResidualCorrection::Damper);
+    let d = design(&spec, &settings).unwrap().design;
+    assert_ne!(d.fingerprint, fingerprint(&spec, &DesignSettings::default()));
+    d.write(&spec, &dir).unwrap();
+    let loaded = reduced_model::design::Design::load_for(&dir, &spec, &DesignSettings::default()).unwrap();
+    assert_eq!((loaded.model_blob, loaded.summary.states), (d.model_blob.clone(), 12));
+    let e = reduced_model::design::Design::load_for(&dir, &RotorSpec::default(), &DesignSettings::default());
+    assert!(e.is_err_and(|e| e.to_string().contains(&d.fingerprint.hex())));
+    // recorded settings that are not the ones hashed: refused
+    let json = dir.join("design.json");
+    let text = std::fs::read_to_string(&json).unwrap().replace("\"ident_seed\": 2026", "\"ident_seed\": 7");
+    assert!(text.contains("\"ident_seed\": 7"));
+    std::fs::write(&json, text).unwrap();
+    assert!(reduced_model::design::Design::load_for(&dir, &spec, &DesignSettings::default()).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}

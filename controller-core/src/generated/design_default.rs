@@ -429,5 +429,18 @@ pub const SUMMARY_JSON: &str = r#"{
       ]
     ]
   },
-  "built_in": true
+  "built_in": true,
+  "settings": {
+    "reduction": null,
+    "ident_samples": 1000,
+    "ident_seed": 2026,
+    "schedule": {
+      "margin": 0.02,
+      "max_speed_factor": 3.0,
+      "grid_intervals": 30,
+      "current_tol_a": 0.01,
+      "refine_step_a": 0.1,
+      "refine_rounds": 3
+    }
+  }
 }"#;

@@ -44,8 +44,9 @@ pub fn design_ts(scn: &Scenario) -> Result<TsModel<MAX_RULES>, SilError> {
 /// nominal rig's or its period is not the loop's.
 pub fn design_blob(scn: &Scenario) -> Result<(Vec<u8>, Fingerprint), SilError> {
     let d = &scn.design;
-    let fp = reduced_model::design::fingerprint(&scn.nominal_spec, &reduced_model::design::DesignSettings::default());
-    if fp != d.fingerprint {
+    if !d.is_for(&scn.nominal_spec) {
+        let fp =
+            reduced_model::design::fingerprint(&scn.nominal_spec, &reduced_model::design::DesignSettings::default());
         return Err(SilError::invalid(
             "design",
             d.fingerprint,
