@@ -18,6 +18,7 @@ use anyhow::Context;
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Case, LawSpec};
 use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
+use rotor::spec::run_limits::{DURATION_S, LIMIT_UM, RUN_RPM, SETTLE_S, WINDOW_REV};
 use rotor::spec::RotorSpec;
 use serde::Serialize;
 
@@ -121,12 +122,17 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         None => RotorSpec::default(),
         Some(p) => RotorSpec::from_override_file(p).map_err(|e| anyhow::anyhow!("`--config`: {e}"))?,
     };
+    // the ranges every SIL command has for these flags, checked before the firmware build
     let rpm = a.rpm.unwrap_or(spec.operation.speed_rpm);
-    if !(rpm.is_finite() && rpm > 0.0 && rpm <= 100_000.0) {
-        anyhow::bail!("invalid `--rpm` = {rpm}: expected 0 < rpm <= 100000");
-    }
-    if !(a.settle_s.is_finite() && (0.0..=100.0).contains(&a.settle_s)) {
-        anyhow::bail!("invalid `--settle-s` = {}: expected 0 ..= 100 s", a.settle_s);
+    match a.rpm {
+        Some(_) => RUN_RPM.check(rpm),
+        None => RUN_RPM.check_as("operation.speed_rpm (the default of --rpm)", rpm),
+    }?;
+    DURATION_S.check(a.duration_s)?;
+    SETTLE_S.check(a.settle_s)?;
+    WINDOW_REV.check(a.window_rev)?;
+    if let Some(um) = a.limit_um {
+        LIMIT_UM.check(um)?;
     }
     let mut scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
     if let Some(um) = a.limit_um {
@@ -143,10 +149,8 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
                     controller_core::MAX_STATES
                 )
             };
+            // the design step refuses a count past the state budget before it reduces anything
             let (blob, d) = design_with_modes(&scn, m).map_err(|e| bad(e.to_string()))?;
-            if m == 0 || d.summary.states > controller_core::MAX_STATES {
-                return Err(bad(format!("{m} modes give {} states", d.summary.states)));
-            }
             eprintln!("pil: uploading a design of {m} modes, {} states", d.summary.states);
             Some((blob, d))
         }
@@ -222,25 +226,44 @@ pub fn repo_root() -> std::path::PathBuf {
 mod tests {
     use super::*;
 
+    fn args() -> PilArgs {
+        PilArgs {
+            law: LawKind::FeedbackLinearization,
+            config: None,
+            duration_s: 0.05,
+            rpm: None,
+            seed: 1,
+            limit_um: None,
+            settle_s: 0.5,
+            window_rev: 10.0,
+            timeout_s: 2.0,
+            modes: None,
+            json: true,
+        }
+    }
+
     /// Refused before any work (no firmware build, no emulator): each of these returns at once with the flag.
     #[test]
-    fn bad_timeouts_are_refused_by_name_before_any_work() {
-        for t in [0.0, -1.0, f64::NAN, f64::INFINITY, 1e300, 3600.5] {
-            let a = PilArgs {
-                law: LawKind::FeedbackLinearization,
-                config: None,
-                duration_s: 0.05,
-                rpm: None,
-                seed: 1,
-                limit_um: None,
-                settle_s: 0.5,
-                window_rev: 10.0,
-                timeout_s: t,
-                modes: None,
-                json: true,
-            };
+    fn bad_flags_are_refused_by_name_before_any_work() {
+        let bad = [0.0, -1.0, f64::NAN, f64::INFINITY, 1e300];
+        let mut lines: Vec<(PilArgs, &str)> = Vec::new();
+        for v in bad.into_iter().chain([3600.5]) {
+            lines.push((PilArgs { timeout_s: v, ..args() }, "`--timeout-s`"));
+        }
+        for v in bad.into_iter().chain([0.5]) {
+            lines.push((PilArgs { rpm: Some(v), ..args() }, "`--rpm`"));
+        }
+        for v in bad {
+            lines.push((PilArgs { duration_s: v, ..args() }, "`--duration-s`"));
+            lines.push((PilArgs { window_rev: v, ..args() }, "`--window-rev`"));
+            lines.push((PilArgs { limit_um: Some(v), ..args() }, "`--limit-um`"));
+        }
+        for v in [-1.0, f64::NAN, 1e300] {
+            lines.push((PilArgs { settle_s: v, ..args() }, "`--settle-s`"));
+        }
+        for (a, flag) in lines {
             let e = pil(&a).expect_err("refused").to_string();
-            assert!(e.contains("`--timeout-s`"), "{t}: {e}");
+            assert!(e.contains(flag), "{flag}: {e}");
         }
     }
 }
