@@ -301,7 +301,7 @@ pub fn design(spec: &RotorSpec, settings: &DesignSettings) -> Result<Designed, D
         // before the reduction, whose model the controller would then refuse (as a blob too large for its buffer)
         let states = crate::reduce::state_count(modes, residual);
         if modes == 0 || states > controller_core::MAX_STATES {
-            let most = ((controller_core::MAX_STATES - 2) / 2).saturating_sub(residual.shapes());
+            let most = crate::reduce::most_modes(controller_core::MAX_STATES, residual);
             return Err(DesignError::Setting {
                 field: "reduction.modes",
                 value: modes.to_string(),
@@ -419,6 +419,11 @@ impl Design {
         Ok(written)
     }
 
+    /// Whether this is a design of `spec` (with the default settings or its own, [`is_design_of`]).
+    pub fn is_for(&self, spec: &RotorSpec) -> bool {
+        is_design_of(self.fingerprint, spec, &DesignSettings::default(), self.summary.settings.as_ref())
+    }
+
     /// Loads the design in `dir` and checks it is the design of `spec` with `settings`, or with the settings it
     /// records: its fingerprint must be the rig's with either, and the rig file stored beside it must be the same
     /// rig.
@@ -456,13 +461,6 @@ pub fn is_design_of(
     recorded: Option<&DesignSettings>,
 ) -> bool {
     found == fingerprint(spec, settings) || recorded.is_some_and(|s| fingerprint(spec, s) == found)
-}
-
-impl Design {
-    /// Whether this is a design of `spec` (with the default settings or its own, [`is_design_of`]).
-    pub fn is_for(&self, spec: &RotorSpec) -> bool {
-        is_design_of(self.fingerprint, spec, &DesignSettings::default(), self.summary.settings.as_ref())
-    }
 }
 
 /// The rig's controller configuration with the design's speed schedule (checked with it).

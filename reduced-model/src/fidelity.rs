@@ -338,9 +338,9 @@ pub fn candidates(max_states: usize, ndof: usize) -> Vec<(usize, ResidualCorrect
     let mut v = Vec::new();
     for states in (4..=max_states).step_by(2) {
         for res in [ResidualCorrection::None, ResidualCorrection::Damper, ResidualCorrection::DamperAndDisc] {
-            let (dofs, shapes) = ((states - 2) / 2, res.shapes());
-            if dofs > shapes && dofs - shapes <= ndof {
-                v.push((dofs - shapes, res));
+            let modes = crate::reduce::most_modes(states, res);
+            if (1..=ndof).contains(&modes) {
+                v.push((modes, res));
             }
         }
     }

@@ -80,6 +80,12 @@ pub fn state_count(modes: usize, residual: ResidualCorrection) -> usize {
     2 * (modes + residual.shapes()) + 2
 }
 
+/// The most real modes a model of at most `states` states holds with the residual shapes of `residual` (the
+/// inverse of [`state_count`]; 0 when not even one fits).
+pub fn most_modes(states: usize, residual: ResidualCorrection) -> usize {
+    (states.saturating_sub(2) / 2).saturating_sub(residual.shapes())
+}
+
 /// Measurement and process noise of the observer.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseModel {
