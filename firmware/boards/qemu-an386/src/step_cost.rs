@@ -67,11 +67,12 @@ impl CostStats {
         self.last = instructions;
     }
 
-    pub fn mean(&self) -> u32 {
+    /// In f32: a u64 division is a 0.9 KB library routine on the M4 (`cargo xtask size`), for one log line.
+    pub fn mean(&self) -> f32 {
         if self.steps == 0 {
-            0
+            0.0
         } else {
-            (self.sum / self.steps as u64) as u32
+            self.sum as f32 / self.steps as f32
         }
     }
 }
