@@ -5,7 +5,8 @@
 //! of `qemu-an386`, settles the plant open loop on the host (as `host-sim compare` does), then runs the law closed
 //! loop with the controller in the emulator and prints the compare row of that law (reductions relative to an
 //! uncontrolled host run from the same settled plant) plus the firmware's instructions per control step.
-//! `--modes M` uploads a larger design of the rig first (5: 16 states, the most the firmware runs), for the step cost.
+//! `--modes M` uploads a larger design of the rig first (5: 16 states, the most the firmware runs), for the step cost;
+//! `--design DIR` runs a design written by `reduced-model design` (the rig's, checked by its fingerprint).
 
 pub mod qemu;
 pub mod stimulus;
@@ -17,6 +18,7 @@ use std::time::Duration;
 use anyhow::Context;
 use controller_core::law::LawKind;
 use host_sim::sil::cases::{Case, LawSpec};
+use host_sim::sil::scenario::Scenario;
 use host_sim::sil::table::{row_of, set_reductions, CompareRow, SteadyWindow};
 use rotor::spec::run_limits::{DURATION_S, LIMIT_UM, RUN_RPM, SETTLE_S, WINDOW_REV};
 use rotor::spec::RotorSpec;
@@ -57,8 +59,12 @@ pub struct PilArgs {
     /// Upload a design of the rig with this many real modes (both planes, with the damper residual shapes:
     /// 2 (M + 2) + 2 states) instead of the rig's own: the step cost of a larger observer. 5 gives 16 states, the
     /// largest design the firmware accepts (`MAX_STATES`). Only the model differs from the rig's design.
-    #[arg(long, value_name = "M", allow_hyphen_values = true)]
+    #[arg(long, value_name = "M", allow_hyphen_values = true, conflicts_with = "design")]
     pub modes: Option<usize>,
+    /// Run this design (a directory written by `reduced-model design`, for instance with its own `--modes`)
+    /// instead of deriving the rig's own, uploaded to the firmware; refused unless its fingerprint is the rig's.
+    #[arg(long, value_name = "DIR")]
+    pub design: Option<std::path::PathBuf>,
     /// JSON on stdout instead of text.
     #[arg(long)]
     pub json: bool,
@@ -112,7 +118,8 @@ pub struct PilRow {
     pub design: serde_json::Value,
 }
 
-pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
+/// The PIL run of `a`: its compare row, step cost and design, and the path of the firmware's defmt log.
+pub fn run(a: &PilArgs) -> anyhow::Result<(PilRow, std::path::PathBuf)> {
     // bounded above too: a timeout past `Duration`'s range would panic when it is made a `Duration`
     if !(a.timeout_s.is_finite() && a.timeout_s > 0.0 && a.timeout_s <= 3600.0) {
         anyhow::bail!("invalid `--timeout-s` = {}: expected 0 < s <= 3600", a.timeout_s);
@@ -134,7 +141,13 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
     if let Some(um) = a.limit_um {
         LIMIT_UM.check(um)?;
     }
-    let mut scn = transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?;
+    let mut scn = match &a.design {
+        None => transport::compare_scenario(spec, rpm, a.duration_s, a.seed, a.settle_s)?,
+        Some(dir) => {
+            let design = host_sim::sil::design_in(dir, &spec)?;
+            Scenario::constant_speed_with(spec, rpm, a.duration_s, a.seed, a.settle_s, design)?
+        }
+    };
     if let Some(um) = a.limit_um {
         scn.gains.limit_r_set_m = (um * 1e-6) as f32;
         scn.gains.validate().map_err(|e| anyhow::anyhow!("{e} (from `--limit-um`)"))?;
@@ -188,6 +201,12 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
         firmware_design: design,
         design: larger.as_ref().map_or(&scn.design.summary, |(_, d)| &d.summary).design_object(),
     };
+    Ok((out, log))
+}
+
+/// `cargo xtask pil`: [`run`], printed as JSON (`--json`) or text.
+pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
+    let (out, log) = run(a)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&out)?);
     } else {
@@ -210,6 +229,7 @@ pub fn pil(a: &PilArgs) -> anyhow::Result<()> {
             r.current_a.rms, r.current_a.max, r.coil_power_w, r.damper_force_n_max
         );
         println!("  frames: sent {} received {} rejected {}", r.frames.sent, r.frames.received, r.frames.rejected);
+        let cost = &out.instructions_per_step;
         println!("  instructions per step: mean {:.0} max {} over {} steps", cost.mean, cost.max, cost.steps);
         let d = &out.firmware_design;
         println!("  firmware design {} ({})", d.fingerprint, if d.uploaded { "uploaded" } else { "built in" });
@@ -238,6 +258,7 @@ mod tests {
             window_rev: 10.0,
             timeout_s: 2.0,
             modes: None,
+            design: None,
             json: true,
         }
     }
@@ -261,8 +282,9 @@ mod tests {
         for v in [-1.0, f64::NAN, 1e300] {
             lines.push((PilArgs { settle_s: v, ..args() }, "`--settle-s`"));
         }
+        lines.push((PilArgs { design: Some("/nonexistent-design".into()), ..args() }, "`--design`"));
         for (a, flag) in lines {
-            let e = pil(&a).expect_err("refused").to_string();
+            let e = run(&a).expect_err("refused").to_string();
             assert!(e.contains(flag), "{flag}: {e}");
         }
     }

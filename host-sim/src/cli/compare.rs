@@ -8,10 +8,8 @@ use host_sim::sil::cases::Scenario;
 use host_sim::sil::experiments::{self, CompareResult};
 use host_sim::sil::run::LoopSettings;
 use plots::PlotError;
-use reduced_model::design::{Design, DesignSettings};
 use rotor::integrate::SpeedProfile;
 use rotor::spec::RotorSpec;
-use std::sync::Arc;
 
 use super::{check_step, load_spec, prepare_out_dir};
 use rotor::spec::run_limits::{
@@ -164,10 +162,7 @@ impl SilArgs {
         let settings = LoopSettings::new(&spec, duration_s, self.seed);
         settings.validate()?;
         let design = match &self.design {
-            Some(dir) => Arc::new(
-                Design::load_for(dir, &spec, &DesignSettings::default())
-                    .map_err(|e| anyhow::anyhow!("`--design`: {e}"))?,
-            ),
+            Some(dir) => host_sim::sil::design_in(dir, &spec)?,
             None => host_sim::sil::design_for(&spec)?,
         };
         host_sim::sil::link::check_design_period(settings.control_period_s, design.summary.period_s)?;

@@ -47,6 +47,19 @@ pub fn design_for(spec: &rotor::spec::RotorSpec) -> Result<std::sync::Arc<reduce
         .map_err(|e| SilError::Plant(format!("designing the rig: {e}")))
 }
 
+/// The design in `dir` (written by `reduced-model design`), refused unless it is `spec`'s (its fingerprint, with
+/// the default settings or its recorded ones) and made for the rig's control period: `--design` of the SIL and
+/// PIL commands, checked before any run.
+pub fn design_in(
+    dir: &std::path::Path,
+    spec: &rotor::spec::RotorSpec,
+) -> Result<std::sync::Arc<reduced_model::design::Design>, SilError> {
+    let design = reduced_model::design::Design::load_for(dir, spec, &reduced_model::design::DesignSettings::default())
+        .map_err(|e| SilError::Plant(format!("`--design`: {e}")))?;
+    link::check_design_period(spec.controller.period_s(), design.summary.period_s)?;
+    Ok(std::sync::Arc::new(design))
+}
+
 impl From<rotor::spec::SpecError> for SilError {
     fn from(e: rotor::spec::SpecError) -> Self {
         match e {

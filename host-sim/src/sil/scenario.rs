@@ -41,13 +41,26 @@ impl Scenario {
         seed: u64,
         settle_s: f64,
     ) -> Result<Self, SilError> {
+        let design = super::design_for(&spec)?;
+        Self::constant_speed_with(spec, rpm, duration_s, seed, settle_s, design)
+    }
+
+    /// As [`Self::constant_speed`], running `design` (already checked to be the rig's, see [`super::design_in`]).
+    pub fn constant_speed_with(
+        spec: RotorSpec,
+        rpm: f64,
+        duration_s: f64,
+        seed: u64,
+        settle_s: f64,
+        design: Arc<Design>,
+    ) -> Result<Self, SilError> {
         let settings = LoopSettings::new(&spec, duration_s, seed);
         settings.validate()?;
         let profile = SpeedProfile::constant_rpm(rpm).map_err(|e| SilError::Plant(e.to_string()))?;
         Ok(Scenario {
             plant_spec: spec.clone(),
             gains: spec.controller.gains,
-            design: super::design_for(&spec)?,
+            design,
             nominal_spec: spec,
             profile,
             settle_s,
