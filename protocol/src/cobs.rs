@@ -17,7 +17,8 @@ pub const fn max_encoding_length(source_len: usize) -> usize {
 /// code byte of the run after it. Not inlined: one copy for every frame type.
 ///
 /// The zeros are found a word at a time (`zero_bytes`): a frame has a few zeros among 30-40 bytes, and the byte
-/// loop cost 7 instructions per byte on the M4 (`cargo xtask pil`).
+/// loop cost 7 instructions per byte on the M4 (`cargo xtask pil`). A word is a `usize`: 4 bytes on the MCU, 8 on
+/// the host, whose SIL loop stuffs a frame each way every period.
 #[inline(never)]
 pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     let len = buf.len();
@@ -26,17 +27,17 @@ pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     }
     let mut code_at = 0usize;
     let mut k = 1usize;
-    while k + 4 <= len {
-        let word = buf.get(k..k + 4).and_then(|w| <[u8; 4]>::try_from(w).ok())?;
+    while k + WORD <= len {
+        let word = buf.get(k..k + WORD).and_then(|w| <[u8; WORD]>::try_from(w).ok())?;
         // each zero of the word in turn, lowest address first
-        let mut zeros = zero_bytes(u32::from_le_bytes(word));
+        let mut zeros = zero_bytes(usize::from_le_bytes(word));
         while zeros != 0 {
             let j = k + (zeros.trailing_zeros() / 8) as usize;
             *buf.get_mut(code_at)? = (j - code_at) as u8;
             code_at = j;
             zeros &= zeros - 1;
         }
-        k += 4;
+        k += WORD;
     }
     for j in k..len {
         if buf.get(j) == Some(&0) {
@@ -48,18 +49,23 @@ pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
     Some(len)
 }
 
+/// Bytes of the word the loops scan at a time.
+const WORD: usize = core::mem::size_of::<usize>();
+/// 0x01 in every byte of a word.
+const ONES: usize = usize::MAX / 0xFF;
+
 /// The top bit of each zero byte of `w`, and no other bit: `(b & 0x7F) + 0x7F` reaches the top bit for any
 /// non-zero low bits without carrying into the next byte, and `| w` adds the bytes whose own top bit is set.
 #[inline(always)]
-fn zero_bytes(w: u32) -> u32 {
-    !(((w & 0x7F7F_7F7F) + 0x7F7F_7F7F) | w | 0x7F7F_7F7F)
+fn zero_bytes(w: usize) -> usize {
+    !(((w & (ONES * 0x7F)) + ONES * 0x7F) | w | ONES * 0x7F)
 }
 
 /// True when a byte of `w` is zero (exact: the borrow of `w - 0x01..01` reaches a byte's top bit through a zero
 /// byte only, and `!w` drops the bytes whose own top bit was set).
 #[inline(always)]
-fn has_zero_byte(w: u32) -> bool {
-    w.wrapping_sub(0x0101_0101) & !w & 0x8080_8080 != 0
+fn has_zero_byte(w: usize) -> bool {
+    w.wrapping_sub(ONES) & !w & (ONES * 0x80) != 0
 }
 
 /// Why a byte string does not decode.
@@ -93,16 +99,16 @@ pub fn decode(src: &[u8], dest: &mut [u8]) -> Result<usize, DecodeError> {
         let take = run.min(data.len());
         let out = dest.get_mut(w..w + take).ok_or(DecodeError::TooLong)?;
         let run_bytes = data.get(..take).unwrap_or_default();
-        // four bytes per pass (an unaligned word load and store), then the rest one by one
-        let (mut src4, mut out4) = (run_bytes.chunks_exact(4), out.chunks_exact_mut(4));
-        for (o, s) in (&mut out4).zip(&mut src4) {
-            let word: [u8; 4] = s.try_into().map_err(|_| DecodeError::Invalid)?;
-            if has_zero_byte(u32::from_le_bytes(word)) {
+        // a word per pass (an unaligned word load and store), then the rest one by one
+        let (mut src_words, mut out_words) = (run_bytes.chunks_exact(WORD), out.chunks_exact_mut(WORD));
+        for (o, s) in (&mut out_words).zip(&mut src_words) {
+            let word: [u8; WORD] = s.try_into().map_err(|_| DecodeError::Invalid)?;
+            if has_zero_byte(usize::from_le_bytes(word)) {
                 return Err(DecodeError::Invalid);
             }
             o.copy_from_slice(&word);
         }
-        for (o, &b) in out4.into_remainder().iter_mut().zip(src4.remainder()) {
+        for (o, &b) in out_words.into_remainder().iter_mut().zip(src_words.remainder()) {
             if b == 0 {
                 return Err(DecodeError::Invalid);
             }
@@ -222,14 +228,18 @@ mod tests {
         }
 
         #[test]
-        fn the_word_test_finds_exactly_the_words_with_a_zero_byte(w in any::<u32>(), zero_at in 0usize..5) {
+        fn the_word_test_finds_exactly_the_words_with_a_zero_byte(
+            w in any::<usize>(), zero_at in proptest::collection::vec(0usize..WORD + 1, 0..3)
+        ) {
             let mut b = w.to_le_bytes();
-            if let Some(x) = b.get_mut(zero_at) {
-                *x = 0;
+            for z in zero_at {
+                if let Some(x) = b.get_mut(z) {
+                    *x = 0;
+                }
             }
-            prop_assert_eq!(has_zero_byte(u32::from_le_bytes(b)), b.contains(&0));
+            prop_assert_eq!(has_zero_byte(usize::from_le_bytes(b)), b.contains(&0));
             let flags = b.map(|x| if x == 0 { 0x80u8 } else { 0 });
-            prop_assert_eq!(zero_bytes(u32::from_le_bytes(b)), u32::from_le_bytes(flags));
+            prop_assert_eq!(zero_bytes(usize::from_le_bytes(b)), usize::from_le_bytes(flags));
         }
 
         #[test]

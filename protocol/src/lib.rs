@@ -95,6 +95,11 @@ pub enum Mode {
     Recovering = 3,
 }
 
+impl Mode {
+    /// Every mode, in wire order.
+    pub const ALL: [Mode; 4] = [Mode::Startup, Mode::Running, Mode::Fault, Mode::Recovering];
+}
+
 /// Fault flags (bit set); the reasons the safe current is applied.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, MaxSize, postcard_schema::Schema)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]

@@ -509,6 +509,31 @@ fn parse_sensor(payload: &[u8]) -> Result<SensorFrame, FrameError> {
     }
 }
 
+/// An actuator frame's payload, read by hand as [`parse_sensor`] reads a sensor frame's: the host decodes one every
+/// period of a SIL or PIL run, and postcard's deserialiser was an eighth of the controller's side of the exchange
+/// (callgrind of `host-sim compare`).
+fn parse_actuator(payload: &[u8]) -> Result<ActuatorFrame, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    // unit variants come as their index in declaration order, which `ALL` lists
+    let variant = |r: &mut PayloadReader, all_len: usize| {
+        r.varint_u32().and_then(|i| usize::try_from(i).ok().filter(|&i| i < all_len).ok_or(FrameError::Payload))
+    };
+    let seq = r.varint_u32()?;
+    let sensor_seq = r.varint_u32()?;
+    let current_cmd_a = r.f32()?;
+    let law = LawKind::ALL[variant(&mut r, LawKind::ALL.len())?];
+    let mode = Mode::ALL[variant(&mut r, Mode::ALL.len())?];
+    // at most 3 bytes, the last with 16 - 14 = 2 bits
+    let faults = Faults(r.varint(3, 0x03)? as u16);
+    let diag = Diagnostics { rho_m2: r.f32()?, s: r.f32()?, q: r.f32()?, demand_pa_s: r.f32()? };
+    let frame = ActuatorFrame { seq, sensor_seq, current_cmd_a, law, mode, faults, diag };
+    if r.bytes.is_empty() {
+        Ok(frame)
+    } else {
+        Err(FrameError::Trailing)
+    }
+}
+
 /// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
 struct PayloadReader<'a> {
     bytes: &'a [u8],
@@ -552,17 +577,44 @@ impl PayloadReader<'_> {
 }
 
 fn decode_frame<T: DeserializeOwned>(want: FrameKind, bytes: &[u8]) -> Result<T, FrameError> {
+    decode_with(want, bytes, parse_payload)
+}
+
+/// One frame of kind `want`, its payload read by `parse`.
+fn decode_with<T>(
+    want: FrameKind,
+    bytes: &[u8],
+    parse: impl FnOnce(&[u8]) -> Result<T, FrameError>,
+) -> Result<T, FrameError> {
     let mut raw = [0u8; RAW_CAP];
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
     if kind != want {
         return Err(FrameError::Kind { found: kind as u8 });
     }
-    parse_payload(payload)
+    parse(payload)
 }
 
 /// Encodes a sensor frame into `out` (at least [`SENSOR_FRAME_MAX`] bytes); returns the bytes written.
+///
+/// By hand, as [`encode_actuator`]: the host sends one every period of a SIL or PIL run. A shorter `out` takes
+/// postcard's own path, so its errors are postcard's.
 pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::Sensor, frame, out)
+    if out.len() < SENSOR_FRAME_MAX {
+        return encode_frame(FrameKind::Sensor, frame, out);
+    }
+    let mut w = PayloadWriter { buf: out, at: 1 };
+    w.byte(PROTOCOL_VERSION);
+    w.byte(FrameKind::Sensor as u8);
+    w.varint(frame.seq);
+    w.varint_u64(frame.time_us);
+    for v in frame.probes_m {
+        w.f32(v);
+    }
+    for v in [frame.coil_current_a, frame.speed_rad_s, frame.keyphasor_phase_rad] {
+        w.f32(v);
+    }
+    let body_len = w.at - 1;
+    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: SENSOR_FRAME_MAX })
 }
 
 /// Encodes an actuator frame into `out` (at least [`ACTUATOR_FRAME_MAX`] bytes); returns the bytes written.
@@ -608,6 +660,15 @@ impl PayloadWriter<'_> {
 
     /// LEB128, as postcard writes every unsigned integer wider than a byte.
     fn varint(&mut self, mut v: u32) {
+        while v >= 0x80 {
+            self.byte(v as u8 | 0x80);
+            v >>= 7;
+        }
+        self.byte(v as u8);
+    }
+
+    /// As [`Self::varint`], for the 64-bit sample time (the MCU encodes no such field; its varint stays 32-bit).
+    fn varint_u64(&mut self, mut v: u64) {
         while v >= 0x80 {
             self.byte(v as u8 | 0x80);
             v >>= 7;
@@ -665,17 +726,12 @@ pub fn decode_design_reply(bytes: &[u8]) -> Result<DesignReply, FrameError> {
 
 /// Decodes one sensor frame (COBS bytes, terminator optional).
 pub fn decode_sensor(bytes: &[u8]) -> Result<SensorFrame, FrameError> {
-    let mut raw = [0u8; RAW_CAP];
-    let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
-    if kind != FrameKind::Sensor {
-        return Err(FrameError::Kind { found: kind as u8 });
-    }
-    parse_sensor(payload)
+    decode_with(FrameKind::Sensor, bytes, parse_sensor)
 }
 
 /// Decodes one actuator frame.
 pub fn decode_actuator(bytes: &[u8]) -> Result<ActuatorFrame, FrameError> {
-    decode_frame(FrameKind::Actuator, bytes)
+    decode_with(FrameKind::Actuator, bytes, parse_actuator)
 }
 
 /// Decodes one config frame.
@@ -702,7 +758,7 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
     let (kind, payload) = split_header(unwrap_frame(bytes, &mut raw)?)?;
     Ok(match kind {
         FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
-        FrameKind::Actuator => Frame::Actuator(parse_payload(payload)?),
+        FrameKind::Actuator => Frame::Actuator(parse_actuator(payload)?),
         FrameKind::Config => Frame::Config(parse_payload(payload)?),
         FrameKind::Design => Frame::Design(parse_payload(payload)?),
         FrameKind::DesignReply => Frame::DesignReply(parse_payload(payload)?),
@@ -1020,6 +1076,64 @@ mod tests {
     }
 
     /// The fields of a parsed sensor frame as bits (NaN payloads compare too).
+    /// Every field of an actuator frame, floats as their bits (NaN equals itself).
+    fn actuator_bits(r: Result<ActuatorFrame, FrameError>) -> Result<(u32, u32, u8, u8, u16, [u32; 5]), FrameError> {
+        r.map(|f| {
+            let d = f.diag;
+            let v = [f.current_cmd_a, d.rho_m2, d.s, d.q, d.demand_pa_s];
+            (f.seq, f.sensor_seq, f.law as u8, f.mode as u8, f.faults.0, v.map(f32::to_bits))
+        })
+    }
+
+    #[test]
+    fn the_sensor_encoder_writes_postcards_bytes() {
+        let edges = [(0u32, 0u64), (127, 127), (128, 128), (u32::MAX, u64::MAX), (0x1000_0000, 1 << 63)];
+        for (k, (seq, time_us)) in edges.into_iter().enumerate() {
+            let bits = (k as u32).wrapping_mul(2_654_435_761);
+            let f = SensorFrame {
+                seq,
+                time_us,
+                probes_m: [f32::NAN, -0.0, f32::INFINITY, f32::from_bits(bits)],
+                coil_current_a: f32::from_bits(bits.rotate_left(9)),
+                ..sensor()
+            };
+            let (mut a, mut b) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+            let n = encode_sensor(&f, &mut a).unwrap();
+            let m = encode_frame(FrameKind::Sensor, &f, &mut b).unwrap();
+            assert_eq!(a[..n], b[..m], "{f:?}");
+            for short in [0, 1, SENSOR_FRAME_MAX - 1] {
+                let (mut c, mut d) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+                assert_eq!(encode_sensor(&f, &mut c[..short]), encode_frame(FrameKind::Sensor, &f, &mut d[..short]));
+            }
+        }
+    }
+
+    #[test]
+    fn the_actuator_parser_is_postcards_on_the_edge_cases() {
+        let mut good = [0u8; 64];
+        for law in LawKind::ALL {
+            for mode in Mode::ALL {
+                for faults in [0u16, 0x7f, 0x80, 0x3fff, 0x4000, u16::MAX] {
+                    let f = ActuatorFrame { law, mode, faults: Faults(faults), ..actuator() };
+                    let n = postcard::to_slice(&f, &mut good).unwrap().len();
+                    for len in [0, n - 1, n, n + 1] {
+                        let p = &good[..len.min(good.len())];
+                        assert_eq!(actuator_bits(parse_actuator(p)), actuator_bits(parse_payload(p)), "{f:?} {len}");
+                    }
+                }
+            }
+        }
+        // past the last variant, over-long variant indices, a fault word past 16 bits
+        let head = [0x01, 0x02, 0, 0, 0x80, 0x3f];
+        for tail in [&[0x08, 0x00][..], &[0x00, 0x04], &[0x88, 0x80, 0x80, 0x80, 0x10], &[0x02, 0x01, 0xff, 0xff, 0x04]]
+        {
+            let mut p = std::vec::Vec::from(head);
+            p.extend_from_slice(tail);
+            p.extend_from_slice(&[0x00; 20]);
+            assert_eq!(actuator_bits(parse_actuator(&p)), actuator_bits(parse_payload(&p)), "{tail:?}");
+        }
+    }
+
     fn sensor_bits(r: Result<SensorFrame, FrameError>) -> Result<(u32, u64, [u32; 7]), FrameError> {
         r.map(|f| {
             let [a, b, c, d] = f.probes_m;
@@ -1052,6 +1166,26 @@ mod tests {
     }
 
     proptest! {
+        #[test]
+        fn the_actuator_parser_is_postcards_on_any_bytes(
+            v in proptest::collection::vec(prop_oneof![Just(0u8), Just(0x80u8), Just(0xffu8), 0u8..9, any::<u8>()], 0..48)
+        ) {
+            prop_assert_eq!(actuator_bits(parse_actuator(&v)), actuator_bits(parse_payload(&v)));
+        }
+
+        #[test]
+        fn the_sensor_encoder_is_postcards_on_any_frame(seq in any::<u32>(), time_us in any::<u64>(),
+                                                         v in any::<[u32; 7]>()) {
+            let [a, b, c, d, i, w, p] = v.map(f32::from_bits);
+            let f = SensorFrame {
+                seq, time_us, probes_m: [a, b, c, d], coil_current_a: i, speed_rad_s: w, keyphasor_phase_rad: p,
+            };
+            let (mut x, mut y) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+            let n = encode_sensor(&f, &mut x).unwrap();
+            let m = encode_frame(FrameKind::Sensor, &f, &mut y).unwrap();
+            prop_assert_eq!(&x[..n], &y[..m]);
+        }
+
         #[test]
         fn the_sensor_parser_is_postcards_on_any_bytes(
             v in proptest::collection::vec(prop_oneof![Just(0u8), Just(0x80u8), Just(0xffu8), any::<u8>()], 0..48)
