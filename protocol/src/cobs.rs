@@ -51,21 +51,23 @@ pub fn stuff_in_place(buf: &mut [u8]) -> Option<usize> {
 
 /// Bytes of the word the loops scan at a time.
 const WORD: usize = core::mem::size_of::<usize>();
-/// 0x01 in every byte of a word.
+/// 0x01, 0x7F and 0x80 in every byte of a word.
 const ONES: usize = usize::MAX / 0xFF;
+const LOW7: usize = ONES * 0x7F;
+const HIGH: usize = ONES * 0x80;
 
 /// The top bit of each zero byte of `w`, and no other bit: `(b & 0x7F) + 0x7F` reaches the top bit for any
 /// non-zero low bits without carrying into the next byte, and `| w` adds the bytes whose own top bit is set.
 #[inline(always)]
 fn zero_bytes(w: usize) -> usize {
-    !(((w & (ONES * 0x7F)) + ONES * 0x7F) | w | ONES * 0x7F)
+    !(((w & LOW7) + LOW7) | w | LOW7)
 }
 
 /// True when a byte of `w` is zero (exact: the borrow of `w - 0x01..01` reaches a byte's top bit through a zero
 /// byte only, and `!w` drops the bytes whose own top bit was set).
 #[inline(always)]
 fn has_zero_byte(w: usize) -> bool {
-    w.wrapping_sub(ONES) & !w & (ONES * 0x80) != 0
+    w.wrapping_sub(ONES) & !w & HIGH != 0
 }
 
 /// Why a byte string does not decode.
