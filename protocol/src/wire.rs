@@ -1076,8 +1076,11 @@ mod tests {
     }
 
     /// The fields of a parsed sensor frame as bits (NaN payloads compare too).
-    /// Every field of an actuator frame, floats as their bits (NaN equals itself).
-    fn actuator_bits(r: Result<ActuatorFrame, FrameError>) -> Result<(u32, u32, u8, u8, u16, [u32; 5]), FrameError> {
+    /// seq, sensor_seq, law, mode, faults and the floats as their bits (NaN equals itself).
+    type ActuatorBits = (u32, u32, u8, u8, u16, [u32; 5]);
+
+    /// Every field of an actuator frame, comparable.
+    fn actuator_bits(r: Result<ActuatorFrame, FrameError>) -> Result<ActuatorBits, FrameError> {
         r.map(|f| {
             let d = f.diag;
             let v = [f.current_cmd_a, d.rho_m2, d.s, d.q, d.demand_pa_s];
