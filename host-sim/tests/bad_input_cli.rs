@@ -235,6 +235,28 @@ fn generate() -> Vec<Line> {
             lines.push(Line { args, names: s(&[what]) });
         }
     }
+    // `--design`: a directory without a design, and a design of another rig, for every command that runs one
+    let no_design = tmp("no-design");
+    let other_rig = tmp("other-rig-design");
+    let soft =
+        rotor::spec::RotorSpec::from_toml_overrides(include_str!("../../tests/rigs/soft-bearings.toml")).unwrap();
+    let settings = reduced_model::design::DesignSettings::default();
+    reduced_model::design::design(&soft, &settings).unwrap().design.write(&soft, &other_rig).unwrap();
+    let report_out = tmp("report-out");
+    for dir in [&no_design, &other_rig] {
+        for base in [
+            vec!["compare", "--duration-s", "0.1", "--window-rev", "1"],
+            vec!["step", "--duration-s", "2"],
+            vec!["runup"],
+            vec!["robustness", "--param", "length"],
+            vec!["faults", "--duration-s", "0.05"],
+            vec!["report", "--out", report_out.to_str().unwrap()],
+        ] {
+            let mut args = s(&base);
+            args.extend([String::from("--design"), dir.to_str().unwrap().to_string()]);
+            lines.push(Line { args, names: s(&["--design"]) });
+        }
+    }
     let under_file = a_file.join("sub");
     for out in [a_file.to_str().unwrap().to_string(), under_file.to_str().unwrap().to_string()] {
         for base in [

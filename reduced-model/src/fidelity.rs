@@ -36,8 +36,8 @@ pub enum FidelityError {
     Modes(#[from] crate::modes::ModesError),
     #[error(
         "no reduced model with at most {0} states meets the fidelity targets (`reduced-model table` lists every \
-         candidate's errors); `reduced-model design --modes M --out DIR` designs one anyway, which `host-sim` runs \
-         with `--design DIR`"
+         candidate's errors); `reduced-model design --modes M --out DIR` designs one anyway, which the SIL commands \
+         of `host-sim` and `cargo xtask pil` run with `--design DIR`"
     )]
     NoCandidate(usize),
     /// The spec is outside what the full reference can be computed for in bounded time or precision.

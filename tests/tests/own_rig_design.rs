@@ -86,6 +86,12 @@ fn a_design_with_its_own_settings_runs_for_its_rig_only() {
     assert_eq!((loaded.model_blob, loaded.summary.states), (d.model_blob.clone(), 12));
     let e = reduced_model::design::Design::load_for(&dir, &RotorSpec::default(), &DesignSettings::default());
     assert!(e.is_err_and(|e| e.to_string().contains(&d.fingerprint.hex())));
+    // every SIL command's `--design` (host_sim::sil::design_in): the fault campaign runs it, not the rig's own
+    let given = host_sim::sil::design_in(&dir, &spec).unwrap();
+    let s = host_sim::faults::CampaignSettings { rig: spec.clone(), design: Some(given), ..Default::default() };
+    let scn = host_sim::faults::scenario(&s).unwrap();
+    assert_eq!((scn.design.fingerprint, &scn.design.model_blob), (d.fingerprint, &d.model_blob));
+    assert!(host_sim::sil::design_in(&dir, &RotorSpec::default()).is_err());
     // recorded settings that are not the ones hashed: refused
     let json = dir.join("design.json");
     let text = std::fs::read_to_string(&json).unwrap().replace("\"ident_seed\": 2026", "\"ident_seed\": 7");

@@ -21,6 +21,10 @@ pub struct Args {
     /// Rig file overriding the built-in rig; the campaign runs that rig's design.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Run this design (a directory written by `reduced-model design`) instead of deriving the rig's own; refused
+    /// unless its fingerprint is the rig's.
+    #[arg(long, value_name = "DIR")]
+    pub design: Option<PathBuf>,
     /// Closed-loop time per class (s).
     #[arg(long, default_value_t = 0.5, allow_hyphen_values = true)]
     pub duration_s: f64,
@@ -50,10 +54,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
     if let Some(dir) = &a.seed_corpus {
         prepare_out_dir("--seed-corpus", dir)?;
     }
+    let rig = super::load_spec(&a.config)?;
+    let design = a.design.as_ref().map(|dir| host_sim::sil::design_in(dir, &rig)).transpose()?;
     let mut s = CampaignSettings {
         speed_rpm: a.rpm,
         law: a.law,
-        rig: super::load_spec(&a.config)?,
+        rig,
+        design,
         duration_s: a.duration_s,
         seed: a.seed,
         ..Default::default()

@@ -26,6 +26,10 @@ pub struct Args {
     /// Rig file overriding the built-in rig (rotor/rotor-default.toml); default: the built-in rig.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
+    /// Run this design (a directory written by `reduced-model design`) in the SIL comparison and the fault
+    /// campaign, and report its fidelity, instead of deriving the rig's own; refused unless it is the rig's.
+    #[arg(long, value_name = "DIR")]
+    pub design: Option<PathBuf>,
     /// Output directory: report.html and the files it links (created if missing).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
@@ -163,11 +167,12 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         limit_attack_gain: None,
         limit_release_gain: None,
         limit_base_viscosity_pa_s: None,
-        design: None,
+        design: a.design.clone(),
         json: false,
         out: None,
     };
     let spec = sil.spec()?;
+    let given = a.design.as_ref().map(|dir| host_sim::sil::design_in(dir, &spec)).transpose()?;
     let op = spec.operation.speed_rpm;
     if !a.no_faults {
         check_fault_duration(a.fault_duration_s, spec.controller.period_s())?;
@@ -197,7 +202,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
 
     // the SIL comparison through the compare code path, and the design's fidelity
     let (compare, design) = if a.no_sil {
-        (None, host_sim::sil::design_for(&spec)?)
+        (None, given.map_or_else(|| host_sim::sil::design_for(&spec), Ok)?)
     } else {
         eprintln!("report: SIL comparison at {op:.0} rpm, {} s closed loop per law", a.sil_duration_s);
         let scn = sil.scenario(spec.clone(), SpeedProfile::constant_rpm(op)?, a.sil_duration_s, "--sil-duration-s")?;
@@ -210,8 +215,13 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         None
     } else {
         eprintln!("report: fault campaign (fl, {} s per class)", a.fault_duration_s);
-        let s =
-            CampaignSettings { speed_rpm: op, rig: spec.clone(), duration_s: a.fault_duration_s, ..Default::default() };
+        let s = CampaignSettings {
+            speed_rpm: op,
+            rig: spec.clone(),
+            design: Some(design.clone()),
+            duration_s: a.fault_duration_s,
+            ..Default::default()
+        };
         let res = run_campaign(&s)?;
         plots::write_text(&dir.join("faults.json"), &serde_json::to_string_pretty(&res)?)?;
         Some(res)

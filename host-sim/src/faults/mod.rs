@@ -102,6 +102,10 @@ pub struct CampaignSettings {
     /// The rig (default: the built-in one); the campaign runs its design.
     #[serde(skip)]
     pub rig: RotorSpec,
+    /// The design to run, already checked to be the rig's (`--design`, [`crate::sil::design_in`]); `None`: the
+    /// rig's own, derived or cached.
+    #[serde(skip)]
+    pub design: Option<std::sync::Arc<reduced_model::design::Design>>,
 }
 
 impl Default for CampaignSettings {
@@ -116,6 +120,7 @@ impl Default for CampaignSettings {
             seed: 1,
             classes: FaultClass::ALL.to_vec(),
             rig: RotorSpec::default(),
+            design: None,
         }
     }
 }
@@ -425,7 +430,11 @@ impl Commander<Plant> for FaultCommander {
 pub fn scenario(s: &CampaignSettings) -> Result<Scenario, SilError> {
     // every period recorded (`LoopSettings::new`): the judges index the trace by period; the full-state laws are
     // not run here
-    let scn = Scenario::constant_speed(s.rig.clone(), s.speed_rpm, s.duration_s, s.seed, s.settle_s)?;
+    let design = match &s.design {
+        Some(d) => d.clone(),
+        None => crate::sil::design_for(&s.rig)?,
+    };
+    let scn = Scenario::constant_speed_with(s.rig.clone(), s.speed_rpm, s.duration_s, s.seed, s.settle_s, design)?;
     Ok(Scenario { full_modes: None, ..scn })
 }
 
