@@ -182,7 +182,7 @@ fn run(cli: Cli) -> Result<()> {
             let s = board.status(FIRST_CONTACT)?;
             println!("design {} ; Ctrl-C ends", link::hex(&s.design));
             let period = Duration::from_secs_f64(1.0 / hz);
-            let end = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s));
+            let end = seconds.map(link::run_seconds).transpose()?.map(|span| Instant::now() + span);
             let mut last = None;
             let mut next = Instant::now() + period;
             let mut n = 0u64;
