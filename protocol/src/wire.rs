@@ -596,52 +596,60 @@ fn decode_with<T>(
 
 /// Encodes a sensor frame into `out` (at least [`SENSOR_FRAME_MAX`] bytes); returns the bytes written.
 ///
-/// By hand, as [`encode_actuator`]: the host sends one every period of a SIL or PIL run. A shorter `out` takes
-/// postcard's own path, so its errors are postcard's.
+/// By hand, as [`encode_actuator`]: the host sends one every period of a SIL or PIL run.
 pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    if out.len() < SENSOR_FRAME_MAX {
-        return encode_frame(FrameKind::Sensor, frame, out);
-    }
-    let mut w = PayloadWriter { buf: out, at: 1 };
-    w.byte(PROTOCOL_VERSION);
-    w.byte(FrameKind::Sensor as u8);
-    w.varint(frame.seq);
-    w.varint_u64(frame.time_us);
-    for v in frame.probes_m {
-        w.f32(v);
-    }
-    for v in [frame.coil_current_a, frame.speed_rad_s, frame.keyphasor_phase_rad] {
-        w.f32(v);
-    }
-    let body_len = w.at - 1;
-    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: SENSOR_FRAME_MAX })
+    encode_by_hand(FrameKind::Sensor, frame, out, SENSOR_FRAME_MAX, |w, f| {
+        w.varint(f.seq);
+        w.varint_u64(f.time_us);
+        for v in f.probes_m {
+            w.f32(v);
+        }
+        for v in [f.coil_current_a, f.speed_rad_s, f.keyphasor_phase_rad] {
+            w.f32(v);
+        }
+    })
 }
 
 /// Encodes an actuator frame into `out` (at least [`ACTUATOR_FRAME_MAX`] bytes); returns the bytes written.
 ///
-/// The payload is written by hand, byte for byte postcard's (a test holds the two together): postcard's
-/// serialiser copied each varint through a `memcpy` call, and the frame goes out every period on the PIL board
-/// and every tenth on the link. A shorter `out` takes postcard's own path, so its errors are postcard's.
+/// By hand: postcard's serialiser copied each varint through a `memcpy` call, and the frame goes out every period
+/// on the PIL board and every tenth on the link.
 pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    if out.len() < ACTUATOR_FRAME_MAX {
-        return encode_frame(FrameKind::Actuator, frame, out);
+    encode_by_hand(FrameKind::Actuator, frame, out, ACTUATOR_FRAME_MAX, |w, f| {
+        w.varint(f.seq);
+        w.varint(f.sensor_seq);
+        w.f32(f.current_cmd_a);
+        // unit variants go out as their index, which is the discriminant of these enums (the test checks every one)
+        w.varint(u32::from(f.law as u8));
+        w.varint(u32::from(f.mode as u8));
+        w.varint(u32::from(f.faults.0));
+        let d = &f.diag;
+        for v in [d.rho_m2, d.s, d.q, d.demand_pa_s] {
+            w.f32(v);
+        }
+    })
+}
+
+/// A frame whose payload `write` puts down by hand, byte for byte postcard's (a test per frame type holds the two
+/// together), into an `out` of at least `max` bytes. A shorter `out` takes postcard's own path, so its errors are
+/// postcard's.
+#[inline(always)]
+fn encode_by_hand<T: Serialize + MaxSize>(
+    kind: FrameKind,
+    frame: &T,
+    out: &mut [u8],
+    max: usize,
+    write: impl FnOnce(&mut PayloadWriter, &T),
+) -> Result<usize, FrameError> {
+    if out.len() < max {
+        return encode_frame(kind, frame, out);
     }
     let mut w = PayloadWriter { buf: out, at: 1 };
     w.byte(PROTOCOL_VERSION);
-    w.byte(FrameKind::Actuator as u8);
-    w.varint(frame.seq);
-    w.varint(frame.sensor_seq);
-    w.f32(frame.current_cmd_a);
-    // unit variants go out as their index, which is the discriminant of these enums (the test checks every one)
-    w.varint(u32::from(frame.law as u8));
-    w.varint(u32::from(frame.mode as u8));
-    w.varint(u32::from(frame.faults.0));
-    let d = &frame.diag;
-    for v in [d.rho_m2, d.s, d.q, d.demand_pa_s] {
-        w.f32(v);
-    }
+    w.byte(kind as u8);
+    write(&mut w, frame);
     let body_len = w.at - 1;
-    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: ACTUATOR_FRAME_MAX })
+    seal_frame(out, body_len, FrameError::BufferTooSmall { needed: max })
 }
 
 /// Postcard's encoding of the plain fields, written at `at` into a buffer known to hold the whole frame.
