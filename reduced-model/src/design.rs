@@ -456,7 +456,10 @@ impl Design {
             return Err(corrupt(format!("{RIG_FILE} is not the rig of fingerprint {found}")));
         }
         let config = with_schedule(spec.controller.controller_config(spec)?, &summary.schedule)?;
-        Ok(Design { fingerprint: found, model_blob: read(MODEL_FILE)?, ts_blob: read(TS_FILE)?, config, summary })
+        let d = Design { fingerprint: found, model_blob: read(MODEL_FILE)?, ts_blob: read(TS_FILE)?, config, summary };
+        // the blobs must decode as a design this build runs: refused here, naming the files, not at the first run
+        d.blob(spec).map_err(|e| corrupt(format!("{MODEL_FILE} / {TS_FILE}: {e}")))?;
+        Ok(d)
     }
 }
 

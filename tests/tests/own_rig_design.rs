@@ -67,6 +67,24 @@ fn a_design_is_refused_for_any_other_rig_naming_both_fingerprints() {
         let want = fingerprint(&other, &DesignSettings::default()).hex();
         assert!(msg.contains(&d.fingerprint.hex()) && msg.contains(&want), "{msg}");
     }
+    // a damaged model file: refused when loaded, naming it, not at the first run
+    for (file, at, part) in [
+        ("model.postcard", 40, "reduced model"),
+        ("ts.postcard", 40, "TS model"),
+        ("model.postcard", usize::MAX, "reduced model"),
+    ] {
+        let path = dir.join(file);
+        let good = std::fs::read(&path).unwrap();
+        let mut bad = good.clone();
+        match bad.get_mut(at) {
+            Some(b) => *b ^= 0x5a,
+            None => bad.truncate(good.len() / 2),
+        }
+        std::fs::write(&path, &bad).unwrap();
+        let e = reduced_model::design::Design::load_for(&dir, &spec, &DesignSettings::default()).unwrap_err();
+        assert!(e.to_string().contains(file) && e.to_string().contains(part), "{file}: {e}");
+        std::fs::write(&path, &good).unwrap();
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 
