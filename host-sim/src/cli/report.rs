@@ -172,6 +172,7 @@ pub fn run(a: Args) -> anyhow::Result<()> {
         out: None,
     };
     let spec = sil.spec()?;
+    // checked before the linear analyses; the SIL comparison loads it again through `sil.design`
     let given = a.design.as_ref().map(|dir| host_sim::sil::design_in(dir, &spec)).transpose()?;
     let op = spec.operation.speed_rpm;
     if !a.no_faults {
