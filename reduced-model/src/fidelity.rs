@@ -356,8 +356,17 @@ pub struct SweepRow {
 
 /// Markdown table of a sweep: one row per candidate.
 pub fn markdown_table(rows: &[SweepRow]) -> String {
-    let mut s = String::from(
-        "| modes | residual shapes | states | freq err % (0 / 1000 / 2000 rpm) | FRF err % 0-50 Hz | orbit err % | observer rho | meets targets |\n|---|---|---|---|---|---|---|---|\n",
+    // the speeds and the band the rows were measured at (every row of a sweep shares them)
+    let defaults = FidelityOptions::default();
+    let (speeds, band) = rows
+        .first()
+        .map_or((defaults.speeds_rpm.as_slice(), defaults.band_hz), |r| (&r.report.speeds_rpm, r.report.frf_band_hz));
+    let speeds: Vec<String> = speeds.iter().map(|v| format!("{v}")).collect();
+    let mut s = format!(
+        "| modes | residual shapes | states | freq err % ({} rpm) | FRF err % {}-{} Hz | orbit err % | observer rho | meets targets |\n|---|---|---|---|---|---|---|---|\n",
+        speeds.join(" / "),
+        band[0],
+        band[1]
     );
     for row in rows {
         let r = &row.report;
@@ -437,6 +446,10 @@ mod tests {
         assert_eq!(json["modes_retained"], 2);
         assert_eq!(json["states"], 6);
         assert_eq!(json["speeds_rpm"].as_array().unwrap().len(), 2);
+        // the table's header names the speeds and the band the rows were measured at
+        let table = markdown_table(&[SweepRow { report: r2, passes: false }]);
+        let header = table.lines().next().unwrap();
+        assert!(header.contains("(0 / 3000 rpm)") && header.contains("0-60 Hz"), "{header}");
     }
 
     #[test]
