@@ -273,14 +273,6 @@ pub struct Design {
     pub summary: DesignSummary,
 }
 
-/// Two designs are the same when they run the same: fingerprint (rig and settings) and both model blobs. The
-/// configuration and the summary follow from those.
-impl PartialEq for Design {
-    fn eq(&self, other: &Self) -> bool {
-        (self.fingerprint, &self.model_blob, &self.ts_blob) == (other.fingerprint, &other.model_blob, &other.ts_blob)
-    }
-}
-
 /// Everything the design step computed (for reports and plots); [`Designed::design`] is what runs.
 #[derive(Debug, Clone)]
 pub struct Designed {

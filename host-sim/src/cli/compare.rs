@@ -165,7 +165,6 @@ impl SilArgs {
             Some(dir) => host_sim::sil::design_in(dir, &spec)?,
             None => host_sim::sil::design_for(&spec)?,
         };
-        host_sim::sil::link::check_design_period(settings.control_period_s, design.summary.period_s)?;
         let mut gains = spec.controller.gains;
         if let Some(um) = self.limit_um {
             gains.limit_r_set_m = (um * 1e-6) as f32;

@@ -83,7 +83,7 @@ use rotor::integrate::Plant;
 use rotor::spec::RotorSpec;
 
 /// Campaign settings.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct CampaignSettings {
     pub speed_rpm: f64,
     /// The law under test.
@@ -191,7 +191,7 @@ pub struct Episode {
 }
 
 /// The campaign result.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Campaign {
     pub settings: CampaignSettings,
     pub control_period_s: f64,
