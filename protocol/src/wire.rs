@@ -598,7 +598,7 @@ fn decode_with<T>(
 ///
 /// By hand, as [`encode_actuator`]: the host sends one every period of a SIL or PIL run.
 pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_by_hand(FrameKind::Sensor, frame, out, SENSOR_FRAME_MAX, |w, f| {
+    encode_by_hand(FrameKind::Sensor, frame, out, |w, f| {
         w.varint(f.seq);
         w.varint_u64(f.time_us);
         for v in f.probes_m {
@@ -615,7 +615,7 @@ pub fn encode_sensor(frame: &SensorFrame, out: &mut [u8]) -> Result<usize, Frame
 /// By hand: postcard's serialiser copied each varint through a `memcpy` call, and the frame goes out every period
 /// on the PIL board and every tenth on the link.
 pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_by_hand(FrameKind::Actuator, frame, out, ACTUATOR_FRAME_MAX, |w, f| {
+    encode_by_hand(FrameKind::Actuator, frame, out, |w, f| {
         w.varint(f.seq);
         w.varint(f.sensor_seq);
         w.f32(f.current_cmd_a);
@@ -631,16 +631,16 @@ pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, F
 }
 
 /// A frame whose payload `write` puts down by hand, byte for byte postcard's (a test per frame type holds the two
-/// together), into an `out` of at least `max` bytes. A shorter `out` takes postcard's own path, so its errors are
-/// postcard's.
+/// together), into an `out` that holds the longest frame of its type. A shorter `out` takes postcard's own path, so
+/// its errors are postcard's.
 #[inline(always)]
 fn encode_by_hand<T: Serialize + MaxSize>(
     kind: FrameKind,
     frame: &T,
     out: &mut [u8],
-    max: usize,
     write: impl FnOnce(&mut PayloadWriter, &T),
 ) -> Result<usize, FrameError> {
+    let max = wire_max(T::POSTCARD_MAX_SIZE);
     if out.len() < max {
         return encode_frame(kind, frame, out);
     }
