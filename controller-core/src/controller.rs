@@ -492,26 +492,30 @@ impl<const N: usize, const R: usize> Controller<N, R> {
         match decoded {
             Ok(Frame::Sensor(f)) if per_period => Ok(Reply::Actuator(self.step_period(&f))),
             Ok(Frame::Sensor(f)) => Ok(Reply::Actuator(self.step(&f))),
-            Ok(Frame::Config(c)) => Ok(Reply::Config(self.configure(&c))),
-            Ok(Frame::Design(d)) => Ok(Reply::Design(self.on_design(&d))),
-            Ok(Frame::Status(q)) => Ok(Reply::Status(self.status(&q))),
-            Ok(Frame::StatusReply(_)) => {
-                self.sup.note(Faults::DECODE);
-                Err(FrameError::Kind { found: crate::protocol::FrameKind::StatusReply as u8 })
-            }
-            Ok(Frame::Actuator(_)) => {
-                self.sup.note(Faults::DECODE);
-                Err(FrameError::Kind { found: crate::protocol::FrameKind::Actuator as u8 })
-            }
-            Ok(Frame::DesignReply(_)) => {
-                self.sup.note(Faults::DECODE);
-                Err(FrameError::Kind { found: crate::protocol::FrameKind::DesignReply as u8 })
-            }
-            Err(e) => {
-                self.sup.note(Faults::DECODE);
-                Err(e)
-            }
+            other => self.answer(other),
         }
+    }
+
+    /// Answers one decoded frame of the measurement stream that is not its sensor frame, as [`Self::handle_bytes`]
+    /// answers it: config, design and status frames are answered; a frame that did not decode, or that is no
+    /// controller's input, is refused and noted as [`Faults::DECODE`] in the next actuator frame. A sensor frame
+    /// is a period ([`Self::step`], [`Self::step_period`]), never an answer: here it is refused like the rest.
+    /// A board that decodes its periods' frames itself answers everything else through this, and so never
+    /// compiles a second copy of the period's path.
+    pub fn answer(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
+        let refused = |kind: crate::protocol::FrameKind| FrameError::Kind { found: kind as u8 };
+        let err = match decoded {
+            Ok(Frame::Config(c)) => return Ok(Reply::Config(self.configure(&c))),
+            Ok(Frame::Design(d)) => return Ok(Reply::Design(self.on_design(&d))),
+            Ok(Frame::Status(q)) => return Ok(Reply::Status(self.status(&q))),
+            Ok(Frame::Sensor(_)) => refused(crate::protocol::FrameKind::Sensor),
+            Ok(Frame::StatusReply(_)) => refused(crate::protocol::FrameKind::StatusReply),
+            Ok(Frame::Actuator(_)) => refused(crate::protocol::FrameKind::Actuator),
+            Ok(Frame::DesignReply(_)) => refused(crate::protocol::FrameKind::DesignReply),
+            Err(e) => e,
+        };
+        self.sup.note(Faults::DECODE);
+        Err(err)
     }
 
     fn next_seq(&mut self) -> u32 {
@@ -813,6 +817,54 @@ mod tests {
         assert!(ctl.step(&frame(3, [0.0; 4])).faults.contains(Faults::CONFIG));
         let hello = ctl.configure(&ConfigFrame { op: ConfigOp::Hello, law: LawKind::Passive, ..good });
         assert_eq!(hello.law, LawKind::SlidingMode);
+    }
+
+    /// `answer` of a decoded frame is `handle_bytes` of its bytes for everything but a sensor frame: the same
+    /// replies, the same refusals, the same decode fault in the next period's frame. A sensor frame is refused
+    /// there without running a period.
+    #[test]
+    fn answer_is_handle_bytes_without_the_period() {
+        use crate::protocol::{decode_to_controller, encode_actuator, encode_status_reply, StatusQuery};
+        let mut buf = [0u8; FRAME_MAX];
+        let config = ConfigFrame {
+            seq: 0,
+            op: ConfigOp::Apply,
+            law: LawKind::SlidingMode,
+            gains: LawGains::default(),
+            safe_current_a: 0.8,
+            auth: Default::default(),
+        };
+        let mut inputs: std::vec::Vec<std::vec::Vec<u8>> = std::vec::Vec::new();
+        let n = encode_config(&config, &mut buf).unwrap();
+        inputs.push(buf[..n].to_vec());
+        let n = crate::protocol::encode_status_query(&StatusQuery { seq: 9 }, &mut buf).unwrap();
+        inputs.push(buf[..n].to_vec());
+        let mut bad_crc = inputs[0].clone();
+        bad_crc[4] ^= 0x10;
+        inputs.push(bad_crc);
+        let (mut ctl0, _) = running_on_off([1e-4, 0.0, 1e-4, 0.0]);
+        let a = ctl0.tick();
+        let n = encode_actuator(&a, &mut buf).unwrap();
+        inputs.push(buf[..n].to_vec());
+        let n = encode_status_reply(&ctl0.status(&StatusQuery { seq: 1 }), &mut buf).unwrap();
+        inputs.push(buf[..n].to_vec());
+        inputs.push(std::vec![1, 2, 3]);
+        for bytes in &inputs {
+            let (mut by_bytes, seq) = running_on_off([1e-4, 0.0, 1e-4, 0.0]);
+            let (mut by_answer, _) = running_on_off([1e-4, 0.0, 1e-4, 0.0]);
+            let want = by_bytes.handle_bytes(bytes);
+            let got = by_answer.answer(decode_to_controller(bytes));
+            assert_eq!(got, want, "{bytes:?}");
+            let next = frame(seq, [1e-4, 0.0, 1e-4, 0.0]);
+            assert_eq!(by_answer.step(&next), by_bytes.step(&next), "the period after {bytes:?}");
+        }
+        // a sensor frame: refused and noted, no period (the command stays)
+        let (mut ctl, seq) = running_on_off([1e-4, 0.0, 1e-4, 0.0]);
+        let before = (ctl.last_command_a(), ctl.seq);
+        let r = ctl.answer(Ok(Frame::Sensor(frame(seq, [0.0; 4]))));
+        assert_eq!(r, Err(FrameError::Kind { found: crate::protocol::FrameKind::Sensor as u8 }));
+        assert_eq!((ctl.last_command_a(), ctl.seq), before);
+        assert!(ctl.step(&frame(seq, [1e-4, 0.0, 1e-4, 0.0])).faults.contains(Faults::DECODE));
     }
 
     /// The status names the mode, the latched cause, the law and design, and what became of the last config

@@ -15,34 +15,50 @@ use crate::control::{Command, Measurement, StepController, TaskStats};
 pub use crate::link::TELEMETRY_EVERY;
 use crate::link::{BoardCounters, Link};
 use controller_core::design::DesignError;
-use controller_core::protocol::SensorFrame;
+use controller_core::protocol::{Frame, FrameError, SensorFrame};
 use controller_core::supervisor::{usable_probe_range_m, SupervisorConfig};
-use controller_core::{Controller, ControllerConfig, MaxController, MAX_RULES, MAX_STATES};
+use controller_core::{ControllerConfig, MaxController, Reply};
 
-/// The controller behind a board's control task.
-pub struct CoreController<const N: usize, const R: usize> {
-    pub ctl: Controller<N, R>,
+/// The controller behind every board's control task, sized for the largest design the core accepts: the
+/// built-in one runs at start-up, any other arrives by upload.
+pub struct FirmwareController {
+    pub ctl: MaxController,
     /// The host link: its answers go out in the next period's telemetry slot.
     pub link: Link,
     /// The last step's outgoing frame was its telemetry (the actuator frame of its answer).
     tx_is_report: bool,
 }
 
-impl<const N: usize, const R: usize> CoreController<N, R> {
-    pub fn new(ctl: Controller<N, R>) -> Self {
-        CoreController { ctl, link: Link::new(), tx_is_report: false }
+impl FirmwareController {
+    pub fn new(ctl: MaxController) -> Self {
+        FirmwareController { ctl, link: Link::new(), tx_is_report: false }
+    }
+
+    /// The built-in design's controller with `cfg` (a real board: [`controller_config`] of its ADC).
+    #[inline(never)]
+    pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
+        Ok(FirmwareController::new(MaxController::builtin(cfg)?))
     }
 }
 
-/// The controller of every board, sized for the largest design the core accepts: the built-in one runs at
-/// start-up, any other arrives by upload.
-pub type FirmwareController = CoreController<MAX_STATES, MAX_RULES>;
-
 impl FirmwareController {
-    /// The built-in design's controller with `cfg` (a real board: [`controller_config`] of its ADC).
-    #[inline(always)]
-    pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
-        Ok(CoreController::new(MaxController::builtin(cfg)?))
+    /// Answers a frame of the measurement stream other than its sensor frame ([`Controller::answer`]: config,
+    /// design, status) into `out`, a status reply with the board's counters; returns the answer's length, or
+    /// `None` for a refused frame. The processor-in-the-loop board's UART0 path.
+    ///
+    /// [`Controller::answer`]: controller_core::Controller::answer
+    #[inline(never)]
+    pub fn answer(
+        &mut self,
+        decoded: Result<Frame, FrameError>,
+        board: BoardCounters,
+        out: &mut [u8],
+    ) -> Option<usize> {
+        let mut reply = self.ctl.answer(decoded).ok()?;
+        if let Reply::Status(st) = &mut reply {
+            st.counters = self.link.counters(board);
+        }
+        Some(MaxController::encode_reply(&reply, out).unwrap_or(0))
     }
 }
 
@@ -69,7 +85,11 @@ pub fn sensor_frame(m: &Measurement) -> SensorFrame {
     }
 }
 
-impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
+// The period's path (`step`) is `#[inline]`: compiled in the board's crate, with the controller's generic step
+// instantiated there, at the firmware's speed setting. Everything else here (start-up, the link's frames: upload,
+// config, status) is compiled in this crate, which the firmware builds for size (firmware/Cargo.toml).
+impl StepController for FirmwareController {
+    #[inline]
     fn step(&mut self, m: &Measurement, stats: &TaskStats, tx: &mut [u8]) -> (Command, usize) {
         let a = match m.sample {
             Err(SampleError::Missing) => self.ctl.tick(),
@@ -83,10 +103,12 @@ impl<const N: usize, const R: usize> StepController for CoreController<N, R> {
         (Command { current_a: a.current_cmd_a, enable: true, report: a }, n)
     }
 
+    #[inline]
     fn tx_is_report(&self) -> bool {
         self.tx_is_report
     }
 
+    #[inline(never)]
     fn receive(&mut self, bytes: &[u8]) {
         self.link.receive(&mut self.ctl, bytes);
     }
@@ -116,7 +138,7 @@ mod tests {
     /// measured one its `step_period` on exactly the measured values: the same answers as a bare controller.
     #[test]
     fn a_missing_sample_is_the_tick_and_a_sample_is_the_period_frame() {
-        let mut c = CoreController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
+        let mut c = FirmwareController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
         let mut bare = MaxController::builtin(ControllerConfig::default()).unwrap();
         let mut tx = [0u8; FRAME_MAX];
         let bytes = |a: &controller_core::protocol::ActuatorFrame| {
@@ -140,7 +162,7 @@ mod tests {
     /// over the serial link frame by frame; at the commit the board runs the new design.
     #[test]
     fn a_design_uploads_over_the_serial_link_and_each_frame_is_answered() {
-        let mut c = CoreController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
+        let mut c = FirmwareController::new(MaxController::builtin(ControllerConfig::default()).unwrap());
         let new_fp = [0x5a; 16];
         let parts = DesignParts {
             fingerprint: new_fp,

@@ -582,7 +582,7 @@ mod tests {
     /// law comes back by the recovery rule when it lives again.
     #[test]
     fn the_real_controller_runs_across_the_counter_wraps_and_fails_safe_on_a_dead_adc() {
-        use crate::app::CoreController;
+        use crate::app::FirmwareController;
         use controller_core::law::{LawGains, LawKind};
         use controller_core::supervisor::Mode;
         use controller_core::{ControllerConfig, MaxController};
@@ -603,7 +603,7 @@ mod tests {
             supervisor: controller_core::supervisor::SupervisorConfig { cross_check_ratio_max: 0.0, ..base.supervisor },
             ..base
         };
-        let mut c = CoreController::new(MaxController::builtin(cfg).unwrap());
+        let mut c = FirmwareController::new(MaxController::builtin(cfg).unwrap());
         let sup = c.ctl.config().supervisor;
         // 100 us per step: 2 clock reads of 50 cycles at 1 MHz
         let mut b = board([0, 0, 0, 0, 6554], 0, 50);

@@ -6,7 +6,7 @@
 //! software-in-the-loop gives it). The coil's command is the controller's whole actuator frame, the plant's
 //! input, sent back on UART0 after the step. A period whose bytes did not decode has no measurement
 //! ([`SampleError::Missing`]): the controller ticks, as in SIL. So PIL runs the NUCLEO's path: `ControlTask`,
-//! `CoreController`, the host link.
+//! `FirmwareController`, the host link.
 //!
 //! The host link is UART1, served as the NUCLEO's USART2 interrupt serves its port: below the control step (the
 //! main loop, only while no UART0 byte waits) bytes move between the UART and two queues, and the step reads and

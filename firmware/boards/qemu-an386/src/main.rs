@@ -3,7 +3,7 @@
 //! MRSFD firmware on QEMU mps2-an386: processor-in-the-loop on the control path of the NUCLEO.
 //!
 //! Sensor frames arrive on UART0; each one is a control period, run by the same `ControlTask` and
-//! `CoreController` as the NUCLEO's timer interrupt runs (`mrsfd_drivers`): the frame is the board's measurement
+//! `FirmwareController` as the NUCLEO's timer interrupt runs (`mrsfd_drivers`): the frame is the board's measurement
 //! and the controller's actuator frame its coil command, sent back on UART0, followed by the step's cost record
 //! (instructions, from SysTick). The board is `board::PilBoard`. A period whose bytes are not a good frame has no
 //! measurement: the controller ticks (watchdog, prediction only), as host-sim's in-process transport does, so a
@@ -28,7 +28,7 @@ mod vectors;
 use board::{PilBoard, SYSCLK_HZ};
 use cmsdk_uart::{CmsdkUart, Irq, UART0_BASE, UART1_BASE};
 use controller_core::protocol::{decode_to_controller, Frame, FRAME_MAX};
-use controller_core::{ControllerConfig, Reply, MAX_RULES, MAX_STATES};
+use controller_core::{ControllerConfig, MAX_RULES, MAX_STATES};
 use cortex_m_rt::entry;
 use mrsfd_drivers::app::FirmwareController;
 use mrsfd_drivers::control::{ControlTask, TaskConfig};
@@ -136,24 +136,20 @@ fn main() -> ! {
             Ok(Frame::Sensor(f)) => Some(f),
             // Not a sensor frame: the controller answers it (config, design, status) or refuses it and notes the
             // decode fault, as its own receiver would; a refused frame leaves the period without its measurement.
-            _ => match ctl.ctl.handle_bytes(bytes) {
-                Ok(mut reply) => {
-                    // the board's counters, as the link's status reply carries them
-                    if let Reply::Status(st) = &mut reply {
-                        let s = task.stats();
-                        let counters =
-                            BoardCounters { periods: s.steps, overruns: s.overruns, tx_dropped: s.tx_dropped };
-                        st.counters = ctl.link.counters(counters);
+            other => {
+                let s = task.stats();
+                let counters = BoardCounters { periods: s.steps, overruns: s.overruns, tx_dropped: s.tx_dropped };
+                match ctl.answer(other, counters, out) {
+                    Some(n) => {
+                        let t1 = timer.now();
+                        cost.record(StepTimer::instructions_between(t0, t1));
+                        uart.write_bytes(out.get(..n).unwrap_or_default());
+                        uart.write_bytes(&step_cost::cost_record(cost.last));
+                        continue;
                     }
-                    let n = controller_core::MaxController::encode_reply(&reply, out).unwrap_or(0);
-                    let t1 = timer.now();
-                    cost.record(StepTimer::instructions_between(t0, t1));
-                    uart.write_bytes(out.get(..n).unwrap_or_default());
-                    uart.write_bytes(&step_cost::cost_record(cost.last));
-                    continue;
+                    None => None,
                 }
-                Err(_) => None,
-            },
+            }
         };
         board.set_period(period);
         task.step(board, ctl);
