@@ -51,9 +51,9 @@ pub fn hypot(x: f32, y: f32) -> f32 {
     hi * sqrt(1.0 + q * q)
 }
 
-/// `2^y` in f32 for `y <= 0` (the membership weights of `crate::fuzzy`), within 1.2 ulp of `2^y` on `[-126, 0]`
-/// (`numerics.rs`); exactly 1 at 0, 0 below -126 (where `2^y` is subnormal), NaN for NaN. Positive `y` up to 127
-/// are computed the same way, but are not checked.
+/// `2^y` in f32 for `y < 127.5` (the membership weights of `crate::fuzzy`, `y <= 0`, and [`pow`]), within 1.2 ulp
+/// of `2^y` on `[-126, 127.5)` (`numerics.rs`); exactly 1 at 0, 0 below -126 (where `2^y` is subnormal), NaN for
+/// NaN. No overflow check: its callers' `y` stay below 127.5.
 ///
 /// `libm::exp2f` computes in f64 (soft-float on the M4); this one is ~22 f32 instructions there: `y = n + f` with
 /// `n = round(y)`, so `f` in `[-1/2, 1/2]` is exact, then `2^f = 1 + f q(f)` with `q` of degree 5 fitted for
@@ -63,7 +63,7 @@ pub fn hypot(x: f32, y: f32) -> f32 {
 #[inline]
 // one comparison for both cold cases: false below the range and for NaN
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-pub fn exp2_nonpositive(y: f32) -> f32 {
+pub fn exp2(y: f32) -> f32 {
     // 1.5 * 2^23: adding it rounds a |v| < 2^22 to an integer (ties to even) in the low mantissa bits
     const ROUND: f32 = 12_582_912.0;
     // the fit's leading coefficient rounds to ln 2 itself
@@ -79,6 +79,47 @@ pub fn exp2_nonpositive(y: f32) -> f32 {
     let q = Q[0] + f * (Q[1] + f * (Q[2] + f * (Q[3] + f * (Q[4] + f * Q[5]))));
     // 2^n for -126 <= n <= 127
     (1.0 + f * q) * f32::from_bits(((n + 127) as u32) << 23)
+}
+
+/// `x^y` in f32 for `x > 0` (the `limit` law's damping update, `ratio^gain`): `2^(y log2 x)`, within
+/// `1.2e-7 max(|y log2 x|, 8)` relative of `x^y` (`numerics.rs`: the rounding of `y log2 x` sets it; 1e-6 on
+/// the law's ratios 0.1..=10 and gains 0..=4, a few ulp);
+/// `+inf` where `x^y` overflows, 0 below `2^-126`, NaN for `x <= 0` or NaN.
+///
+/// `libm::powf` is correctly rounded through f64 tables: 2 KB of flash, inlined at its one call. Here `x = 2^e m`
+/// with `m` in `[sqrt(1/2), sqrt(2))`, `ln m = 2 atanh(s)` with `s = (m - 1) / (m + 1)` (`|s| <= 0.172`, the
+/// series to `s^9`, 2e-9 relative), then [`exp2`].
+// one comparison for the cold cases: false for x <= 0 and for NaN
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+pub fn pow(x: f32, y: f32) -> f32 {
+    if !(x > 0.0) {
+        return f32::NAN;
+    }
+    if y == 0.0 {
+        return 1.0;
+    }
+    // a subnormal x scaled into the normal range, its exponent carried in e
+    let (x, e_sub) = if x < f32::MIN_POSITIVE { (x * 16_777_216.0, -24) } else { (x, 0) };
+    let bits = x.to_bits();
+    let mut e = ((bits >> 23) as i32) - 127 + e_sub;
+    let mut m = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    if m > core::f32::consts::SQRT_2 {
+        m *= 0.5;
+        e += 1;
+    }
+    let s = (m - 1.0) / (m + 1.0);
+    let z = s * s;
+    let ln_m = 2.0 * s * (1.0 + z * (1.0 / 3.0 + z * (1.0 / 5.0 + z * (1.0 / 7.0 + z * (1.0 / 9.0)))));
+    let t = y * (e as f32 + ln_m * core::f32::consts::LOG2_E);
+    // x = +inf lands here too (e = 128), and NaN y goes on to exp2's NaN
+    if t >= 128.0 {
+        return f32::INFINITY;
+    }
+    if t >= 127.5 {
+        // the top half-binade, above exp2's range: t - 1 is exact there
+        return exp2(t - 1.0) * 2.0;
+    }
+    exp2(t)
 }
 
 /// `f32::max` (NaN gives the other operand) by two comparisons, inlined: on the M4 (no VMAXNM) `f32::max` is a call

@@ -123,7 +123,7 @@ impl Rule {
 
     #[inline(always)]
     fn weight(&self, eps: f32) -> f32 {
-        crate::fmath::exp2_nonpositive(self.exponent(eps))
+        crate::fmath::exp2(self.exponent(eps))
     }
 
     #[inline(always)]
@@ -301,7 +301,7 @@ impl<const R: usize> TsModel<R> {
         }
         let (mut num, mut den) = (0.0f32, 0.0f32);
         for (&e, r) in exponents.iter().zip(rules()) {
-            let w = crate::fmath::exp2_nonpositive(e - top);
+            let w = crate::fmath::exp2(e - top);
             num += w * r.consequent(eps);
             den += w;
         }

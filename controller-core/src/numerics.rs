@@ -1,6 +1,6 @@
 //! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
 //!
-//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp2_nonpositive}` (f32 only: `libm`'s `sincosf` and
+//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp2, pow}` (f32 only: `libm`'s `sincosf` and
 //! `hypotf` compute in f64, soft-float on the MCU), the same code on the host and on the MCU. `micromath`
 //! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
 //! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
@@ -8,7 +8,7 @@
 //! - `sin`/`cos` of the per-step unbalance rotation angle (1e-6 .. 0.15 rad): libm 5.8e-8, micromath 1.1e-1, and
 //!   `|R| - 1` = 8e-5 per step, i.e. the unbalance estimate would grow by ~0.8 per second of prediction;
 //! - `exp` of membership exponents on [-87, 0]: libm 6.3e-8, micromath 2.4e-3 (the core evaluates its weights in
-//!   base two, `fmath::exp2_nonpositive`, checked in ulp below).
+//!   base two, `fmath::exp2`, checked in ulp below).
 
 use micromath::F32Ext;
 
@@ -81,7 +81,7 @@ fn fast_exp2_over_membership_exponents() {
     // a dense sweep of [-126, 0] (12.6 million points, every 1e-5) and every f32 in [-2^-10, 0]
     let mut worst = (0.0f64, 0.0f32);
     let mut check = |y: f32| {
-        let u = ulps(crate::fmath::exp2_nonpositive(y), (y as f64).exp2());
+        let u = ulps(crate::fmath::exp2(y), (y as f64).exp2());
         if u > worst.0 {
             worst = (u, y);
         }
@@ -92,17 +92,92 @@ fn fast_exp2_over_membership_exponents() {
     for b in 0..=(-(1.0f32 / 1024.0)).to_bits() - (-0.0f32).to_bits() {
         check(f32::from_bits((-0.0f32).to_bits() + b));
     }
-    std::println!("fmath exp2_nonpositive max error on [-126, 0]: {:.3} ulp at {:e}", worst.0, worst.1);
+    std::println!("fmath exp2 max error on [-126, 0]: {:.3} ulp at {:e}", worst.0, worst.1);
     assert!(worst.0 <= 1.5, "{worst:?}");
     // integers are exact powers of two
     for n in 0..=126 {
-        assert_eq!(crate::fmath::exp2_nonpositive(-(n as f32)), f32::from_bits(((127 - n) as u32) << 23), "{n}");
+        assert_eq!(crate::fmath::exp2(-(n as f32)), f32::from_bits(((127 - n) as u32) << 23), "{n}");
     }
-    assert_eq!(crate::fmath::exp2_nonpositive(-0.0), 1.0);
+    assert_eq!(crate::fmath::exp2(-0.0), 1.0);
     for y in [-126.1f32, -150.0, -1e30, f32::NEG_INFINITY] {
-        assert_eq!(crate::fmath::exp2_nonpositive(y), 0.0, "{y}");
+        assert_eq!(crate::fmath::exp2(y), 0.0, "{y}");
     }
-    assert!(crate::fmath::exp2_nonpositive(f32::NAN).is_nan());
+    assert!(crate::fmath::exp2(f32::NAN).is_nan());
+}
+
+/// The positive range that [`crate::fmath::pow`] hands to `exp2`, densely, and its ends.
+#[test]
+fn fast_exp2_above_zero() {
+    let mut worst = (0.0f64, 0.0f32);
+    for i in 0..=12_749_999u32 {
+        let y = (i as f64 * 1e-5) as f32;
+        let u = ulps(crate::fmath::exp2(y), (y as f64).exp2());
+        if u > worst.0 {
+            worst = (u, y);
+        }
+    }
+    std::println!("fmath exp2 max error on [0, 127.5): {:.3} ulp at {:e}", worst.0, worst.1);
+    assert!(worst.0 <= 1.5, "{worst:?}");
+    assert_eq!(crate::fmath::exp2(127.0), f32::from_bits(254 << 23));
+    assert!(crate::fmath::exp2(127.49).is_finite());
+}
+
+/// `x^y` against f64 over the `limit` law's use (envelope ratios from its floor 0.1 to 10, gains 0..=4:
+/// `|y log2 x| <= 13.3`) and far beyond it (tiny and huge `x`, negative `y`); its special values.
+#[test]
+fn pow_against_f64() {
+    let mut worst = (0.0f64, 0.0f32, 0.0f32);
+    let mut worst_in_use = 0.0f64;
+    let mut check = |x: f32, y: f32| {
+        let truth = (x as f64).powf(y as f64);
+        let got = crate::fmath::pow(x, y);
+        if truth >= f32::MAX as f64 {
+            assert_eq!(got, f32::INFINITY, "{x}^{y}");
+            return;
+        }
+        if truth < f32::MIN_POSITIVE as f64 {
+            assert!(got == 0.0 || rel(got, truth) < 1e-5, "{x}^{y} = {got}, not {truth}");
+            return;
+        }
+        let r = rel(got, truth);
+        // the rounding of t = y log2 x, a few ulp of t: relative error ln 2 * |dt|
+        let bound = 1.2e-7 * ((y as f64) * (x as f64).log2()).abs().max(8.0);
+        assert!(r <= bound, "{x}^{y} = {got}, not {truth} ({r:e} > {bound:e})");
+        if r > worst.0 {
+            worst = (r, x, y);
+        }
+        if (0.1..=10.0).contains(&x) && (0.0..=4.0).contains(&y) {
+            worst_in_use = worst_in_use.max(r);
+        }
+    };
+    for x in log_space(1e-44, 3e38, 3000) {
+        for j in -40..=40 {
+            check(x as f32, j as f32 * 0.137);
+        }
+    }
+    for x in log_space(0.1, 10.0, 20_000) {
+        for j in 0..=40 {
+            check(x as f32, j as f32 * 0.1);
+        }
+    }
+    std::println!(
+        "fmath pow max rel error: {:.2e} at {}^{}; {worst_in_use:.2e} on the limit law's range",
+        worst.0,
+        worst.1,
+        worst.2
+    );
+    assert!(worst_in_use <= 1e-6);
+    // exact where the method is: powers of two to integer powers, x^0, 1^y
+    assert_eq!(crate::fmath::pow(2.0, 10.0), 1024.0);
+    assert_eq!(crate::fmath::pow(0.5, 3.0), 0.125);
+    assert_eq!(crate::fmath::pow(7.3, 0.0), 1.0);
+    assert_eq!(crate::fmath::pow(1.0, 3.7), 1.0);
+    assert_eq!(crate::fmath::pow(f32::INFINITY, 2.0), f32::INFINITY);
+    assert_eq!(crate::fmath::pow(1e30, 5.0), f32::INFINITY);
+    for x in [0.0f32, -0.0, -1.0, f32::NAN, f32::NEG_INFINITY] {
+        assert!(crate::fmath::pow(x, 2.0).is_nan(), "{x}");
+    }
+    assert!(crate::fmath::pow(2.0, f32::NAN).is_nan());
 }
 
 #[test]

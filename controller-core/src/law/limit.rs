@@ -130,7 +130,7 @@ impl Limit {
     fn update_with(&mut self, ratio: f32, gain: f32) {
         let total = self.viscosity_pa_s() + self.base_viscosity_pa_s;
         // a zero envelope (disc at rest) asks for the least viscosity the map allows, at the release rate
-        let next = total * libm::powf(ratio.max(RATIO_FLOOR), gain) - self.base_viscosity_pa_s;
+        let next = total * crate::fmath::pow(ratio.max(RATIO_FLOOR), gain) - self.base_viscosity_pa_s;
         if next.is_finite() {
             // anti-windup: the trim never asks beyond what the fluid can add to the feedforward
             self.trim_pa_s = self.map.clip_viscosity_pa_s(next) - self.feedforward_pa_s;
