@@ -122,6 +122,47 @@ pub fn pow(x: f32, y: f32) -> f32 {
     exp2(t)
 }
 
+/// `atan2(y, x)` in f32 (the `limit` law's angle swept per period), in `[-pi, pi]`, within 2.4e-7 relative of the
+/// f64 value (`numerics.rs`: 2 ulp), with IEEE 754's signed zeros and infinities; NaN for NaN.
+///
+/// `libm::atan2f` and its `atanf` were 0.6 KB of flash for the one call. Here the octant reduction to
+/// `t = min / max` in `[0, 1]`, then `pi/4 + atan((t - 1) / (t + 1))` above `tan(pi/8)`, so the odd series runs on
+/// `|u| <= 0.415` (to `u^17`: 7e-9 relative).
+pub fn atan2(y: f32, x: f32) -> f32 {
+    use core::f32::consts::{FRAC_PI_4, PI};
+    if x.is_nan() || y.is_nan() {
+        return x + y;
+    }
+    let (ax, ay) = (libm::fabsf(x), libm::fabsf(y));
+    let a = if ax == ay {
+        // both zero, both infinite, or the diagonal: no ratio to take
+        if ax == 0.0 {
+            0.0
+        } else {
+            FRAC_PI_4
+        }
+    } else {
+        let (lo, hi) = if ay < ax { (ay, ax) } else { (ax, ay) };
+        let t = lo / hi;
+        // 0.414_213_56 = tan(pi/8)
+        let (base, u) = if t > 0.414_213_56 { (FRAC_PI_4, (t - 1.0) / (t + 1.0)) } else { (0.0, t) };
+        let z = u * u;
+        // atan u = u (1 - z/3 + z^2/5 - ...), Horner from the smallest term
+        const C: [f32; 9] =
+            [1.0, -1.0 / 3.0, 1.0 / 5.0, -1.0 / 7.0, 1.0 / 9.0, -1.0 / 11.0, 1.0 / 13.0, -1.0 / 15.0, 1.0 / 17.0];
+        let p = C[..8].iter().rev().fold(C[8], |p, &c| c + z * p);
+        let at = base + u * p;
+        if ay > ax {
+            core::f32::consts::FRAC_PI_2 - at
+        } else {
+            at
+        }
+    };
+    // the left half-plane, a negative zero x included
+    let a = if x.is_sign_negative() { PI - a } else { a };
+    libm::copysignf(a, y)
+}
+
 /// `f32::max` (NaN gives the other operand) by two comparisons, inlined: on the M4 (no VMAXNM) `f32::max` is a call
 /// to `fmaxf`, whose code this is (a tie gives `x`).
 #[inline]

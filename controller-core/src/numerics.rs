@@ -1,6 +1,6 @@
 //! Checks of the f32 math functions the core uses, over the ranges it uses them, against f64.
 //!
-//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp2, pow}` (f32 only: `libm`'s `sincosf` and
+//! The core calls `libm::sqrtf` and `crate::fmath::{sincos, hypot, exp2, pow, atan2}` (f32 only: `libm`'s `sincosf` and
 //! `hypotf` compute in f64, soft-float on the MCU), the same code on the host and on the MCU. `micromath`
 //! was evaluated over the same ranges and is not used (these tests print both; measured maximum relative errors):
 //! - `sqrt` on eps^2, 1 - eps^2 and rho: libm 6.0e-8, micromath 6.1e-2 (the film force's `(1 - eps^2)^(3/2)` and
@@ -178,6 +178,56 @@ fn pow_against_f64() {
         assert!(crate::fmath::pow(x, 2.0).is_nan(), "{x}");
     }
     assert!(crate::fmath::pow(2.0, f32::NAN).is_nan());
+}
+
+/// `atan2` against f64 on a dense set of directions and radii (each octant, near the axes, the reduction's
+/// `tan(pi/8)` seam), and its signed zeros, infinities and NaN as IEEE 754 gives them (the f32 nearest each).
+#[test]
+fn atan2_against_f64() {
+    let mut worst = 0.0f64;
+    let mut check = |y: f32, x: f32| {
+        let truth = (y as f64).atan2(x as f64);
+        let got = crate::fmath::atan2(y, x);
+        let err = ((got as f64) - truth).abs();
+        assert!(err <= 2.4e-7 * truth.abs() + 1e-44, "atan2({y}, {x}) = {got}, not {truth} ({err:e})");
+        worst = worst.max(err / truth.abs().max(1e-30));
+    };
+    for i in 0..=200_000 {
+        let phi = -core::f64::consts::PI + i as f64 * (2.0 * core::f64::consts::PI / 200_000.0);
+        for r in [1e-30, 1e-8, 1.0, 3e30] {
+            check((r * phi.sin()) as f32, (r * phi.cos()) as f32);
+        }
+    }
+    // the per-period swept angle: tiny angles near both axes
+    for a in log_space(1e-9, 0.5, 4000) {
+        check(a as f32, 1.0);
+        check(-(a as f32), 1.0);
+        check(1.0, a as f32);
+        check(a as f32, -1.0);
+    }
+    std::println!("fmath atan2 max rel error: {worst:.2e}");
+    use core::f32::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    let inf = f32::INFINITY;
+    for (y, x, want) in [
+        (0.0f32, 0.0f32, 0.0f32),
+        (-0.0, 0.0, -0.0),
+        (0.0, -0.0, PI),
+        (-0.0, -0.0, -PI),
+        (0.0, -1.0, PI),
+        (-0.0, -1.0, -PI),
+        (1.0, 0.0, FRAC_PI_2),
+        (-1.0, 0.0, -FRAC_PI_2),
+        (inf, inf, FRAC_PI_4),
+        (inf, -inf, 3.0 * FRAC_PI_4),
+        (-inf, 1.0, -FRAC_PI_2),
+        (1.0, inf, 0.0),
+        (1.0, -inf, PI),
+        (2.0, 2.0, FRAC_PI_4),
+    ] {
+        let got = crate::fmath::atan2(y, x);
+        assert_eq!(got.to_bits(), want.to_bits(), "atan2({y}, {x}) = {got}, not {want}");
+    }
+    assert!(crate::fmath::atan2(f32::NAN, 1.0).is_nan() && crate::fmath::atan2(1.0, f32::NAN).is_nan());
 }
 
 #[test]

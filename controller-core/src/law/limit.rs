@@ -160,7 +160,7 @@ impl Limit {
         if r.is_finite() {
             if let Some([px, py]) = self.last_pos_m {
                 // the angle swept since the last period, in (-pi, pi]
-                let d = libm::atan2f(px * pos[1] - py * pos[0], px * pos[0] + py * pos[1]);
+                let d = crate::fmath::atan2(px * pos[1] - py * pos[0], px * pos[0] + py * pos[1]);
                 if d.is_finite() {
                     self.angle_rad += d;
                 }
