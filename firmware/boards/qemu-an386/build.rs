@@ -10,5 +10,7 @@ fn main() {
     println!("cargo:rerun-if-changed=device.x");
     println!("cargo:rustc-link-arg-bins=-Tlink.x");
     println!("cargo:rustc-link-arg-bins=--nmagic");
+    // identical functions and constants folded into one (0.3 KB); nothing here compares function addresses
+    println!("cargo:rustc-link-arg-bins=--icf=all");
     println!("cargo:rustc-link-arg-bins=-Tdefmt.x");
 }
