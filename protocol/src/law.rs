@@ -174,6 +174,31 @@ pub const LIMIT_R_SET_MAX_M: f32 = 0.01;
 pub const LIMIT_GAIN_MAX: f32 = 4.0;
 
 impl LawGains {
+    /// Every gain, in declaration order: the order of the wire (the config frame's encoder writes them so, and its
+    /// test against postcard, with a different value in each, holds the order).
+    pub fn in_order(&self) -> [f32; 18] {
+        [
+            self.fl_k1,
+            self.fl_k2,
+            self.fl_r_c_m,
+            self.fl_q_min,
+            self.smc_k,
+            self.smc_eta,
+            self.smc_r_c_m,
+            self.smc_boundary_m,
+            self.fuzzy_k,
+            self.fuzzy_r_c_m,
+            self.y_q_min,
+            self.passive_current_a,
+            self.onoff_high_m,
+            self.onoff_low_m,
+            self.limit_r_set_m,
+            self.limit_attack_gain,
+            self.limit_release_gain,
+            self.limit_base_viscosity_pa_s,
+        ]
+    }
+
     /// Checks signs and finiteness of every gain; names the first bad field.
     #[inline(never)]
     #[cold]

@@ -631,10 +631,11 @@ pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, F
 }
 
 /// A frame whose payload `write` puts down by hand, byte for byte postcard's (a test per frame type holds the two
-/// together), into an `out` that holds the longest frame of its type. A shorter `out` takes postcard's own path, so
-/// its errors are postcard's.
+/// together), into an `out` that holds the longest frame of its type; a shorter `out` is refused with the error
+/// postcard's path gives when a frame does not fit. No frame the controller sends goes through postcard's
+/// serialiser, which was 3.3 KB of the firmware's flash for the three replies (`cargo xtask size`).
 #[inline(always)]
-fn encode_by_hand<T: Serialize + MaxSize>(
+fn encode_by_hand<T: MaxSize>(
     kind: FrameKind,
     frame: &T,
     out: &mut [u8],
@@ -642,7 +643,7 @@ fn encode_by_hand<T: Serialize + MaxSize>(
 ) -> Result<usize, FrameError> {
     let max = wire_max(T::POSTCARD_MAX_SIZE);
     if out.len() < max {
-        return encode_frame(kind, frame, out);
+        return Err(FrameError::BufferTooSmall { needed: max });
     }
     let mut w = PayloadWriter { buf: out, at: 1 };
     w.byte(PROTOCOL_VERSION);
@@ -685,16 +686,33 @@ impl PayloadWriter<'_> {
     }
 
     fn f32(&mut self, v: f32) {
-        if let Some(slot) = self.buf.get_mut(self.at..self.at + 4) {
-            slot.copy_from_slice(&v.to_le_bytes());
+        self.bytes(&v.to_le_bytes());
+    }
+
+    /// A byte array: postcard writes `[u8; N]` as its `N` bytes.
+    fn bytes(&mut self, v: &[u8]) {
+        if let Some(slot) = self.buf.get_mut(self.at..self.at + v.len()) {
+            slot.copy_from_slice(v);
         }
-        self.at += 4;
+        self.at += v.len();
     }
 }
 
-/// Encodes a config frame into `out` (at least [`CONFIG_FRAME_MAX`] bytes); returns the bytes written.
+/// Encodes a config frame into `out` (at least [`CONFIG_FRAME_MAX`] bytes); returns the bytes written. By hand, as
+/// every frame the controller sends (the answer to a config frame is one).
 pub fn encode_config(frame: &ConfigFrame, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::Config, frame, out)
+    encode_by_hand(FrameKind::Config, frame, out, |w, f| {
+        w.varint(f.seq);
+        w.varint(u32::from(f.op as u8));
+        w.varint(u32::from(f.law as u8));
+        for v in f.gains.in_order() {
+            w.f32(v);
+        }
+        w.f32(f.safe_current_a);
+        w.byte(f.auth.link_id);
+        w.varint_u64(f.auth.timestamp);
+        w.bytes(&f.auth.signature);
+    })
 }
 
 /// Encodes a design frame into `out` (at least [`DESIGN_FRAME_MAX`] bytes); returns the bytes written.
@@ -702,9 +720,16 @@ pub fn encode_design(frame: &DesignFrame, out: &mut [u8]) -> Result<usize, Frame
     encode_frame(FrameKind::Design, frame, out)
 }
 
-/// Encodes a design reply into `out` (at least [`DESIGN_REPLY_MAX`] bytes); returns the bytes written.
+/// Encodes a design reply into `out` (at least [`DESIGN_REPLY_MAX`] bytes); returns the bytes written. By hand.
 pub fn encode_design_reply(frame: &DesignReply, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::DesignReply, frame, out)
+    encode_by_hand(FrameKind::DesignReply, frame, out, |w, f| {
+        w.varint(f.seq);
+        w.varint(f.ack_seq);
+        w.varint(u32::from(f.status as u8));
+        w.varint(u32::from(f.next_index));
+        w.bytes(&f.active);
+        w.varint(u32::from(f.mode as u8));
+    })
 }
 
 /// Encodes a status query into `out` (at least [`STATUS_QUERY_MAX`] bytes); returns the bytes written.
@@ -712,9 +737,27 @@ pub fn encode_status_query(frame: &StatusQuery, out: &mut [u8]) -> Result<usize,
     encode_frame(FrameKind::Status, frame, out)
 }
 
-/// Encodes a status reply into `out` (at least [`STATUS_REPLY_MAX`] bytes); returns the bytes written.
+/// Encodes a status reply into `out` (at least [`STATUS_REPLY_MAX`] bytes); returns the bytes written. By hand.
 pub fn encode_status_reply(frame: &StatusReply, out: &mut [u8]) -> Result<usize, FrameError> {
-    encode_frame(FrameKind::StatusReply, frame, out)
+    encode_by_hand(FrameKind::StatusReply, frame, out, |w, f| {
+        w.varint(f.seq);
+        w.varint(f.ack_seq);
+        w.varint(u32::from(f.mode as u8));
+        w.varint(u32::from(f.latched.0));
+        w.varint(u32::from(f.law as u8));
+        w.bytes(&f.design);
+        w.varint(f.config_seq);
+        w.byte(u8::from(f.config_applied));
+        w.varint(u32::from(f.last_config as u8));
+        w.varint(f.last_config_seq);
+        w.bytes(&f.refused_field);
+        let c = &f.counters;
+        for v in [c.periods, c.overruns, c.rx_frames, c.rx_crc_errors, c.rx_other_errors] {
+            w.varint(v);
+        }
+        w.varint(c.telemetry_sent);
+        w.varint(c.telemetry_dropped);
+    })
 }
 
 /// Decodes one status reply.
@@ -970,12 +1013,138 @@ mod tests {
                     assert_eq!(a[..n], b[..m], "{f:?}");
                     for short in [0, 1, ACTUATOR_FRAME_MAX - 1] {
                         let mut c = [0u8; FRAME_MAX];
-                        let mut d = [0u8; FRAME_MAX];
-                        assert_eq!(
-                            encode_actuator(&f, &mut c[..short]),
-                            encode_frame(FrameKind::Actuator, &f, &mut d[..short])
-                        );
+                        let too_small = Err(FrameError::BufferTooSmall { needed: ACTUATOR_FRAME_MAX });
+                        assert_eq!(encode_actuator(&f, &mut c[..short]), too_small);
                     }
+                }
+            }
+        }
+    }
+
+    /// `encode` against postcard's path on `frame`, and a buffer one byte short of the type's longest frame
+    /// refused as postcard's path refuses a frame that does not fit.
+    fn same_as_postcard<T: Serialize + MaxSize + core::fmt::Debug>(
+        kind: FrameKind,
+        frame: &T,
+        encode: fn(&T, &mut [u8]) -> Result<usize, FrameError>,
+    ) {
+        let (mut a, mut b) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
+        let n = encode(frame, &mut a).unwrap();
+        let m = encode_frame(kind, frame, &mut b).unwrap();
+        assert_eq!(a[..n], b[..m], "{frame:?}");
+        let max = wire_max(T::POSTCARD_MAX_SIZE);
+        assert_eq!(encode(frame, &mut a[..max - 1]), Err(FrameError::BufferTooSmall { needed: max }));
+    }
+
+    /// Varint edges and a different value in every field (so a field out of order shows), every variant of
+    /// every enum.
+    const EDGES: [u32; 6] = [0, 127, 128, 0x3fff, 0x4000, u32::MAX];
+
+    #[test]
+    fn the_config_encoder_writes_postcards_bytes() {
+        for (k, seq) in EDGES.into_iter().enumerate() {
+            for law in LawKind::ALL {
+                for op in [ConfigOp::Hello, ConfigOp::Apply] {
+                    let bits = |i: u32| f32::from_bits((k as u32 * 31 + i).wrapping_mul(2_654_435_761));
+                    let gains = LawGains {
+                        fl_k1: bits(1),
+                        smc_eta: f32::NAN,
+                        onoff_low_m: -0.0,
+                        limit_base_viscosity_pa_s: bits(2),
+                        ..LawGains::default()
+                    };
+                    let f = ConfigFrame {
+                        seq,
+                        op,
+                        law,
+                        gains,
+                        safe_current_a: bits(3),
+                        auth: ConfigAuth {
+                            link_id: k as u8 * 51,
+                            timestamp: [0, 127, 128, (1 << 48) - 1, 1 << 35, u64::MAX][k],
+                            signature: core::array::from_fn(|i| (k * 7 + i * 40) as u8),
+                        },
+                    };
+                    same_as_postcard(FrameKind::Config, &f, encode_config);
+                }
+            }
+        }
+        // each gain in its place: a distinct value in each, so any two out of order differ from postcard's bytes
+        let g = LawGains {
+            fl_k1: 0.5,
+            fl_k2: 1.5,
+            fl_r_c_m: 2.5,
+            fl_q_min: 3.5,
+            smc_k: 4.5,
+            smc_eta: 5.5,
+            smc_r_c_m: 6.5,
+            smc_boundary_m: 7.5,
+            fuzzy_k: 8.5,
+            fuzzy_r_c_m: 9.5,
+            y_q_min: 10.5,
+            passive_current_a: 11.5,
+            onoff_high_m: 12.5,
+            onoff_low_m: 13.5,
+            limit_r_set_m: 14.5,
+            limit_attack_gain: 15.5,
+            limit_release_gain: 16.5,
+            limit_base_viscosity_pa_s: 17.5,
+        };
+        assert_eq!(g.in_order(), core::array::from_fn(|i| i as f32 + 0.5));
+        same_as_postcard(FrameKind::Config, &ConfigFrame { gains: g, ..config() }, encode_config);
+    }
+
+    #[test]
+    fn the_design_reply_encoder_writes_postcards_bytes() {
+        use UploadStatus::*;
+        let statuses = [Ok, Running, NotStarted, OutOfOrder, Oversize, Missing, Crc, Fingerprint, Invalid, Capacity];
+        for (k, seq) in EDGES.into_iter().enumerate() {
+            for status in statuses {
+                for mode in Mode::ALL {
+                    let f = DesignReply {
+                        seq,
+                        ack_seq: seq.wrapping_mul(2_654_435_761),
+                        status,
+                        next_index: [0, 127, 128, 0x3fff, 0x4000, u16::MAX][k],
+                        active: core::array::from_fn(|i| (k * 13 + i * 17) as u8),
+                        mode,
+                    };
+                    same_as_postcard(FrameKind::DesignReply, &f, encode_design_reply);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_status_reply_encoder_writes_postcards_bytes() {
+        use ConfigResult::*;
+        for (k, seq) in EDGES.into_iter().enumerate() {
+            for law in LawKind::ALL {
+                for (j, last_config) in [None, Applied, Replayed, Invalid, Unauthenticated].into_iter().enumerate() {
+                    let e = |i: usize| EDGES[(k + i) % EDGES.len()];
+                    let f = StatusReply {
+                        seq,
+                        ack_seq: e(1),
+                        mode: Mode::ALL[(k + j) % Mode::ALL.len()],
+                        latched: Faults([0, 127, 128, 0x3fff, 0x4000, u16::MAX][(k + j) % 6]),
+                        law,
+                        design: core::array::from_fn(|i| (k * 3 + i * 29) as u8),
+                        config_seq: e(2),
+                        config_applied: (k + j) % 2 == 0,
+                        last_config,
+                        last_config_seq: e(3),
+                        refused_field: core::array::from_fn(|i| if i < 5 + k { b'a' + i as u8 } else { 0 }),
+                        counters: LinkCounters {
+                            periods: e(4),
+                            overruns: e(5),
+                            rx_frames: e(6),
+                            rx_crc_errors: e(7),
+                            rx_other_errors: e(8),
+                            telemetry_sent: e(9),
+                            telemetry_dropped: e(10),
+                        },
+                    };
+                    same_as_postcard(FrameKind::StatusReply, &f, encode_status_reply);
                 }
             }
         }
@@ -1113,8 +1282,9 @@ mod tests {
             let m = encode_frame(FrameKind::Sensor, &f, &mut b).unwrap();
             assert_eq!(a[..n], b[..m], "{f:?}");
             for short in [0, 1, SENSOR_FRAME_MAX - 1] {
-                let (mut c, mut d) = ([0u8; FRAME_MAX], [0u8; FRAME_MAX]);
-                assert_eq!(encode_sensor(&f, &mut c[..short]), encode_frame(FrameKind::Sensor, &f, &mut d[..short]));
+                let mut c = [0u8; FRAME_MAX];
+                let too_small = Err(FrameError::BufferTooSmall { needed: SENSOR_FRAME_MAX });
+                assert_eq!(encode_sensor(&f, &mut c[..short]), too_small);
             }
         }
     }
