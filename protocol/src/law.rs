@@ -199,6 +199,32 @@ impl LawGains {
         ]
     }
 
+    /// The gains from [`Self::in_order`]'s array.
+    pub fn from_order(g: [f32; 18]) -> Self {
+        let [fl_k1, fl_k2, fl_r_c_m, fl_q_min, smc_k, smc_eta, smc_r_c_m, smc_boundary_m, fuzzy_k, fuzzy_r_c_m, y_q_min, passive_current_a, onoff_high_m, onoff_low_m, limit_r_set_m, limit_attack_gain, limit_release_gain, limit_base_viscosity_pa_s] =
+            g;
+        LawGains {
+            fl_k1,
+            fl_k2,
+            fl_r_c_m,
+            fl_q_min,
+            smc_k,
+            smc_eta,
+            smc_r_c_m,
+            smc_boundary_m,
+            fuzzy_k,
+            fuzzy_r_c_m,
+            y_q_min,
+            passive_current_a,
+            onoff_high_m,
+            onoff_low_m,
+            limit_r_set_m,
+            limit_attack_gain,
+            limit_release_gain,
+            limit_base_viscosity_pa_s,
+        }
+    }
+
     /// Checks signs and finiteness of every gain; names the first bad field.
     #[inline(never)]
     #[cold]

@@ -514,27 +514,64 @@ fn parse_sensor(payload: &[u8]) -> Result<SensorFrame, FrameError> {
 /// (callgrind of `host-sim compare`).
 fn parse_actuator(payload: &[u8]) -> Result<ActuatorFrame, FrameError> {
     let mut r = PayloadReader { bytes: payload };
-    // unit variants come as their index in declaration order, which `ALL` lists
-    let variant = |r: &mut PayloadReader, all_len: usize| {
-        r.varint_u32().and_then(|i| usize::try_from(i).ok().filter(|&i| i < all_len).ok_or(FrameError::Payload))
-    };
     let seq = r.varint_u32()?;
     let sensor_seq = r.varint_u32()?;
     let current_cmd_a = r.f32()?;
-    let law = LawKind::ALL[variant(&mut r, LawKind::ALL.len())?];
-    let mode = Mode::ALL[variant(&mut r, Mode::ALL.len())?];
-    // at most 3 bytes, the last with 16 - 14 = 2 bits
-    let faults = Faults(r.varint(3, 0x03)? as u16);
+    // unit variants come as their index in declaration order, which `ALL` lists
+    let law = r.variant(&LawKind::ALL)?;
+    let mode = r.variant(&Mode::ALL)?;
+    let faults = Faults(r.varint_u16()?);
     let diag = Diagnostics { rho_m2: r.f32()?, s: r.f32()?, q: r.f32()?, demand_pa_s: r.f32()? };
-    let frame = ActuatorFrame { seq, sensor_seq, current_cmd_a, law, mode, faults, diag };
-    if r.bytes.is_empty() {
-        Ok(frame)
-    } else {
-        Err(FrameError::Trailing)
-    }
+    r.end(ActuatorFrame { seq, sensor_seq, current_cmd_a, law, mode, faults, diag })
 }
 
 /// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
+/// A config frame's payload, read by hand with postcard's rules as [`parse_sensor`] reads a sensor frame's (a test
+/// holds the two together on any bytes): the controller's image then holds no postcard deserialiser for its link
+/// frames (`cargo xtask size`).
+fn parse_config(payload: &[u8]) -> Result<ConfigFrame, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    let seq = r.cold_varint(5, 0x0F)? as u32;
+    let op = r.variant(&[ConfigOp::Hello, ConfigOp::Apply])?;
+    let law = r.variant(&LawKind::ALL)?;
+    // the 18 gains and the safe current: 19 floats in a row (the NaN fallbacks are never taken: 76 bytes are 19
+    // words; they keep the parser free of panics)
+    let floats: [u8; 76] = r.array()?;
+    let mut f = floats.chunks_exact(4).map(|w| w.try_into().map_or(f32::NAN, f32::from_le_bytes));
+    let mut next = || f.next().unwrap_or(f32::NAN);
+    let gains = LawGains::from_order(core::array::from_fn(|_| next()));
+    let safe_current_a = next();
+    let auth = ConfigAuth { link_id: r.byte()?, timestamp: r.cold_varint(10, 0x01)?, signature: r.array()? };
+    r.end(ConfigFrame { seq, op, law, gains, safe_current_a, auth })
+}
+
+/// A design frame's payload, read by hand as [`parse_config`].
+fn parse_design(payload: &[u8]) -> Result<DesignFrame, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    let seq = r.cold_varint(5, 0x0F)? as u32;
+    // the variants in declaration order, their fields after the index
+    let op = match r.variant(&[0u8, 1, 2, 3, 4, 5])? {
+        0 => DesignOp::Query,
+        1 => DesignOp::Hold,
+        2 => DesignOp::Begin {
+            total_len: r.cold_varint(5, 0x0F)? as u32,
+            crc: r.cold_varint(5, 0x0F)? as u32,
+            fingerprint: r.array()?,
+        },
+        3 => DesignOp::Chunk { index: r.cold_varint(3, 0x03)? as u16, len: r.byte()?, data: r.array()? },
+        4 => DesignOp::Commit,
+        _ => DesignOp::Abort,
+    };
+    r.end(DesignFrame { seq, op })
+}
+
+/// A status query's payload, read by hand as [`parse_config`].
+fn parse_status_query(payload: &[u8]) -> Result<StatusQuery, FrameError> {
+    let mut r = PayloadReader { bytes: payload };
+    let seq = r.cold_varint(5, 0x0F)? as u32;
+    r.end(StatusQuery { seq })
+}
+
 struct PayloadReader<'a> {
     bytes: &'a [u8],
 }
@@ -567,6 +604,40 @@ impl PayloadReader<'_> {
 
     fn varint_u64(&mut self) -> Result<u64, FrameError> {
         self.varint(10, 0x01)
+    }
+
+    fn varint_u16(&mut self) -> Result<u16, FrameError> {
+        // at most 3 bytes, the last with 16 - 14 = 2 bits
+        self.varint(3, 0x03).map(|v| v as u16)
+    }
+
+    /// [`Self::varint`] as a call: the link frames' parsers (a frame now and then) read their varints through one
+    /// copy, where the per-period parsers have theirs compiled in place.
+    #[inline(never)]
+    fn cold_varint(&mut self, max_bytes: u32, last_max: u8) -> Result<u64, FrameError> {
+        self.varint(max_bytes, last_max)
+    }
+
+    /// The entry of `all` at a variant's index (postcard writes it as a u32 varint; `all` in declaration order).
+    fn variant<T: Copy>(&mut self, all: &[T]) -> Result<T, FrameError> {
+        let i = self.cold_varint(5, 0x0F)?;
+        usize::try_from(i).ok().and_then(|i| all.get(i)).copied().ok_or(FrameError::Payload)
+    }
+
+    /// A byte array: its `N` bytes.
+    fn array<const N: usize>(&mut self) -> Result<[u8; N], FrameError> {
+        let (a, rest) = self.bytes.split_first_chunk::<N>().ok_or(FrameError::Payload)?;
+        self.bytes = rest;
+        Ok(*a)
+    }
+
+    /// `value` when every byte was read, as postcard's `take_from_bytes` with nothing left over.
+    fn end<T>(self, value: T) -> Result<T, FrameError> {
+        if self.bytes.is_empty() {
+            Ok(value)
+        } else {
+            Err(FrameError::Trailing)
+        }
     }
 
     fn f32(&mut self) -> Result<f32, FrameError> {
@@ -767,7 +838,7 @@ pub fn decode_status_reply(bytes: &[u8]) -> Result<StatusReply, FrameError> {
 
 /// Decodes one design frame.
 pub fn decode_design(bytes: &[u8]) -> Result<DesignFrame, FrameError> {
-    decode_frame(FrameKind::Design, bytes)
+    decode_with(FrameKind::Design, bytes, parse_design)
 }
 
 /// Decodes one design reply.
@@ -787,7 +858,7 @@ pub fn decode_actuator(bytes: &[u8]) -> Result<ActuatorFrame, FrameError> {
 
 /// Decodes one config frame.
 pub fn decode_config(bytes: &[u8]) -> Result<ConfigFrame, FrameError> {
-    decode_frame(FrameKind::Config, bytes)
+    decode_with(FrameKind::Config, bytes, parse_config)
 }
 
 /// A frame of any kind.
@@ -810,10 +881,10 @@ pub fn decode_any(bytes: &[u8]) -> Result<Frame, FrameError> {
     Ok(match kind {
         FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
         FrameKind::Actuator => Frame::Actuator(parse_actuator(payload)?),
-        FrameKind::Config => Frame::Config(parse_payload(payload)?),
-        FrameKind::Design => Frame::Design(parse_payload(payload)?),
+        FrameKind::Config => Frame::Config(parse_config(payload)?),
+        FrameKind::Design => Frame::Design(parse_design(payload)?),
         FrameKind::DesignReply => Frame::DesignReply(parse_payload(payload)?),
-        FrameKind::Status => Frame::Status(parse_payload(payload)?),
+        FrameKind::Status => Frame::Status(parse_status_query(payload)?),
         FrameKind::StatusReply => Frame::StatusReply(parse_payload(payload)?),
     })
 }
@@ -848,9 +919,9 @@ fn controller_frame(body: &[u8]) -> Result<Frame, FrameError> {
     let (kind, payload) = split_header(body)?;
     Ok(match kind {
         FrameKind::Sensor => Frame::Sensor(parse_sensor(payload)?),
-        FrameKind::Config => Frame::Config(parse_payload(payload)?),
-        FrameKind::Design => Frame::Design(parse_payload(payload)?),
-        FrameKind::Status => Frame::Status(parse_payload(payload)?),
+        FrameKind::Config => Frame::Config(parse_config(payload)?),
+        FrameKind::Design => Frame::Design(parse_design(payload)?),
+        FrameKind::Status => Frame::Status(parse_status_query(payload)?),
         found @ (FrameKind::Actuator | FrameKind::DesignReply | FrameKind::StatusReply) => {
             return Err(FrameError::Kind { found: found as u8 })
         }
@@ -1346,6 +1417,71 @@ mod tests {
         }
     }
 
+    /// postcard's bytes of `v`.
+    fn postcard_bytes<T: Serialize>(v: &T) -> std::vec::Vec<u8> {
+        let mut buf = [0u8; 256];
+        postcard::to_slice(v, &mut buf).expect("serialises").to_vec()
+    }
+
+    /// A parse result as postcard's bytes of the value (bit-exact, NaN included), or the error.
+    fn reencoded<T: Serialize>(r: Result<T, FrameError>) -> Result<std::vec::Vec<u8>, FrameError> {
+        r.map(|v| postcard_bytes(&v))
+    }
+
+    /// Every truncation (and one byte more) of each valid payload, and over-long or overflowing varints in each
+    /// varint field of the link frames: the hand parsers give what postcard gives.
+    #[test]
+    fn the_link_frame_parsers_are_postcards_on_the_edge_cases() {
+        let c = ConfigFrame {
+            seq: u32::MAX,
+            auth: ConfigAuth { link_id: 9, timestamp: u64::MAX, signature: [0xa5; 6] },
+            ..config()
+        };
+        let d = |op| DesignFrame { seq: 0x4000, op };
+        let designs = [
+            d(DesignOp::Query),
+            d(DesignOp::Hold),
+            d(DesignOp::Begin { total_len: u32::MAX, crc: 0x8000_0000, fingerprint: [0xff; FINGERPRINT_LEN] }),
+            d(DesignOp::Chunk { index: u16::MAX, len: 16, data: core::array::from_fn(|i| i as u8) }),
+            d(DesignOp::Commit),
+            d(DesignOp::Abort),
+        ];
+        let check = |p: &[u8]| {
+            assert_eq!(reencoded(parse_config(p)), reencoded(parse_payload::<ConfigFrame>(p)), "config {p:?}");
+            assert_eq!(reencoded(parse_design(p)), reencoded(parse_payload::<DesignFrame>(p)), "design {p:?}");
+            assert_eq!(reencoded(parse_status_query(p)), reencoded(parse_payload::<StatusQuery>(p)), "query {p:?}");
+        };
+        let mut payloads = std::vec![postcard_bytes(&c), postcard_bytes(&StatusQuery { seq: 300 })];
+        payloads.extend(designs.iter().map(postcard_bytes));
+        for p in &payloads {
+            for len in 0..=p.len() {
+                check(&p[..len]);
+            }
+            let mut longer = p.clone();
+            longer.push(0);
+            check(&longer);
+        }
+        // a bad varint in place of each leading varint, and variant indices one past the last
+        for bad in [
+            &[0xff, 0xff, 0xff, 0xff, 0x10][..],
+            &[0xff, 0xff, 0xff, 0xff, 0x0f],
+            &[0x80; 6],
+            &[0x80, 0x00],
+            &[0x06],
+            &[0x02],
+            &[0x08],
+        ] {
+            for p in &payloads {
+                for at in 0..3.min(p.len()) {
+                    let mut q = p[..at].to_vec();
+                    q.extend_from_slice(bad);
+                    q.extend_from_slice(&p[at + 1..]);
+                    check(&q);
+                }
+            }
+        }
+    }
+
     proptest! {
         #[test]
         fn the_actuator_parser_is_postcards_on_any_bytes(
@@ -1365,6 +1501,15 @@ mod tests {
             let n = encode_sensor(&f, &mut x).unwrap();
             let m = encode_frame(FrameKind::Sensor, &f, &mut y).unwrap();
             prop_assert_eq!(&x[..n], &y[..m]);
+        }
+
+        #[test]
+        fn the_link_frame_parsers_are_postcards_on_any_bytes(
+            v in proptest::collection::vec(prop_oneof![Just(0u8), Just(0x80u8), Just(0xffu8), 0u8..9, any::<u8>()], 0..100)
+        ) {
+            prop_assert_eq!(reencoded(parse_config(&v)), reencoded(parse_payload::<ConfigFrame>(&v)));
+            prop_assert_eq!(reencoded(parse_design(&v)), reencoded(parse_payload::<DesignFrame>(&v)));
+            prop_assert_eq!(reencoded(parse_status_query(&v)), reencoded(parse_payload::<StatusQuery>(&v)));
         }
 
         #[test]
