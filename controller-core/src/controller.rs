@@ -503,15 +503,16 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     /// A board that decodes its periods' frames itself answers everything else through this, and so never
     /// compiles a second copy of the period's path.
     pub fn answer(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
-        let refused = |kind: crate::protocol::FrameKind| FrameError::Kind { found: kind as u8 };
+        use crate::protocol::FrameKind;
+        let refused = |kind: FrameKind| FrameError::Kind { found: kind as u8 };
         let err = match decoded {
             Ok(Frame::Config(c)) => return Ok(Reply::Config(self.configure(&c))),
             Ok(Frame::Design(d)) => return Ok(Reply::Design(self.on_design(&d))),
             Ok(Frame::Status(q)) => return Ok(Reply::Status(self.status(&q))),
-            Ok(Frame::Sensor(_)) => refused(crate::protocol::FrameKind::Sensor),
-            Ok(Frame::StatusReply(_)) => refused(crate::protocol::FrameKind::StatusReply),
-            Ok(Frame::Actuator(_)) => refused(crate::protocol::FrameKind::Actuator),
-            Ok(Frame::DesignReply(_)) => refused(crate::protocol::FrameKind::DesignReply),
+            Ok(Frame::Sensor(_)) => refused(FrameKind::Sensor),
+            Ok(Frame::StatusReply(_)) => refused(FrameKind::StatusReply),
+            Ok(Frame::Actuator(_)) => refused(FrameKind::Actuator),
+            Ok(Frame::DesignReply(_)) => refused(FrameKind::DesignReply),
             Err(e) => e,
         };
         self.sup.note(Faults::DECODE);

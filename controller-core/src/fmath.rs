@@ -82,11 +82,12 @@ pub fn exp2(y: f32) -> f32 {
 }
 
 /// `x^y` in f32 for `x > 0` (the `limit` law's damping update, `ratio^gain`): `2^(y log2 x)`, within
-/// `1.2e-7 max(|y log2 x|, 8)` relative of `x^y` (`numerics.rs`: the rounding of `y log2 x` sets it; 1e-6 on
-/// the law's ratios 0.1..=10 and gains 0..=4, a few ulp);
-/// `+inf` where `x^y` overflows, 0 below `2^-126`, NaN for `x <= 0` or NaN.
+/// `1.2e-7 max(|y log2 x|, 8)` relative of `x^y` (`numerics.rs`: the rounding of `y log2 x` sets it; 8e-7 on the
+/// law's ratios 0.1..=10 and gains 0..=4, a few ulp); `+inf` where `x^y` overflows, 0 below `2^-126`, NaN for
+/// `x <= 0` or NaN.
 ///
-/// `libm::powf` is correctly rounded through f64 tables: 2 KB of flash, inlined at its one call. Here `x = 2^e m`
+/// `libm::powf` is correctly rounded through f64 tables: 1.3 KB of flash with the `sqrtf` only it used, inlined at
+/// its one call (`cargo xtask size`). Here `x = 2^e m`
 /// with `m` in `[sqrt(1/2), sqrt(2))`, `ln m = 2 atanh(s)` with `s = (m - 1) / (m + 1)` (`|s| <= 0.172`, the
 /// series to `s^9`, 2e-9 relative), then [`exp2`].
 // one comparison for the cold cases: false for x <= 0 and for NaN
@@ -125,7 +126,7 @@ pub fn pow(x: f32, y: f32) -> f32 {
 /// `atan2(y, x)` in f32 (the `limit` law's angle swept per period), in `[-pi, pi]`, within 2.4e-7 relative of the
 /// f64 value (`numerics.rs`: 2 ulp), with IEEE 754's signed zeros and infinities; NaN for NaN.
 ///
-/// `libm::atan2f` and its `atanf` were 0.6 KB of flash for the one call. Here the octant reduction to
+/// `libm::atan2f` and its `atanf` were 0.4 KB of flash for the one call (`cargo xtask size`). Here the octant reduction to
 /// `t = min / max` in `[0, 1]`, then `pi/4 + atan((t - 1) / (t + 1))` above `tan(pi/8)`, so the odd series runs on
 /// `|u| <= 0.415` (to `u^17`: 7e-9 relative).
 pub fn atan2(y: f32, x: f32) -> f32 {

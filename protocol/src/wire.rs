@@ -525,7 +525,6 @@ fn parse_actuator(payload: &[u8]) -> Result<ActuatorFrame, FrameError> {
     r.end(ActuatorFrame { seq, sensor_seq, current_cmd_a, law, mode, faults, diag })
 }
 
-/// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
 /// A config frame's payload, read by hand with postcard's rules as [`parse_sensor`] reads a sensor frame's (a test
 /// holds the two together on any bytes): the controller's image then holds no postcard deserialiser for its link
 /// frames (`cargo xtask size`).
@@ -572,6 +571,7 @@ fn parse_status_query(payload: &[u8]) -> Result<StatusQuery, FrameError> {
     r.end(StatusQuery { seq })
 }
 
+/// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
 struct PayloadReader<'a> {
     bytes: &'a [u8],
 }
@@ -704,7 +704,7 @@ pub fn encode_actuator(frame: &ActuatorFrame, out: &mut [u8]) -> Result<usize, F
 /// A frame whose payload `write` puts down by hand, byte for byte postcard's (a test per frame type holds the two
 /// together), into an `out` that holds the longest frame of its type; a shorter `out` is refused with the error
 /// postcard's path gives when a frame does not fit. No frame the controller sends goes through postcard's
-/// serialiser, which was 3.3 KB of the firmware's flash for the three replies (`cargo xtask size`).
+/// serialiser, which was 1.5 KB of the firmware's flash for the three replies (`cargo xtask size`).
 #[inline(always)]
 fn encode_by_hand<T: MaxSize>(
     kind: FrameKind,
@@ -823,11 +823,18 @@ pub fn encode_status_reply(frame: &StatusReply, out: &mut [u8]) -> Result<usize,
         w.varint(f.last_config_seq);
         w.bytes(&f.refused_field);
         let c = &f.counters;
-        for v in [c.periods, c.overruns, c.rx_frames, c.rx_crc_errors, c.rx_other_errors] {
+        let counters = [
+            c.periods,
+            c.overruns,
+            c.rx_frames,
+            c.rx_crc_errors,
+            c.rx_other_errors,
+            c.telemetry_sent,
+            c.telemetry_dropped,
+        ];
+        for v in counters {
             w.varint(v);
         }
-        w.varint(c.telemetry_sent);
-        w.varint(c.telemetry_dropped);
     })
 }
 

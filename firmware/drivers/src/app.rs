@@ -39,9 +39,7 @@ impl FirmwareController {
     pub fn builtin(cfg: ControllerConfig) -> Result<Self, DesignError> {
         Ok(FirmwareController::new(MaxController::builtin(cfg)?))
     }
-}
 
-impl FirmwareController {
     /// Answers a frame of the measurement stream other than its sensor frame ([`Controller::answer`]: config,
     /// design, status) into `out`, a status reply with the board's counters; returns the answer's length, or
     /// `None` for a refused frame. The processor-in-the-loop board's UART0 path.
