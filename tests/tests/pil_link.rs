@@ -125,6 +125,15 @@ fn firmware_in_qemu_answers_like_the_host_controller() {
     for (law, chunk) in ["fl", "smc", "fuzzy"].iter().zip(steps.chunks(300)) {
         let c = qemu::StepCost::of(chunk);
         eprintln!("pil_link: {law}: instructions per step mean {:.0} max {}", c.mean, c.max);
+        // The step-cost goal (QEMU's instruction count is deterministic, not a timing): a change that moves the
+        // period's path out of its speed-built crate, or adds to it, shows here (`cargo xtask pil --law L` for
+        // the whole run's figures).
+        assert!(
+            c.mean <= 4000.0 && c.max <= 5500,
+            "{law}: {:.0} / {} instructions per step, over the goal of mean 4000 / max 5500",
+            c.mean,
+            c.max
+        );
     }
     let cost = qemu::StepCost::of(&steps);
     eprintln!(
