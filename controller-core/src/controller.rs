@@ -441,12 +441,20 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     /// and status frames are answered; anything else, a sensor frame included (the link never runs a period), is
     /// refused and changes nothing, not even the fault flags (the link's own counters count it).
     pub fn on_link_frame(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
-        match decoded? {
+        match self.reply_to(decoded?) {
+            Ok(reply) => Ok(reply),
+            Err(Frame::Sensor(_)) => Err(FrameError::Kind { found: crate::protocol::FrameKind::Sensor as u8 }),
+            Err(_) => Err(FrameError::Payload),
+        }
+    }
+
+    /// The answer to a config, design or status frame; any other frame back, unanswered.
+    fn reply_to(&mut self, frame: Frame) -> Result<Reply, Frame> {
+        match frame {
             Frame::Config(c) => Ok(Reply::Config(self.configure(&c))),
             Frame::Design(d) => Ok(Reply::Design(self.on_design(&d))),
             Frame::Status(q) => Ok(Reply::Status(self.status(&q))),
-            Frame::Sensor(_) => Err(FrameError::Kind { found: crate::protocol::FrameKind::Sensor as u8 }),
-            Frame::Actuator(_) | Frame::DesignReply(_) | Frame::StatusReply(_) => Err(FrameError::Payload),
+            other => Err(other),
         }
     }
 
@@ -503,16 +511,9 @@ impl<const N: usize, const R: usize> Controller<N, R> {
     /// A board that decodes its periods' frames itself answers everything else through this, and so never
     /// compiles a second copy of the period's path.
     pub fn answer(&mut self, decoded: Result<Frame, FrameError>) -> Result<Reply, FrameError> {
-        use crate::protocol::FrameKind;
-        let refused = |kind: FrameKind| FrameError::Kind { found: kind as u8 };
-        let err = match decoded {
-            Ok(Frame::Config(c)) => return Ok(Reply::Config(self.configure(&c))),
-            Ok(Frame::Design(d)) => return Ok(Reply::Design(self.on_design(&d))),
-            Ok(Frame::Status(q)) => return Ok(Reply::Status(self.status(&q))),
-            Ok(Frame::Sensor(_)) => refused(FrameKind::Sensor),
-            Ok(Frame::StatusReply(_)) => refused(FrameKind::StatusReply),
-            Ok(Frame::Actuator(_)) => refused(FrameKind::Actuator),
-            Ok(Frame::DesignReply(_)) => refused(FrameKind::DesignReply),
+        let err = match decoded.map(|f| self.reply_to(f)) {
+            Ok(Ok(reply)) => return Ok(reply),
+            Ok(Err(unanswered)) => FrameError::Kind { found: unanswered.kind() as u8 },
             Err(e) => e,
         };
         self.sup.note(Faults::DECODE);

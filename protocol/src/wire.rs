@@ -530,7 +530,7 @@ fn parse_actuator(payload: &[u8]) -> Result<ActuatorFrame, FrameError> {
 /// frames (`cargo xtask size`).
 fn parse_config(payload: &[u8]) -> Result<ConfigFrame, FrameError> {
     let mut r = PayloadReader { bytes: payload };
-    let seq = r.cold_varint(5, 0x0F)? as u32;
+    let seq = r.cold_varint(U32)? as u32;
     let op = r.variant(&[ConfigOp::Hello, ConfigOp::Apply])?;
     let law = r.variant(&LawKind::ALL)?;
     // the 18 gains and the safe current: 19 floats in a row (the NaN fallbacks are never taken: 76 bytes are 19
@@ -540,24 +540,24 @@ fn parse_config(payload: &[u8]) -> Result<ConfigFrame, FrameError> {
     let mut next = || f.next().unwrap_or(f32::NAN);
     let gains = LawGains::from_order(core::array::from_fn(|_| next()));
     let safe_current_a = next();
-    let auth = ConfigAuth { link_id: r.byte()?, timestamp: r.cold_varint(10, 0x01)?, signature: r.array()? };
+    let auth = ConfigAuth { link_id: r.byte()?, timestamp: r.cold_varint(U64)?, signature: r.array()? };
     r.end(ConfigFrame { seq, op, law, gains, safe_current_a, auth })
 }
 
 /// A design frame's payload, read by hand as [`parse_config`].
 fn parse_design(payload: &[u8]) -> Result<DesignFrame, FrameError> {
     let mut r = PayloadReader { bytes: payload };
-    let seq = r.cold_varint(5, 0x0F)? as u32;
+    let seq = r.cold_varint(U32)? as u32;
     // the variants in declaration order, their fields after the index
     let op = match r.variant(&[0u8, 1, 2, 3, 4, 5])? {
         0 => DesignOp::Query,
         1 => DesignOp::Hold,
         2 => DesignOp::Begin {
-            total_len: r.cold_varint(5, 0x0F)? as u32,
-            crc: r.cold_varint(5, 0x0F)? as u32,
+            total_len: r.cold_varint(U32)? as u32,
+            crc: r.cold_varint(U32)? as u32,
             fingerprint: r.array()?,
         },
-        3 => DesignOp::Chunk { index: r.cold_varint(3, 0x03)? as u16, len: r.byte()?, data: r.array()? },
+        3 => DesignOp::Chunk { index: r.cold_varint(U16)? as u16, len: r.byte()?, data: r.array()? },
         4 => DesignOp::Commit,
         _ => DesignOp::Abort,
     };
@@ -567,9 +567,16 @@ fn parse_design(payload: &[u8]) -> Result<DesignFrame, FrameError> {
 /// A status query's payload, read by hand as [`parse_config`].
 fn parse_status_query(payload: &[u8]) -> Result<StatusQuery, FrameError> {
     let mut r = PayloadReader { bytes: payload };
-    let seq = r.cold_varint(5, 0x0F)? as u32;
+    let seq = r.cold_varint(U32)? as u32;
     r.end(StatusQuery { seq })
 }
+
+/// The LEB128 bounds of each width, `(max_bytes, last_max)`: the bytes it may take and what its last byte may carry
+/// (postcard's `try_take_varint_*`). u16: 3 bytes, the last with 16 - 14 = 2 bits; u32: 5, the last with 4 bits;
+/// u64: 10, the last with 1 bit.
+const U16: (u32, u8) = (3, 0x03);
+const U32: (u32, u8) = (5, 0x0F);
+const U64: (u32, u8) = (10, 0x01);
 
 /// Postcard's decoding of the plain fields; every failure is [`FrameError::Payload`], as [`parse_payload`] has it.
 struct PayloadReader<'a> {
@@ -598,29 +605,27 @@ impl PayloadReader<'_> {
     }
 
     fn varint_u32(&mut self) -> Result<u32, FrameError> {
-        // at most 5 bytes, the last with 32 - 28 = 4 bits: the value fits
-        self.varint(5, 0x0F).map(|v| v as u32)
+        self.varint(U32.0, U32.1).map(|v| v as u32)
     }
 
     fn varint_u64(&mut self) -> Result<u64, FrameError> {
-        self.varint(10, 0x01)
+        self.varint(U64.0, U64.1)
     }
 
     fn varint_u16(&mut self) -> Result<u16, FrameError> {
-        // at most 3 bytes, the last with 16 - 14 = 2 bits
-        self.varint(3, 0x03).map(|v| v as u16)
+        self.varint(U16.0, U16.1).map(|v| v as u16)
     }
 
-    /// [`Self::varint`] as a call: the link frames' parsers (a frame now and then) read their varints through one
-    /// copy, where the per-period parsers have theirs compiled in place.
+    /// [`Self::varint`] of a width's `(max_bytes, last_max)` as a call: the link frames' parsers (a frame now and
+    /// then) read their varints through one copy, where the per-period parsers have theirs compiled in place.
     #[inline(never)]
-    fn cold_varint(&mut self, max_bytes: u32, last_max: u8) -> Result<u64, FrameError> {
+    fn cold_varint(&mut self, (max_bytes, last_max): (u32, u8)) -> Result<u64, FrameError> {
         self.varint(max_bytes, last_max)
     }
 
     /// The entry of `all` at a variant's index (postcard writes it as a u32 varint; `all` in declaration order).
     fn variant<T: Copy>(&mut self, all: &[T]) -> Result<T, FrameError> {
-        let i = self.cold_varint(5, 0x0F)?;
+        let i = self.cold_varint(U32)?;
         usize::try_from(i).ok().and_then(|i| all.get(i)).copied().ok_or(FrameError::Payload)
     }
 
@@ -879,6 +884,21 @@ pub enum Frame {
     DesignReply(DesignReply),
     Status(StatusQuery),
     StatusReply(StatusReply),
+}
+
+impl Frame {
+    /// The kind its header carries.
+    pub fn kind(&self) -> FrameKind {
+        match self {
+            Frame::Sensor(_) => FrameKind::Sensor,
+            Frame::Actuator(_) => FrameKind::Actuator,
+            Frame::Config(_) => FrameKind::Config,
+            Frame::Design(_) => FrameKind::Design,
+            Frame::DesignReply(_) => FrameKind::DesignReply,
+            Frame::Status(_) => FrameKind::Status,
+            Frame::StatusReply(_) => FrameKind::StatusReply,
+        }
+    }
 }
 
 /// Decodes one frame of whatever kind its header says.
@@ -1169,6 +1189,10 @@ mod tests {
             limit_base_viscosity_pa_s: 17.5,
         };
         assert_eq!(g.in_order(), core::array::from_fn(|i| i as f32 + 0.5));
+        // and read back into the same fields (`LawGains::from_order`)
+        let mut buf = [0u8; FRAME_MAX];
+        let n = encode_config(&ConfigFrame { gains: g, ..config() }, &mut buf).unwrap();
+        assert_eq!(decode_config(&buf[..n]).unwrap().gains, g);
         same_as_postcard(FrameKind::Config, &ConfigFrame { gains: g, ..config() }, encode_config);
     }
 
